@@ -14,6 +14,7 @@ from rich.table import Table
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
     console,
+    err_console,
     print_json,
     user_errors,
     vehicle_from_cli,
@@ -169,34 +170,57 @@ def steady(
 
 @simulate_app.command("compare")
 def compare(
-    simulation: Annotated[Path, typer.Argument(help="result.nc of a simulation.")],
-    measurement: Annotated[Path, typer.Argument(help="CSV (time column) or MDF4 file.")],
-    channel: Annotated[str | None, typer.Option("--channel")] = None,
-    variable: Annotated[str, typer.Option("--variable")] = "acceleration",
-    shift: Annotated[float, typer.Option("--shift", help="Added to the measured time [s].")] =
-    0.0,
+    simulation: Annotated[Path, typer.Argument(
+        help="result.nc of a simulation, or the folder that holds it.")],
+    measurement: Annotated[Path, typer.Argument(
+        help="CSV (a time column; units in brackets, 'acc [g]') or MDF4 file.")],
+    channel: Annotated[str | None, typer.Option(
+        "--channel", help="Measured channel or column (default: the only one).")] = None,
+    variable: Annotated[str, typer.Option(
+        "--variable", help="Simulated variable over time, e.g. engine_torque.")] =
+    "acceleration",
+    align: Annotated[bool, typer.Option(
+        "--align/--no-align", help="Shift the measurement by the cross-correlation estimate "
+                                   "of the time offset (always reported).")] = True,
+    shift: Annotated[str | None, typer.Option(
+        "--shift", help="Added to the measured time instead of the estimate, e.g. '-0.12' "
+                        "(a bare number is seconds) or '-120 ms'.")] = None,
+    lowpass: Annotated[str | None, typer.Option(
+        "--lowpass", help="Zero-phase low-pass on both signals (Butterworth order 4, forward "
+                          "and backward), e.g. '20' (a bare number is Hz) or '20 Hz'.")] =
+    None,
+    time_column: Annotated[str | None, typer.Option(
+        "--time-column", help="CSV time column (default: time, t, time_ms, ...).")] = None,
+    decimal: Annotated[str, typer.Option(
+        "--decimal", help="Decimal separator of the CSV file ('.' or ',').")] = ".",
     out: Annotated[Path | None, typer.Option("--out", "-o", help="Figure file (png/pdf).")] =
     None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Overlay a measured channel on a simulated variable; RMS, frequency, amplitude errors."""
-    import xarray as xr
+    """Overlay a measured channel on a simulated variable, converted to its unit and aligned in
+    time; offset, frequency, peak-to-peak, decay and RMS errors."""
+    import warnings
 
-    from drivetrain.analysis.comparison import compare_to_measurement
+    from drivetrain.analysis.comparison import ComparisonWarning, compare_to_measurement
     from drivetrain.io.measurements import load_measurement
-    from drivetrain.simulation import SimulationResult
 
     with user_errors():
-        if not simulation.exists():
-            raise ParameterError("no such file", source=simulation)
-        with xr.open_dataset(simulation) as ds:
-            result = SimulationResult(ds.load())
-        channels = load_measurement(measurement, [channel] if channel else None)
+        result = _load_simulation(simulation)
+        shift_s = _bare_or_quantity(shift, "s", "--shift")
+        cutoff = _bare_or_quantity(lowpass, "Hz", "--lowpass")
+        if decimal not in (".", ","):
+            raise ParameterError("the decimal separator is '.' or ','", key="--decimal",
+                                 value=decimal)
+        channels = load_measurement(measurement, [channel] if channel else None,
+                                    time_column=time_column, decimal=decimal)
         if channel is None and len(channels) != 1:
             raise ParameterError(f"name the channel: the file has {', '.join(channels)}",
                                  source=measurement, key="--channel")
         ch = channels[channel] if channel else next(iter(channels.values()))
-        comp = compare_to_measurement(result, ch, variable=variable, shift=shift)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ComparisonWarning)  # printed from comp.warnings
+            comp = compare_to_measurement(result, ch, variable=variable, shift=shift_s,
+                                          align=align, lowpass_hz=cutoff)
         if out is not None:
             import io
 
@@ -207,9 +231,51 @@ def compare(
             fig.savefig(buf, format=out.suffix.lstrip(".") or "png", dpi=110)
             atomic_write_bytes(out, buf.getvalue())
     if as_json:
-        print_json(comp.figures)
+        for message in comp.warnings:
+            err_console.print(f"warning: {message}", markup=False, highlight=False,
+                              soft_wrap=True)
+        print_json(comp.to_dict())
         return
-    console.print(comp)
+    console.print(comp, markup=False, highlight=False, soft_wrap=True)  # warnings included
+
+
+def _bare_or_quantity(text: str | None, unit: str, key: str) -> float | None:
+    """A bare number in the documented default ``unit``, or a quantity with its own unit."""
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        return parse_quantity(text, unit, key=key)
+    if not math.isfinite(value):
+        raise ParameterError("must be a finite number", key=key, value=text,
+                             expected=unit)
+    return value
+
+
+def _load_simulation(path: Path):
+    """The :class:`SimulationResult` in a netCDF file (or in ``result.nc`` of a folder)."""
+    import xarray as xr
+
+    from drivetrain.simulation import SimulationResult
+
+    if path.is_dir() and (path / "result.nc").is_file():
+        path = path / "result.nc"
+    if not path.exists():
+        raise ParameterError("no such file", source=path)
+    if not path.is_file():
+        raise ParameterError("is not a file (a folder without result.nc)", source=path)
+    try:
+        with xr.open_dataset(path) as ds:
+            data = ds.load()
+    except Exception as exc:  # noqa: BLE001 - each backend raises its own types
+        raise ParameterError(f"is not a netCDF file ({exc.__class__.__name__}); expected the "
+                             "result.nc written by 'drivetrain simulate tip-in -o DIR'",
+                             source=path) from None
+    if "time" not in data.coords:
+        raise ParameterError("is not a simulation result: it has no 'time' coordinate",
+                             source=path)
+    return SimulationResult(data)
 
 
 @simulate_app.command("linearise")
