@@ -24,8 +24,10 @@ A_MEAN = 1.5  # level after the tip-in [m/s^2]
 T0 = 0.5  # tip-in time [s]
 G_N = 9.80665  # standard gravity [m/s^2] (CGPM 1901)
 
-PEAK_TO_PEAK = A_MEAN * (math.exp(-SIGMA * math.pi / OMEGA) + math.exp(-2 * SIGMA * math.pi / OMEGA))
-DAMPING_RATIO = SIGMA / math.hypot(SIGMA, OMEGA)  # delta / sqrt(4 pi^2 + delta^2), delta = 2 pi s/w
+_E = math.exp(-SIGMA * math.pi / OMEGA)
+PEAK_TO_PEAK = A_MEAN * (_E + _E**2)
+# delta / sqrt(4 pi^2 + delta^2) with the log decrement delta = 2 pi s / w
+DAMPING_RATIO = SIGMA / math.hypot(SIGMA, OMEGA)
 
 
 def acceleration(t: np.ndarray, delay: float = 0.0) -> np.ndarray:

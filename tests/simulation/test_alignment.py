@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from simulation import signals as sig
 
 from drivetrain.analysis.alignment import estimate_shift
 from drivetrain.analysis.comparison import ComparisonWarning, compare_to_measurement
 from drivetrain.analysis.filtering import lowpass
 from drivetrain.errors import ParameterError
 from drivetrain.io.measurements import load_measurement
+from simulation import signals as sig
 
 
 def test_closed_forms_of_the_synthetic_signal():
@@ -133,7 +133,7 @@ def test_lowpass_on_jittered_samples_keeps_the_slow_part_and_drops_the_fast():
     y = np.sin(2 * np.pi * 3 * t) + 0.5 * np.sin(2 * np.pi * 60 * t)
     out = lowpass(t, y, 15.0)
     mid = (t > 0.3) & (t < 1.7)
-    assert np.max(np.abs(out[mid] - np.sin(2 * np.pi * 3 * t[mid]))) < 5e-3
+    assert np.max(np.abs(out[mid] - np.sin(2 * np.pi * 3 * t[mid]))) < 2e-3
 
 
 def test_lowpass_cutoff_must_be_below_nyquist():

@@ -6,9 +6,9 @@ A Butterworth low-pass of order ``n`` (default 4) with cutoff ``f_c``,
 no peak in time, and the magnitude is applied twice, ``|H(f)|^2``: -6.02 dB (a factor 1/2) at
 ``f_c``, ``-40 n`` dB per decade above it. At ``f = f_c / 5`` the amplitude loss is
 ``1 - |H|^2 ~ (1/5)^(2 n)`` (2.6e-6 for ``n = 4``), so a cutoff a few times the shuffle frequency
-leaves the shuffle untouched and removes the higher drivetrain modes and sensor noise. The digital filter
-(bilinear transform, cutoff pre-warped) follows the same law with ``f / f_c`` replaced by
-``tan(pi f / f_s) / tan(pi f_c / f_s)``, ``f_s`` the sampling rate.
+leaves the shuffle untouched and removes the higher drivetrain modes and sensor noise. The
+digital filter (bilinear transform, cutoff pre-warped) follows the same law with ``f / f_c``
+replaced by ``tan(pi f / f_s) / tan(pi f_c / f_s)``, ``f_s`` the sampling rate.
 
 Non-uniform samples are interpolated linearly onto a uniform grid (the median step), filtered
 and interpolated back.
