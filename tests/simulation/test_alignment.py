@@ -157,3 +157,20 @@ def test_lowpass_removes_a_higher_mode_from_the_comparison():
     assert abs(filtered.figures["amplitude_error"]) < 0.01
     assert filtered.shift == pytest.approx(-0.12, abs=1e-3)
     assert filtered.dataset.attrs["lowpass_hz"] == 12.0
+
+
+def test_time_in_ms_without_unit_is_flagged(tmp_path):
+    """A time column in ms without a unit is read as seconds (the documented default): the
+    'measurement' then steps 2 s per sample, and the warning says what probably happened."""
+    sim = sig.simulation_result()
+    tm = np.arange(0.0, 3.0, 2e-3)
+    path = tmp_path / "run.csv"
+    sig.write_csv(path, tm, sig.acceleration(tm, 0.12), "time,acc [m/s^2]", time_scale=1e3)
+    ch = load_measurement(path)["acc"]
+    assert ch.notes == ("'time' states no unit: taken as s (SI)",)
+    with pytest.warns(ComparisonWarning) as record:
+        comp = compare_to_measurement(sim, ch)
+    messages = [str(w.message) for w in record]
+    assert messages == comp.warnings
+    assert any("cannot resolve the oscillation" in m for m in messages)
+    assert all(m.endswith("name it 'time [ms]')") for m in messages[:2])

@@ -135,7 +135,8 @@ def test_column_without_unit_is_taken_as_si_and_says_so(tmp_path):
     path.write_text("time,acc\n0,1.5\n1,2.5\n")
     ch = load_measurement(path)["acc"].to("m/s^2")
     assert np.array_equal(ch.values, [1.5, 2.5])
-    assert ch.notes == ("'acc' states no unit: taken as m/s^2 (SI)",)
+    assert ch.notes == ("'time' states no unit: taken as s (SI)",
+                        "'acc' states no unit: taken as m/s^2 (SI)")
 
 
 @pytest.mark.parametrize("text,where", [

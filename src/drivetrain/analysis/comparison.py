@@ -30,8 +30,9 @@ Error figures (unit: that of the simulated variable):
 
 Warnings (:class:`ComparisonWarning`, also kept in :attr:`MeasurementComparison.warnings`): an
 offset larger than one shuffle period (the match may be a neighbouring cycle or another event), an
-offset seen by the cross-correlation but not applied (more than 5 % of a period off), and a weak
-correlation (below 0.5) at the best alignment.
+offset seen by the cross-correlation but not applied (more than 5 % of a period off), a weak
+correlation (below 0.5) at the best alignment, and a measurement sampled more coarsely than a
+quarter of the shuffle period (often a time column in ms without a unit, read as seconds).
 """
 
 from __future__ import annotations
@@ -276,8 +277,8 @@ def compare_to_measurement(simulation: Any, measured: Channel | tuple[Any, Any],
         raise ParameterError(
             f"the measurement ({ch.time[0]:.6g}..{ch.time[-1]:.6g} s after the shift "
             f"{used:+.6g} s) and the simulation ({t_sim[0]:.6g}..{t_sim[-1]:.6g} s) share fewer "
-            "than 8 samples in time", source=None if ch.source == "<array>" else ch.source,
-            key="measured")
+            f"than 8 samples in time{_time_unit_hint(ch)}",
+            source=None if ch.source == "<array>" else ch.source, key="measured")
     err = y_sim[inside] - y_meas[inside]
     attrs |= {"rms_error": float(np.sqrt(np.mean(err**2))),
               "max_error": float(np.max(np.abs(err)))}
@@ -291,7 +292,7 @@ def compare_to_measurement(simulation: Any, measured: Channel | tuple[Any, Any],
             attrs |= {f"{key}_sim": vs, f"{key}_meas": vm, f"{key}_error": vs / vm - 1.0}
     except ParameterError as exc:
         attrs["shuffle_note"] = str(exc)
-    found = _warnings(used, estimate, period)
+    found = _warnings(used, estimate, period, ch)
     for message in found:
         warnings.warn(message, ComparisonWarning, stacklevel=2)
     attrs |= {"notes": "\n".join(notes), "warnings": "\n".join(found)}
@@ -303,11 +304,24 @@ def compare_to_measurement(simulation: Any, measured: Channel | tuple[Any, Any],
     return MeasurementComparison(ds)
 
 
-def _warnings(used: float, estimate: Any, period: float) -> list[str]:
+def _time_unit_hint(ch: Channel) -> str:
+    if any(n.endswith("taken as s (SI)") for n in ch.notes):
+        return ("; its time column states no unit and was read in seconds (if it is in ms, "
+                "name it 'time [ms]')")
+    return ""
+
+
+def _warnings(used: float, estimate: Any, period: float, ch: Channel) -> list[str]:
     found = []
+    hint = _time_unit_hint(ch)
+    step = float(np.median(np.diff(ch.time)))
+    if math.isfinite(period) and step > 0.25 * period:
+        found.append(f"the measurement is sampled every {step:.4g} s, more than a quarter of "
+                     f"the shuffle period ({period:.4g} s): it cannot resolve the oscillation"
+                     f"{hint}")
     if math.isfinite(period) and abs(used) > period:
         found.append(f"the time offset {used:+.4g} s exceeds one shuffle period "
-                     f"({period:.4g} s): check that both show the same event")
+                     f"({period:.4g} s): check that both show the same event{hint}")
     if estimate is not None:
         off = estimate.shift - used
         if math.isfinite(period) and abs(off) > MISALIGNED_FRACTION * period:

@@ -228,8 +228,8 @@ def _check_decimal(lines: list[tuple[int, str]], sep: str, path: Path) -> None:
 
 
 def _read_csv(path: Path, time_column: str | None, decimal: str
-              ) -> tuple[np.ndarray, dict[str, tuple[object, str]]]:
-    """The time [s] and, by name, every other column as text with its unit."""
+              ) -> tuple[np.ndarray, str, dict[str, tuple[object, str]]]:
+    """The time [s], a note on its unit, and by name every other column with its unit."""
     import pandas as pd
 
     text = _read_text(path)
@@ -241,7 +241,7 @@ def _read_csv(path: Path, time_column: str | None, decimal: str
         _check_decimal(lines, sep, path)
     try:
         frame = pd.read_csv(io.StringIO(text), sep=sep, comment="#", decimal=decimal,
-                            skipinitialspace=True, dtype=str, keep_default_na=False,
+                            skipinitialspace=True, keep_default_na=False,
                             engine="python" if len(sep) > 1 else "c")
     except Exception as exc:  # noqa: BLE001 - pandas raises many types
         reason = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
@@ -269,18 +269,22 @@ def _read_csv(path: Path, time_column: str | None, decimal: str
     if not tunit and named:
         tunit = named["unit"]
     # a time column without a unit is in seconds (SI), the documented default
-    t, _note = convert_values(t, tunit, "s", source=str(path), key=tname)
+    t, note = convert_values(t, tunit, "s", source=str(path), key=tname)
     _check_time(t, str(path), tname)
-    return t, {name: (frame[col], unit) for name, (col, unit) in columns.items()}
+    return t, note, {name: (frame[col], unit) for name, (col, unit) in columns.items()}
 
 
 def _numbers(column: object, decimal: str, path: Path, name: str) -> np.ndarray:
     import pandas as pd
 
-    text = column.astype(str).str.strip()  # type: ignore[attr-defined]
-    if decimal != ".":
-        text = text.str.replace(decimal, ".", regex=False)
-    values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=float)
+    if pd.api.types.is_numeric_dtype(column):  # parsed by pandas already
+        values = column.to_numpy(dtype=float)  # type: ignore[attr-defined]
+        text = column.astype(str)  # type: ignore[attr-defined]
+    else:
+        text = column.astype(str).str.strip()  # type: ignore[attr-defined]
+        if decimal != ".":
+            text = text.str.replace(decimal, ".", regex=False)
+        values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=float)
     bad = np.flatnonzero(~np.isfinite(values))
     if bad.size:
         i = int(bad[0])
@@ -336,7 +340,8 @@ def load_measurement(path: str | Path, channels: Sequence[str] | None = None, *,
         raise ParameterError("is a folder, not a measurement file", source=path)
     if path.suffix.lower() in (".mf4", ".mdf", ".dat"):
         return _read_mdf(path, channels)
-    t, data = _read_csv(path, time_column, decimal)
+    t, time_note, data = _read_csv(path, time_column, decimal)
+    notes = (time_note,) if time_note else ()
     names = list(channels) if channels else list(data)
     out = {}
     for name in names:
@@ -345,7 +350,7 @@ def load_measurement(path: str | Path, channels: Sequence[str] | None = None, *,
             raise ParameterError(f"no column '{name}'; columns are {', '.join(data)}",
                                  source=path, key="channel", value=name)
         text, unit = data[key]
-        out[key] = Channel(key, t, _numbers(text, decimal, path, key), unit, str(path))
+        out[key] = Channel(key, t, _numbers(text, decimal, path, key), unit, str(path), notes)
     return out
 
 
