@@ -205,3 +205,19 @@ def test_comparison_converts_the_measured_unit(tmp_path):
     assert list(comp.to_dataframe().columns) == ["simulated", "measured", "error"]
     with pytest.raises(ParameterError, match="torque"):
         compare_to_measurement(sim, Channel("tq", t, t, "N*m", "x.csv"))
+
+
+def test_mdf4_channel_in_two_groups_is_read_from_the_first(tmp_path):
+    from asammdf import MDF, Signal
+
+    t = np.arange(0.0, 1.0, 1e-2)
+    path = tmp_path / "run.mf4"
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(np.sin(t), t, name="a_x", unit="m/s^2")])
+    mdf.append([Signal(np.cos(t), t, name="a_x", unit="m/s^2")])
+    mdf.save(str(path), overwrite=True)
+    mdf.close()
+    channels = load_measurement(path)
+    assert list(channels) == ["a_x"]  # the time master channels are no measured channels
+    assert np.array_equal(channels["a_x"].values, np.sin(t))
+    assert "2 channel groups" in channels["a_x"].notes[0]

@@ -304,23 +304,37 @@ def _read_mdf(path: Path, names: Sequence[str] | None) -> dict[str, Channel]:
     except Exception as exc:  # noqa: BLE001
         raise ParameterError(f"cannot read as MDF: {exc}", source=path) from None
     try:
-        available = [c for c in mdf.channels_db if not c.startswith("$") and c.lower() != "time"]
+        masters = set(getattr(mdf, "masters_db", {}).items())
+        available = [c for c, where in mdf.channels_db.items() if not c.startswith("$")
+                     and not all(w in masters for w in where)]
         wanted = list(names) if names else available
         out = {}
         for name in wanted:
-            if name not in mdf.channels_db:
+            if name not in available:
                 raise ParameterError(f"no channel '{name}'; channels are {', '.join(available)}",
                                      source=path, key="channel", value=name)
-            sig = mdf.get(name)
+            where = [w for w in mdf.channels_db[name] if w not in masters]
+            group, index = where[0]
+            try:
+                sig = mdf.get(name, group=group, index=index)
+            except Exception as exc:  # noqa: BLE001 - asammdf raises many types
+                raise ParameterError(f"cannot read the channel: {exc}", source=path,
+                                     key=name) from None
+            notes = (f"'{name}' is in {len(where)} channel groups: the first (group {group}) "
+                     "is used",) if len(where) > 1 else ()
             t = np.asarray(sig.timestamps, dtype=float)
             _check_time(t, str(path), f"{name}.time")
-            values = np.asarray(sig.samples, dtype=float)
+            try:
+                values = np.asarray(sig.samples, dtype=float)
+            except (TypeError, ValueError):
+                raise ParameterError(f"is not numeric (samples of type {sig.samples.dtype})",
+                                     source=path, key=name) from None
             bad = np.flatnonzero(~np.isfinite(values))
             if bad.size:
                 raise ParameterError(f"sample {int(bad[0])} is not finite", source=path,
                                      key=f"{name}[{int(bad[0])}]")
             unit = sig.unit.decode() if isinstance(sig.unit, bytes) else str(sig.unit or "")
-            out[name] = Channel(name, t, values, unit.strip(), str(path))
+            out[name] = Channel(name, t, values, unit.strip(), str(path), notes)
         return out
     finally:
         mdf.close()
