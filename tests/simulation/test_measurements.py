@@ -203,6 +203,10 @@ def test_comparison_converts_the_measured_unit(tmp_path):
     assert frame.loc["first peak-to-peak", "measured"] == pytest.approx(sig.PEAK_TO_PEAK,
                                                                         rel=1e-6)
     assert list(comp.to_dataframe().columns) == ["simulated", "measured", "error"]
+    import xarray as xr
+
+    with xr.open_dataset(comp.to_netcdf(tmp_path / "comparison.nc")) as saved:
+        assert saved.attrs["measured_unit"] == "g" and saved.attrs["shift_s"] == comp.shift
     with pytest.raises(ParameterError, match="torque"):
         compare_to_measurement(sim, Channel("tq", t, t, "N*m", "x.csv"))
 

@@ -7,7 +7,8 @@ Steps, in this order:
    (:meth:`drivetrain.io.measurements.Channel.to`; a channel without a unit is taken as SI and
    the notes say so).
 2. Optional low-pass (``lowpass_hz``): the same zero-phase Butterworth filter on both signals
-   (:func:`drivetrain.analysis.filtering.lowpass`, order 4 applied forward and backward).
+   (:func:`drivetrain.analysis.filtering.lowpass`, order 4 applied forward and backward); the
+   offset, the figures and the stored signals are then those of the filtered signals.
 3. Time offset. The shift that aligns the measurement, added to its time, is estimated by
    normalised cross-correlation with sub-sample parabolic refinement
    (:func:`drivetrain.analysis.alignment.estimate_shift`) and always reported; it is applied

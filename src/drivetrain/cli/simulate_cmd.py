@@ -14,7 +14,6 @@ from rich.table import Table
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
     console,
-    err_console,
     print_json,
     user_errors,
     vehicle_from_cli,
@@ -202,6 +201,7 @@ def compare(
     import warnings
 
     from drivetrain.analysis.comparison import ComparisonWarning, compare_to_measurement
+    from drivetrain.cli._common import err_console
     from drivetrain.io.measurements import load_measurement
 
     with user_errors():
