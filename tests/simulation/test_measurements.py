@@ -225,3 +225,12 @@ def test_mdf4_channel_in_two_groups_is_read_from_the_first(tmp_path):
     assert list(channels) == ["a_x"]  # the time master channels are no measured channels
     assert np.array_equal(channels["a_x"].values, np.sin(t))
     assert "2 channel groups" in channels["a_x"].notes[0]
+
+
+def test_units_in_a_second_header_line(tmp_path):
+    path = tmp_path / "run.csv"
+    path.write_text("time;acc;v\n[ms];[g];km/h\n0;1;36\n500;2;72\n")
+    ch = load_measurement(path)
+    assert np.array_equal(ch["acc"].time, [0.0, 0.5])
+    assert np.allclose(ch["acc"].to("m/s^2").values, [G_N, 2 * G_N])
+    assert np.allclose(ch["v"].to("m/s").values, [10.0, 20.0])

@@ -4,9 +4,11 @@ CSV
     A header row names the columns; one column is the time (named ``time``, ``t``,
     ``timestamp``, ``time_s``, ``zeit``, or ``time_ms``/``t_ms`` for milliseconds, or given by
     ``time_column``). A unit may follow a column name in brackets, ``"torque [N*m]"`` or
-    ``"a (m/s^2)"``. The separator is ``;``, tab or ``,`` (whichever the header uses); the decimal
-    separator is a point; a file written with a decimal comma is refused with that reason (pass
-    ``decimal=","`` to read such a file when its separator is ``;`` or tab). Lines starting with
+    ``"a (m/s^2)"``, or stand in a second header line (``time;acc`` then ``s;g``). The
+    separator is ``;``, tab or ``,`` (whichever the header uses); the decimal separator is a
+    point; a file written with a decimal comma is refused with that reason (pass
+    ``decimal=","``, on the command line ``--decimal ,``, to read such a file when its
+    separator is ``;`` or tab). Lines starting with
     ``#`` are comments.
 MDF4
     Every channel carries its own time base (ASAM MDF 4 time master channels are in seconds) and
@@ -246,10 +248,13 @@ def _read_csv(path: Path, time_column: str | None, decimal: str
     except Exception as exc:  # noqa: BLE001 - pandas raises many types
         reason = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
         raise ParameterError(f"cannot read as CSV: {reason}", source=path) from None
+    units_row = _units_row(frame)
+    if units_row:
+        frame = frame.iloc[1:].reset_index(drop=True)
     columns: dict[str, tuple[str, str]] = {}
     for col in frame.columns:
         name, unit = _split_unit(str(col))
-        columns[name] = (str(col), unit)
+        columns[name] = (str(col), unit or units_row.get(str(col), ""))
     if time_column is not None:
         tname = _split_unit(time_column)[0]
         if tname not in columns:
@@ -272,6 +277,23 @@ def _read_csv(path: Path, time_column: str | None, decimal: str
     t, note = convert_values(t, tunit, "s", source=str(path), key=tname)
     _check_time(t, str(path), tname)
     return t, note, {name: (frame[col], unit) for name, (col, unit) in columns.items()}
+
+
+def _units_row(frame: object) -> dict[str, str]:
+    """The units of a second header line (``time;acc`` then ``s;g``, as many loggers export),
+    by column; empty if the first data line holds numbers."""
+    import pandas as pd
+
+    if len(frame) < 2:  # type: ignore[arg-type]
+        return {}
+    first = frame.iloc[0].astype(str).str.strip()  # type: ignore[attr-defined]
+    if not first.str.len().any() or pd.to_numeric(first, errors="coerce").notna().any():
+        return {}
+    second = frame.iloc[1].astype(str).str.strip()  # type: ignore[attr-defined]
+    second = second.str.replace(",", ".", regex=False)
+    if pd.to_numeric(second, errors="coerce").isna().all():
+        return {}
+    return {str(c): u.strip("[]()").strip() for c, u in first.items()}
 
 
 def _numbers(column: object, decimal: str, path: Path, name: str) -> np.ndarray:
