@@ -52,12 +52,31 @@ class ParameterError(DrivetrainError, ValueError):
         if self.key is not None:
             parts.append(f"key '{self.key}'")
             if self.value is not None:
-                parts.append(f" = {self.value!r}")
+                parts.append(f" = {plain(self.value)!r}")
             parts.append(": ")
         parts.append(self.reason)
         if self.expected is not None:
             parts.append(f" (expected {self.expected})")
         return "".join(parts)
+
+
+def plain(value: object) -> object:
+    """``value`` with numpy scalars turned into Python numbers (also inside tuples and lists), so
+    that a message shows ``2.5``, not ``np.float64(2.5)``."""
+    if isinstance(value, tuple | list):
+        return type(value)(plain(v) for v in value)
+    if type(value).__module__ == "numpy" and hasattr(value, "item"):
+        try:
+            return value.item()
+        except (TypeError, ValueError):
+            return value
+    return value
+
+
+class PrecisionError(DrivetrainError, ArithmeticError):
+    """A result would be lost in round-off: the problem is too ill-conditioned for double
+    precision (e.g. stiffnesses or inertias many decades apart). Raised instead of returning
+    numbers that look exact but are not (such as eigenfrequencies of 0.0 Hz)."""
 
 
 class ModificationError(DrivetrainError, ValueError):

@@ -11,9 +11,10 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import xarray as xr
+if TYPE_CHECKING:  # xarray is heavy: imported by the analyses that build datasets
+    import xarray as xr
 
 
 class DatasetResult:

@@ -9,14 +9,40 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-
-import pint
+from typing import Any
 
 from drivetrain.errors import ParameterError
 
-ureg = pint.UnitRegistry()
-"""The package's unit registry (pint). ``rad`` is dimensionless in pint, as in SI."""
-Q_ = ureg.Quantity
+__all__ = ["SI_UNITS", "format_quantity", "parse_quantity", "registry"]  # and ureg, Q_ (lazy)
+
+_REGISTRY: Any = None
+
+
+def registry() -> Any:
+    """The package's unit registry (pint), built on first use.
+
+    ``rad`` is dimensionless in pint, as in SI. Building pint's registry from its definition
+    file takes about 0.3 s, so it is built once, lazily, and pint's own on-disk cache of the
+    parsed definitions (``cache_folder=":auto:"``, the user cache folder) is used when it works.
+    ``ureg`` and ``Q_`` of this module are the registry and its Quantity (PEP 562 attributes).
+    """
+    global _REGISTRY
+    if _REGISTRY is None:
+        import pint
+
+        try:
+            _REGISTRY = pint.UnitRegistry(cache_folder=":auto:")
+        except Exception:  # an unwritable or broken cache must not stop the program
+            _REGISTRY = pint.UnitRegistry()
+    return _REGISTRY
+
+
+def __getattr__(name: str) -> Any:
+    if name == "ureg":
+        return registry()
+    if name == "Q_":
+        return registry().Quantity
+    raise AttributeError(f"module 'drivetrain.units' has no attribute {name!r}")
 
 # Canonical SI units of the quantities that appear in parameter files.
 SI_UNITS: dict[str, str] = {
@@ -74,6 +100,10 @@ def parse_quantity(
         On a malformed string, a wrong dimension, a missing unit, a non-finite value or a value
         outside the requested range.
     """
+    import pint
+
+    ureg = registry()
+    Q_ = ureg.Quantity
     expected = unit or "a dimensionless number"
     target = ureg.Unit(unit) if unit else ureg.dimensionless
     if isinstance(value, bool):

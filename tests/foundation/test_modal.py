@@ -94,9 +94,13 @@ def test_first_order_error_shrinks_quadratically():
 def test_free_chain_is_robust():
     net = serial_chain([1.0, 2.0, 0.5], [100.0, 300.0], grounded=False)
     result = modal_analysis(net)
-    assert result.frequencies_hz[0] == 0.0
+    # one rigid-body mode (from the topology), not numbered; two elastic modes
+    assert result.rigid_body_modes == 1 and len(result.frequencies_hz) == 2
+    assert result.dataset.attrs["rigid_body_modes"] == 1
+    rigid = result.dataset["rigid_shape"].values[:, 0]
+    np.testing.assert_allclose(rigid / rigid[0], 1.0, rtol=1e-12)  # all turn together
     assert np.all(np.isfinite(result.dataset["shape"].values))
-    np.testing.assert_allclose(result.phi[:, 1:].sum(axis=0), 1.0)
+    np.testing.assert_allclose(result.phi.sum(axis=0), 1.0)
 
 
 def test_repeated_eigenvalues_give_finite_orthonormal_modes():
@@ -137,7 +141,9 @@ def test_compiled_kernel_handles_free_chains_and_double_roots():
                    Spring("ab", "a", "b", 50.0), Spring("bc", "b", "c", 80.0)])
     fast = modal_sweep(net, backend="numba")
     slow = modal_sweep(net, backend="numpy")
-    assert fast["frequency"].values[0, 0] == 0.0
+    # the rigid-body mode is not numbered: two elastic modes, both positive
+    assert fast["frequency"].shape == (1, 2) and fast.dataset.attrs["rigid_body_modes"] == 1
+    assert np.all(fast["frequency"].values > 0.0)
     np.testing.assert_allclose(fast["frequency"].values, slow["frequency"].values, atol=1e-9)
     double = Network([Inertia("a", 1.0), Inertia("b", 1.0), Spring("ca", "a", "ground", 5.0),
                       Spring("cb", "b", "ground", 5.0)])

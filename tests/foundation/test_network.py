@@ -37,12 +37,13 @@ def test_two_free_inertias_have_rigid_body_mode_and_closed_form_frequency():
     j1, j2, c = 0.2, 1.7, 5.0e3
     net = Network([Inertia("a", j1), Inertia("b", j2), Spring("c", "a", "b", c)])
     result = modal_analysis(net)
-    assert result.frequencies_hz[0] == 0.0
-    assert result.frequencies_hz[1] == pytest.approx(
+    # the rigid-body mode is counted from the topology and not numbered
+    assert net.rigid_body_modes == 1 and result.rigid_body_modes == 1
+    assert len(result.frequencies_hz) == 1
+    assert result.frequencies_hz[0] == pytest.approx(
         math.sqrt(c * (1 / j1 + 1 / j2)) / (2 * math.pi), rel=1e-12)
     assert np.all(np.isfinite(result.phi)) and np.all(np.isfinite(result.kappa))
-    assert result.labels[0] == "rigid body"
-    np.testing.assert_array_equal(result.phi[:, 0], 0.0)
+    assert "rigid body" not in result.labels
 
 
 def test_grounded_two_mass_chain_closed_form():
@@ -64,9 +65,10 @@ def test_gear_reflects_stiffness_with_ratio_squared():
     ja, jb, c, u = 0.1, 3.0, 2.0e3, 4.0
     net = Network([Inertia("a", ja), Inertia("b", jb), Spring("c", "a", "in", c),
                    Gear("g", "in", "b", u)])
-    f = modal_analysis(net).frequencies_hz
-    assert f[0] == 0.0
-    assert f[1] == pytest.approx(math.sqrt(c * (1 / ja + u**2 / jb)) / (2 * math.pi), rel=1e-12)
+    result = modal_analysis(net)
+    assert result.rigid_body_modes == 1
+    assert result.frequencies_hz[0] == pytest.approx(
+        math.sqrt(c * (1 / ja + u**2 / jb)) / (2 * math.pi), rel=1e-12)
 
 
 def test_rigid_gear_between_two_inertias_refers_the_inertia():
@@ -120,7 +122,7 @@ def test_spring_torques_follow_gear_ratios_in_static_equilibrium():
 
 @pytest.mark.parametrize("elements, message", [
     ([Inertia("a", 1.0), Spring("c", "a", "m", 1.0), Spring("d", "m", "ground", 1.0)],
-     "massless"),
+     "spring 'c' and spring 'd' join node 'm', which is no inertia"),
     ([Inertia("a", 1.0), Inertia("a", 2.0)], "used twice"),
     ([Inertia("a", -1.0)], "must be positive"),
     ([Inertia("a", 1.0), Spring("c", "a", "ground", float("nan"))], "must be positive"),

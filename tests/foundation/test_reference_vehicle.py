@@ -59,8 +59,12 @@ def test_simplification_grounds_rims_and_drops_damping():
     chain = CAR.simplified(1)
     assert set(full.dofs) - set(chain.dofs) == {"j9", "j10"}
     assert np.all(chain.damping == 0.0) and np.any(full.damping > 0.0)
-    # the free network has a rigid-body mode (vehicle and rims roll freely)
-    assert modal_analysis(CAR, 1, simplified=False).frequencies_hz[0] == 0.0
+    # the free network has two rigid-body modes (vehicle and rims roll freely; the wheels turn
+    # against each other through the open differential), counted from the topology and not
+    # numbered, so mode 1 stays elastic
+    free = modal_analysis(CAR, 1, simplified=False)
+    assert free.rigid_body_modes == 2 and len(free.frequencies_hz) == full.n_dofs - 2
+    assert free.frequencies_hz[0] > 0.0
 
 
 def test_calibration_reproduces_the_shipped_values():

@@ -167,7 +167,7 @@ def modal_batch_diagonal(
     diagonal_map: np.ndarray,
     stiffness: np.ndarray,
     inertia: np.ndarray,
-    rigid_tolerance: float,
+    rigid_modes: int,
     with_sensitivities: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Modal analysis of ``N`` variants of a network with a diagonal inertia matrix.
@@ -181,8 +181,9 @@ def modal_batch_diagonal(
         ``kappa_li = j_l H_li^2 v_i^2`` (each inertia moves with one coordinate).
     stiffness, inertia
         Shapes ``(N, n_springs)`` and ``(N, n_inertias)``.
-    rigid_tolerance
-        Eigenvalues below ``rigid_tolerance * max|w^2|`` are set to 0 (rigid-body modes).
+    rigid_modes
+        Number of rigid-body modes, from the topology of the network: the ``rigid_modes`` lowest
+        eigenvalues (round-off of exact zeros) are set to 0, every other is kept as computed.
     with_sensitivities
         Also compute ``phi`` and ``kappa`` (otherwise they are returned empty).
 
@@ -244,11 +245,8 @@ def modal_batch_diagonal(
                     a[ip, iq] += gp * val[k, q] * scale[iq]
         _givens_tridiagonal(a, vec, d, e)
         converged[s] = _tql2(vec, d, e)  # rows of vec: the eigenvectors of A
-        largest = 0.0
         for i in range(n):
-            largest = max(largest, abs(d[i]))
-        for i in range(n):
-            omega2[s, i] = 0.0 if abs(d[i]) <= rigid_tolerance * largest else d[i]
+            omega2[s, i] = 0.0 if i < rigid_modes else d[i]
         for i in range(n):  # mode i: v = M^-1/2 u into column i of a; largest entry positive
             best = 0.0
             sign = 1.0

@@ -6,18 +6,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from drivetrain.modal.labels import mode_labels
-from drivetrain.modal.solve import RIGID_BODY_TOLERANCE, eigh_generalized
+from drivetrain.modal.solve import check_precision, eigh_generalized
 from drivetrain.network import Network
 from drivetrain.results import DatasetResult
 from drivetrain.sensitivity.coefficients import energy_fractions
 
 if TYPE_CHECKING:
+    import xarray as xr
+
     from drivetrain.vehicles import Vehicle
 
 __all__ = ["ModalResult", "ModalSweep", "modal_analysis", "modal_sweep", "resolve_system"]
@@ -36,7 +38,7 @@ def resolve_system(
     if gear is None:
         raise TypeError("a vehicle needs a gear for the modal analysis")
     system.check_gear(gear)
-    network = system.simplified(gear) if simplified else system.network(gear).without_damping()
+    network = system.simplified(gear) if simplified else system.undamped(gear)
     attrs = {
         "vehicle": system.name,
         "gear": int(gear),
@@ -49,37 +51,123 @@ def resolve_system(
 class ModalResult(DatasetResult):
     """Modes of one network.
 
+    Elastic modes are numbered 1..n (coordinate ``mode``); rigid-body modes of a free network
+    (their number comes from the topology, :attr:`Network.rigid_body_modes`) are not numbered:
+    they are counted in the attribute ``rigid_body_modes`` and their shapes are the variable
+    ``rigid_shape`` (dof, rigid).
+
     Variables of :attr:`dataset` (coordinates ``mode`` 1..n, ``dof``, ``spring``, ``inertia``):
 
     ``frequency`` [Hz], ``omega2`` [rad^2/s^2], ``shape`` (mass-normalised, ``v^T M v = 1``),
     ``shape_max`` (largest entry 1), ``modal_mass`` eq. (12) and ``modal_stiffness`` eq. (11) of the
     max-normalised shapes, ``phi`` eq. (20) (spring, mode), ``kappa`` eq. (21) (inertia, mode) and
-    ``label``.
+    ``label``. The dataset and the labels are built on first use; the numbers behind the
+    accessors (:attr:`frequencies_hz`, :attr:`phi`, ...) are plain arrays.
     """
 
-    def __init__(self, dataset: xr.Dataset, network: Network) -> None:
-        super().__init__(dataset)
+    def __init__(
+        self,
+        network: Network,
+        omega2: np.ndarray,
+        shapes: np.ndarray,
+        phi: np.ndarray,
+        kappa: np.ndarray,
+        *,
+        groups: Mapping[str, str] | None = None,
+        attrs: Mapping[str, Any] | None = None,
+        rigid_shapes: np.ndarray | None = None,
+    ) -> None:
+        # no DatasetResult.__init__: the dataset is a lazily built property
         self.network = network
+        self.omega2 = omega2
+        self.shapes = shapes
+        self._phi = phi
+        self._kappa = kappa
+        self._groups = dict(groups or {})
+        self.attrs = dict(attrs or {})
+        self.rigid_shapes = (np.zeros((network.n_dofs, 0)) if rigid_shapes is None
+                             else rigid_shapes)
+        self.frequencies_hz = np.sqrt(omega2) / (2.0 * math.pi)
+        """Eigenfrequencies of the elastic modes [Hz], ascending."""
+
+    @property
+    def rigid_body_modes(self) -> int:
+        """Number of rigid-body modes (0 Hz, not numbered), from the topology."""
+        return int(self.rigid_shapes.shape[1])
+
+    @cached_property
+    def shape_max(self) -> np.ndarray:
+        """Mode shapes with their largest entry 1, shape ``(n_dofs, n_modes)``."""
+        return self.shapes / np.max(np.abs(self.shapes), axis=0, keepdims=True)
+
+    @cached_property
+    def modal_mass(self) -> np.ndarray:
+        """Modal inertia of the max-normalised shapes, paper eq. (12) [kg*m^2]."""
+        x = self.shape_max
+        return np.einsum("im,ij,jm->m", x, self.network.mass_matrix(), x)
+
+    @cached_property
+    def modal_stiffness(self) -> np.ndarray:
+        """Modal stiffness of the max-normalised shapes, paper eq. (11) [N*m/rad]."""
+        x = self.shape_max
+        return np.einsum("im,ij,jm->m", x, self.network.stiffness_matrix(), x)
+
+    @cached_property
+    def dataset(self) -> xr.Dataset:  # type: ignore[override]
+        import xarray as xr
+
+        network = self.network
+        n = len(self.omega2)
+        data: dict[str, Any] = {
+            "frequency": ("mode", self.frequencies_hz,
+                          {"units": "Hz", "long_name": "eigenfrequency"}),
+            "omega2": ("mode", self.omega2,
+                       {"units": "rad^2/s^2", "long_name": "eigenvalue w^2"}),
+            "shape": (("dof", "mode"), self.shapes,
+                      {"units": "1/sqrt(kg*m^2)", "long_name": "mass-normalised mode shape"}),
+            "shape_max": (("dof", "mode"), self.shape_max,
+                          {"units": "1", "long_name": "max-normalised mode shape"}),
+            "modal_mass": ("mode", self.modal_mass,
+                           {"units": "kg*m^2", "long_name": "modal inertia, eq. (12)"}),
+            "modal_stiffness": ("mode", self.modal_stiffness,
+                                {"units": "N*m/rad", "long_name": "modal stiffness, eq. (11)"}),
+            "phi": (("spring", "mode"), self._phi,
+                    {"units": "1", "long_name": "stiffness sensitivity coefficient, eq. (20)"}),
+            "kappa": (("inertia", "mode"), self._kappa,
+                      {"units": "1", "long_name": "inertia sensitivity coefficient, eq. (21)"}),
+            "label": ("mode", np.array(self.labels, dtype=object), {"long_name": "mode label"}),
+        }
+        if self.rigid_body_modes:
+            data["rigid_shape"] = (("dof", "rigid"), self.rigid_shapes,
+                                   {"units": "1/sqrt(kg*m^2)",
+                                    "long_name": "rigid-body mode (0 Hz, not numbered)"})
+        return xr.Dataset(
+            data,
+            coords={
+                "mode": np.arange(1, n + 1),
+                "dof": list(network.dofs),
+                "spring": list(network.spring_names),
+                "inertia": list(network.inertia_names),
+            },
+            attrs={**self.attrs, "rigid_body_modes": self.rigid_body_modes},
+        )
 
     # -- access ---------------------------------------------------------------------------------
-    @property
-    def frequencies_hz(self) -> np.ndarray:
-        """Eigenfrequencies [Hz], ascending."""
-        return self.dataset["frequency"].values
-
-    @property
+    @cached_property
     def labels(self) -> list[str]:
-        return [str(v) for v in self.dataset["label"].values]
+        """A readable label per mode (:func:`drivetrain.modal.labels.mode_labels`)."""
+        return mode_labels(self.frequencies_hz, self._phi, self._kappa,
+                           self.network.spring_names, self.network.inertia_names, self._groups)
 
     @property
     def phi(self) -> np.ndarray:
         """Stiffness coefficients, shape ``(n_springs, n_modes)``."""
-        return self.dataset["phi"].values
+        return self._phi
 
     @property
     def kappa(self) -> np.ndarray:
         """Inertia coefficients, shape ``(n_inertias, n_modes)``."""
-        return self.dataset["kappa"].values
+        return self._kappa
 
     def mode_index(self, mode: int | str) -> int:
         """0-based index of a mode given by 1-based number or by its label.
@@ -104,29 +192,30 @@ class ModalResult(DatasetResult):
     def sensitivities(self, mode: int | str) -> dict[str, float]:
         """``phi`` of every spring and ``kappa`` of every inertia for one mode, by element name."""
         i = self.mode_index(mode)
-        out = {str(k): float(v) for k, v in zip(self.dataset["spring"].values, self.phi[:, i],
-                                                strict=True)}
-        out |= {str(k): float(v) for k, v in zip(self.dataset["inertia"].values,
-                                                 self.kappa[:, i], strict=True)}
+        out = {k: float(v) for k, v in zip(self.network.spring_names, self.phi[:, i],
+                                           strict=True)}
+        out |= {k: float(v) for k, v in zip(self.network.inertia_names, self.kappa[:, i],
+                                            strict=True)}
         return out
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready summary: ``frequencies_hz`` and ``modes`` with label, phi and kappa."""
-        springs = [str(s) for s in self.dataset["spring"].values]
-        inertias = [str(s) for s in self.dataset["inertia"].values]
+        springs = list(self.network.spring_names)
+        inertias = list(self.network.inertia_names)
         modes = []
         for i, f in enumerate(self.frequencies_hz):
             modes.append({
                 "mode": i + 1,
                 "frequency_hz": float(f),
                 "label": self.labels[i],
-                "modal_mass": float(self.dataset["modal_mass"].values[i]),
-                "modal_stiffness": float(self.dataset["modal_stiffness"].values[i]),
+                "modal_mass": float(self.modal_mass[i]),
+                "modal_stiffness": float(self.modal_stiffness[i]),
                 "phi": dict(zip(springs, map(float, self.phi[:, i]), strict=True)),
                 "kappa": dict(zip(inertias, map(float, self.kappa[:, i]), strict=True)),
             })
         return {
-            **{k: v for k, v in self.dataset.attrs.items()},
+            **self.attrs,
+            "rigid_body_modes": self.rigid_body_modes,
             "frequencies_hz": [float(f) for f in self.frequencies_hz],
             "modes": modes,
         }
@@ -136,9 +225,12 @@ class ModalResult(DatasetResult):
         return self.dataset[["frequency", "modal_mass", "modal_stiffness", "label"]].to_dataframe()
 
     def summary(self) -> list[str]:
-        attrs = self.dataset.attrs
+        attrs = self.attrs
         head = ", ".join(f"{k}={attrs[k]}" for k in ("vehicle", "gear") if k in attrs)
         lines = [head] if head else []
+        if self.rigid_body_modes:
+            lines.append(f"{self.rigid_body_modes} rigid-body mode(s) at 0 Hz (free network, "
+                         "not numbered)")
         for i, f in enumerate(self.frequencies_hz):
             lines.append(f"mode {i + 1}: {f:10.3f} Hz  {self.labels[i]}")
         return lines
@@ -150,8 +242,8 @@ class ModalResult(DatasetResult):
         selected = range(len(self.frequencies_hz)) if modes is None else [
             self.mode_index(m) for m in modes]
         fig, ax = figure_axes(ax)
-        dofs = [str(d) for d in self.dataset["dof"].values]
-        shape = self.dataset["shape_max"].values
+        dofs = list(self.network.dofs)
+        shape = self.shape_max
         for i in selected:
             ax.plot(dofs, shape[:, i], marker="o",
                     label=f"{self.frequencies_hz[i]:.2f} Hz {self.labels[i]}")
@@ -196,46 +288,14 @@ def modal_analysis(
     """
     network, default_groups, attrs = resolve_system(system, gear, simplified)
     groups = dict(default_groups if groups is None else groups)
+    rigid = network.rigid_body_modes  # from the topology, paper eq. (8) has w = 0 for these
     mass = network.mass_diagonal() if network.has_diagonal_mass else network.mass_matrix()
-    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass)
+    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass, rigid)
+    omega2, rigid_shapes, shapes = omega2[rigid:], shapes[:, :rigid], shapes[:, rigid:]
     phi, kappa = energy_fractions(network.twist_map, network.inertia_map, network.stiffness,
                                   network.inertia, omega2, shapes)
-    frequency = np.sqrt(omega2) / (2.0 * math.pi)
-    shape_max = shapes / np.max(np.abs(shapes), axis=0, keepdims=True)
-    full_mass = network.mass_matrix()
-    modal_mass = np.einsum("im,ij,jm->m", shape_max, full_mass, shape_max)  # eq. (12)
-    modal_stiffness = np.einsum("im,ij,jm->m", shape_max, network.stiffness_matrix(),
-                                shape_max)  # eq. (11)
-    labels = mode_labels(frequency, phi, kappa, network.spring_names, network.inertia_names,
-                         groups)
-    n = network.n_dofs
-    dataset = xr.Dataset(
-        {
-            "frequency": ("mode", frequency, {"units": "Hz", "long_name": "eigenfrequency"}),
-            "omega2": ("mode", omega2, {"units": "rad^2/s^2", "long_name": "eigenvalue w^2"}),
-            "shape": (("dof", "mode"), shapes,
-                      {"units": "1/sqrt(kg*m^2)", "long_name": "mass-normalised mode shape"}),
-            "shape_max": (("dof", "mode"), shape_max,
-                          {"units": "1", "long_name": "max-normalised mode shape"}),
-            "modal_mass": ("mode", modal_mass,
-                           {"units": "kg*m^2", "long_name": "modal inertia, eq. (12)"}),
-            "modal_stiffness": ("mode", modal_stiffness,
-                                {"units": "N*m/rad", "long_name": "modal stiffness, eq. (11)"}),
-            "phi": (("spring", "mode"), phi,
-                    {"units": "1", "long_name": "stiffness sensitivity coefficient, eq. (20)"}),
-            "kappa": (("inertia", "mode"), kappa,
-                      {"units": "1", "long_name": "inertia sensitivity coefficient, eq. (21)"}),
-            "label": ("mode", np.array(labels, dtype=object), {"long_name": "mode label"}),
-        },
-        coords={
-            "mode": np.arange(1, n + 1),
-            "dof": list(network.dofs),
-            "spring": list(network.spring_names),
-            "inertia": list(network.inertia_names),
-        },
-        attrs=attrs,
-    )
-    return ModalResult(dataset, network)
+    return ModalResult(network, omega2, shapes, phi, kappa, groups=groups, attrs=attrs,
+                       rigid_shapes=rigid_shapes)
 
 
 class ModalSweep(DatasetResult):
@@ -243,7 +303,8 @@ class ModalSweep(DatasetResult):
 
     Variables (coordinate ``variant`` first): ``frequency`` (variant, mode), ``shape``
     (variant, dof, mode), and with sensitivities ``phi`` (variant, spring, mode), ``kappa``
-    (variant, inertia, mode).
+    (variant, inertia, mode). As in :class:`ModalResult`, only elastic modes are numbered; the
+    attribute ``rigid_body_modes`` counts the others (from the topology).
     """
 
     def __init__(self, dataset: xr.Dataset, network: Network) -> None:
@@ -258,6 +319,8 @@ class ModalSweep(DatasetResult):
         """A copy with the modes re-ordered along ``variant`` by MAC tracking
         (:func:`drivetrain.modal.tracking.track_modes`), so that a mode keeps its identity
         through crossings and veering; ``mac`` holds the tracking quality."""
+        import xarray as xr
+
         from drivetrain.modal.tracking import track_modes
 
         shapes = self.dataset["shape"].values
@@ -320,28 +383,35 @@ def modal_sweep(
         batched LAPACK, any inertia matrix).
     """
     c, j = _batch_values(network, stiffness, inertia)
+    rigid = network.rigid_body_modes
     if backend == "numba" and network.has_diagonal_mass:
         from drivetrain.modal._kernels import modal_batch_diagonal
 
         omega2, shapes, phi, kappa, converged = modal_batch_diagonal(
-            network.twist_map, network.inertia_map**2, c, j, RIGID_BODY_TOLERANCE, sensitivities)
+            network.twist_map, network.inertia_map**2, c, j, rigid, sensitivities)
         if not np.all(converged):
             bad = int(np.flatnonzero(~converged)[0])
+            check_precision(omega2[bad:bad + 1], rigid)  # overflow and the like: say so
             raise ArithmeticError(f"the eigen-solution of variant {bad} did not converge")
+        check_precision(omega2, rigid)
         mass = j @ network.inertia_map**2
     elif backend in ("numba", "numpy"):
         if network.has_diagonal_mass:
             mass = j @ network.inertia_map**2
         else:
             mass = network.mass_matrix(j)
-        omega2, shapes = eigh_generalized(network.stiffness_matrix(c), mass)
+        omega2, shapes = eigh_generalized(network.stiffness_matrix(c), mass, rigid)
         if sensitivities:
             phi, kappa = energy_fractions(network.twist_map, network.inertia_map, c, j, omega2,
                                           shapes)
     else:
         raise ValueError(f"unknown backend {backend!r}: use 'numba' or 'numpy'")
+    if rigid:  # rigid-body modes are not numbered
+        omega2, shapes = omega2[:, rigid:], shapes[:, :, rigid:]
+        if sensitivities:
+            phi, kappa = phi[:, :, rigid:], kappa[:, :, rigid:]
     frequency = np.sqrt(omega2) / (2.0 * math.pi)
-    n = network.n_dofs
+    n = omega2.shape[1]
     mass_dims = ("variant", "dof") if mass.ndim == 2 else ("variant", "dof", "dof2")
     data: dict[str, Any] = {
         "frequency": (("variant", "mode"), frequency, {"units": "Hz"}),
@@ -356,7 +426,10 @@ def modal_sweep(
     coords = {"variant": np.arange(c.shape[0]), "mode": np.arange(1, n + 1),
               "dof": list(network.dofs), "spring": list(network.spring_names),
               "inertia": list(network.inertia_names)}
-    return ModalSweep(xr.Dataset(data, coords=coords), network)
+    import xarray as xr
+
+    return ModalSweep(xr.Dataset(data, coords=coords, attrs={"rigid_body_modes": rigid}),
+                      network)
 
 
 def _batch_values(

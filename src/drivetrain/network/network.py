@@ -42,7 +42,41 @@ from drivetrain.network.elements import (
     Spring,
 )
 
-__all__ = ["Network", "NetworkError"]
+__all__ = ["Network", "NetworkError", "exact_rank"]
+
+
+def exact_rank(matrix: np.ndarray) -> int:
+    """Rank of a float matrix in exact arithmetic (each entry is the fraction it represents).
+
+    Gaussian elimination over :class:`fractions.Fraction`, so no tolerance decides what is zero.
+    Meant for the small, sparse twist maps of a drivetrain (tens of rows).
+    """
+    from fractions import Fraction
+
+    rows = [{j: Fraction(float(x)) for j, x in enumerate(row) if x != 0.0} for row in matrix]
+    rows = [r for r in rows if r]
+    rank = 0
+    n_cols = matrix.shape[1] if matrix.ndim == 2 else 0
+    for col in range(n_cols):
+        pivot = next((i for i in range(rank, len(rows)) if col in rows[i]), None)
+        if pivot is None:
+            continue
+        rows[rank], rows[pivot] = rows[pivot], rows[rank]
+        head = rows[rank]
+        for i in range(rank + 1, len(rows)):
+            factor = rows[i].get(col)
+            if factor is None:
+                continue
+            factor = factor / head[col]
+            row = rows[i]
+            for j, value in head.items():
+                updated = row.get(j, 0) - factor * value
+                if updated:
+                    row[j] = updated
+                else:
+                    row.pop(j, None)
+        rank += 1
+    return rank
 
 
 class NetworkError(DrivetrainError, ValueError):
@@ -134,24 +168,26 @@ class Network:
         for inertia in self.inertias:
             if not np.isfinite(inertia.inertia) or inertia.inertia <= 0.0:
                 raise NetworkError(
-                    f"inertia '{inertia.name}' = {inertia.inertia!r} kg*m^2 must be positive"
+                    f"inertia '{inertia.name}' = {float(inertia.inertia)!r} kg*m^2 must be "
+                    "positive"
                 )
         for spring in self.springs:
             if not np.isfinite(spring.stiffness) or spring.stiffness <= 0.0:
                 raise NetworkError(
-                    f"spring '{spring.name}' stiffness = {spring.stiffness!r} N*m/rad must be "
-                    "positive"
+                    f"spring '{spring.name}' stiffness = {float(spring.stiffness)!r} N*m/rad "
+                    "must be positive"
                 )
             if not np.isfinite(spring.damping) or spring.damping < 0.0:
                 raise NetworkError(
-                    f"spring '{spring.name}' damping = {spring.damping!r} N*m*s/rad must not be "
-                    "negative"
+                    f"spring '{spring.name}' damping = {float(spring.damping)!r} N*m*s/rad "
+                    "must not be negative"
                 )
             if spring.a == spring.b:
                 raise NetworkError(f"spring '{spring.name}' connects node '{spring.a}' to itself")
         for gear in self.gears:
             if not np.isfinite(gear.ratio) or gear.ratio == 0.0:
-                raise NetworkError(f"gear '{gear.name}' ratio = {gear.ratio!r} must be non-zero")
+                raise NetworkError(
+                    f"gear '{gear.name}' ratio = {float(gear.ratio)!r} must be non-zero")
 
     def _collect_nodes(self) -> tuple[str, ...]:
         nodes: dict[str, None] = {GROUND: None}
@@ -223,23 +259,44 @@ class Network:
             nodes = sorted({n for c in pending for n in c.nodes if n not in expr})
             raise NetworkError(
                 "massless node(s) "
-                + ", ".join(f"'{n}'" for n in nodes)
+                + ", ".join(f"'{n}' ({self._users(n)})" for n in nodes)
                 + " not determined by the gears and differentials: give one of them an inertia "
                 "or connect it rigidly to a node that has one"
             )
         undetermined = [n for n in self.nodes if n not in expr]
         if undetermined:
             raise NetworkError(
-                "massless node(s) "
-                + ", ".join(f"'{n}'" for n in undetermined)
-                + " carry no inertia and are not fixed by a gear, differential or ground "
-                "(a node between two springs needs an inertia)"
+                "; ".join(f"{self._users(n)} node '{n}', which is no inertia and is not fixed "
+                          "by a gear, differential or ground (an unknown node? a node between "
+                          "springs needs an inertia)" for n in undetermined)
+                + f"; nodes with an inertia: {', '.join(self.inertia_nodes)}"
             )
         keep = [i for i in range(n_cand) if i not in eliminated]
         kinematics = np.array([expr[node][keep] for node in self.nodes]).reshape(
             len(self.nodes), len(keep)
         )
         return tuple(candidates[i] for i in keep), kinematics
+
+    @property
+    def inertia_nodes(self) -> tuple[str, ...]:
+        """Nodes that carry an inertia, in the order of :attr:`inertias`."""
+        return tuple(dict.fromkeys(i.node for i in self.inertias))
+
+    def _users(self, node: str) -> str:
+        """``"spring 'c4' joins"``: the elements that name ``node``, for error messages."""
+        users = []
+        for element in self.elements:
+            if isinstance(element, Spring) and node in (element.a, element.b):
+                users.append(f"spring '{element.name}'")
+            elif isinstance(element, Gear) and node in (element.input, element.output):
+                users.append(f"gear '{element.name}'")
+            elif isinstance(element, Differential) and node in (
+                    element.carrier, element.left, element.right):
+                users.append(f"differential '{element.name}'")
+        if not users:
+            return "no element uses"
+        verb = "joins" if len(users) == 1 else "join"
+        return f"{' and '.join(users)} {verb}"
 
     def _check_springs_connected(self) -> None:
         for spring, row in zip(self.springs, self.twist_map, strict=True):
@@ -262,6 +319,50 @@ class Network:
         except KeyError:
             known = ", ".join(self.nodes)
             raise NetworkError(f"unknown node '{node}'; nodes are {known}") from None
+
+    @cached_property
+    def rigid_body_modes(self) -> int:
+        """Number of rigid-body modes (``w = 0``), from the topology alone.
+
+        ``C = G^T diag(c) G`` with every ``c_k > 0`` has the null space of the twist map ``G``,
+        so the count is ``n_dofs - rank(G)``, whatever the stiffness and inertia values. ``G``
+        holds exact products of the gear ratios (``0, +-1`` for plain springs), and its rank is
+        computed exactly, by Gaussian elimination over the rationals (every float is a
+        fraction). For springs and grounds alone it is the number of connected groups of
+        inertias that no spring path ties to ground. Nothing here looks at eigenvalues, so an
+        elastic mode, however low, is never mistaken for a rigid-body mode.
+        """
+        return self.n_dofs - exact_rank(self.twist_map)
+
+    def floating_inertias(self, anchor: str) -> tuple[str, ...]:
+        """Inertias that no chain of springs, gears and differentials joins to node ``anchor``.
+
+        Ground does not join anything (two islands both sprung to ground are still apart).
+        The test is a graph search over the elements, no numbers are involved.
+        """
+        neighbours: dict[str, set[str]] = {node: set() for node in self.nodes}
+        for element in self.elements:
+            if isinstance(element, Spring):
+                group: tuple[str, ...] = (element.a, element.b)
+            elif isinstance(element, Gear):
+                group = (element.input, element.output)
+            elif isinstance(element, Differential):
+                group = (element.carrier, element.left, element.right)
+            else:
+                continue
+            members = [n for n in group if n != GROUND]
+            for n in members:
+                neighbours[n].update(m for m in members if m != n)
+        if anchor not in neighbours:
+            raise NetworkError(f"unknown node '{anchor}'")
+        seen = {anchor}
+        stack = [anchor]
+        while stack:
+            for nxt in neighbours[stack.pop()]:
+                if nxt not in seen:
+                    seen.add(nxt)
+                    stack.append(nxt)
+        return tuple(i.name for i in self.inertias if i.node not in seen)
 
     @cached_property
     def twist_map(self) -> np.ndarray:

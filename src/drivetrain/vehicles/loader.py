@@ -7,6 +7,7 @@ TOML file), as PyBaMM does for its parameter sets.
 
 from __future__ import annotations
 
+import difflib
 import tomllib
 from collections.abc import Mapping
 from importlib import metadata, resources
@@ -14,11 +15,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from pydantic import ValidationError
-
 from drivetrain.errors import ModificationError, ParameterError
-from drivetrain.network import Network, NetworkError
-from drivetrain.vehicles.schema import VehicleFile
+from drivetrain.network import GROUND, Network, NetworkError
+from drivetrain.vehicles.limits import check_range
 from drivetrain.vehicles.vehicle import (
     _CHASSIS_UNITS,
     EngineData,
@@ -34,7 +33,20 @@ __all__ = ["available_vehicles", "load_vehicle", "vehicle_from_dict"]
 ENTRY_POINT_GROUP = "drivetrain.vehicles"
 
 
+_BUILTIN_FILES: dict[str, Path] | None = None
+_PARSED: dict[tuple[str, int, int], Vehicle] = {}
+"""Parsed built-in vehicles by (path, mtime_ns, size). A Vehicle is immutable (its mappings are
+read-only views), so the same instance is handed out again."""
+
+
 def _builtin_files() -> dict[str, Path]:
+    global _BUILTIN_FILES
+    if _BUILTIN_FILES is None:
+        _BUILTIN_FILES = _find_builtin_files()
+    return _BUILTIN_FILES
+
+
+def _find_builtin_files() -> dict[str, Path]:
     files: dict[str, Path] = {}
     data = resources.files("drivetrain.vehicles") / "data"
     for entry in data.iterdir():
@@ -63,18 +75,46 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     text_name = str(name_or_path)
     if text_name in builtin:
         path = builtin[text_name]
-    else:
-        path = Path(name_or_path)
-        if not path.exists():
-            hint = "" if text_name.endswith(".toml") else (
-                f"; built-in vehicles: {', '.join(sorted(builtin))}")
-            raise ParameterError(f"no such file or built-in vehicle{hint}", source=path)
+        try:
+            stat = path.stat()
+        except OSError:
+            stat = None
+        key = (str(path), stat.st_mtime_ns, stat.st_size) if stat else None
+        if key is not None and key in _PARSED:
+            return _PARSED[key]
+        vehicle = _load_file(path)
+        if key is not None:
+            _PARSED[key] = vehicle
+        return vehicle
+    path = Path(name_or_path)
+    if not path.exists():
+        hint = "" if text_name.endswith(".toml") else (
+            f"; built-in vehicles: {', '.join(sorted(builtin))}")
+        raise ParameterError(f"no such file or built-in vehicle{hint}", source=path)
+    return _load_file(path)
+
+
+def _load_file(path: Path) -> Vehicle:
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"not valid TOML: {exc}", source=path) from None
+        raw = path.read_bytes()
+    except IsADirectoryError:
+        raise ParameterError("is a folder, not a vehicle file", source=path) from None
     except OSError as exc:
         raise ParameterError(f"cannot read the file: {exc.strerror}", source=path) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(
+            f"not a UTF-8 text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}): a "
+            "vehicle file is TOML text; is this a binary file or another encoding?",
+            source=path) from None
+    if "\x00" in text:
+        raise ParameterError("not a text file (it contains NUL bytes): a vehicle file is TOML "
+                             "text", source=path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"not valid TOML: {exc}", source=path) from None
     return vehicle_from_dict(data, source=path)
 
 
@@ -84,7 +124,7 @@ def _location(loc: tuple[Any, ...]) -> str:
     return ".".join(parts)
 
 
-def _translate(error: ValidationError, source: Path | str | None) -> ParameterError:
+def _translate(error: Any, source: Path | str | None) -> ParameterError:
     # a misspelt key shows up as "unknown" and as "missing": report the unknown one first
     errors = sorted(error.errors(), key=lambda e: e["type"] != "extra_forbidden")
     first = errors[0]
@@ -107,11 +147,19 @@ def _translate(error: ValidationError, source: Path | str | None) -> ParameterEr
 
 def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None) -> Vehicle:
     """Validate a parsed vehicle file and build the :class:`Vehicle`."""
+    from pydantic import ValidationError
+
+    from drivetrain.vehicles.schema import VehicleFile
+
     try:
         spec = VehicleFile.model_validate(data)
     except ValidationError as exc:
         raise _translate(exc, source) from None
     path = Path(source) if source is not None else None
+    limits = ({kind: value for kind, value in dict(spec.limits).items() if value is not None}
+              if spec.limits is not None else {})
+    _check_ranges(spec, data, limits, path)
+    _check_nodes(spec, path)
 
     per_gear_lengths = {
         f"springs.{n}.stiffness": len(s.stiffness) for n, s in spec.springs.items()
@@ -203,9 +251,65 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         values=MappingProxyType(values), n_gears=n_gears, gear_names=gear_names,
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
-        path=path)
+        path=path, free=spec.free, limits=MappingProxyType(limits))
     _check_consistency(vehicle, path)
     return vehicle
+
+
+def _raw(data: Mapping[str, Any], *keys: str | int) -> object:
+    """The value as written in the file at ``keys`` (None if absent)."""
+    node: Any = data
+    for key in keys:
+        try:
+            node = node[key]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
+def _check_ranges(spec: Any, data: Mapping[str, Any],
+                  limits: Mapping[str, tuple[float, float]], path: Path | None) -> None:
+    """Refuse torsional values outside the sensible ranges (:mod:`drivetrain.vehicles.limits`)."""
+    for name, entry in spec.inertias.items():
+        check_range("inertia", entry.value, limits, source=path, key=f"inertias.{name}.value",
+                    given=_raw(data, "inertias", name, "value"))
+    for name, entry in spec.springs.items():
+        stiffness = entry.stiffness if isinstance(entry.stiffness, list) else [entry.stiffness]
+        per_gear = isinstance(entry.stiffness, list)
+        for i, value in enumerate(stiffness):
+            key = f"springs.{name}.stiffness" + (f"[{i}]" if per_gear else "")
+            raw = _raw(data, "springs", name, "stiffness", *((i,) if per_gear else ()))
+            check_range("stiffness", value, limits, source=path, key=key, given=raw)
+        check_range("damping", entry.damping, limits, source=path,
+                    key=f"springs.{name}.damping", given=_raw(data, "springs", name, "damping"))
+    for name, entry in spec.gears.items():
+        ratios = entry.ratio if isinstance(entry.ratio, list) else [entry.ratio]
+        per_gear = isinstance(entry.ratio, list)
+        for i, value in enumerate(ratios):
+            key = f"gears.{name}.ratio" + (f"[{i}]" if per_gear else "")
+            check_range("ratio", value, limits, source=path, key=key,
+                        given=_raw(data, "gears", name, "ratio", *((i,) if per_gear else ())))
+
+
+def _check_nodes(spec: Any, path: Path | None) -> None:
+    """Every node a spring names is an inertia, ground, or tied by a gear or differential."""
+    rigid = {GROUND} | set(spec.inertias)
+    for gear in spec.gears.values():
+        rigid |= {gear.input, gear.output}
+    for diff in spec.differentials.values():
+        rigid |= {diff.carrier, *diff.outputs}
+    for name, spring in spec.springs.items():
+        for node in spring.between:
+            if node in rigid:
+                continue
+            close = difflib.get_close_matches(node, sorted(rigid), n=2)
+            hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+            raise ParameterError(
+                f"spring '{name}' joins the unknown node '{node}': no inertia has that name and "
+                f"no gear or differential ties it{hint} (known nodes: "
+                f"{', '.join(sorted(rigid))})",
+                source=path, key=f"springs.{name}.between", value=list(spring.between),
+                expected="names of inertias, 'ground', or nodes of gears and differentials")
 
 
 def _check_consistency(vehicle: Vehicle, path: Path | None) -> None:
@@ -224,6 +328,8 @@ def _check_consistency(vehicle: Vehicle, path: Path | None) -> None:
             vehicle.simplified(1)
         except NetworkError as exc:
             raise ParameterError(f"the simplified chain is not valid: {exc}", source=path) from None
+    if not vehicle.free:
+        _check_not_free(vehicle, network, path)
     for name, (expression, _) in vehicle.modifications.items():
         try:
             vehicle.modify(expression)
@@ -235,7 +341,36 @@ def _check_consistency(vehicle: Vehicle, path: Path | None) -> None:
             raise ParameterError(f"gear does not exist: the vehicle has gears 1..{vehicle.n_gears}",
                                  source=path, key=f"use_cases.{name}.gear", value=case.gear,
                                  expected=f"1..{vehicle.n_gears}")
-        chain = vehicle.simplified(case.gear) if vehicle.wheel_nodes else network
-        if isinstance(case.mode, int) and not 1 <= case.mode <= chain.n_dofs:
+        chain = vehicle.analysed_chain(case.gear)
+        n_modes = chain.n_dofs - chain.rigid_body_modes
+        if isinstance(case.mode, int) and not 1 <= case.mode <= n_modes:
             raise ParameterError("mode does not exist", source=path, key=f"use_cases.{name}.mode",
-                                 value=case.mode, expected=f"1..{chain.n_dofs}")
+                                 value=case.mode, expected=f"1..{n_modes}")
+
+
+def _check_not_free(vehicle: Vehicle, network: Network, path: Path | None) -> None:
+    """No floating inertia, no rigid-body mode in the analysed chain, unless ``free = true``."""
+    anchor = vehicle.engine.torque_node
+    floating = network.floating_inertias(anchor)
+    if floating:
+        name = floating[0]
+        others = f" (also: {', '.join(floating[1:])})" if len(floating) > 1 else ""
+        raise ParameterError(
+            f"inertia '{name}' is not connected to the rest of the drivetrain{others}: no chain "
+            f"of springs, gears and differentials joins it to the engine node '{anchor}', so it "
+            "would add a 0 Hz mode and shift the mode numbers (mode 1 would not be shuffle). "
+            "Join it with a spring, or set free = true at the top of the file if the drivetrain "
+            "is meant to be free",
+            source=path, key=f"inertias.{name}", value=name)
+    for gear in range(1, vehicle.n_gears + 1):
+        chain = vehicle.analysed_chain(gear)
+        rigid = chain.rigid_body_modes
+        if rigid:
+            where = ("the simplified chain (rims fixed)" if vehicle.wheel_nodes else
+                     "the network (no inertia is marked as a rim with wheel = ...)")
+            raise ParameterError(
+                f"{where} has {rigid} rigid-body mode(s) in gear {gear}: nothing ties it to "
+                "ground, so 0 Hz modes would shift the mode numbers. Mark the rims (wheel = "
+                "\"rear right\"), join a node to ground, or set free = true if the drivetrain "
+                "is meant to be free",
+                source=path, key="free", value=False)

@@ -20,16 +20,17 @@ target or as a factor, never as a dimensional value.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import pint
-
-from drivetrain.errors import ModificationError, ParameterError
-from drivetrain.units import Q_, ureg
+from drivetrain.errors import ModificationError, ParameterError, plain
+from drivetrain.units import registry
 
 if TYPE_CHECKING:
+    import pint
+
     from drivetrain.vehicles.vehicle import Value, Vehicle
 
 __all__ = ["Assignment", "apply_modification", "parse_modification"]
@@ -84,17 +85,35 @@ def parse_modification(expression: str) -> list[Assignment]:
     return assignments
 
 
+_NON_FINITE = re.compile(r"^[+-]?(nan|inf|infinity)$", re.IGNORECASE)
+
+
+def _non_finite(token: str, text: str) -> ModificationError:
+    return ModificationError(f"non-finite value {token.strip()!r} in {text!r}: values must be "
+                             "finite numbers")
+
+
 def _parse_value(text: str, target: str, operator: str, value: str) -> Assignment:
     # A number followed by letters is a quantity with a unit ("12 kN*m/rad"), unless what follows
     # is a product of names and numbers ("2*c7").
+    for token in re.split(r"[*/\s]+", value.strip()):
+        if _NON_FINITE.match(token):
+            raise _non_finite(token, text)
     product = _parse_product(value)
     if product is not None:
+        for _, factor in product:
+            if isinstance(factor, float) and not math.isfinite(factor):
+                raise _non_finite(value, text)
         return Assignment(text, target, operator, factors=product)
+    import pint
+
     try:
-        quantity = Q_(value)
+        quantity = registry().Quantity(value)
     except Exception:
         quantity = None
     if isinstance(quantity, pint.Quantity):
+        if not math.isfinite(float(quantity.magnitude)):
+            raise _non_finite(value, text)
         return Assignment(text, target, operator, quantity=quantity)
     raise ModificationError(
         f"cannot read the value {value!r} of {text!r}: expected a number, a parameter name, a "
@@ -137,18 +156,19 @@ def _lookup(vehicle: Vehicle, name: str, text: str) -> Value:
         raise ModificationError(f"{exc.reason} in {text!r}") from None
 
 
-def _combine(a: Value, b: Value, op: str) -> Value:
+def _combine(a: Value, b: Value, op: str, text: str) -> Value:
     if isinstance(a, tuple) or isinstance(b, tuple):
         at = a if isinstance(a, tuple) else (a,) * len(b)  # type: ignore[arg-type]
         bt = b if isinstance(b, tuple) else (b,) * len(at)
         if len(at) != len(bt):
-            raise ModificationError("per-gear values of different length")
-        return tuple(_combine(x, y, op) for x, y in zip(at, bt, strict=True))  # type: ignore[misc]
+            raise ModificationError(f"per-gear values of different length in {text!r}")
+        return tuple(_combine(x, y, op, text)  # type: ignore[misc]
+                     for x, y in zip(at, bt, strict=True))
     if op == "*":
         return a * b
     if op == "/":
         if b == 0:
-            raise ModificationError("division by zero")
+            raise ModificationError(f"division by zero in {text!r}")
         return a / b
     return a + b if op == "+" else a - b
 
@@ -157,6 +177,9 @@ def _evaluate(vehicle: Vehicle, assignment: Assignment, target_unit: str) -> tup
     """Value of the right-hand side and its unit: ``""`` for a pure number, else ``target_unit``."""
     text = assignment.text
     if assignment.quantity is not None:
+        import pint
+
+        ureg = registry()
         unit = ureg.Unit(target_unit) if target_unit else ureg.dimensionless
         try:
             return float(assignment.quantity.to(unit).magnitude), target_unit
@@ -179,7 +202,7 @@ def _evaluate(vehicle: Vehicle, assignment: Assignment, target_unit: str) -> tup
                         f"'{token}' [{unit}] does not match the unit of "
                         f"'{assignment.target}' [{target_unit or 'dimensionless'}] in {text!r}")
                 dimension += 1 if op == "*" else -1
-        result = _combine(result, value, op)
+        result = _combine(result, value, op, text)
     if dimension not in (0, 1):
         raise ModificationError(f"the value of {text!r} has the wrong unit")
     return result, (target_unit if dimension == 1 else "")
@@ -207,13 +230,13 @@ def apply_modification(vehicle: Vehicle, expression: str) -> Vehicle:
             if value_unit:
                 raise ModificationError(
                     f"'{op}' needs a dimensionless factor in {assignment.text!r}")
-            new = _combine(current, value, op[0])
+            new = _combine(current, value, op[0], assignment.text)
         elif op in ("+=", "-="):
             if unit and not value_unit:
                 raise ModificationError(
                     f"'{op}' needs a value in {unit} in {assignment.text!r}, e.g. "
                     f"'{target}{op}100 {unit}'")
-            new = _combine(current, value, op[0])
+            new = _combine(current, value, op[0], assignment.text)
         else:
             if unit and not value_unit:
                 raise ModificationError(
@@ -227,6 +250,8 @@ def apply_modification(vehicle: Vehicle, expression: str) -> Vehicle:
         try:
             vehicle = vehicle.with_values({target: new})
         except ParameterError as exc:
-            raise ModificationError(f"{assignment.text!r} gives an invalid value: "
-                                    f"{exc.reason}") from None
+            expected = f" (expected {exc.expected})" if exc.expected else ""
+            raise ModificationError(
+                f"{assignment.text!r} gives an invalid value, {exc.key} = {plain(exc.value)!r}: "
+                f"{exc.reason}{expected}") from None
     return vehicle

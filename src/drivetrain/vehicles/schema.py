@@ -23,6 +23,35 @@ Layout of a file (see ``data/reference-6cyl.toml`` for a complete, commented exa
 
 Per-gear entries (a gear ratio or a spring stiffness that depends on the engaged gear) are lists
 with one entry per gear, gear 1 first; all such lists must have the same length.
+
+Sensible ranges. Torsional values outside these ranges are refused (file, key, value, unit and
+why), because they are typos or unit slips, and values many decades apart exhaust double
+precision in the modal analysis (:mod:`drivetrain.vehicles.limits` gives the reasoning):
+
+==========  ===================================  ==============  ===========================
+kind        keys                                 unit            range
+==========  ===================================  ==============  ===========================
+inertia     ``inertias.*.value``                 kg*m^2          1e-9 .. 1e6
+stiffness   ``springs.*.stiffness``              N*m/rad         1e-6 .. 1e12
+damping     ``springs.*.damping``                N*m*s/rad       0 .. 1e9
+ratio       ``gears.*.ratio`` (magnitude)        1               1e-3 .. 1e3
+==========  ===================================  ==============  ===========================
+
+A file widens (or narrows) a range with a ``[limits]`` table, one ``[lowest, highest]`` pair per
+kind, with units::
+
+    [limits]
+    inertia = ["1e-12 kg*m^2", "1e6 kg*m^2"]
+
+The same ranges apply to modification expressions (``--modify``).
+
+Free drivetrains. The analysed chain (the simplified chain of paper §4.1, or the network itself
+when no rim is marked with ``wheel``) must have no rigid-body mode, and every inertia must be
+joined to the engine node by springs, gears and differentials: a floating inertia or an
+ungrounded chain adds 0 Hz modes that shift the mode numbers (mode 1 would no longer be the
+shuffle mode). A file that describes a drivetrain meant to be free (a test rig, a free-free
+shaft) says so with the top-level key ``free = true``; then the rigid-body modes are counted from
+the topology and reported apart from the numbered elastic modes.
 """
 
 from __future__ import annotations
@@ -204,10 +233,37 @@ class ModificationEntry(_Strict):
     source: str = ""
 
 
+def _range(unit: str) -> Any:
+    """A pydantic type: ``[lowest, highest]`` with units, ``0 <= lowest < highest``."""
+
+    def convert(value: object) -> tuple[float, float]:
+        if not isinstance(value, list | tuple) or len(value) != 2:
+            raise ValueError(f"give [lowest, highest] with units, e.g. ['1e-9 {unit}', "
+                             f"'1e6 {unit}']".replace(" ']", "']"))
+        low, high = (parse_quantity(v, unit, nonnegative=True) for v in value)
+        if not low < high:
+            raise ValueError("lowest must be below highest")
+        return low, high
+
+    return Annotated[tuple[float, float], BeforeValidator(convert)]
+
+
+class LimitsSection(_Strict):
+    """Overrides of the sensible ranges (see the module docstring)."""
+
+    inertia: _range("kg*m^2") | None = None
+    stiffness: _range("N*m/rad") | None = None
+    damping: _range("N*m*s/rad") | None = None
+    ratio: _range("") | None = None
+
+
 class VehicleFile(_Strict):
     """The whole vehicle file."""
 
     name: Annotated[str, Field(min_length=1)]
+    free: bool = False
+    """The drivetrain is meant to be free: rigid-body modes are allowed (not numbered)."""
+    limits: LimitsSection | None = None
     title: str = ""
     description: str = ""
     source: str = ""

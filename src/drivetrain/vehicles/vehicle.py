@@ -29,9 +29,10 @@ from types import MappingProxyType
 
 import numpy as np
 
-from drivetrain.errors import ParameterError
+from drivetrain.errors import ModificationError, ParameterError, plain
 from drivetrain.network import Differential, Gear, Inertia, Network, Spring
 from drivetrain.network.simplify import simplify
+from drivetrain.vehicles.limits import check_range
 
 __all__ = [
     "Chassis",
@@ -180,6 +181,14 @@ class Vehicle:
     path: Path | None = None
     applied: tuple[str, ...] = ()
     """Modification expressions applied to the loaded file, in order."""
+    free: bool = False
+    """The file says the drivetrain is meant to be free (rigid-body modes allowed)."""
+    limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    """The file's overrides of the sensible ranges (:mod:`drivetrain.vehicles.limits`)."""
+    _networks: dict[tuple[str, int], Network] = field(
+        default_factory=dict, init=False, repr=False, compare=False)
+    """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
+    new instance with an empty cache. Treat the cached networks' arrays as read-only."""
 
     # -- parameters -----------------------------------------------------------------------------
     @property
@@ -218,7 +227,7 @@ class Vehicle:
         """Raise :class:`ParameterError` unless ``gear`` exists (1..n_gears)."""
         if not isinstance(gear, int | np.integer) or not 1 <= gear <= self.n_gears:
             raise ParameterError(
-                f"gear {gear!r} does not exist: this vehicle has gears 1..{self.n_gears}",
+                f"gear {plain(gear)!r} does not exist: this vehicle has gears 1..{self.n_gears}",
                 source=self.path, key="gear", value=gear, expected=f"1..{self.n_gears}")
 
     def with_values(self, values: Mapping[str, Value]) -> Vehicle:
@@ -237,7 +246,7 @@ class Vehicle:
                                          source=self.path, key=name)
                 self.check_gear(gear)
                 entries = list(new[base])
-                entries[gear - 1] = _checked(spec, name, value, self.path)
+                entries[gear - 1] = _checked(spec, name, value, self.path, self.limits)
                 new[base] = tuple(entries)
             elif spec.per_gear:
                 if isinstance(value, tuple | list):
@@ -245,14 +254,16 @@ class Vehicle:
                         raise ParameterError(
                             f"needs one value per gear ({self.n_gears})", source=self.path,
                             key=name, value=value)
-                    new[base] = tuple(_checked(spec, name, v, self.path) for v in value)
+                    new[base] = tuple(_checked(spec, name, v, self.path, self.limits)
+                                      for v in value)
                 else:
-                    new[base] = (_checked(spec, name, value, self.path),) * self.n_gears
+                    new[base] = (_checked(spec, name, value, self.path, self.limits),
+                                 ) * self.n_gears
             else:
                 if isinstance(value, tuple | list):
                     raise ParameterError("is not per gear: give one value", source=self.path,
                                          key=name, value=value)
-                new[base] = _checked(spec, name, value, self.path)
+                new[base] = _checked(spec, name, value, self.path, self.limits)
         return replace(self, values=MappingProxyType(new))
 
     def modify(self, expression: str) -> Vehicle:
@@ -268,7 +279,15 @@ class Vehicle:
         """
         from drivetrain.vehicles.modify import apply_modification
 
-        text = self.modifications[expression][0] if expression in self.modifications else expression
+        if expression in self.modifications:
+            text = self.modifications[expression][0]
+        elif expression.strip().isidentifier() and expression.strip() not in self.info:
+            known = ", ".join(self.modifications) or "none in this vehicle file"
+            raise ModificationError(
+                f"unknown modification {expression.strip()!r}; known: {known} (or write an "
+                "expression such as 'c2*=0.5, c8=c7')")
+        else:
+            text = expression
         modified = apply_modification(self, text)
         return replace(modified, applied=(*self.applied, text))
 
@@ -302,6 +321,9 @@ class Vehicle:
         Tires and the vehicle mass are not torsional elements; the non-linear simulation attaches
         them to :attr:`wheel_nodes`.
         """
+        cached = self._networks.get(("full", gear))
+        if cached is not None:
+            return cached
         self.check_gear(gear)
         elements: list[Inertia | Spring | Gear | Differential] = []
         for name, node in self.topology.inertia_nodes.items():
@@ -315,12 +337,29 @@ class Vehicle:
             elements.append(Gear(name, a, b, self.value_in_gear(name, gear), self.info[name].title))
         for name, (carrier, left, right) in self.topology.differentials.items():
             elements.append(Differential(name, carrier, left, right))
-        return Network(elements)
+        return self._networks.setdefault(("full", gear), Network(elements))
 
     def simplified(self, gear: int) -> Network:
         """The linear chain of paper §4.1 with ``gear`` engaged: rims (and with them the
         vehicle) fixed to the inertial frame, tires and damping dropped."""
-        return simplify(self.network(gear), self.wheel_nodes)
+        cached = self._networks.get(("simplified", gear))
+        if cached is None:
+            cached = simplify(self.network(gear), self.wheel_nodes)
+            self._networks[("simplified", gear)] = cached
+        return cached
+
+    def undamped(self, gear: int) -> Network:
+        """The full network with ``gear`` engaged and every damper removed (rims free)."""
+        cached = self._networks.get(("undamped", gear))
+        if cached is None:
+            cached = self.network(gear).without_damping()
+            self._networks[("undamped", gear)] = cached
+        return cached
+
+    def analysed_chain(self, gear: int) -> Network:
+        """The chain the modal analysis uses by default: :meth:`simplified` when rims are
+        marked (``wheel``), otherwise the undamped network itself."""
+        return self.simplified(gear) if self.wheel_nodes else self.undamped(gear)
 
     def groups(self) -> dict[str, str]:
         """Element name -> group (or title when no group is given), for mode labels."""
@@ -349,19 +388,21 @@ def split_indexed(name: str) -> tuple[str, int | None]:
     return name, None
 
 
-def _checked(spec: ParameterInfo, name: str, value: object, path: Path | None) -> float:
+def _checked(spec: ParameterInfo, name: str, value: object, path: Path | None,
+             limits: Mapping[str, tuple[float, float]] | None = None) -> float:
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ParameterError("not a number", source=path, key=name, value=value,
                              expected=spec.unit or "a number") from None
     if not math.isfinite(number):
-        raise ParameterError("must be finite", source=path, key=name, value=value,
-                             expected=spec.unit or "a number")
+        raise ParameterError("non-finite value: must be a finite number", source=path,
+                             key=name, value=value, expected=spec.unit or "a number")
     if spec.positive and number <= 0.0:
         raise ParameterError("must be positive", source=path, key=name, value=value,
                              expected=f"{spec.unit or 'a number'} > 0")
     if not spec.positive and number < 0.0 and spec.kind in ("damping", "chassis"):
         raise ParameterError("must not be negative", source=path, key=name, value=value,
                              expected=f"{spec.unit or 'a number'} >= 0")
+    check_range(spec.kind, number, limits, source=path, key=name)
     return number
