@@ -25,6 +25,7 @@ Coefficients are products of the given ratios, so the paper's matrices come out 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
@@ -43,6 +44,12 @@ from drivetrain.network.elements import (
 )
 
 __all__ = ["Network", "NetworkError", "exact_rank"]
+
+
+_KINEMATICS: dict[tuple, tuple[tuple[str, ...], np.ndarray]] = {}
+"""Solved constraint kinematics by topology and ratios (a small memo, cleared when full)."""
+_RANKS: dict[tuple, int] = {}
+"""Exact ranks of twist maps by their bytes."""
 
 
 def exact_rank(matrix: np.ndarray) -> int:
@@ -166,18 +173,18 @@ class Network:
 
     def _check_values(self) -> None:
         for inertia in self.inertias:
-            if not np.isfinite(inertia.inertia) or inertia.inertia <= 0.0:
+            if not math.isfinite(inertia.inertia) or inertia.inertia <= 0.0:
                 raise NetworkError(
                     f"inertia '{inertia.name}' = {float(inertia.inertia)!r} kg*m^2 must be "
                     "positive"
                 )
         for spring in self.springs:
-            if not np.isfinite(spring.stiffness) or spring.stiffness <= 0.0:
+            if not math.isfinite(spring.stiffness) or spring.stiffness <= 0.0:
                 raise NetworkError(
                     f"spring '{spring.name}' stiffness = {float(spring.stiffness)!r} N*m/rad "
                     "must be positive"
                 )
-            if not np.isfinite(spring.damping) or spring.damping < 0.0:
+            if not math.isfinite(spring.damping) or spring.damping < 0.0:
                 raise NetworkError(
                     f"spring '{spring.name}' damping = {float(spring.damping)!r} N*m*s/rad "
                     "must not be negative"
@@ -185,7 +192,7 @@ class Network:
             if spring.a == spring.b:
                 raise NetworkError(f"spring '{spring.name}' connects node '{spring.a}' to itself")
         for gear in self.gears:
-            if not np.isfinite(gear.ratio) or gear.ratio == 0.0:
+            if not math.isfinite(gear.ratio) or gear.ratio == 0.0:
                 raise NetworkError(
                     f"gear '{gear.name}' ratio = {float(gear.ratio)!r} must be non-zero")
 
@@ -209,6 +216,24 @@ class Network:
         return tuple(nodes)
 
     def _solve_kinematics(self) -> tuple[tuple[str, ...], np.ndarray]:
+        # The kinematics depend on the topology and the ratios only: variants that change
+        # stiffnesses or inertias share it (read-only).
+        key = (self.nodes, tuple(i.node for i in self.inertias),
+               tuple(g.node for g in self.grounds),
+               tuple((e.input, e.output, e.ratio) for e in self.gears),
+               tuple((e.carrier, e.left, e.right) for e in self.differentials),
+               tuple(type(e).__name__ for e in self.elements if isinstance(e, Gear | Differential)))
+        cached = _KINEMATICS.get(key)
+        if cached is not None:
+            return cached
+        dofs, kinematics = self._propagate_constraints()
+        kinematics.flags.writeable = False
+        if len(_KINEMATICS) >= 256:
+            _KINEMATICS.clear()
+        _KINEMATICS[key] = (dofs, kinematics)
+        return dofs, kinematics
+
+    def _propagate_constraints(self) -> tuple[tuple[str, ...], np.ndarray]:
         grounded = {GROUND} | {g.node for g in self.grounds}
         candidates: list[str] = []
         for inertia in self.inertias:
@@ -299,11 +324,13 @@ class Network:
         return f"{' and '.join(users)} {verb}"
 
     def _check_springs_connected(self) -> None:
-        for spring, row in zip(self.springs, self.twist_map, strict=True):
-            if not np.any(row):
-                raise NetworkError(
-                    f"spring '{spring.name}' has no twist: both ends are fixed or rigidly tied"
-                )
+        if not self.springs:
+            return
+        idle = np.flatnonzero(~self.twist_map.any(axis=1))
+        if len(idle):
+            spring = self.springs[int(idle[0])]
+            raise NetworkError(
+                f"spring '{spring.name}' has no twist: both ends are fixed or rigidly tied")
 
     # -- kinematics -----------------------------------------------------------------------------
     @property
@@ -332,7 +359,15 @@ class Network:
         inertias that no spring path ties to ground. Nothing here looks at eigenvalues, so an
         elastic mode, however low, is never mistaken for a rigid-body mode.
         """
-        return self.n_dofs - exact_rank(self.twist_map)
+        g = self.twist_map
+        key = (g.shape, g.tobytes())
+        rank = _RANKS.get(key)
+        if rank is None:
+            rank = exact_rank(g)
+            if len(_RANKS) >= 256:
+                _RANKS.clear()
+            _RANKS[key] = rank
+        return self.n_dofs - rank
 
     def floating_inertias(self, anchor: str) -> tuple[str, ...]:
         """Inertias that no chain of springs, gears and differentials joins to node ``anchor``.

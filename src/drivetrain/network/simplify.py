@@ -13,8 +13,10 @@ dampers. The result is the undamped linear chain ``M x'' + C x = 0`` of paper eq
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
-from drivetrain.network.network import Network
+from drivetrain.network.elements import Ground, Inertia, Spring
+from drivetrain.network.network import Network, NetworkError
 
 __all__ = ["simplify"]
 
@@ -34,4 +36,16 @@ def simplify(network: Network, fixed_nodes: Sequence[str]) -> Network:
     Network
         The linear chain of paper eq. (8)-(10); inertias on the fixed nodes are dropped.
     """
-    return network.grounded(fixed_nodes).without_damping()
+    # one construction (equal to network.grounded(fixed_nodes).without_damping())
+    fixed = set(fixed_nodes)
+    unknown = fixed - set(network.nodes)
+    if unknown:
+        raise NetworkError(f"unknown node '{sorted(unknown)[0]}'")
+    elements = []
+    for element in network.elements:
+        if isinstance(element, Inertia) and element.node in fixed:
+            continue
+        if isinstance(element, Spring) and element.damping != 0.0:
+            element = replace(element, damping=0.0)
+        elements.append(element)
+    return Network([*elements, *(Ground(n) for n in fixed_nodes)])

@@ -30,8 +30,7 @@ from types import MappingProxyType
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError, plain
-from drivetrain.network import Differential, Gear, Inertia, Network, Spring
-from drivetrain.network.simplify import simplify
+from drivetrain.network import Differential, Gear, Ground, Inertia, Network, Spring
 from drivetrain.vehicles.limits import check_range
 
 __all__ = [
@@ -322,29 +321,38 @@ class Vehicle:
         them to :attr:`wheel_nodes`.
         """
         cached = self._networks.get(("full", gear))
-        if cached is not None:
-            return cached
+        if cached is None:
+            cached = Network(self._elements(gear))
+            self._networks[("full", gear)] = cached
+        return cached
+
+    def _elements(self, gear: int, fixed: frozenset[str] = frozenset(),
+                  damping: bool = True) -> list[Inertia | Spring | Gear | Differential | Ground]:
+        """Elements with ``gear`` engaged; inertias on ``fixed`` nodes become grounds."""
         self.check_gear(gear)
-        elements: list[Inertia | Spring | Gear | Differential] = []
+        elements: list[Inertia | Spring | Gear | Differential | Ground] = []
         for name, node in self.topology.inertia_nodes.items():
-            elements.append(Inertia(name, self.value_in_gear(name, gear), node,
-                                    self.info[name].title))
+            if node not in fixed:
+                elements.append(Inertia(name, self.value_in_gear(name, gear), node,
+                                        self.info[name].title))
         for name, (a, b) in self.topology.springs.items():
             elements.append(Spring(name, a, b, self.value_in_gear(name, gear),
-                                   self.value_in_gear(f"{name}.damping", gear),
-                                   self.info[name].title))
+                                   self.value_in_gear(f"{name}.damping", gear) if damping
+                                   else 0.0, self.info[name].title))
         for name, (a, b) in self.topology.gears.items():
             elements.append(Gear(name, a, b, self.value_in_gear(name, gear), self.info[name].title))
         for name, (carrier, left, right) in self.topology.differentials.items():
             elements.append(Differential(name, carrier, left, right))
-        return self._networks.setdefault(("full", gear), Network(elements))
+        elements.extend(Ground(node) for node in self.wheel_nodes if node in fixed)
+        return elements
 
     def simplified(self, gear: int) -> Network:
         """The linear chain of paper §4.1 with ``gear`` engaged: rims (and with them the
         vehicle) fixed to the inertial frame, tires and damping dropped."""
         cached = self._networks.get(("simplified", gear))
         if cached is None:
-            cached = simplify(self.network(gear), self.wheel_nodes)
+            # the same as simplify(self.network(gear), self.wheel_nodes), in one construction
+            cached = Network(self._elements(gear, frozenset(self.wheel_nodes), damping=False))
             self._networks[("simplified", gear)] = cached
         return cached
 
