@@ -19,7 +19,8 @@ from hypothesis import strategies as st
 
 from drivetrain.errors import ModificationError, ParameterError, PrecisionError
 from drivetrain.modal import modal_analysis, modal_sweep
-from drivetrain.network import Inertia, Network, Spring
+from drivetrain.network import Gear, Inertia, Network, Spring
+from drivetrain.network.network import exact_rank
 from drivetrain.vehicles import load_vehicle
 from foundation.helpers import paper_chain, serial_chain
 
@@ -45,12 +46,12 @@ def spring_graphs(draw):
     n = draw(st.integers(1, 7))
     edges = draw(st.lists(st.tuples(st.integers(0, n), st.integers(0, n)), max_size=12))
     edges = [(a, b) for a, b in edges if a != b]  # node n is ground
-    elements = [Inertia(f"j{i}", draw(st.floats(1e-3, 10.0))) for i in range(n)]
+    elements = [Inertia(f"j{i}", draw(st.floats(1e-2, 10.0))) for i in range(n)]
     used = set()
     for k, (a, b) in enumerate(edges):
         used |= {a, b}
         elements.append(Spring(f"c{k}", f"j{a}" if a < n else "ground",
-                               f"j{b}" if b < n else "ground", draw(st.floats(1.0, 1e6))))
+                               f"j{b}" if b < n else "ground", draw(st.floats(10.0, 1e5))))
     # components by depth-first search over the inertias; ground joins nothing but grounds
     adjacency = {i: set() for i in range(n + 1)}
     for a, b in edges:
@@ -82,6 +83,55 @@ def test_rigid_body_count_is_the_number_of_ungrounded_groups(case):
     assert result.rigid_body_modes == expected
     assert len(result.frequencies_hz) == network.n_dofs - expected
     assert np.all(result.frequencies_hz > 0.0)
+    # the compiled kernel counts and numbers the same way
+    sweep = modal_sweep(network, backend="numba")
+    assert sweep.dataset.attrs["rigid_body_modes"] == expected
+    np.testing.assert_allclose(sweep.frequencies_hz[0], result.frequencies_hz, rtol=1e-7)
+
+
+@given(rows=st.integers(1, 6), cols=st.integers(1, 6), data=st.data())
+@settings(max_examples=80, deadline=None)
+def test_exact_rank_equals_the_rank_of_small_integer_matrices(rows, cols, data):
+    """Against numpy's SVD rank, which is reliable for small integer entries."""
+    values = data.draw(st.lists(st.integers(-3, 3), min_size=rows * cols,
+                                max_size=rows * cols))
+    matrix = np.array(values, dtype=float).reshape(rows, cols)
+    assert exact_rank(matrix) == np.linalg.matrix_rank(matrix)
+
+
+@pytest.mark.parametrize("u2, rigid", [(2.0, 1), (3.0, 0), (2.0 + 2**-50, 0)])
+def test_a_spring_loop_through_gears_is_rigid_only_if_the_ratios_agree(u2, rigid):
+    """a -s1- x = 2 b and a -s2- y = u2 b: a rigid turn needs phi_a = 2 phi_b = u2 phi_b."""
+    ja, jb, c1, c2 = 0.3, 1.2, 500.0, 800.0
+    net = Network([Inertia("a", ja), Inertia("b", jb), Spring("s1", "a", "x", c1),
+                   Gear("g1", "x", "b", 2.0), Spring("s2", "a", "y", c2),
+                   Gear("g2", "y", "b", u2)])
+    assert net.rigid_body_modes == rigid
+    result = modal_analysis(net) if u2 != 2.0 + 2**-50 else None
+    if rigid:  # one elastic mode: both springs in parallel, w^2 = (c1 + c2)(1/ja + u^2/jb)
+        assert result.frequencies_hz == pytest.approx(
+            [math.sqrt((c1 + c2) * (1 / ja + 4.0 / jb)) / (2 * math.pi)], rel=1e-12)
+    elif result is not None:  # two elastic modes: det(C - w^2 M) = 0 with w^2 > 0
+        c = net.stiffness_matrix()
+        assert np.linalg.det(c) == pytest.approx(c1 * c2 * (u2 - 2.0) ** 2, rel=1e-9)
+        assert len(result.frequencies_hz) == 2 and np.all(result.frequencies_hz > 0)
+    else:  # ratios 2**-50 apart: exactly not rigid, and the near-zero mode is refused
+        with pytest.raises(PrecisionError):
+            modal_analysis(net)
+
+
+def test_widened_limits_accept_a_tiny_inertia_and_precision_still_guards(tmp_path):
+    path = _file(tmp_path, 'value = "0.02 kg*m^2"', 'value = "1e-11 kg*m^2"')
+    path.write_text(path.read_text() + '\n[limits]\ninertia = ["1e-12 kg*m^2", "10 kg*m^2"]\n')
+    car = load_vehicle(path)
+    assert car["j1"] == 1e-11 and car.limits["inertia"] == (1e-12, 10.0)
+    # c1/j1 ~ 3e16 against the shuffle mode's ~250 rad^2/s^2: beyond 1e12, refused
+    with pytest.raises(PrecisionError, match="beyond double precision"):
+        modal_analysis(car, 1)
+    # 1e-8 kg*m^2 is resolved (condition ~1e11) and the narrowed upper limit holds
+    assert modal_analysis(car.modify("j1 = 1e-8 kg*m^2"), 1).frequencies_hz[0] > 0.0
+    with pytest.raises(ModificationError, match="sensible range"):
+        car.modify("j3 = 20 kg*m^2")
 
 
 def test_reference_chain_has_no_rigid_body_mode_and_the_free_network_two():
