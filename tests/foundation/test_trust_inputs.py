@@ -370,6 +370,31 @@ def test_the_cached_builtin_is_shared_and_cannot_be_changed():
     assert modified.simplified(1).stiffness[1] == pytest.approx(2 * first["c2"])
 
 
+def test_the_between_process_cache_round_trips_and_survives_damage(tmp_path, monkeypatch):
+    from drivetrain.vehicles import loader
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(loader, "_PARSED", {})
+    fresh = load_vehicle("reference-6cyl")
+    entries = list((tmp_path / "drivetrain" / "vehicles").glob("reference-6cyl-*.pickle"))
+    assert len(entries) == 1
+    monkeypatch.setattr(loader, "_PARSED", {})
+    cached = load_vehicle("reference-6cyl")
+    assert cached is not fresh and dict(cached.values) == dict(fresh.values)
+    assert cached.topology == fresh.topology and dict(cached.info) == dict(fresh.info)
+    np.testing.assert_array_equal(modal_analysis(cached, 5).frequencies_hz,
+                                  modal_analysis(fresh, 5).frequencies_hz)
+    with pytest.raises(TypeError):
+        cached.values["c2"] = 1.0  # type: ignore[index]
+    entries[0].write_bytes(b"damaged")
+    monkeypatch.setattr(loader, "_PARSED", {})
+    assert dict(load_vehicle("reference-6cyl").values) == dict(fresh.values)
+    # another content (or parser source) gives another entry: never a stale vehicle
+    raw = REFERENCE.read_bytes()
+    assert (loader._disk_cache_file(REFERENCE, raw)
+            != loader._disk_cache_file(REFERENCE, raw.replace(b"844.4", b"844.5")))
+
+
 # -- light imports ------------------------------------------------------------------------------
 def test_vehicles_and_modal_do_not_import_heavy_libraries():
     code = ("import sys, drivetrain.vehicles, drivetrain.modal\n"

@@ -8,6 +8,10 @@ TOML file), as PyBaMM does for its parameter sets.
 from __future__ import annotations
 
 import difflib
+import hashlib
+import os
+import pickle
+import sys
 import tomllib
 from collections.abc import Mapping
 from importlib import metadata, resources
@@ -33,28 +37,101 @@ __all__ = ["available_vehicles", "load_vehicle", "vehicle_from_dict"]
 ENTRY_POINT_GROUP = "drivetrain.vehicles"
 
 
+_DATA_FILES: dict[str, Path] | None = None
 _BUILTIN_FILES: dict[str, Path] | None = None
 _PARSED: dict[tuple[str, int, int], Vehicle] = {}
 """Parsed built-in vehicles by (path, mtime_ns, size). A Vehicle is immutable (its mappings are
 read-only views), so the same instance is handed out again."""
 
 
+def _data_files() -> dict[str, Path]:
+    global _DATA_FILES
+    if _DATA_FILES is None:
+        data = resources.files("drivetrain.vehicles") / "data"
+        _DATA_FILES = {entry.name[: -len(".toml")]: Path(str(entry)) for entry in data.iterdir()
+                       if entry.name.endswith(".toml")}
+    return _DATA_FILES
+
+
 def _builtin_files() -> dict[str, Path]:
+    """The package's data files and the entry points (scanned once; ~40 ms, so a name of the
+    data folder is looked up without it)."""
     global _BUILTIN_FILES
     if _BUILTIN_FILES is None:
-        _BUILTIN_FILES = _find_builtin_files()
+        files = dict(_data_files())
+        for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+            files.setdefault(ep.name, Path(str(ep.load())))
+        _BUILTIN_FILES = files
     return _BUILTIN_FILES
 
 
-def _find_builtin_files() -> dict[str, Path]:
-    files: dict[str, Path] = {}
-    data = resources.files("drivetrain.vehicles") / "data"
-    for entry in data.iterdir():
-        if entry.name.endswith(".toml"):
-            files[entry.name[: -len(".toml")]] = Path(str(entry))
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        files.setdefault(ep.name, Path(str(ep.load())))
-    return files
+def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
+    """Where the parsed built-in ``path`` with content ``raw`` is cached between processes.
+
+    The key hashes the file's path and content, the source of every module that turns a file
+    into a :class:`Vehicle` (vehicles, network, units, errors) and the versions of Python,
+    pydantic and pint, so a changed file, a changed parser or another environment never loads
+    a stale entry. ``DRIVETRAIN_NO_CACHE=1`` switches it off.
+    """
+    if os.environ.get("DRIVETRAIN_NO_CACHE"):
+        return None
+    try:
+        package = Path(__file__).resolve().parent.parent
+        digest = hashlib.sha256()
+        digest.update(str(path.resolve()).encode() + b"\0" + raw)
+        for source in sorted([*package.glob("vehicles/*.py"), *package.glob("network/*.py"),
+                              package / "units.py", package / "errors.py"]):
+            digest.update(source.name.encode() + source.read_bytes())
+        versions = [sys.version]
+        for dist in ("pydantic", "pint"):
+            try:
+                versions.append(metadata.version(dist))
+            except metadata.PackageNotFoundError:
+                versions.append("")
+        digest.update("|".join(versions).encode())
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        where = hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:8]
+        name = f"{path.stem}-{where}-{digest.hexdigest()[:24]}.pickle"
+        return root / "drivetrain" / "vehicles" / name
+    except OSError:
+        return None
+
+
+def _store(cache: Path, vehicle: Vehicle) -> None:
+    """Write the cache entry atomically and remove the older entries of the same file (written
+    by this function: same folder, ``<stem>-<hash of the path>-<digest>.pickle``)."""
+    from drivetrain.io.atomic import atomic_write_bytes
+
+    try:
+        atomic_write_bytes(cache, pickle.dumps(vehicle, protocol=pickle.HIGHEST_PROTOCOL))
+        prefix = cache.name.rsplit("-", 1)[0]  # <stem>-<hash of the path>
+        for old in cache.parent.glob(f"{prefix}-*.pickle"):
+            if old != cache and len(old.name) == len(cache.name):
+                old.unlink(missing_ok=True)
+    except (OSError, pickle.PicklingError):
+        pass  # no cache: the next process parses again
+
+
+def _load_builtin(path: Path) -> Vehicle:
+    """A built-in file, from the between-process cache when it is valid (parsing with pydantic
+    and pint costs ~0.5 s of imports in a fresh process), else parsed and cached."""
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return _load_file(path)
+    cache = _disk_cache_file(path, raw)
+    if cache is not None and cache.is_file():
+        try:
+            with cache.open("rb") as handle:
+                vehicle = pickle.load(handle)
+            if isinstance(vehicle, Vehicle):
+                return vehicle
+        except Exception:  # a damaged entry is rebuilt below
+            pass
+    vehicle = _load_file(path)
+    if cache is not None:
+        _store(cache, vehicle)
+    return vehicle
 
 
 def available_vehicles() -> list[str]:
@@ -71,8 +148,10 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         For a missing file, a TOML syntax error or any invalid entry; the message names the file,
         the key, the value, the expected unit and the reason.
     """
-    builtin = _builtin_files()
     text_name = str(name_or_path)
+    builtin = _data_files()
+    if text_name not in builtin and not Path(text_name).exists():
+        builtin = _builtin_files()
     if text_name in builtin:
         path = builtin[text_name]
         try:
@@ -82,7 +161,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         key = (str(path), stat.st_mtime_ns, stat.st_size) if stat else None
         if key is not None and key in _PARSED:
             return _PARSED[key]
-        vehicle = _load_file(path)
+        vehicle = _load_builtin(path)
         if key is not None:
             _PARSED[key] = vehicle
         return vehicle

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
 
@@ -154,6 +154,20 @@ class _Topology:
     gears: Mapping[str, tuple[str, str]]
     differentials: Mapping[str, tuple[str, str, str]]
 
+    def __reduce__(self) -> tuple:
+        # read-only mapping views do not pickle: store dicts, restore the views
+        return (_restore, (_Topology, {f.name: dict(getattr(self, f.name)) for f in fields(self)}))
+
+
+_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits")
+
+
+def _restore(cls: type, state: dict) -> object:
+    """Rebuild a pickled :class:`_Topology` or :class:`Vehicle` with read-only mappings."""
+    names = _MAPPING_FIELDS if cls is Vehicle else tuple(state)
+    frozen = {k: MappingProxyType(v) if k in names else v for k, v in state.items()}
+    return cls(**frozen)
+
 
 @dataclass(frozen=True)
 class Vehicle:
@@ -188,6 +202,11 @@ class Vehicle:
         default_factory=dict, init=False, repr=False, compare=False)
     """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
     new instance with an empty cache. Treat the cached networks' arrays as read-only."""
+
+    def __reduce__(self) -> tuple:
+        state = {f.name: getattr(self, f.name) for f in fields(self) if f.init}
+        state |= {k: dict(state[k]) for k in _MAPPING_FIELDS}
+        return (_restore, (Vehicle, state))
 
     # -- parameters -----------------------------------------------------------------------------
     @property
