@@ -8,7 +8,9 @@ gear, 8 degrees of freedom, matrices assembled beforehand):
 * ``modal_analysis(vehicle, 1)``, warm: eigenfrequencies, shapes, phi and kappa (eq. (20), (21));
   target < 1 ms and at most 20x the baseline;
 * for information: ``modal_analysis(vehicle.modify("c2*=1.1"), 1)``, a new variant each call
-  (network assembled afresh), and the first (cold) ``load_vehicle`` of this process.
+  (network assembled afresh), the first (cold) ``load_vehicle`` of this process, and a fresh
+  Python process that imports, loads and analyses (the between-process cache of the built-in
+  warm), against ``python -c "import numpy"``.
 
 Each figure is the median of ``repeats`` timings of ``number`` calls. Usage::
 
@@ -23,6 +25,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
     os.environ.setdefault(_var, "1")  # one core, before numpy loads
 
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import timeit  # noqa: E402
@@ -62,6 +65,25 @@ def main(repeats: int = 7) -> None:
     print(f"modal_analysis(vehicle.modify(...), 1):      {t_variant * 1e3:8.4f} ms  "
           f"RATIO {t_variant / t_eigh:6.1f}x eigh   (new variant: network built afresh)")
     print(f"first load_vehicle of this process (cold):   {cold_load * 1e3:8.1f} ms")
+
+    def process(code: str) -> float:
+        times = []
+        for _ in range(3):
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], check=True)
+            times.append(time.perf_counter() - start)
+        return statistics.median(times)
+
+    process(_FRESH)  # fills the between-process cache if it is empty
+    t_numpy = process("import numpy")
+    t_fresh = process(_FRESH)
+    print(f"fresh process: import, load, modal_analysis: {t_fresh * 1e3:8.1f} ms  "
+          f"RATIO {t_fresh / t_numpy:6.1f}x python -c 'import numpy' ({t_numpy * 1e3:.0f} ms)")
+
+
+_FRESH = ("from drivetrain.vehicles import load_vehicle\n"
+          "from drivetrain.modal import modal_analysis\n"
+          "modal_analysis(load_vehicle('reference-6cyl'), 1).to_dict()\n")
 
 
 if __name__ == "__main__":
