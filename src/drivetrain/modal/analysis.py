@@ -278,6 +278,14 @@ def modal_analysis(
     Returns
     -------
     ModalResult
+        The elastic modes, numbered from 1; rigid-body modes (counted from the topology, never
+        from small eigenvalues) are kept apart.
+
+    Raises
+    ------
+    PrecisionError
+        If double precision cannot resolve the lowest elastic mode (largest to smallest elastic
+        ``w^2`` beyond :data:`drivetrain.modal.solve.MAX_CONDITION`).
 
     Examples
     --------
