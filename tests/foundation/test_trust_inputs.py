@@ -4,6 +4,7 @@ computed independently of the code under test (a graph search, a reduced chain, 
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -404,3 +405,56 @@ def test_vehicles_and_modal_do_not_import_heavy_libraries():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "", out.stdout
+
+
+# -- the command line: exit code 2 and one line, or the right numbers ---------------------------
+def _cli(*args: str):
+    from typer.testing import CliRunner
+
+    from drivetrain.cli import app
+
+    return CliRunner().invoke(app, list(args))
+
+
+def test_cli_reports_the_real_mode_of_a_tiny_inertia():
+    result = _cli("modal", "--gear", "1", "--json", "--modify", "j1 = 1e-7 kg*m^2")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["rigid_body_modes"] == 0 and len(data["frequencies_hz"]) == 8
+    assert data["frequencies_hz"][0] == pytest.approx(2.56, abs=0.01)
+    assert "rigid body" not in [m["label"] for m in data["modes"]]
+
+
+@pytest.mark.parametrize("args, words", [
+    (("--modify", "c2=1e300 N*m/rad"), "sensible range"),
+    (("--modify", "j3 = 1e-300 kg*m^2"), "sensible range"),
+    (("--modify", "c2 *= nan"), "non-finite"),
+    (("--modify", "c2 /= 0"), "division by zero in 'c2 /= 0'"),
+    (("--modify", "mod99"), "unknown modification 'mod99'; known: mod1, mod2"),
+])
+def test_cli_bad_modifications_end_with_one_line(args, words):
+    result = _cli("modal", "--json", *args)
+    assert result.exit_code == 2
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in result.output
+
+
+def test_cli_binary_vehicle_file_ends_with_one_line(tmp_path):
+    path = tmp_path / "car.toml"
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    result = _cli("modal", str(path))
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "UTF-8" in result.output and str(path.name) in result.output
+
+
+@given(exponent=st.floats(-15.0, 15.0))
+@settings(max_examples=60, deadline=None)
+def test_the_stiffness_range_is_the_documented_one(exponent):
+    value = 10.0**exponent
+    inside = 1e-6 <= value <= 1e12  # the table in the schema docstring and the README
+    try:
+        CAR.with_values({"c4": value})
+    except ParameterError as exc:
+        assert not inside and "sensible range" in str(exc)
+    else:
+        assert inside
