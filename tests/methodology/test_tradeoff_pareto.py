@@ -114,7 +114,7 @@ def test_pareto_grid_frequencies_are_exact(front):
 def test_front_table_and_balanced_point(front):
     table = front.front()
     assert len(table) == int(front.dataset["pareto"].sum())
-    assert list(table.columns[:2]) == ["c7+c8", "c2"]
+    assert list(table.columns[:2]) == ["c7+c8 factor", "c2 factor"]
     best = front.balanced()
     assert front.dataset["pareto"].values[best]
 

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from drivetrain.cli._common import (
@@ -30,8 +31,12 @@ from drivetrain.io import atomic_output_dir
 from drivetrain.methodology.groups import groups_from, parse_group
 from drivetrain.methodology.measures import Measure, MeasureRanking, rank_measures
 from drivetrain.methodology.pareto import ParetoFront, pareto_front
-from drivetrain.methodology.tradeoff import TradeOff, best_tradeoff, variation_for_targets
-from drivetrain.sensitivity.fitting import FitResult
+from drivetrain.methodology.tradeoff import (
+    TargetVariation,
+    TradeOff,
+    best_tradeoff,
+    variation_for_targets,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -144,7 +149,7 @@ def _measure_dict(ranking: MeasureRanking, m: Measure) -> dict[str, Any]:
     }
 
 
-def _as_dict(ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | None,
+def _as_dict(ranking: MeasureRanking, fit: TargetVariation | None, trade: TradeOff | None,
              front: ParetoFront | None, top: int | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {
         "use_cases": [{"name": c.name, "gear": c.gear, "mode": c.mode_number,
@@ -158,6 +163,7 @@ def _as_dict(ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | N
         d = fit.dataset
         out["how_much"] = {
             "reached": fit.success, "expression": fit.modification(6),
+            "answer": fit.answer(6), "limited_by": fit.limit_text(),
             "factors": {str(p): float(f) for p, f in zip(d["parameter"].values,
                                                          d["factor"].values, strict=True)},
             "first_order_factors": {str(p): float(f) for p, f in
@@ -181,7 +187,7 @@ def _as_dict(ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | N
     return out
 
 
-def _print(ranking: MeasureRanking, top: int, fit: FitResult | None, trade: TradeOff | None,
+def _print(ranking: MeasureRanking, top: int, fit: TargetVariation | None, trade: TradeOff | None,
            front: ParetoFront | None) -> None:
     names = ranking.use_case_names
     for case in ranking.sensitivities.use_cases:
@@ -209,10 +215,10 @@ def _print(ranking: MeasureRanking, top: int, fit: FitResult | None, trade: Trad
                       "yes" if all(m.exact_wanted) else "no", m.stored_as)
     console.print(table)
     if fit is not None:
-        console.print(f"[bold]how much[/]: {fit.modification(5)} "
-                      f"({'targets reached' if fit.success else 'targets NOT reached'})")
+        # the answer, or "not reachable within bounds" with the closest values and the bound
+        console.print(f"[bold]how much[/]: {escape(fit.summary()[0])}", highlight=False)
         for line in fit.summary()[1:]:
-            console.print(f"  {line}")
+            console.print(f"  {escape(line)}", highlight=False)
     if trade is not None:
         console.print(f"[bold]best trade-off[/]: {trade.summary()[0]}")
         for line in trade.summary()[1:]:
@@ -221,7 +227,7 @@ def _print(ranking: MeasureRanking, top: int, fit: FitResult | None, trade: Trad
         console.print(f"[bold]Pareto front[/]: {'; '.join(front.summary())}")
 
 
-def _write(out: Path, ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | None,
+def _write(out: Path, ranking: MeasureRanking, fit: TargetVariation | None, trade: TradeOff | None,
            front: ParetoFront | None, formats: tuple[str, ...],
            targets: dict[str, float]) -> None:
     from drivetrain.plotting.conflict import conflict_map

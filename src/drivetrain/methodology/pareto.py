@@ -107,13 +107,15 @@ class ParetoFront(DatasetResult):
         return index[np.argsort(objective, kind="stable")]
 
     def front(self) -> Any:
-        """The front as a :class:`pandas.DataFrame`: factors, frequencies, objectives."""
+        """The front as a :class:`pandas.DataFrame`, ordered along the first use case:
+        ``"<group> factor"``, ``"<use case> [Hz]"``, ``"<use case> improvement"``
+        (``sign ln(f / f0)``)."""
         import pandas as pd
 
         d = self.dataset
         rows = []
         for v in self.front_indices:
-            row: dict[str, Any] = {g.label: float(d["factor"].values[v, i])
+            row: dict[str, Any] = {f"{g.label} factor": float(d["factor"].values[v, i])
                                    for i, g in enumerate(self.groups)}
             for u, name in enumerate(self.use_case_names):
                 row[f"{name} [Hz]"] = float(d["frequency"].values[v, u])

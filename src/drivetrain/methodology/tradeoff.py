@@ -5,7 +5,10 @@ be modified in which direction, but not how high the parameter variation should 
 
 * :func:`variation_for_targets` - the exact factors of chosen parameter groups that put the use
   cases on target frequencies (e.g. the paper's mod1 values 2.8 Hz and 15.5 Hz), by the Newton
-  solver on the exact eigenproblem of :func:`drivetrain.sensitivity.required_variation`;
+  solver on the exact eigenproblem of :func:`drivetrain.sensitivity.required_variation`. Where
+  the targets lie outside what the bounds allow, the result (:class:`TargetVariation`) says so
+  and names the bound that limits it, with the best frequencies reached, instead of offering
+  the clipped factors as an answer;
 * :func:`best_tradeoff` - without targets, the variation within bounds that maximises the
   smallest relative improvement of all use cases, ``max min_u sign_u ln(f_u / f_u,0)``, on the
   exact eigenproblem (SLSQP with the exact gradient ``phi/2``, ``-kappa/2``).
@@ -33,9 +36,98 @@ from drivetrain.results import DatasetResult
 from drivetrain.sensitivity.fitting import FitResult, FrequencyTarget, required_variation
 from drivetrain.vehicles import UseCase, Vehicle
 
-__all__ = ["TradeOff", "best_tradeoff", "variation_for_targets"]
+__all__ = ["TargetVariation", "TradeOff", "best_tradeoff", "variation_for_targets"]
 
 Parameters = Iterable[str | Sequence[str] | ParameterGroup]
+
+
+class TargetVariation(FitResult):
+    """The variation for target frequencies (:func:`variation_for_targets`), which says when the
+    targets are out of reach.
+
+    A :class:`~drivetrain.sensitivity.fitting.FitResult` (same dataset) with the bounds and the
+    parameter groups. When the targets are not reached, the factors are the least-squares
+    compromise within the bounds, not an answer: :meth:`answer`, :meth:`summary` and ``repr``
+    then say "not reachable within bounds", give the frequencies reached and name the groups
+    held at a bound (:attr:`limits`).
+    """
+
+    def __init__(self, fit: FitResult, groups: list[ParameterGroup], max_factor: float) -> None:
+        super().__init__(fit.dataset, fit.vehicle, fit.original, fit.scale)
+        self.groups = groups
+        self.max_factor = float(max_factor)
+
+    @property
+    def group_factors(self) -> dict[str, float]:
+        """Group label -> factor."""
+        return {g.label: float(self.scale["+".join(g.names)]) for g in self.groups}
+
+    @property
+    def limits(self) -> list[tuple[str, str, float]]:
+        """Groups held at a bound: ``(label, "upper" | "lower", factor)``."""
+        bound = math.log(self.max_factor)
+        out = []
+        for label, factor in self.group_factors.items():
+            x = math.log(factor)
+            if abs(abs(x) - bound) <= 1e-6 * max(bound, 1.0):
+                out.append((label, "upper" if x > 0 else "lower", factor))
+        return out
+
+    def _reached_text(self) -> str:
+        d = self.dataset
+        return ", ".join(f"{str(n).replace('_', ' ')} {float(a):.4g} Hz (target {float(t):g})"
+                         for n, a, t in zip(d["target_name"].values, d["achieved"].values,
+                                            d["target"].values, strict=True))
+
+    def limit_text(self) -> str:
+        """What stops the targets: the bounds met, or too few parameter groups; ``""`` when
+        the targets are reached."""
+        if self.success:
+            return ""
+        if self.limits:
+            return "limited by " + ", ".join(
+                f"{label} at its {side} bound x{factor:.4g}"
+                for label, side, factor in self.limits)
+        n_targets, n_groups = self.dataset.sizes["target_index"], len(self.groups)
+        return (f"no factor at a bound: {n_targets} targets conflict for {n_groups} "
+                f"parameter group{'s' if n_groups != 1 else ''}")
+
+    def answer(self, digits: int = 4) -> str:
+        """The modification that reaches the targets, or why there is none.
+
+        Reached: ``"c7*=1.946, c8*=1.946, c2*=0.51"``. Not reached: ``"not reachable within
+        bounds x/10: closest shuffle 2.728 Hz (target 2.8), ... at c4*=10, ...; limited by c4
+        at its upper bound x10"`` (or ``"not reachable with c2: ..."`` when no factor is at a
+        bound: more targets than the groups can meet) - the clipped factors are the closest
+        compromise (least squares in ln f), never the answer.
+        """
+        if self.success:
+            return self.modification(digits)
+        where = (f"within bounds x/{self.max_factor:g}" if self.limits else
+                 f"with {' & '.join(g.label for g in self.groups)}")
+        return (f"not reachable {where}: closest {self._reached_text()} at "
+                f"{self.modification(digits)}; {self.limit_text()}")
+
+    def summary(self) -> list[str]:
+        d = self.dataset
+        if self.success:
+            head = (f"targets reached: {self.modification()} (max error "
+                    f"{self.max_error_hz:.2e} Hz)")
+        else:
+            head = self.answer(4)
+        lines = [head]
+        for i, title in enumerate(d["target_name"].values):
+            lines.append(f"{title}: target {float(d['target'][i]):.3f} Hz, achieved "
+                         f"{float(d['achieved'][i]):.4f} Hz (start {float(d['start'][i]):.3f}, "
+                         f"first order {float(d['first_order'][i]):.3f})")
+        at_bound = {label for label, _, _ in self.limits}
+        for group in self.groups:
+            factor = self.group_factors[group.label]
+            k = list(d["parameter"].values).index(group.names[0])
+            lines.append(f"{group.label}: x{factor:.4f} (first order "
+                         f"x{float(d['first_order_factor'][k]):.4f})"
+                         + (" at the bound" if group.label in at_bound else ""))
+        return lines
 
 
 def variation_for_targets(
@@ -45,7 +137,7 @@ def variation_for_targets(
     *,
     use_cases: Iterable[str | UseCase] | None = None,
     max_factor: float = 10.0,
-) -> FitResult:
+) -> TargetVariation:
     """The exact factors of ``parameters`` that move use cases to target frequencies.
 
     Parameters
@@ -65,9 +157,10 @@ def variation_for_targets(
 
     Returns
     -------
-    FitResult
+    TargetVariation
         ``factor`` per parameter, ``achieved`` per target, and ``first_order_factor`` (what
-        one linear step of eq. (19) would suggest) for comparison.
+        one linear step of eq. (19) would suggest) for comparison; when the targets are out of
+        reach it says so (:meth:`TargetVariation.answer`) and names the limiting bounds.
     """
     cases = {c.name: c for c in resolve_use_cases(vehicle, select_use_cases(vehicle, use_cases))}
     frequency_targets = []
@@ -81,8 +174,9 @@ def variation_for_targets(
     if not frequency_targets:
         raise ParameterError("no target frequencies", key="targets")
     groups = groups_from(vehicle, parameters)
-    return required_variation(vehicle, frequency_targets, [g.names for g in groups],
-                              max_factor=max_factor)
+    fit = required_variation(vehicle, frequency_targets, [g.names for g in groups],
+                             max_factor=max_factor)
+    return TargetVariation(fit, groups, max_factor)
 
 
 class TradeOff(DatasetResult):

@@ -12,9 +12,9 @@ import base64
 import html
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pandas as pd
 
+from drivetrain.report.columns import format_column, is_numeric
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
 
 if TYPE_CHECKING:
@@ -22,19 +22,33 @@ if TYPE_CHECKING:
 
 __all__ = ["render_interactive", "render_report", "table_html"]
 
+DIGITS = 4
+"""Significant digits of a number column unless the table says otherwise."""
+
+_LONG = 40
+"""Text cells longer than this wrap (the others stay on one line)."""
+
 _CSS = """
 body { font-family: "DejaVu Sans", Helvetica, Arial, sans-serif; margin: 2rem auto;
        max-width: 72rem; padding: 0 1rem; color: #222; line-height: 1.4; }
 h1 { font-size: 1.6rem; } h2 { font-size: 1.25rem; margin-top: 2.5rem;
      border-bottom: 1px solid #ccc; } h3 { font-size: 1.0rem; margin-top: 1.5rem; }
-table { border-collapse: collapse; font-size: 0.78rem; margin: 0.5rem 0 1rem; }
-th, td { border: 1px solid #ddd; padding: 0.15rem 0.45rem; text-align: right; }
-th { background: #f3f3f3; } td.text { text-align: left; }
+.scroll { overflow-x: auto; max-width: 100%; margin: 0.5rem 0 0.2rem; }
+table { border-collapse: separate; border-spacing: 0; font-size: 0.78rem; }
+th, td { border: 1px solid #ddd; border-width: 0 1px 1px 0; padding: 0.15rem 0.45rem;
+         text-align: right; white-space: nowrap; background: #fff;
+         font-variant-numeric: tabular-nums; }
+tr > :first-child { border-left-width: 1px; } thead th { border-top-width: 1px; }
+th { background: #f3f3f3; vertical-align: bottom; white-space: normal; min-width: 3.5rem; }
+th.text, td.text { text-align: left; } td.long { white-space: normal; min-width: 16rem; }
+tr > :first-child { position: sticky; left: 0; z-index: 1; }
+th:first-child { background: #f3f3f3; } td:first-child { background: #fafafa; }
+caption { caption-side: top; text-align: left; font-size: 0.8rem; color: #444; }
 figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; }
 figcaption { font-size: 0.85rem; color: #444; }
 .notes li { font-size: 0.9rem; } .paper-badge { font-size: 0.75rem; color: #8a5a00; }
+.data { font-size: 0.8rem; color: #555; margin-top: 0.2rem; }
 nav ol { columns: 2; font-size: 0.9rem; }
-.scroll { overflow-x: auto; }
 """
 
 
@@ -42,37 +56,48 @@ def _e(text: Any) -> str:
     return html.escape(str(text), quote=True)
 
 
-def _cell(value: Any) -> tuple[str, bool]:
-    """Cell text and whether it is text (left aligned)."""
-    if isinstance(value, bool | np.bool_):
-        return ("yes" if value else "no"), True
-    if isinstance(value, float | np.floating):
-        return ("" if np.isnan(value) else f"{value:.4g}"), False
-    if isinstance(value, int | np.integer):
-        return str(value), False
-    return str(value), True
+def _columns(table: TableItem) -> list[tuple[str, list[str], bool]]:
+    """Per column: header, cell texts (same significant digits down the column) and whether
+    it is text (left aligned)."""
+    frame: pd.DataFrame = table.frame
+    out = []
+    for column in frame.columns:
+        values = list(frame[column])
+        digits = table.digits.get(column, DIGITS)
+        out.append((table.header(column), format_column(values, digits),
+                    not is_numeric(values)))
+    return out
 
 
 def table_html(table: TableItem) -> str:
-    """A table as HTML (escaped, numbers to 4 significant digits)."""
+    """A table as HTML: human headers, numbers with the same significant digits down a column
+    (default 4), text left aligned; wide tables scroll sideways with the first column fixed."""
     frame: pd.DataFrame = table.frame
+    columns = _columns(table)
     out = ['<div class="scroll"><table>']
-    if table.title:
-        paper = (f' <span class="paper-badge">paper: {_e(table.paper)}</span>'
-                 if table.paper else "")
-        out.append(f"<caption>{_e(table.title)}{paper}</caption>")
-    out.append("<thead><tr>" + "".join(f"<th>{_e(c)}</th>" for c in frame.columns)
-               + "</tr></thead><tbody>")
-    for row in frame.itertuples(index=False):
+    if table.paper:
+        out.append(f'<caption><span class="paper-badge">paper: {_e(table.paper)}</span>'
+                   "</caption>")
+    out.append("<thead><tr>" + "".join(
+        f'<th class="text">{_e(h)}</th>' if text else f"<th>{_e(h)}</th>"
+        for h, _, text in columns) + "</tr></thead><tbody>")
+    for i in range(len(frame)):
         cells = []
-        for value in row:
-            text, is_text = _cell(value)
-            cells.append(f'<td class="text">{_e(text)}</td>' if is_text else f"<td>{_e(text)}</td>")
+        for _, texts, is_text in columns:
+            cell = texts[i]
+            kind = ("text long" if len(cell) > _LONG else "text") if is_text else ""
+            cells.append(f'<td class="{kind}">{_e(cell)}</td>' if kind else f"<td>{_e(cell)}</td>")
         out.append("<tr>" + "".join(cells) + "</tr>")
     out.append("</tbody></table></div>")
     if table.caption:
         out.append(f"<p><small>{_e(table.caption)}</small></p>")
     return "\n".join(out)
+
+
+def _data_note(table: TableItem) -> str:
+    shown, total = len(table.frame), len(table.data)
+    rows = f"{shown} of {total} rows shown; all in " if shown < total else "Data: "
+    return f'<p class="data">{_e(rows)}{_e(table.name)}.csv</p>'
 
 
 def _figure_html(figure: FigureItem, svg: bytes | None) -> str:
@@ -96,7 +121,7 @@ def _section_html(section: SectionResult, svgs: dict[str, bytes]) -> str:
         parts.append(f'<h3 id="table-{_e(table.name)}">'
                      f"{_e(table.title or table.name.replace('_', ' '))}</h3>")
         parts.append(table_html(table))
-        parts.append(f"<p><small>Data: {_e(table.name)}.csv</small></p>")
+        parts.append(_data_note(table))
     parts.append("</section>")
     return "\n".join(parts)
 
@@ -129,7 +154,8 @@ def render_report(study: Study, svgs: dict[str, bytes],
                   None)
     if glance is not None:
         body.append("<h2>At a glance: the paper's eigenfrequencies beside ours</h2>")
-        body.append(table_html(TableItem(glance.name, glance.frame, "", glance.caption)))
+        body.append(table_html(TableItem(glance.name, glance.frame, "", glance.caption,
+                                         headers=glance.headers, digits=glance.digits)))
     body += [_section_html(s, svgs) for s in study.sections]
     return _page(title, "\n".join(body))
 

@@ -19,7 +19,11 @@ from drivetrain.methodology.groups import make_groups
 from drivetrain.methodology.measures import Measure, MeasureRanking, rank_measures
 from drivetrain.methodology.pareto import pareto_front
 from drivetrain.methodology.sensitivities import use_case_sensitivities
-from drivetrain.methodology.tradeoff import best_tradeoff, variation_for_targets
+from drivetrain.methodology.tradeoff import (
+    TargetVariation,
+    best_tradeoff,
+    variation_for_targets,
+)
 from drivetrain.report.context import StudyContext
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
 from drivetrain.report.paper_values import (
@@ -114,7 +118,8 @@ class SensitivitySection:
                 f"Sensitivities of {case.name.replace('_', ' ')} ({context.gear_name(case.gear)},"
                 f" mode {case.mode_number}, {case.frequency_hz:.2f} Hz)",
                 "coefficient: phi (eq. (20)) of a stiffness, kappa (eq. (21)) of an inertia; "
-                "dlnf_dlnp = phi/2 or -kappa/2."))
+                "d ln f / d ln p = phi/2 or -kappa/2 (eq. (19)).",
+                headers={"coefficient": "coefficient phi or kappa"}))
         interactive = context.config.interactive
         figures = []
         for kind, numbers in (("inertia", "7 and 9"), ("stiffness", "8 and 10")):
@@ -189,8 +194,18 @@ class ModificationsSection:
             paragraphs=["Each stored modification (paper eq. (22), (23) for the reference "
                         "vehicle) re-solved exactly and estimated by eq. (19)."],
             tables=[TableItem("modifications", frame, "Modifications",
-                              paper="§4.4 (paper_hz)" if _is_paper(context) else "")],
+                              "exact re-solve: the modified chain solved again; eq. (19) "
+                              "estimate: the first-order prediction from the original's "
+                              "sensitivities.",
+                              paper="§4.4 (column paper)" if _is_paper(context) else "")],
             notes=notes)
+
+
+LEVER_ROWS = 6
+"""Levers per use case shown on the page (all in the CSV file)."""
+
+PAIR_ROWS = 10
+"""Ranked pairs shown on the page besides the stored modifications' (all in the CSV file)."""
 
 
 class MeasuresSection:
@@ -212,8 +227,13 @@ class MeasuresSection:
             "(eq. (19)); t* > 0 solves the conflict to first order. Each measure is shown at its "
             f"nominal size (largest factor {context.config.factor:g}) by eq. (19) and by the "
             "exact re-solve."]
-        tables = [TableItem("measures_levers", ranking.levers_table(), "Levers"),
-                  TableItem("measures_pairs", ranking.pairs_table(), "Ranked pairs")]
+        levers, pairs = ranking.levers_table(), ranking.pairs_table()
+        tables = [TableItem("measures_levers", levers[levers["rank"] <= LEVER_ROWS], "Levers",
+                            f"The best {LEVER_ROWS} levers per use case.", full=levers),
+                  TableItem("measures_pairs", pairs[(pairs["rank"] <= PAIR_ROWS)
+                                                    | (pairs["stored as"] != "")],
+                            "Ranked pairs", f"The best {PAIR_ROWS} pairs and those of the "
+                            "stored modifications.", full=pairs)]
         notes = []
         if ranking.pairs:
             top = ranking.pairs[0]
@@ -234,6 +254,48 @@ def _pairs_to_detail(ranking: MeasureRanking) -> list[Measure]:
         if m.stored_as and m not in chosen:
             chosen.append(m)
     return chosen
+
+
+TARGET_MAX_FACTOR = 10.0
+"""Bounds ``[1/F, F]`` of the factors that reach target frequencies."""
+
+PARETO_ROWS = 9
+"""Rows of a Pareto front shown on the page (the whole front is in its CSV file)."""
+
+
+def _spread(n: int, k: int) -> list[int]:
+    """``k`` indices spread evenly over ``range(n)``, both ends included."""
+    if n <= k:
+        return list(range(n))
+    return sorted({round(i * (n - 1) / (k - 1)) for i in range(k)})
+
+
+def _target_rows(label: str, fit: TargetVariation) -> list[dict[str, Any]]:
+    """One row per use case of a fit to target frequencies."""
+    d = fit.dataset
+    answer = fit.modification(4) if fit.success else (
+        f"not reachable within x/{fit.max_factor:g}" if fit.limits
+        else f"not reachable with {label}")
+    rows = []
+    for t, name in enumerate(d["target_name"].values):
+        target, achieved = float(d["target"].values[t]), float(d["achieved"].values[t])
+        rows.append({"pair": label, "kind": "targets", "modification": answer,
+                     "closest": "" if fit.success else fit.modification(4),
+                     "limited by": fit.limit_text(), "use_case": str(name),
+                     "target [Hz]": target, "achieved [Hz]": achieved,
+                     "eq.19 step [Hz]": float(d["first_order"].values[t]),
+                     "reached": bool(fit.success)})
+    return rows
+
+
+def _tradeoff_rows(label: str, trade: Any) -> list[dict[str, Any]]:
+    d = trade.dataset
+    return [{"pair": label, "kind": f"best trade-off within x/{d.attrs['max_factor']:g}",
+             "modification": trade.expression(4), "closest": "", "limited by": "",
+             "use_case": str(name), "target [Hz]": np.nan,
+             "achieved [Hz]": float(d["achieved"].values[u]),
+             "eq.19 step [Hz]": np.nan, "reached": True}
+            for u, name in enumerate(d["use_case"].values)]
 
 
 class HowMuchSection:
@@ -262,33 +324,14 @@ class HowMuchSection:
             label = measure.label
             if targets:
                 fit = variation_for_targets(context.vehicle, targets, groups, use_cases=cases,
-                                            max_factor=10.0)
-                d = fit.dataset
-                row: dict[str, Any] = {"pair": label, "kind": "targets",
-                                       "expression": fit.modification(4),
-                                       "reached": fit.success}
-                for i, g in enumerate(measure.groups):
-                    k = list(d["parameter"].values).index(g.names[0])
-                    row[f"factor {i + 1}"] = float(d["factor"].values[k])
-                    row[f"first-order factor {i + 1}"] = float(d["first_order_factor"].values[k])
-                for t, name in enumerate(d["target_name"].values):
-                    row[f"{name} target [Hz]"] = float(d["target"].values[t])
-                    row[f"{name} achieved [Hz]"] = float(d["achieved"].values[t])
-                    row[f"{name} after one eq.19 step [Hz]"] = float(d["first_order"].values[t])
-                rows.append(row)
+                                            max_factor=TARGET_MAX_FACTOR)
+                rows += _target_rows(label, fit)
                 notes.append(f"{label} to " + ", ".join(f"{k} {v:g} Hz" for k, v in
                                                        targets.items())
-                             + f": {fit.modification(4)}")
+                             + f": {fit.answer(4)}")
             trade = best_tradeoff(context.vehicle, groups, use_cases=cases,
                                   max_factor=config.max_factor)
-            td = trade.dataset
-            row = {"pair": label, "kind": f"best trade-off within x/{config.max_factor:g}",
-                   "expression": trade.expression(4), "reached": True}
-            for i, f in enumerate(td["factor"].values):
-                row[f"factor {i + 1}"] = float(f)
-            for u, name in enumerate(td["use_case"].values):
-                row[f"{name} achieved [Hz]"] = float(td["achieved"].values[u])
-            rows.append(row)
+            rows += _tradeoff_rows(label, trade)
             if number > 2:
                 continue
             front = pareto_front(context.vehicle, groups, use_cases=cases,
@@ -299,7 +342,7 @@ class HowMuchSection:
                     continue
                 marks[variant] = tuple(float(context.modal(variant, c.gear).frequencies_hz[
                     c.index]) for c in context.resolved[:2])
-            marks["best trade-off"] = tuple(float(v) for v in td["achieved"].values[:2])
+            marks["best trade-off"] = tuple(float(v) for v in trade.dataset["achieved"].values[:2])
             target_point = (tuple(targets[c.name] for c in context.resolved[:2])
                             if all(c.name in targets for c in context.resolved[:2]) else None)
             caption = (f"Exact frequencies of {front.dataset.sizes['variant']} variations of "
@@ -309,9 +352,21 @@ class HowMuchSection:
                 f"pareto-{number}", pareto_figure(front, marks=marks, targets=target_point),
                 f"Pareto front of {label}", caption,
                 [pareto_interactive(front)] if config.interactive else []))
-            tables.append(TableItem(f"pareto_{number}", front.front(),
-                                    f"Pareto front of {label}"))
-        tables.insert(0, TableItem("how_much", pd.DataFrame(rows), "How much to change"))
+            full = front.front()
+            balanced = list(front.front_indices).index(front.balanced())
+            shown = sorted({*_spread(len(full), PARETO_ROWS), balanced})
+            tables.append(TableItem(
+                f"pareto_{number}", full.iloc[shown],
+                f"Pareto front of {label}",
+                "Evenly spaced points along the front (from the best for the first use case to "
+                "the best for the second); improvement = sign ln(f / f0), larger is better.",
+                full=full))
+        tables.insert(0, TableItem(
+            "how_much", pd.DataFrame(rows), "How much to change",
+            f"targets: the exact factors that reach the target frequencies within "
+            f"x/{TARGET_MAX_FACTOR:g}, or 'not reachable' with the closest frequencies and the "
+            "bound that limits them; eq. (19) step: where one linear step of the sensitivities "
+            f"alone lands (exact re-solve). Best trade-off: within x/{config.max_factor:g}."))
         return SectionResult(
             self.key, self.title,
             paragraphs=["The paper names the method's weakness: it shows which parameters to "
@@ -321,6 +376,36 @@ class HowMuchSection:
                         "improvement within bounds; the Pareto front shows every best "
                         "compromise."],
             tables=tables, figures=figures, notes=notes)
+
+
+def _speed_range_note(speed: float, idle: float, top: float) -> str:
+    """Where a resonance speed lies against the operating range, only when outside it."""
+    if speed < idle:
+        return f" (below idle, {idle:.0f} rpm)"
+    if speed > top:
+        return f" (above the maximum speed, {top:.0f} rpm)"
+    return ""
+
+
+def _crossing_notes(context: StudyContext, crossings: pd.DataFrame,
+                    attrs: dict[str, Any]) -> list[str]:
+    """One note per use case and variant: its mode's resonance speeds with every order, marked
+    below idle or above the maximum speed only where that is so."""
+    idle = float(attrs.get("idle_rpm", -np.inf))
+    top = float(attrs.get("max_rpm", np.inf))
+    notes = []
+    for case in context.resolved:
+        chosen = crossings[(crossings["gear"] == case.gear)
+                           & (crossings["mode"] == case.mode_number)]
+        for variant in dict.fromkeys(chosen["variant"]):
+            rows = list(chosen[chosen["variant"] == variant].itertuples())
+            where = [_speed_range_note(r.speed_rpm, idle, top) for r in rows]
+            common = where[0] if len(set(where)) == 1 else ""  # say it once if it holds for all
+            speeds = ", ".join(f"{order_name(r.order)} order {r.speed_rpm:.0f} rpm"
+                               + ("" if common else w) for r, w in zip(rows, where, strict=True))
+            notes.append(f"{variant}, {context.gear_name(case.gear)}, EF{case.mode_number} "
+                         f"({case.name.replace('_', ' ')}): {speeds}{common}")
+    return notes
 
 
 class CampbellSection:
@@ -354,15 +439,7 @@ class CampbellSection:
                        f"Zoom on 0-{low:.0f} Hz: the use cases' modes and the orders "
                        f"{', '.join(order_name(o) for o in orders)} (Figure 11)."),
         ]
-        notes = []
-        for case in context.resolved:
-            chosen = crossings[(crossings["gear"] == case.gear)
-                               & (crossings["mode"] == case.mode_number)]
-            for row in chosen.itertuples():
-                notes.append(f"{row.variant}, {context.gear_name(case.gear)}, EF"
-                             f"{case.mode_number} x {order_name(row.order)} order: "
-                             f"{row.speed_rpm:.0f} rpm"
-                             + ("" if row.operating else " (outside idle..max)"))
+        notes = _crossing_notes(context, crossings, result.dataset.attrs)
         paragraphs = [
             "The simplified chain has no speed-dependent terms, so its eigenfrequencies are "
             "horizontal lines; they are still solved on the speed grid with MAC tracking. No "
@@ -420,10 +497,11 @@ class PaperComparisonSection:
                 measures.append({
                     "paper_measure": name,
                     "directions": ", ".join(f"{g} {d}" for g, d in moves.items()),
-                    "our_rank": (ranking.pairs.index(found) + 1) if found else np.nan,
+                    "our_rank": (ranking.pairs.index(found) + 1) if found else pd.NA,
                     "pairs_ranked": len(ranking.pairs),
                     "our_score": found.score if found else np.nan})
-            tables.append(TableItem("paper_measures", pd.DataFrame(measures),
+            frame = pd.DataFrame(measures).astype({"our_rank": "Int64"})
+            tables.append(TableItem("paper_measures", frame,
                                     "The paper's measures in our ranking", paper="§4.4"))
         from drivetrain.report.verification import paper_amplitude_table
 

@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from drivetrain.io import atomic_output_dir
@@ -37,8 +36,9 @@ from drivetrain.methodology.use_cases import (
 )
 from drivetrain.methodology.variants import variants as make_variants
 from drivetrain.modal import ModalResult
+from drivetrain.report.columns import format_column
 from drivetrain.report.context import StudyConfig, StudyContext
-from drivetrain.report.items import FigureItem, SectionResult
+from drivetrain.report.items import FigureItem, SectionResult, TableItem
 from drivetrain.report.sections import StudySection, default_sections
 from drivetrain.vehicles import UseCase, Vehicle
 
@@ -76,8 +76,8 @@ class Study:
 
     @property
     def tables(self) -> dict[str, pd.DataFrame]:
-        """Every table by name (also the CSV file name)."""
-        return {t.name: t.frame for s in self.sections for t in s.tables}
+        """Every table by name (also the CSV file name), whole, with the CSV headers."""
+        return {t.name: t.data for s in self.sections for t in s.tables}
 
     @property
     def figures(self) -> list[FigureItem]:
@@ -116,8 +116,8 @@ class Study:
                         (tmp / f"fig-{item.name}.{fmt}").write_bytes(data)
             report("tables and report", len(figures), total)
             for table in (t for s in self.sections for t in s.tables):
-                table.frame.to_csv(tmp / f"{table.name}.csv", index=False, float_format="%.6g",
-                                   lineterminator="\n")
+                table.data.to_csv(tmp / f"{table.name}.csv", index=False, float_format="%.6g",
+                                  lineterminator="\n")
             (tmp / "summary.md").write_text(self.markdown(), encoding="utf-8")
             (tmp / "study.json").write_text(json.dumps(self.to_dict(), indent=2) + "\n",
                                             encoding="utf-8")
@@ -145,7 +145,10 @@ class Study:
                 lines += [f"![{figure.title}](fig-{figure.name}.svg)", ""]
             for table in section.tables:
                 lines += [f"### {table.title or table.name.replace('_', ' ')}", "",
-                          _markdown(table.frame), ""]
+                          _markdown(table), ""]
+                if len(table.frame) < len(table.data):
+                    lines += [f"{len(table.frame)} of {len(table.data)} rows shown; all in "
+                              f"{table.name}.csv", ""]
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
@@ -159,25 +162,26 @@ class Study:
                           "tables": [t.name for t in s.tables],
                           "figures": [{"name": f.name, "title": f.title, "caption": f.caption}
                                       for f in s.figures]} for s in self.sections],
-            "tables": {t.name: json.loads(t.frame.to_json(orient="records",
-                                                          double_precision=10))
+            "tables": {t.name: json.loads(t.data.to_json(orient="records",
+                                                         double_precision=10))
                        for s in self.sections for t in s.tables},
             "modes": {f"{variant}/{case}": m.to_dict()
                       for (variant, case), m in self.modes.items()},
         }
 
 
-def _markdown(table: pd.DataFrame) -> str:
-    header = "| " + " | ".join(str(c) for c in table.columns) + " |"
-    rule = "|" + "|".join("---" for _ in table.columns) + "|"
-    rows = ["| " + " | ".join(_cell(v) for v in row) + " |" for row in table.itertuples(False)]
+def _markdown(table: TableItem) -> str:
+    """A Markdown table with the page's headers and number format."""
+    from drivetrain.report.html import DIGITS
+
+    frame = table.frame
+    columns = [(table.header(c), format_column(list(frame[c]), table.digits.get(c, DIGITS)))
+               for c in frame.columns]
+    header = "| " + " | ".join(h.replace("|", "\\|") for h, _ in columns) + " |"
+    rule = "|" + "|".join("---" for _ in columns) + "|"
+    rows = ["| " + " | ".join(texts[i].replace("|", "\\|") for _, texts in columns) + " |"
+            for i in range(len(frame))]
     return "\n".join([header, rule, *rows])
-
-
-def _cell(value: Any) -> str:
-    if isinstance(value, float | np.floating):
-        return "" if np.isnan(value) else f"{value:.4g}"
-    return str(value)
 
 
 def run_study(

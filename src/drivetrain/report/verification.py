@@ -23,6 +23,14 @@ from drivetrain.report.paper_values import (
 __all__ = ["CyclicIrregularitySection", "ShuffleVerificationSection", "study_engine"]
 
 
+_METRIC_UNITS = {
+    "frequency": "frequency [Hz]", "peak_to_peak": "peak_to_peak [m/s^2]",
+    "rise_time": "rise_time [s]", "initial_jerk": "initial_jerk [m/s^3]",
+    "decay_time": "decay_time [s]", "mean_acceleration": "mean_acceleration [m/s^2]",
+}
+"""Units of the shuffle metrics (:meth:`ShuffleVerification.metrics`) for the table headers."""
+
+
 def study_engine(context: StudyContext):  # -> Engine | None
     """The engine of the verification (loaded once per study), or ``None`` to skip it."""
     if "engine" in context.shared:
@@ -86,11 +94,12 @@ class ShuffleVerificationSection:
             "falls to 1/e: what the driver feels as a quick decline (§3)."]
         return SectionResult(
             self.key, self.title, paragraphs=paragraphs,
-            tables=[TableItem("verification_shuffle", metrics, "Shuffle metrics of the tip-in",
-                              "frequency [Hz], peak_to_peak [m/s^2] of the first oscillation, "
-                              "relative to the mean acceleration rise; damping_ratio from the "
-                              "logarithmic decrement; rise_time [s]; initial_jerk [m/s^3]; "
-                              "decay_time [s].", paper="§4.5, Figures 13, 15")],
+            tables=[TableItem("verification_shuffle", metrics.rename(columns=_METRIC_UNITS),
+                              "Shuffle metrics of the tip-in",
+                              "peak-to-peak of the first oscillation, also relative to the "
+                              "mean acceleration rise; damping ratio from the logarithmic "
+                              "decrement; decay time 1/(2 pi f zeta).",
+                              paper="§4.5, Figures 13, 15")],
             figures=[FigureItem("verification-torque", engine_torque_figure(result),
                                 "Engine torque of the tip-in (Figure 12)"),
                      FigureItem("verification-shuffle", shuffle_figure(result),
@@ -136,7 +145,9 @@ class CyclicIrregularitySection:
                  for name in d["variant"].values]
         return SectionResult(
             self.key, self.title, paragraphs=paragraphs,
-            tables=[TableItem("verification_cyclic_irregularity", amplitudes,
+            tables=[TableItem("verification_cyclic_irregularity",
+                              amplitudes.rename(columns=lambda c: c if c in ("variant", "index")
+                                                else f"{c} [N m]"),
                               "Torque amplitude of every shaft [N m]",
                               paper="§4.5, Figures 14, 16")],
             figures=[FigureItem("verification-cyclic-irregularity",
@@ -157,12 +168,12 @@ def paper_amplitude_table(context: StudyContext) -> TableItem | None:
         if variant not in result.dataset["variant"].values:
             continue
         ours = float(result.dataset["amplitude"].sel(variant=variant, spring=result.shaft))
-        rows.append({"variant": variant, "shaft": result.shaft, "paper_Nm": paper,
-                     "ours_Nm": ours})
+        rows.append({"variant": variant, "shaft": result.shaft, "paper_nm": paper,
+                     "ours_nm": ours})
     frame = pd.DataFrame(rows)
     if len(frame) == 2:
-        frame["paper_reduction"] = 1.0 - frame["paper_Nm"] / frame["paper_Nm"].iloc[0]
-        frame["ours_reduction"] = 1.0 - frame["ours_Nm"] / frame["ours_Nm"].iloc[0]
+        frame["paper_reduction"] = 1.0 - frame["paper_nm"] / frame["paper_nm"].iloc[0]
+        frame["ours_reduction"] = 1.0 - frame["ours_nm"] / frame["ours_nm"].iloc[0]
     return TableItem("paper_cyclic_irregularity", frame,
                      "Torque oscillation at 1000 rpm (paper: a drivetrain shaft, Figure 14)",
                      paper="§4.5, Figure 14")
