@@ -2,6 +2,7 @@
 and against brute force."""
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -133,3 +134,71 @@ def test_pareto_of_a_single_group_is_a_line():
     mask = ~_dominated_brute(objective)
     assert np.array_equal(result.dataset["pareto"].values, mask)
 
+
+
+def _shuffle_at_upper_bound(car, names, bound):
+    """Shuffle frequency with every named stiffness at ``bound`` times its value: by Rayleigh's
+    quotient no stiffer chain within the bounds has a higher one (stiffening raises every
+    eigenfrequency), so this is the most the variation can reach. Solved by scipy on the
+    network's matrices, not by the fitting code."""
+    return float(frequencies(scaled(car, {n: bound for n in names}), 1)[0])
+
+
+def test_a_target_out_of_reach_is_not_offered_as_an_answer():
+    car = reference()
+    best = _shuffle_at_upper_bound(car, ["c4"], 10.0)
+    target = best + 0.1  # provably out of reach within x/10
+    fit = variation_for_targets(car, {"shuffle": target}, ["c4"], max_factor=10.0)
+    assert not fit.success
+    assert fit.limits == [("c4", "upper", pytest.approx(10.0))]
+    assert fit.dataset["achieved"].values[0] == pytest.approx(best, rel=1e-9)
+    text = repr(fit)
+    assert "not reachable within bounds x/10" in text
+    assert f"shuffle {best:.4g} Hz (target {target:g})" in text
+    assert "limited by c4 at its upper bound x10" in text
+    answer = fit.answer()
+    assert answer.startswith("not reachable") and not answer.startswith("c4*=")
+    assert fit.summary()[0] == answer
+
+
+def test_a_reachable_target_gives_the_modification():
+    car = reference()
+    best = _shuffle_at_upper_bound(car, ["c4"], 10.0)
+    car_shuffle = float(frequencies(car, 1)[0])
+    target = 0.5 * (car_shuffle + best)
+    fit = variation_for_targets(car, {"shuffle": target}, ["c4"], max_factor=10.0)
+    assert fit.success and not fit.limits and fit.limit_text() == ""
+    assert fit.answer(12) == fit.modification(12)
+    assert frequencies(car.modify(fit.answer(12)), 1)[0] == pytest.approx(target, abs=1e-7)
+    assert car_shuffle < target < best
+
+
+def test_two_targets_one_group_names_the_conflict_not_a_bound():
+    fit = variation_for_targets(reference(), {"shuffle": 2.8, "cyclic_irregularity": 15.5},
+                                ["c2"])
+    assert not fit.success and not fit.limits
+    # lowering c2 lowers both frequencies (phi > 0 for both): they cannot move apart
+    assert fit.answer().startswith("not reachable with c2")
+    assert "2 targets conflict for 1 parameter group" in fit.limit_text()
+
+
+def test_measures_cli_says_not_reachable(tmp_path):
+    from typer.testing import CliRunner
+
+    from drivetrain.cli import app
+
+    car = reference()
+    best = _shuffle_at_upper_bound(car, ["c4", "c7", "c8"], 10.0)
+    target = f"shuffle={best + 0.2:.3f} Hz"
+    result = CliRunner().invoke(app, ["measures", "--pair", "c4, c7+c8", "-t", target,
+                                      "-t", "cyclic_irregularity=15.5", "-n", "1"],
+                                env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    line = next(t for t in result.stdout.splitlines() if t.startswith("how much"))
+    assert "not reachable within bounds x/10" in line and "limited by" in line
+    assert "targets reached" not in result.stdout
+    result = CliRunner().invoke(app, ["measures", "--pair", "c4, c7+c8", "-t", target,
+                                      "-t", "cyclic_irregularity=15.5", "--json"])
+    how = json.loads(result.stdout)["how_much"]
+    assert not how["reached"] and how["answer"].startswith("not reachable")
+    assert "upper bound" in how["limited_by"]

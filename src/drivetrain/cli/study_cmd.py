@@ -97,5 +97,5 @@ def study(
 
             folder = result.write(out, progress=advance_writing)
     console.print(f"report written to [bold]{folder}[/] (open {folder / 'report.html'})")
-    for note in result.notes:
-        console.print(f"  {note}")
+    for note in result.notes:  # plain text: no markup, no highlighting that splits "1.5th"
+        console.print(f"  {note}", markup=False, highlight=False)

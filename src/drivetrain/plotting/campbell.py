@@ -31,7 +31,7 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
         Variants to draw (default all): line style per variant, colour per mode.
     max_frequency
         Upper frequency limit [Hz]; default the highest excitation frequency in the speed range
-        (modes above it are drawn as well, outside the visible range, and listed in the legend:
+        (modes above it are drawn as well, outside the visible range, and named in the legend:
         no mode is dropped).
     mark_crossings
         Mark the resonance speeds (crossings of orders and modes).
@@ -40,7 +40,9 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
     -------
     matplotlib.figure.Figure
         Lines with ``gid`` ``"mode:<variant>:<gear>:<mode>"`` and ``"order:<order>"``; crossing
-        markers with ``gid`` ``"crossings:<gear>"``.
+        markers with ``gid`` ``"crossings:<gear>"``. Under each panel the legend of its modes;
+        beside the panels one legend of the orders, the variants (line styles) and the
+        resonance marker.
     """
     from drivetrain.methodology.campbell import order_name
 
@@ -52,8 +54,9 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
     ylim = float(max_frequency) if max_frequency is not None else 1.05 * top
     crossings = result.crossings() if mark_crossings else None
     with style():
-        fig = new_figure(4.4 * len(gears) + 1.0, 6.0)
+        fig = new_figure(4.2 * len(gears) + 2.0, 6.4)
         axes = fig.subplots(1, len(gears), sharey=True, squeeze=False)[0]
+        shared: dict[str, Any] = {}  # legend entries common to the panels: orders, variants
         for ax, gear in zip(axes, gears, strict=True):
             idle = float(d.attrs.get("idle_rpm", speeds[0]))
             if speeds[0] < idle:
@@ -61,31 +64,38 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
                 ax.text(idle, 0.99 * ylim, " idle", fontsize=7, va="top", color="0.4")
             for o, order in enumerate(result.orders):
                 line, = ax.plot(speeds, order * speeds / 60.0, color="0.15",
-                                linestyle=linestyle(o), linewidth=1.0,
-                                label=f"{order_name(order)} order")
+                                linestyle=linestyle(o), linewidth=1.0)
                 line.set_gid(f"order:{order:g}")
+                shared.setdefault(f"{order_name(order)} order", line)
+            hidden_modes = []
             for v, variant in enumerate(variants):
                 freqs = d["frequency"].sel(variant=variant, gear=gear).values
                 labels = d["label"].sel(variant=variant, gear=gear).values
                 for m in range(freqs.shape[1]):
                     hidden = float(np.min(freqs[:, m])) > ylim
                     label = None
-                    if v == 0:
-                        label = (f"EF{m + 1} {float(freqs[0, m]):.1f} Hz {labels[m]}"
-                                 + (" (above range)" if hidden else ""))
+                    if v == 0 and not hidden:
+                        label = f"EF{m + 1} {float(freqs[0, m]):.1f} Hz {labels[m]}"
+                    elif v == 0:
+                        hidden_modes.append(f"EF{m + 1} {float(freqs[0, m]):.0f}")
                     line, = ax.plot(speeds, freqs[:, m], color=mode_color(m),
                                     linestyle=linestyle(v),
                                     linewidth=1.4 if v == 0 else 1.1, label=label)
                     line.set_gid(f"mode:{variant}:{gear}:{m + 1}")
+            if hidden_modes:  # drawn, outside the visible range; named so that none is lost
+                ax.plot([], [], color="none",
+                        label=f"above {ylim:.0f} Hz: {', '.join(hidden_modes)} Hz")
             if crossings is not None:
                 chosen = crossings[(crossings["gear"] == gear)
                                    & crossings["variant"].isin(variants)]
                 marks = ax.scatter(chosen["speed_rpm"], chosen["frequency_hz"], s=14,
                                    facecolor="white", edgecolor="black", linewidth=0.8,
-                                   zorder=4, label="resonance")
+                                   zorder=4)
                 marks.set_gid(f"crossings:{gear}")
+                shared.setdefault("resonance", marks)
             for v, variant in enumerate(variants):
-                ax.plot([], [], color="0.3", linestyle=linestyle(v), label=variant)
+                shared.setdefault(f"variant {variant}", ax.plot(
+                    [], [], color="0.3", linestyle=linestyle(v))[0])
             name = result.gears.index(gear)
             gear_name = d.attrs.get("gear_names", "").split(",")[name] if d.attrs.get(
                 "gear_names") else f"gear {gear}"
@@ -94,7 +104,11 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
             ax.set_xlim(speeds[0], right)
             ax.set_ylim(0.0, ylim)
             ax.set_xlabel("engine speed [rpm]")
-            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=6.0, ncol=2)
+            # the modes differ per gear: their legend under each panel, one entry a line
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1,
+                      handlelength=2.5)
         axes[0].set_ylabel("frequency [Hz]")
+        fig.legend(list(shared.values()), list(shared), loc="outside right upper",
+                   handlelength=2.5)
         fig.suptitle("Campbell diagram: eigenfrequencies (EF) and engine orders")
     return fig

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drivetrain.plotting.style import color, new_figure, style
+from drivetrain.plotting.style import color, legend_outside, new_figure, style
 
 if TYPE_CHECKING:
     from drivetrain.methodology.groups import ParameterGroup
@@ -55,7 +55,7 @@ def conflict_map(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup] | 
     first, second = points[0]["use_cases"]
     with style():
         if ax is None:
-            fig = new_figure(6.0, 5.0)
+            fig = new_figure(7.0, 5.0)
             ax = fig.add_subplot()
         else:
             fig = ax.figure
@@ -95,5 +95,5 @@ def conflict_map(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup] | 
                       "(sign $\\cdot\\,\\partial\\ln f/\\partial\\ln p$)")
         ax.set_ylabel(f"gain for {second.replace('_', ' ')} when raised")
         ax.set_title("Conflict map: high for one, low for the other")
-        ax.legend(loc="lower right")
+        legend_outside(ax)
     return fig

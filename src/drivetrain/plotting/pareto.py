@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drivetrain.plotting.style import color, new_figure, style
+from drivetrain.plotting.style import color, legend_outside, new_figure, style
 
 if TYPE_CHECKING:
     from drivetrain.methodology.pareto import ParetoFront
@@ -43,7 +43,7 @@ def pareto_figure(front: ParetoFront, *, marks: Mapping[str, tuple[float, float]
     signs = d["sign"].values
     with style():
         if ax is None:
-            fig = new_figure(6.0, 4.6)
+            fig = new_figure(7.4, 4.6)
             ax = fig.add_subplot()
         else:
             fig = ax.figure
@@ -71,5 +71,5 @@ def pareto_figure(front: ParetoFront, *, marks: Mapping[str, tuple[float, float]
         arrows = {1: "higher is better", -1: "lower is better"}
         ax.set_xlabel(f"{names[0].replace('_', ' ')} [Hz] ({arrows[int(np.sign(signs[0]))]})")
         ax.set_ylabel(f"{names[1].replace('_', ' ')} [Hz] ({arrows[int(np.sign(signs[1]))]})")
-        ax.legend(loc="best")
+        legend_outside(ax)
     return fig

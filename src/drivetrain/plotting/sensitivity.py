@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drivetrain.plotting.style import color, new_figure, style
+from drivetrain.plotting.style import color, legend_outside, new_figure, style
 
 if TYPE_CHECKING:
     from drivetrain.methodology.sensitivities import UseCaseSensitivities
@@ -94,6 +94,6 @@ def sensitivity_bars(sens: UseCaseSensitivities, kind: str = "stiffness", *, ax:
         ax.set_ylim(0.0, max(1.0, float(np.max(values, initial=0.0)) * 1.12))
         ax.set_ylabel(ylabel)
         ax.set_title(f"{title}: {', '.join(c.name.replace('_', ' ') for c in sens.use_cases)}")
-        ax.legend(loc="upper right")
+        legend_outside(ax, "below", ncol=min(n, 2))
         ax.grid(axis="x", visible=False)
     return fig

@@ -13,6 +13,7 @@ __all__ = [
     "RC",
     "color",
     "figure_axes",
+    "legend_outside",
     "linestyle",
     "mode_color",
     "new_figure",
@@ -90,3 +91,16 @@ def figure_axes(ax: Any = None, width: float = 7.0, height: float = 4.0) -> tupl
         return ax.figure, ax
     fig = new_figure(width, height)
     return fig, fig.subplots()
+
+
+def legend_outside(ax: Any, where: str = "right", **kwargs: Any) -> Any:
+    """A legend that never lies on the data: beside the axes (``"right"``, top aligned) or
+    under the figure (``"below"``, a figure legend below the x label and tick labels); the
+    constrained layout of :func:`new_figure` makes room for it."""
+    if where == "right":
+        return ax.legend(**({"loc": "upper left", "bbox_to_anchor": (1.02, 1.0),
+                             "borderaxespad": 0.0} | kwargs))
+    if where == "below":
+        handles, labels = ax.get_legend_handles_labels()
+        return ax.figure.legend(handles, labels, **({"loc": "outside lower center"} | kwargs))
+    raise ValueError(f"where must be 'right' or 'below', got {where!r}")

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drivetrain.plotting.style import color, figure_axes, linestyle, style
+from drivetrain.plotting.style import color, figure_axes, legend_outside, linestyle, style
 
 if TYPE_CHECKING:
     from drivetrain.methodology.verification import (
@@ -31,7 +31,7 @@ def engine_torque_figure(result: ShuffleVerification, ax: Any = None) -> Any:
         ax.set_xlabel("time [s]")
         ax.set_ylabel("engine torque [N m]")
         ax.set_title(f"Tip-in, engine '{d.attrs['engine']}'")
-        ax.legend(loc="lower right")
+        legend_outside(ax, "below")
     return fig
 
 
@@ -51,7 +51,7 @@ def shuffle_figure(result: ShuffleVerification, ax: Any = None) -> Any:
         ax.set_xlabel("time [s]")
         ax.set_ylabel("longitudinal acceleration [m/s$^2$]")
         ax.set_title(f"Shuffle after a tip-in, gear {d.attrs['gear']}")
-        ax.legend(loc="lower right")
+        legend_outside(ax, "below", ncol=1)
     return fig
 
 
@@ -71,7 +71,7 @@ def cyclic_irregularity_figure(result: CyclicIrregularityVerification, ax: Any =
         ax.set_ylabel(f"torque of {result.shaft} [N m]")
         ax.set_title(f"Cyclic irregularity at {d.attrs['engine_speed_rpm']:.0f} rpm, "
                      f"gear {d.attrs['gear']}")
-        ax.legend(loc="lower right")
+        legend_outside(ax)
         ax.margins(x=0)
     return fig
 
@@ -95,5 +95,5 @@ def amplitude_bars(result: CyclicIrregularityVerification, ax: Any = None) -> An
         ax.set_xticks(x, springs)
         ax.set_ylabel("torque amplitude [N m]")
         ax.set_title("Torque oscillation of every shaft")
-        ax.legend()
+        legend_outside(ax)
     return fig
