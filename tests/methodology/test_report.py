@@ -7,13 +7,14 @@ import re
 from html.parser import HTMLParser
 
 import lxml.html
+import numpy as np
 import pandas as pd
 import pytest
 
 from drivetrain.report import run_study
 from drivetrain.report.items import SectionResult, TableItem
 from drivetrain.report.sections import default_sections
-from methodology.support import reference
+from methodology.support import frequencies, reference
 
 VOID = {"meta", "img", "br", "hr", "input", "link", "col", "source", "wbr", "area", "base"}
 
@@ -115,11 +116,17 @@ def test_json_and_markdown_carry_the_tables(written):
     payload = json.loads((a / "study.json").read_text())
     assert set(study.tables) <= set(payload["tables"])
     pairs = payload["tables"]["measures_pairs"]
-    mod1 = next(row for row in pairs if row["stored as"] == "mod1")
+    mod1 = next(row for row in pairs if row["stored_as"] == "mod1")
     assert mod1["rank"] <= 2
+    assert len(pairs) == len(study.tables["measures_pairs"]) > 20  # whole, not the excerpt
     how = payload["tables"]["how_much"]
     target_rows = [r for r in how if r["kind"] == "targets" and r["pair"] == "c2 & c7+c8"]
-    assert target_rows and target_rows[0]["reached"]
+    assert len(target_rows) == 2 and all(r["reached"] for r in target_rows)
+    for row in target_rows:  # the answer is the modification, re-solved independently
+        case = {"shuffle": (1, 0), "cyclic_irregularity": (5, 1)}[row["use_case"]]
+        modified = reference().modify(row["modification"])
+        assert frequencies(modified, case[0])[case[1]] == pytest.approx(row["target_hz"],
+                                                                        abs=2e-3)
     assert "## Campbell diagram (Figure 11)" in (a / "summary.md").read_text()
 
 
@@ -154,3 +161,173 @@ def test_sections_can_be_added(tmp_path):
     assert (tmp_path / "r" / "extra_table.csv").exists()
     assert "An extra section" in (tmp_path / "r" / "report.html").read_text()
     assert not (tmp_path / "r" / "interactive.html").exists()  # no interactive figures
+
+
+def _tables(page):
+    """Every table of the page: (its h3 id or "", headers, rows of cell texts, classes)."""
+    tree = lxml.html.fromstring(page)
+    out = []
+    for table in tree.xpath("//table"):
+        heading = table.xpath("preceding::h3[1]/@id")
+        headers = [th.text_content() for th in table.xpath(".//thead//th")]
+        rows = [[td.text_content() for td in tr.xpath("./td")] for tr in table.xpath(".//tbody/tr")]
+        classes = [th.get("class") or "" for th in table.xpath(".//thead//th")]
+        out.append((heading[0] if heading else "", headers, rows, classes))
+    return out
+
+
+MACHINE = re.compile(r"^[a-z0-9+]+(_[a-z0-9+]+)+$")
+
+
+def test_headers_are_for_people_and_csv_headers_carry_units(written):
+    study, a, _ = written
+    page = (a / "report.html").read_text(encoding="utf-8")
+    tables = _tables(page)
+    headers = {h for _, hs, _, _ in tables for h in hs}
+    assert not {h for h in headers if MACHINE.match(h)}, "machine names on the page"
+    assert {"paper [Hz]", "error of eq. (19) [Hz]", "d ln f / d ln p",
+            "eq. (19) estimate [Hz]", "speed [rpm]"} <= headers
+    for path in a.glob("*.csv"):
+        columns = pd.read_csv(path, nrows=0).columns
+        for column in columns:  # one convention: snake_case, the unit as the last token
+            assert re.fullmatch(r"[a-z0-9+]+(_[a-z0-9+]+)*", column), (path.name, column)
+    # a column is in hertz on the page exactly when its CSV name ends in _hz
+    for table in (t for s in study.sections for t in s.tables):
+        for column in table.frame.columns:
+            assert column.endswith("_hz") == table.header(column).endswith("[Hz]"), column
+
+
+def _significant(text, wanted=4):
+    """Significant digits of a number as written (trailing zeros after the point count). A
+    number without a point ("1611", "1235000") has ``wanted`` digits if it has at least that
+    many and only zeros after them."""
+    mantissa = text.lstrip("-").split("e")[0]
+    digits = mantissa.replace(".", "").lstrip("0")
+    if "." not in mantissa and len(digits) >= wanted and not digits[wanted:].strip("0"):
+        return wanted
+    return len(digits)
+
+
+NUMBER = re.compile(r"^-?\d+(\.\d+)?(e[+-]\d+)?$")
+
+
+def test_numbers_have_the_same_significant_digits_down_a_column(written):
+    _, a, _ = written
+    page = (a / "report.html").read_text(encoding="utf-8")
+    checked = 0
+    for name, headers, rows, classes in _tables(page):
+        for j, header in enumerate(headers):
+            if "text" in classes[j]:
+                continue
+            cells = [r[j] for r in rows if r[j] != ""]
+            assert all(NUMBER.match(c) for c in cells), (name, header, cells[:5])
+            if not any("." in c or "e" in c for c in cells):
+                continue  # integers: ranks, gears, mode numbers
+            if header.startswith("paper ["):
+                continue  # the paper's published values, as published
+            counts = {_significant(c) for c in cells if c.strip("-0.")}
+            assert counts == {4}, (name, header, counts, cells[:5])
+            checked += 1
+    assert checked > 40
+
+
+def test_wide_tables_scroll_with_the_first_column_fixed(written):
+    _, a, _ = written
+    page = (a / "report.html").read_text(encoding="utf-8")
+    tree = lxml.html.fromstring(page)
+    for table in tree.xpath("//table"):
+        assert "scroll" in table.getparent().get("class", "").split()
+    css = tree.xpath("//style")[0].text
+    assert re.search(r"\.scroll\s*\{[^}]*overflow-x:\s*auto", css)
+    assert re.search(r"tr > :first-child\s*\{[^}]*position:\s*sticky;\s*left:\s*0", css)
+
+
+def test_pareto_front_short_on_the_page_whole_in_the_csv(written):
+    from drivetrain.methodology import pareto_front
+
+    study, a, _ = written
+    page = (a / "report.html").read_text(encoding="utf-8")
+    shown = {n: rows for n, _, rows, _ in _tables(page)}
+    for number, pair in ((1, ["c2", "c4"]), (2, ["c2", "c7+c8"])):
+        csv = pd.read_csv(a / f"pareto_{number}.csv")
+        # the whole front: the non-dominated points of the same grid, by brute force
+        front = pareto_front(reference(), pair, max_factor=study.config.max_factor,
+                             points=study.config.pareto_points)
+        objective = front.dataset["objective"].values
+        better_eq = np.all(objective[None, :, :] >= objective[:, None, :], axis=2)
+        better = np.any(objective[None, :, :] > objective[:, None, :], axis=2)
+        assert len(csv) == int((~np.any(better_eq & better, axis=1)).sum())
+        rows = shown[f"table-pareto_{number}"]
+        assert 3 <= len(rows) <= 10 < len(csv)
+        assert f"{len(rows)} of {len(csv)} rows shown; all in pareto_{number}.csv" in page
+        # both ends of the front are among the rows shown
+        first = csv.iloc[0]["shuffle_hz"], csv.iloc[-1]["shuffle_hz"]
+        cells = {float(r[2]) for r in rows}
+        assert all(min(abs(c - f) for c in cells) < 5e-3 for f in first)
+    assert "fig-pareto-1" in page
+
+
+def test_resonances_are_marked_below_idle_only_where_they_are(written):
+    study, _, _ = written
+    car = reference()
+    idle, top = car.engine.idle_rpm, car.engine.max_rpm
+    notes = study.section("campbell").notes
+    assert len(notes) == 6  # two use cases x three variants
+    expressions = {name: m[0] for name, m in car.modifications.items()}
+    pattern = re.compile(r"(\d+(?:\.\d+)?)\w\w order (\d+) rpm( \(below idle, 750 rpm\))?")
+    for note in notes:
+        variant = note.split(",")[0]
+        gear = 1 if "1st gear" in note else 5
+        mode = 1 if "EF1" in note else 2
+        vehicle = car if variant == "original" else car.modify(expressions[variant])
+        f = frequencies(vehicle, gear)[mode - 1]
+        found = pattern.findall(note)
+        assert found, note
+        everywhere = note.endswith("(below idle, 750 rpm)")
+        for order, speed, below in found:
+            n = 60.0 * f / float(order)  # crossing of order k with f: n = 60 f / k
+            assert float(speed) == pytest.approx(n, abs=0.6)
+            assert (bool(below) or everywhere) == (n < idle), note
+            assert n <= top
+
+
+def test_cli_notes_keep_order_names_whole(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, FORCE_COLOR="1", COLUMNS="200", TERM="xterm-256color")
+    out = subprocess.run([sys.executable, "-m", "drivetrain", "study", "--no-simulate",
+                          "--no-interactive", "--format", "svg", "-o", str(tmp_path / "r")],
+                         capture_output=True, text=True, env=env, check=True).stdout
+    lines = [line for line in out.splitlines() if "order" in line and "rpm" in line]
+    assert lines and all("\x1b" not in line for line in lines)  # no colour inside a note
+    assert "1.5th order" in "".join(lines)
+
+
+def test_how_much_says_not_reachable_in_the_report(tmp_path):
+    from drivetrain.report.context import StudyConfig
+    from drivetrain.report.sections import HowMuchSection, MeasuresSection, SensitivitySection
+
+    car = reference()
+    # every stiffness x10 and every inertia /10 multiplies every eigenfrequency by exactly 10
+    # (omega^2 = c/j); no variation of a pair within x/10 goes beyond that corner
+    ceiling = 10.0 * frequencies(car, 1)[0]
+    target = round(float(ceiling) + 1.0, 1)
+    config = StudyConfig(targets={"shuffle": target, "cyclic_irregularity": 15.5},
+                         pareto_points=5, interactive=False, simulate=False)
+    study = run_study(car, config=config,
+                      sections=[SensitivitySection(), MeasuresSection(), HowMuchSection()])
+    how = study.tables["how_much"]
+    fits = how[how["kind"] == "targets"]
+    assert len(fits) and not fits["reached"].any()
+    assert fits["modification"].str.startswith("not reachable").all()
+    assert (fits["limited_by"] != "").all()
+    shuffle = fits[fits["use_case"] == "shuffle"]
+    assert (shuffle["achieved_hz"] < ceiling).all()
+    notes = [n for n in study.section("how_much").notes if n.startswith(tuple(fits["pair"]))]
+    assert notes and all(": not reachable" in n and "closest shuffle" in n for n in notes)
+    study.write(tmp_path / "r")
+    page = (tmp_path / "r" / "report.html").read_text(encoding="utf-8")
+    rows = [r for n, _, rows, _ in _tables(page) if n == "table-how_much" for r in rows]
+    assert any(cell.startswith("not reachable") for row in rows for cell in row)

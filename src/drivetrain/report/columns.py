@@ -12,8 +12,8 @@ Convention (every table of every section, also those added later):
   ``error of eq. (19) [Hz]`` (:func:`human_header`, with :data:`HEADERS` where the words do not
   follow from the name).
 * Numbers: every value of a column with the same number of significant digits (default 4,
-  trailing zeros kept, so that ``2.500`` and ``17.09`` line up as equally precise)
-  (:func:`format_column`).
+  trailing zeros kept, so that ``2.500`` and ``17.09`` read as equally precise); published
+  values as given (:func:`format_column`).
 """
 
 from __future__ import annotations
@@ -107,11 +107,14 @@ def human_header(column: Any) -> str:
 
 def format_number(value: float, digits: int = 4) -> str:
     """``value`` with ``digits`` significant digits, trailing zeros kept; scientific notation
-    outside 1e-4 <= |value| < 1e7."""
+    outside 1e-4 <= |value| < 1e7. ``digits = 0``: the number as given (shortest form, for
+    published values such as the paper's 17.1 Hz, which carry no more digits)."""
     if not math.isfinite(value):
         return "" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if digits <= 0:
+        return f"{value:g}"
     if value == 0.0:
-        return "0"
+        return f"{0.0:.{digits - 1}f}"
     exponent = math.floor(math.log10(abs(value)))
     rounded = float(f"{value:.{digits - 1}e}")  # rounding may carry into the next decade
     if rounded != 0.0:

@@ -197,7 +197,8 @@ class ModificationsSection:
                               "exact re-solve: the modified chain solved again; eq. (19) "
                               "estimate: the first-order prediction from the original's "
                               "sensitivities.",
-                              paper="§4.4 (column paper)" if _is_paper(context) else "")],
+                              paper="§4.4 (column paper)" if _is_paper(context) else "",
+                              digits={"paper_hz": 0})],
             notes=notes)
 
 
@@ -469,7 +470,7 @@ class PaperComparisonSection:
             rows.append({"variant": variant, "use_case": case_name, "paper_hz": paper,
                          "ours_hz": ours, "difference_hz": ours - paper})
         tables = [TableItem("paper_comparison", pd.DataFrame(rows), "Eigenfrequencies",
-                            paper="§3, §4.3, §4.4")]
+                            paper="§3, §4.3, §4.4", digits={"paper_hz": 0})]
         sens = context.shared.get("sensitivities")
         if sens is not None:
             claims = []

@@ -176,4 +176,4 @@ def paper_amplitude_table(context: StudyContext) -> TableItem | None:
         frame["ours_reduction"] = 1.0 - frame["ours_nm"] / frame["ours_nm"].iloc[0]
     return TableItem("paper_cyclic_irregularity", frame,
                      "Torque oscillation at 1000 rpm (paper: a drivetrain shaft, Figure 14)",
-                     paper="§4.5, Figure 14")
+                     paper="§4.5, Figure 14", digits={"paper_nm": 0})
