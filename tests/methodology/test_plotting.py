@@ -120,3 +120,74 @@ def test_interactive_html_is_self_contained_and_deterministic(sens):
     assert 'id="sens"' in page and "hovertemplate" in page
     for element in sens.elements_of("stiffness"):
         assert f'"{element}"' in page
+
+
+def _overlap(a, b, slack=1.0):
+    """Whether two display boxes overlap by more than ``slack`` pixels both ways."""
+    return (min(a.x1, b.x1) - max(a.x0, b.x0) > slack
+            and min(a.y1, b.y1) - max(a.y0, b.y0) > slack)
+
+
+def _legends_clear(fig):
+    """Every legend lies off every axes' data area, its tick labels, axis labels and titles,
+    and off the other legends; returns the legends."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + list(fig.legends)
+    assert legends
+    boxes = [legend.get_window_extent(renderer) for legend in legends]
+    for box in boxes:
+        for ax in fig.axes:
+            assert not _overlap(box, ax.get_window_extent(renderer)), "legend on the data"
+            texts = [*ax.get_xticklabels(), *ax.get_yticklabels(), ax.xaxis.label,
+                     ax.yaxis.label, ax.title]
+            for text in texts:
+                if text.get_visible() and text.get_text():
+                    assert not _overlap(box, text.get_window_extent(renderer)), text.get_text()
+        if fig._suptitle is not None:
+            assert not _overlap(box, fig._suptitle.get_window_extent(renderer))
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not _overlap(a, b)
+    return legends
+
+
+def test_legends_do_not_cover_the_data(sens):
+    ranking = rank_measures(reference(), sensitivities=sens)
+    front = pareto_front(reference(), ["c7+c8", "c2"], points=11)
+    figures = [sensitivity_bars(sens, "inertia"), sensitivity_bars(sens, "stiffness"),
+               conflict_map(sens, ranking.groups),
+               pareto_figure(front, marks={"mod1": (2.81, 15.5)}, targets=(2.8, 15.5))]
+    for fig in figures:
+        _legends_clear(fig)
+
+
+@pytest.fixture(scope="module")
+def campbell_result():
+    from drivetrain.methodology.campbell import campbell
+
+    car = reference()
+    variants = {"original": car, "mod1": car.modify("c2*=0.5, c7*=2, c8=c7")}
+    return campbell(car, [1, 5], variants=variants, orders=[3.0, 1.5], from_rpm=0.0, points=31)
+
+
+@pytest.mark.parametrize("zoom", [None, 34.0])
+def test_campbell_legend_readable_and_names_every_mode(campbell_result, zoom):
+    from drivetrain.plotting import campbell_figure
+
+    fig = campbell_figure(campbell_result, max_frequency=zoom)
+    legends = _legends_clear(fig)
+    for legend in legends:
+        assert min(t.get_fontsize() for t in legend.get_texts()) >= 7.0
+    d = campbell_result.dataset
+    for ax, gear in zip(fig.axes, campbell_result.gears, strict=True):
+        text = " ".join(t.get_text() for t in ax.get_legend().get_texts())
+        n_modes = d["frequency"].sel(variant="original", gear=gear).shape[1]
+        for m in range(1, n_modes + 1):  # every mode named: visible ones or "above ... Hz"
+            assert re.search(rf"\bEF{m}\b", text), (gear, m, text)
+        assert "order" not in text  # orders and variants are in the one shared legend
+    shared = {t.get_text() for t in fig.legends[0].get_texts()}
+    assert {"3rd order", "1.5th order", "resonance", "variant original",
+            "variant mod1"} <= shared

@@ -212,8 +212,13 @@ NUMBER = re.compile(r"^-?\d+(\.\d+)?(e[+-]\d+)?$")
 
 
 def test_numbers_have_the_same_significant_digits_down_a_column(written):
-    _, a, _ = written
+    study, a, _ = written
     page = (a / "report.html").read_text(encoding="utf-8")
+    # shown as given: the paper's published values, the user's targets, the engine orders
+    as_given = {(f"table-{t.name}", t.header(c)) for s in study.sections for t in s.tables
+                for c, d in t.digits.items() if d == 0}
+    assert {h for _, h in as_given} == {"paper [Hz]", "paper [N m]", "target [Hz]", "order"}
+    as_given.add(("", "paper [Hz]"))  # the table at a glance on top repeats paper_comparison
     checked = 0
     for name, headers, rows, classes in _tables(page):
         for j, header in enumerate(headers):
@@ -223,8 +228,8 @@ def test_numbers_have_the_same_significant_digits_down_a_column(written):
             assert all(NUMBER.match(c) for c in cells), (name, header, cells[:5])
             if not any("." in c or "e" in c for c in cells):
                 continue  # integers: ranks, gears, mode numbers
-            if header.startswith("paper ["):
-                continue  # the paper's published values, as published
+            if (name, header) in as_given:
+                continue
             counts = {_significant(c) for c in cells if c.strip("-0.")}
             assert counts == {4}, (name, header, counts, cells[:5])
             checked += 1
@@ -322,6 +327,7 @@ def test_how_much_says_not_reachable_in_the_report(tmp_path):
     fits = how[how["kind"] == "targets"]
     assert len(fits) and not fits["reached"].any()
     assert fits["modification"].str.startswith("not reachable").all()
+    assert fits["modification"].str.contains("closest: ").all()
     assert (fits["limited_by"] != "").all()
     shuffle = fits[fits["use_case"] == "shuffle"]
     assert (shuffle["achieved_hz"] < ceiling).all()

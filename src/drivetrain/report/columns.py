@@ -58,7 +58,11 @@ HEADERS: dict[str, str] = {
     "all_wanted_exact": "all wanted (exact)",
     "first_order_agrees": "eq. (19) agrees",
     "lever_for": "lever for",
+    "peak_to_peak_m_s2": "peak-to-peak [m/s^2]",
     "peak_to_peak_relative": "peak-to-peak / mean rise",
+    "ours_most_sensitive": "ours: most sensitive",
+    "paper_most_sensitive": "paper: most sensitive",
+    "ours_values": "our coefficients",
     "operating": "between idle and max",
 }
 """Machine name -> header, where the words do not follow from the name."""

@@ -275,29 +275,26 @@ def _target_rows(label: str, fit: TargetVariation) -> list[dict[str, Any]]:
     """One row per use case of a fit to target frequencies."""
     d = fit.dataset
     answer = fit.modification(4) if fit.success else (
-        f"not reachable within x/{fit.max_factor:g}" if fit.limits
-        else f"not reachable with {label}")
+        (f"not reachable within x/{fit.max_factor:g}" if fit.limits
+         else f"not reachable with {label}") + f" (closest: {fit.modification(4)})")
     rows = []
     for t, name in enumerate(d["target_name"].values):
-        target, achieved = float(d["target"].values[t]), float(d["achieved"].values[t])
-        rows.append({"pair": label, "kind": "targets", "modification": answer,
-                     "closest": "" if fit.success else fit.modification(4),
-                     "limited by": fit.limit_text(), "use_case": str(name),
-                     "target [Hz]": target, "achieved [Hz]": achieved,
+        rows.append({"pair": label, "kind": "targets", "use_case": str(name),
+                     "target [Hz]": float(d["target"].values[t]),
+                     "achieved [Hz]": float(d["achieved"].values[t]),
                      "eq.19 step [Hz]": float(d["first_order"].values[t]),
-                     "reached": bool(fit.success)})
+                     "reached": bool(fit.success), "modification": answer,
+                     "limited by": fit.limit_text()})
     return rows
 
 
 def _tradeoff_rows(label: str, trade: Any) -> list[dict[str, Any]]:
     d = trade.dataset
     return [{"pair": label, "kind": f"best trade-off within x/{d.attrs['max_factor']:g}",
-             "modification": trade.expression(4), "closest": "", "limited by": "",
              "use_case": str(name), "target [Hz]": np.nan,
-             "achieved [Hz]": float(d["achieved"].values[u]),
-             "eq.19 step [Hz]": np.nan, "reached": True}
+             "achieved [Hz]": float(d["achieved"].values[u]), "eq.19 step [Hz]": np.nan,
+             "reached": True, "modification": trade.expression(4), "limited by": ""}
             for u, name in enumerate(d["use_case"].values)]
-
 
 class HowMuchSection:
     """How much to change: target frequencies, best trade-off and Pareto front (beyond §4.4)."""
@@ -359,15 +356,18 @@ class HowMuchSection:
             tables.append(TableItem(
                 f"pareto_{number}", full.iloc[shown],
                 f"Pareto front of {label}",
-                "Evenly spaced points along the front (from the best for the first use case to "
-                "the best for the second); improvement = sign ln(f / f0), larger is better.",
+                "Points spread evenly along the front, from the best for "
+                f"{context.resolved[1].name.replace('_', ' ')} to the best for "
+                f"{context.resolved[0].name.replace('_', ' ')}, and the balanced point; "
+                "improvement = sign ln(f / f0), larger is better.",
                 full=full))
         tables.insert(0, TableItem(
             "how_much", pd.DataFrame(rows), "How much to change",
             f"targets: the exact factors that reach the target frequencies within "
             f"x/{TARGET_MAX_FACTOR:g}, or 'not reachable' with the closest frequencies and the "
             "bound that limits them; eq. (19) step: where one linear step of the sensitivities "
-            f"alone lands (exact re-solve). Best trade-off: within x/{config.max_factor:g}."))
+            f"alone lands (exact re-solve). Best trade-off: within x/{config.max_factor:g}.",
+            digits={"target_hz": 0}))
         return SectionResult(
             self.key, self.title,
             paragraphs=["The paper names the method's weakness: it shows which parameters to "
@@ -447,7 +447,8 @@ class CampbellSection:
             "mode is dropped. The crossing speed of order k with a mode of frequency f is "
             "n = 60 f / k."]
         return SectionResult(self.key, self.title, paragraphs,
-                             [TableItem("campbell_crossings", crossings, "Resonance speeds")],
+                             [TableItem("campbell_crossings", crossings, "Resonance speeds",
+                                        digits={"order": 0})],
                              figures, notes)
 
 

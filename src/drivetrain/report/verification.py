@@ -90,7 +90,7 @@ class ShuffleVerificationSection:
             "cycle-mean engine torque, so the differences are the drivetrain's.",
             "The full model (tires, vehicle mass, damping) rings at a higher shuffle frequency "
             "than the simplified chain of §4.1, whose rims are fixed; the measures keep their "
-            "direction. decay_time = 1/(2 pi f zeta) is the time in which the oscillation "
+            "direction. The decay time 1/(2 pi f zeta) is the time in which the oscillation "
             "falls to 1/e: what the driver feels as a quick decline (§3)."]
         return SectionResult(
             self.key, self.title, paragraphs=paragraphs,
