@@ -163,7 +163,7 @@ def _as_dict(ranking: MeasureRanking, fit: TargetVariation | None, trade: TradeO
         d = fit.dataset
         out["how_much"] = {
             "reached": fit.success, "expression": fit.modification(6),
-            "answer": fit.answer(6), "limited_by": fit.limit_text(),
+            "answer": fit.answer(6), "limited_by": fit.limit_text().removeprefix("limited by "),
             "factors": {str(p): float(f) for p, f in zip(d["parameter"].values,
                                                          d["factor"].values, strict=True)},
             "first_order_factors": {str(p): float(f) for p, f in

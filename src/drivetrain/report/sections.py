@@ -284,7 +284,7 @@ def _target_rows(label: str, fit: TargetVariation) -> list[dict[str, Any]]:
                      "achieved [Hz]": float(d["achieved"].values[t]),
                      "eq.19 step [Hz]": float(d["first_order"].values[t]),
                      "reached": bool(fit.success), "modification": answer,
-                     "limited by": fit.limit_text()})
+                     "limited by": fit.limit_text().removeprefix("limited by ")})
     return rows
 
 
