@@ -9,7 +9,12 @@ import sys
 import matplotlib
 import pytest
 
-from drivetrain.methodology import pareto_front, rank_measures, use_case_sensitivities
+from drivetrain.methodology import (
+    best_tradeoff,
+    pareto_front,
+    rank_measures,
+    use_case_sensitivities,
+)
 from drivetrain.plotting import (
     conflict_map,
     figure_bytes,
@@ -159,7 +164,8 @@ def test_legends_do_not_cover_the_data(sens):
     front = pareto_front(reference(), ["c7+c8", "c2"], points=11)
     figures = [sensitivity_bars(sens, "inertia"), sensitivity_bars(sens, "stiffness"),
                conflict_map(sens, ranking.groups),
-               pareto_figure(front, marks={"mod1": (2.81, 15.5)}, targets=(2.8, 15.5))]
+               pareto_figure(front, marks={"mod1": (2.81, 15.5)}, targets=(2.8, 15.5)),
+               best_tradeoff(reference(), ["c7+c8", "c2"], max_factor=2.0).plot()]
     for fig in figures:
         _legends_clear(fig)
 

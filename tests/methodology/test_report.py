@@ -79,10 +79,11 @@ def test_the_report_is_valid_self_contained_html(written):
     checker.feed(page)
     checker.close()
     assert checker.doctype and not checker.errors and not checker.stack
-    # nothing to fetch: images are data URIs, links are anchors or sibling files
+    # nothing to fetch: images are data URIs, links are anchors or files of the folder
+    names = {p.name for p in a.iterdir()}
     for source in checker.sources:
-        assert source.startswith(("data:image/svg+xml;base64,", "#")) or re.fullmatch(
-            r"[\w.-]+\.html", source), source
+        assert source.startswith(("data:image/svg+xml;base64,", "#")) or (
+            re.fullmatch(r"[\w.-]+\.(html|csv)", source) and source in names), source
     assert "<script" not in page and "<link" not in page
     tree = lxml.html.fromstring(page)
     images = tree.xpath("//figure/img")
@@ -264,7 +265,8 @@ def test_pareto_front_short_on_the_page_whole_in_the_csv(written):
         assert len(csv) == int((~np.any(better_eq & better, axis=1)).sum())
         rows = shown[f"table-pareto_{number}"]
         assert 3 <= len(rows) <= 10 < len(csv)
-        assert f"{len(rows)} of {len(csv)} rows shown; all in pareto_{number}.csv" in page
+        assert (f'{len(rows)} of {len(csv)} rows shown; all in <a href="pareto_{number}.csv">'
+                in page)
         # both ends of the front are among the rows shown
         first = csv.iloc[0]["shuffle_hz"], csv.iloc[-1]["shuffle_hz"]
         cells = {float(r[2]) for r in rows}
@@ -308,6 +310,11 @@ def test_cli_notes_keep_order_names_whole(tmp_path):
     lines = [line for line in out.splitlines() if "order" in line and "rpm" in line]
     assert lines and all("\x1b" not in line for line in lines)  # no colour inside a note
     assert "1.5th order" in "".join(lines)
+    out = subprocess.run([sys.executable, "-m", "drivetrain", "campbell"], capture_output=True,
+                         text=True, env=env, check=True).stdout
+    head = out.splitlines()[0]
+    assert "\x1b" in head  # colour is on (bold vehicle name) ...
+    assert "orders 3rd, 1.5th," in head  # ... but not inside the order names
 
 
 def test_how_much_says_not_reachable_in_the_report(tmp_path):

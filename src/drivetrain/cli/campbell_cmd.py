@@ -112,7 +112,8 @@ def _print(result: CampbellResult) -> None:
     speeds = result.speeds_rpm
     console.print(f"[bold]{d.attrs['vehicle']}[/]: orders "
                   f"{', '.join(order_name(o) for o in result.orders)}, "
-                  f"{speeds[0]:.0f}-{speeds[-1]:.0f} rpm, {d.sizes['mode']} modes per gear")
+                  f"{speeds[0]:.0f}-{speeds[-1]:.0f} rpm, {d.sizes['mode']} modes per gear",
+                  highlight=False)  # highlighting numbers would split "1.5th"
     table = Table(title="resonance speeds (order x mode crossings)")
     for column in ("variant", "gear", "mode", "label", "order", "speed [rpm]", "f [Hz]",
                    "idle..max"):

@@ -213,20 +213,18 @@ class TradeOff(DatasetResult):
         return lines
 
     def plot(self, ax: Any = None) -> Any:
-        """Original and achieved frequency of every use case."""
-        import matplotlib.pyplot as plt
+        """Original and achieved frequency of every use case (legend under the figure)."""
+        from drivetrain.plotting.style import figure_axes, legend_outside, style
 
-        if ax is None:
-            fig, ax = plt.subplots(figsize=(6, 3.5))
-        else:
-            fig = ax.figure
-        names = [str(n) for n in self.dataset["use_case"].values]
-        x = np.arange(len(names))
-        ax.bar(x - 0.2, self.dataset["original"].values, 0.4, label="original")
-        ax.bar(x + 0.2, self.dataset["achieved"].values, 0.4, label=self.expression(3))
-        ax.set_xticks(x, names)
-        ax.set_ylabel("frequency [Hz]")
-        ax.legend(fontsize="small")
+        with style():
+            fig, ax = figure_axes(ax, 6.0, 3.5)
+            names = [str(n) for n in self.dataset["use_case"].values]
+            x = np.arange(len(names))
+            ax.bar(x - 0.2, self.dataset["original"].values, 0.4, label="original")
+            ax.bar(x + 0.2, self.dataset["achieved"].values, 0.4, label=self.expression(3))
+            ax.set_xticks(x, [n.replace("_", " ") for n in names])
+            ax.set_ylabel("frequency [Hz]")
+            legend_outside(ax, "below", ncol=2)
         return fig
 
 

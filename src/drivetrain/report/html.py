@@ -95,9 +95,11 @@ def table_html(table: TableItem) -> str:
 
 
 def _data_note(table: TableItem) -> str:
+    """Where the whole table is: the CSV file beside the page (a relative link)."""
     shown, total = len(table.frame), len(table.data)
     rows = f"{shown} of {total} rows shown; all in " if shown < total else "Data: "
-    return f'<p class="data">{_e(rows)}{_e(table.name)}.csv</p>'
+    return (f'<p class="data">{_e(rows)}<a href="{_e(table.name)}.csv">'
+            f"{_e(table.name)}.csv</a></p>")
 
 
 def _figure_html(figure: FigureItem, svg: bytes | None) -> str:
