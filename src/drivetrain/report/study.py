@@ -15,6 +15,11 @@ on every modification stored in its file (and any given ones):
 self-contained page: figures embedded, tables, no network needed), ``interactive.html`` (the
 plotly figures, library inlined), ``summary.md``, ``study.json``, one CSV per table and every
 figure as PNG, SVG and PDF. Running a study twice writes byte-identical files.
+
+Tables (:mod:`drivetrain.report.columns`): the CSV and JSON headers are ``snake_case`` with the
+unit as the last token (``paper_hz``, ``speed_rpm``, ``amplitude_nm``); the page shows words with
+the unit in brackets (``paper [Hz]``), the same significant digits down a column, and long
+tables (ranked pairs, Pareto fronts) as an excerpt with the whole table in the CSV file.
 """
 
 from __future__ import annotations
