@@ -3,6 +3,7 @@ figures embedded and the paper's values beside ours, and open to new sections.""
 
 import base64
 import json
+import math
 import re
 from html.parser import HTMLParser
 
@@ -10,8 +11,11 @@ import lxml.html
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drivetrain.report import run_study
+from drivetrain.report.columns import HEADERS, UNITS, format_number, human_header, machine_name
 from drivetrain.report.items import SectionResult, TableItem
 from drivetrain.report.sections import default_sections
 from methodology.support import frequencies, reference
@@ -344,3 +348,27 @@ def test_how_much_says_not_reachable_in_the_report(tmp_path):
     page = (tmp_path / "r" / "report.html").read_text(encoding="utf-8")
     rows = [r for n, _, rows, _ in _tables(page) if n == "table-how_much" for r in rows]
     assert any(cell.startswith("not reachable") for row in rows for cell in row)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(min_value=-1e12, max_value=1e12, allow_nan=False, allow_infinity=False)
+       .filter(lambda v: abs(v) > 1e-12), st.integers(2, 6))
+def test_a_number_keeps_its_value_and_its_significant_digits(value, digits):
+    text = format_number(value, digits)
+    half_unit = 0.5 * 10.0 ** (math.floor(math.log10(abs(value))) - digits + 1)
+    assert abs(float(text) - value) <= half_unit * (1 + 1e-9)
+    assert _significant(text, digits) == digits
+
+
+WORDS = st.sampled_from(["shuffle", "mode", "speed", "amplitude", "rise", "time", "variant",
+                         "target", "achieved", "c7+c8", "j3", "2"])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(WORDS, min_size=1, max_size=4), st.sampled_from(sorted(UNITS.values())))
+def test_a_header_survives_the_csv_name(words, unit):
+    header = f"{' '.join(words)} [{unit}]"
+    machine = machine_name(header)
+    assert re.fullmatch(r"[a-z0-9+]+(_[a-z0-9+]+)*", machine)
+    if machine not in HEADERS:
+        assert human_header(machine) == header  # the CSV name alone gives the header back

@@ -69,7 +69,7 @@ class TargetVariation(FitResult):
         out = []
         for label, factor in self.group_factors.items():
             x = math.log(factor)
-            if abs(abs(x) - bound) <= 1e-6 * max(bound, 1.0):
+            if abs(abs(x) - bound) <= 1e-4 * bound:  # the solver may stop just inside
                 out.append((label, "upper" if x > 0 else "lower", factor))
         return out
 
