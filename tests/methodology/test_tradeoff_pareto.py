@@ -202,3 +202,23 @@ def test_measures_cli_says_not_reachable(tmp_path):
     how = json.loads(result.stdout)["how_much"]
     assert not how["reached"] and how["answer"].startswith("not reachable")
     assert "upper bound" in how["limited_by"]
+
+
+def test_tradeoff_summary_says_when_nothing_helps_every_use_case():
+    car = reference()
+    # c2 alone: the brute-force grid finds no factor that improves both use cases
+    grid = _grid_objectives(car, [("c2",)], math.log(4.0), 21)
+    assert float(np.max(np.min(grid, axis=1))) <= 1e-12
+    trade = best_tradeoff(car, ["c2"], max_factor=4.0)
+    assert trade.summary()[0].startswith("no variation of c2 within x/4 improves every use case")
+    # the mod1 pair does: the summary gives the factor every use case moves by, and the bound
+    trade = best_tradeoff(car, ["c7+c8", "c2"], max_factor=4.0)
+    t = trade.dataset.attrs["balanced_improvement"]
+    variant = car.modify(trade.expression(12))
+    moves = [frequencies(variant, 1)[0] / frequencies(car, 1)[0],
+             frequencies(car, 5)[1] / frequencies(variant, 5)[1]]  # raise shuffle, lower CI
+    assert min(moves) == pytest.approx(math.exp(t), rel=1e-9)
+    head = trade.summary()[0]
+    assert f"at least a factor {min(moves):.4f}" in head
+    assert trade.limits == [("c2", "lower", pytest.approx(0.25))]
+    assert "held at the lower bound by c2" in head

@@ -136,8 +136,9 @@ class ParetoFront(DatasetResult):
                             for i, g in enumerate(self.groups))
         freqs = ", ".join(f"{n} {float(d['frequency'].values[best, u]):.3f} Hz"
                           for u, n in enumerate(self.use_case_names))
-        return [f"{d.sizes['variant']} variants, {int(d['pareto'].sum())} on the front",
-                f"balanced: {factors} -> {freqs}"]
+        return [f"{d.sizes['variant']} variants ({d.attrs['points']} per group within "
+                f"x/{d.attrs['max_factor']:g}), {int(d['pareto'].sum())} on the front",
+                f"most balanced point of the front: {factors} -> {freqs}"]
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Frequencies of all variants, the front highlighted

@@ -202,11 +202,31 @@ class TradeOff(DatasetResult):
         return ", ".join(g.expression(f, digits) for g, f in
                          zip(self.groups, self.dataset["factor"].values, strict=True))
 
+    @property
+    def limits(self) -> list[tuple[str, str, float]]:
+        """Groups held at a bound: ``(label, "upper" | "lower", factor)``."""
+        bound = math.log(self.dataset.attrs["max_factor"])
+        return [(g.label, "upper" if x > 0 else "lower", float(f)) for g, x, f in
+                zip(self.groups, self.dataset["log_factor"].values,
+                    self.dataset["factor"].values, strict=True)
+                if abs(abs(float(x)) - bound) <= 1e-4 * bound]
+
     def summary(self) -> list[str]:
         d = self.dataset
-        lines = [f"{self.expression()}: smallest improvement "
-                 f"{d.attrs['balanced_improvement']:+.4f} (ln f), bounds x/"
-                 f"{d.attrs['max_factor']:g}"]
+        t, bound = d.attrs["balanced_improvement"], d.attrs["max_factor"]
+        labels = " & ".join(g.label for g in self.groups)
+        t = t if abs(t) > 1e-12 else 0.0
+        if t > 0.0:
+            head = (f"{self.expression()}: every use case moves the wanted way by at least a "
+                    f"factor {math.exp(t):.4f} in frequency (smallest sign ln(f/f0) "
+                    f"{t:+.4f}) within x/{bound:g}")
+        else:
+            head = (f"no variation of {labels} within x/{bound:g} improves every use case "
+                    f"(best: {self.expression()}, smallest sign ln(f/f0) {t:+.4f})")
+        if self.limits:
+            head += "; held at " + ", ".join(f"the {side} bound by {label}"
+                                             for label, side, _ in self.limits)
+        lines = [head]
         for i, name in enumerate(d["use_case"].values):
             lines.append(f"{name}: {float(d['original'][i]):.3f} -> "
                          f"{float(d['achieved'][i]):.3f} Hz")
