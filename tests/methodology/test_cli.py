@@ -49,7 +49,8 @@ def test_sensitivity_on_the_reference(tmp_path):
     assert written.exit_code == 0, written.output
     names = {p.name for p in (tmp_path / "s").iterdir()}
     assert {"sensitivity-inertia.svg", "sensitivity-stiffness.svg", "conflict-map.svg",
-            "sensitivity.html", "sensitivities.csv", "sensitivities.json"} == names
+            "sensitivity.html", "sensitivities.csv", "sensitivities.json",
+            ".drivetrain-output"} == names
     assert "kappa" in run("sensitivity").stdout
 
 
@@ -76,7 +77,7 @@ def test_measures_on_the_reference_with_how_much_and_pareto(tmp_path):
     assert data["best_tradeoff"]["smallest_improvement"] > 0
     names = {p.name for p in (tmp_path / "m").iterdir()}
     assert {"levers.csv", "pairs.csv", "measures.json", "how-much.csv", "pareto-front.csv",
-            "pareto-front.png", "conflict-map.png"} == names
+            "pareto-front.png", "conflict-map.png", ".drivetrain-output"} == names
 
 
 def test_measures_tables_for_people():
@@ -109,7 +110,8 @@ def test_campbell_on_the_reference(tmp_path):
                and r["mode"] == 2 and r["order"] == 1.5)
     assert row["speed_rpm"] == pytest.approx(40 * frequencies(reference(), 5)[1])
     names = {p.name for p in (tmp_path / "c").iterdir()}
-    assert names == {"campbell.svg", "campbell.html", "crossings.csv", "campbell.json"}
+    assert names == {"campbell.svg", "campbell.html", "crossings.csv", "campbell.json",
+                     ".drivetrain-output"}
     table = run("campbell")
     assert table.exit_code == 0 and "resonance speeds" in table.stdout
 

@@ -2,12 +2,17 @@
 
 Each command group lives in its own module with a ``register(app)`` function; the modules are
 listed in :data:`COMMAND_MODULES`. Commands parse arguments, call the API and render the result;
-they hold no numerics.
+they hold no numerics. Start-up imports typer and the standard library only: a command imports
+what it uses (numpy, xarray, rich, the pint registry) when it runs, so ``drivetrain --help``
+answers at once.
 """
 
 from __future__ import annotations
 
 import importlib
+import signal
+import sys
+from typing import Any
 
 import typer
 
@@ -36,6 +41,31 @@ for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(app)
 
 
+class Interrupted(BaseException):
+    """Ctrl-C: raised by the SIGINT handler of :func:`main` (click would swallow a
+    KeyboardInterrupt into "Aborted!" and exit code 1)."""
+
+
+def _on_sigint(signum: int, frame: Any) -> None:
+    raise Interrupted
+
+
 def main() -> None:
-    """Entry point of the ``drivetrain`` console script."""
-    app()
+    """Entry point of the ``drivetrain`` console script (and ``python -m drivetrain``).
+
+    Ctrl-C ends with one line and exit code 130; output folders are assembled in temporary
+    folders, so an interrupted run leaves nothing half-written.
+    """
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        app(prog_name="drivetrain")
+    except Interrupted:
+        from drivetrain.io.atomic import written_paths
+
+        done = written_paths()
+        what = ("nothing written" if not done else
+                "written before: " + ", ".join(str(p) for p in done))
+        sys.stderr.write(f"interrupted, {what}\n")
+        sys.exit(130)
+    finally:
+        signal.signal(signal.SIGINT, previous)

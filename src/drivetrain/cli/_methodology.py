@@ -7,16 +7,19 @@ import json
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from drivetrain.cli._common import check_gear_flag, flag_errors, flag_quantity
 from drivetrain.errors import ParameterError
-from drivetrain.units import parse_quantity
-from drivetrain.vehicles import Vehicle
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles import Vehicle
 
 __all__ = [
     "MODIFY_HELP",
     "USE_CASE_HELP",
     "base_vehicle",
+    "check_use_case_flags",
     "json_text",
     "parse_formats",
     "parse_gears",
@@ -25,9 +28,10 @@ __all__ = [
     "write_figure",
 ]
 
-USE_CASE_HELP = ("Use case 'name=gear:mode:objective' (mode by number or label, objective raise "
-                 "or lower), e.g. 'shuffle=1:1:raise', 'boom=5:DMF:lower', or the name of a "
-                 "stored one; repeatable. Default: the vehicle file's use cases.")
+USE_CASE_HELP = ("Use case 'name=gear:mode:objective' (mode by number or by a label that only "
+                 "one mode of that gear has, objective raise or lower), e.g. "
+                 "'shuffle=1:1:raise', 'boom=6:2:lower', or the name of a stored one; "
+                 "repeatable. Default: the vehicle file's use cases.")
 
 MODIFY_HELP = ("Analyse the vehicle with this modification applied: an expression such as "
                "'c2*=0.5, c7*=2, c8=c7', a named one 'mod3: c2*=0.6' or a stored name (mod1).")
@@ -44,6 +48,21 @@ def base_vehicle(name: str, modify: str | None) -> Vehicle:
     return vehicle
 
 
+def check_use_case_flags(vehicle: Vehicle, texts: Sequence[str] | None) -> None:
+    """The gears of ``--use-case`` specs exist (an error names the flag, not the vehicle file).
+
+    Stored names (no ``=``) are resolved by the analysis itself.
+    """
+    from drivetrain.methodology.use_cases import parse_use_case
+
+    for text in texts or ():
+        if "=" not in text:
+            continue
+        with flag_errors("--use-case", text):
+            case = parse_use_case(text)
+        check_gear_flag(vehicle, case.gear, flag=f"--use-case {case.name}")
+
+
 _TARGET = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(.+?)\s*$")
 
 
@@ -56,9 +75,7 @@ def parse_targets(texts: Sequence[str] | None) -> dict[str, float]:
             raise ParameterError("cannot read the target; expected '<use case>=<frequency>', "
                                  "e.g. 'shuffle=2.8 Hz'", key="--target", value=text)
         name, value = match.groups()
-        if re.fullmatch(r"[+-]?[\d.]+(?:[eE][+-]?\d+)?", value):
-            value += " Hz"
-        out[name] = parse_quantity(value, "Hz", key=f"--target {name}", positive=True)
+        out[name] = flag_quantity(value, "Hz", f"--target {name}", bare="Hz", positive=True)
     return out
 
 
@@ -87,8 +104,7 @@ def parse_gears(texts: Sequence[str] | None, vehicle: Vehicle,
                 continue
             if not part.isdigit():
                 raise ParameterError("a gear is a number or 'all'", key="--gear", value=part)
-            gear = int(part)
-            vehicle.check_gear(gear)
+            gear = check_gear_flag(vehicle, int(part), "--gear")
             if gear not in gears:
                 gears.append(gear)
     return gears

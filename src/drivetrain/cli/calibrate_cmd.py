@@ -4,23 +4,25 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_gear_flag,
+    check_out_dir,
     console,
+    flag_quantity,
     print_json,
     user_errors,
     vehicle_from_cli,
 )
 from drivetrain.errors import ParameterError
-from drivetrain.io import atomic_output_dir
-from drivetrain.sensitivity.fitting import FitResult, FrequencyTarget, calibrate
-from drivetrain.sensitivity.spec import load_calibration_spec, run_calibration
-from drivetrain.units import parse_quantity
+
+if TYPE_CHECKING:
+    from drivetrain.sensitivity.fitting import FitResult, FrequencyTarget
 
 _TARGET = re.compile(r"^\s*gear\s*=\s*(\d+)\s*,\s*mode\s*=\s*([^,]+?)\s*,\s*(?:f|frequency)\s*=\s*"
                      r"([^,]+?)\s*(?:,\s*(?:mod|modification)\s*=\s*(.+?))?\s*$")
@@ -37,10 +39,12 @@ def parse_target(text: str) -> FrequencyTarget:
         raise ParameterError("cannot read the target; expected "
                              "'gear=<n>, mode=<n or label>, f=<frequency> [, mod=<modification>]'",
                              key="--target", value=text)
+    from drivetrain.sensitivity.fitting import FrequencyTarget
+
     gear, mode, frequency, modification = match.groups()
     return FrequencyTarget(
         gear=int(gear), mode=int(mode) if mode.isdigit() else mode,
-        frequency_hz=parse_quantity(frequency, "Hz", key="--target", positive=True),
+        frequency_hz=flag_quantity(frequency, "Hz", "--target", bare="Hz", positive=True),
         modification=modification)
 
 
@@ -58,9 +62,11 @@ def calibrate_command(
         "--parameters", "-p", help="Parameters to fit, comma separated; tie with '+', e.g. "
                                    "'c2, c7+c8, j3'.")] = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write fit.csv, fit.json, fitted-values.toml and the figure fit "
-                            "(PNG, SVG, PDF) to this folder (replaced).")] = None,
+        "--out", "-o", callback=check_out_dir,
+        help="Write fit.csv, fit.json, fitted-values.toml and the figure fit (PNG, SVG, PDF) to "
+             "this folder.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Model updating: fit stiffnesses and inertias, within bounds, to target eigenfrequencies.
 
@@ -69,9 +75,14 @@ def calibrate_command(
 
     Without options it reproduces the fitted values of the built-in reference vehicle from its
     spec (the paper's six published frequencies). With --target and --parameters it fits any
-    vehicle to measured frequencies, e.g.
-    drivetrain calibrate --vehicle my.toml -t "gear=1, mode=1, f=3.1 Hz" -p "c7+c8".
+    vehicle to measured frequencies, e.g.:
+
+    \b
+    drivetrain calibrate --vehicle my-car.toml -t "gear=1, mode=1, f=3.1 Hz" -p "c7+c8"
     """
+    from drivetrain.sensitivity.fitting import calibrate
+    from drivetrain.sensitivity.spec import load_calibration_spec, run_calibration
+
     with user_errors():
         if spec is None and not target:
             spec = DEFAULT_VEHICLE
@@ -82,8 +93,11 @@ def calibrate_command(
                 raise ParameterError("--parameters is needed with --target", key="--parameters")
             groups = [tuple(p.strip() for p in entry.split("+"))
                       for entry in parameters.split(",") if entry.strip()]
-            result = calibrate(vehicle_from_cli(vehicle), [parse_target(t) for t in target or []],
-                               groups)
+            car = vehicle_from_cli(vehicle)
+            targets = [parse_target(t) for t in target or []]
+            for text, goal in zip(target or [], targets, strict=True):
+                check_gear_flag(car, goal.gear, "--target", text)
+            result = calibrate(car, targets, groups)
         if out is not None:
             _write(result, out)
     if as_json:
@@ -112,6 +126,8 @@ def _as_dict(result: FitResult) -> dict:
 
 
 def _print(result: FitResult) -> None:
+    from rich.table import Table
+
     d = result.dataset
     status = "[green]converged[/]" if result.success else "[red]not within tolerance[/]"
     console.print(f"{d.attrs['kind']}: {status}, max error {result.max_error_hz:.3g} Hz")
@@ -140,6 +156,8 @@ def _write(result: FitResult, folder: Path) -> None:
                            strict=True):
         kind = result.vehicle.info[str(name).split("[")[0]].kind
         lines.append(f'{name} = "{value:.4g} {units[kind]}"')
+    from drivetrain.io import atomic_output_dir
+
     with atomic_output_dir(folder) as tmp:
         result.to_dataframe().to_csv(tmp / "fit.csv", lineterminator="\n")
         (tmp / "fit.json").write_text(json.dumps(_as_dict(result), indent=2) + "\n")

@@ -4,13 +4,14 @@ resonance speeds (paper Figure 11)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_out_dir,
     console,
     print_json,
     user_errors,
@@ -23,10 +24,9 @@ from drivetrain.cli._methodology import (
     parse_gears,
     write_figure,
 )
-from drivetrain.io import atomic_output_dir
-from drivetrain.methodology.campbell import CampbellResult, campbell, engine_orders, order_name
-from drivetrain.methodology.use_cases import default_use_cases
-from drivetrain.methodology.variants import variants as make_variants
+
+if TYPE_CHECKING:
+    from drivetrain.methodology.campbell import CampbellResult
 
 
 def register(app: typer.Typer) -> None:
@@ -59,12 +59,14 @@ def campbell_command(
         "--max-frequency", help="Upper limit of the plot [Hz] (the data keep every mode).")]
     = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write the diagram (PNG, SVG, PDF, one interactive HTML page), the "
-                            "crossings (CSV) and the curves (JSON) to this folder (replaced).")]
+        "--out", "-o", callback=check_out_dir,
+        help="Write the diagram (PNG, SVG, PDF, one interactive HTML page), the crossings (CSV) "
+             "and the curves (JSON) to this folder.")]
     = None,
     formats: Annotated[str, typer.Option("--format", help="Figure formats, comma separated.")]
     = "png,svg,pdf",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Campbell diagram (paper Figure 11): eigenfrequencies of chosen gears against engine speed
     with the engine orders, the original and the modifications overlaid.
@@ -72,8 +74,14 @@ def campbell_command(
     The firing order of a four-stroke engine with z cylinders is z/2 (3 for six cylinders, 1.5
     for three). A resonance is where an order line crosses a mode, at n = 60 f / order; every
     mode is kept, the lowest (shuffle) included. Example:
+
+    \b
     drivetrain campbell -g 1 -g 5 --order 1.5 --from-rpm 0 -o campbell
     """
+    from drivetrain.methodology.campbell import campbell, engine_orders
+    from drivetrain.methodology.use_cases import default_use_cases
+    from drivetrain.methodology.variants import variants as make_variants
+
     with user_errors():
         car = base_vehicle(vehicle, modify)
         fig_formats = parse_formats(formats)
@@ -108,6 +116,10 @@ def _as_dict(result: CampbellResult) -> dict:
 
 
 def _print(result: CampbellResult) -> None:
+    from rich.table import Table
+
+    from drivetrain.methodology.campbell import order_name
+
     d = result.dataset
     speeds = result.speeds_rpm
     console.print(f"[bold]{d.attrs['vehicle']}[/]: orders "
@@ -126,6 +138,7 @@ def _print(result: CampbellResult) -> None:
 
 def _write(result: CampbellResult, out: Path, formats: tuple[str, ...],
            max_frequency: float | None) -> None:
+    from drivetrain.io import atomic_output_dir
     from drivetrain.plotting.campbell import campbell_figure
     from drivetrain.plotting.interactive import campbell_interactive
     from drivetrain.plotting.save import plotly_html

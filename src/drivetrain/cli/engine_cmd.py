@@ -1,9 +1,10 @@
 """``drivetrain engine``: the thermodynamic engine model (paper §2.1) from the command line.
 
-``drivetrain engine tip-in [ENGINE] --speed 2000rpm --out DIR`` runs the tip-in of the paper's
-Figures 3, 4 and 12; ``drivetrain engine steady [ENGINE] --speed 1000rpm --out DIR`` a steady
-operating point with the crank-angle-resolved torque and its order spectrum; ``drivetrain engine
-info [ENGINE]`` prints the engine. ENGINE is ``six-cylinder``, ``three-cylinder`` or a TOML file.
+``drivetrain engine tip-in ENGINE --speed 2000 -o DIR`` runs the tip-in of the paper's
+Figures 3, 4 and 12; ``drivetrain engine steady ENGINE --speed 1000 -o DIR`` a steady operating
+point with the crank-angle-resolved torque and its order spectrum; ``drivetrain engine info
+ENGINE`` prints the engine. ENGINE is ``six-cylinder``, ``three-cylinder`` or a TOML file; a bare
+speed is in rpm.
 """
 
 from __future__ import annotations
@@ -13,13 +14,16 @@ import math
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 
-from drivetrain.cli._common import console, print_json, user_errors
-from drivetrain.io import atomic_output_dir
-from drivetrain.units import parse_quantity
+from drivetrain.cli._common import (
+    ForceOpt,
+    check_out_dir,
+    console,
+    flag_quantity,
+    print_json,
+    user_errors,
+)
 
 DEFAULT_ENGINE = "six-cylinder"
 
@@ -31,11 +35,18 @@ def register(app: typer.Typer) -> None:
     app.add_typer(engine_app, name="engine")
 
 
+SPEED_HELP = "Engine speed, e.g. '{0} rpm' or '{0}' (a bare number is rpm)."
+
+
 def _rpm(text: str, key: str) -> float:
-    return parse_quantity(text, "rad/s", key=key, positive=True) * 30.0 / math.pi
+    return flag_quantity(text, "rad/s", key, bare="rpm", positive=True) * 30.0 / math.pi
 
 
 def _write_outputs(result, out: Path, plots: tuple[str, ...], extra: dict) -> dict:
+    import numpy as np
+
+    from drivetrain.io import atomic_output_dir
+
     t, torque = result.torque_series()
     summary = {
         "engine": result.dataset.attrs["engine"],
@@ -69,6 +80,8 @@ def _report(summary: dict, out: Path, as_json: bool) -> None:
     if as_json:
         print_json(summary)
         return
+    from rich.table import Table
+
     table = Table(title=f"{summary['engine']}: {summary['manoeuvre']}")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -84,19 +97,24 @@ def _report(summary: dict, out: Path, as_json: bool) -> None:
 def tip_in_cmd(
     engine: Annotated[str, typer.Argument(help="Built-in engine name or TOML file.")] =
     DEFAULT_ENGINE,
-    speed: Annotated[str, typer.Option("--speed", help="Engine speed, e.g. '2000 rpm'.")] =
-    "2000 rpm",
+    speed: Annotated[str, typer.Option("--speed", help=SPEED_HELP.format(2000))] = "2000 rpm",
     pedal_from: Annotated[float, typer.Option("--pedal-from", help="Part-load pedal 0..1.")] =
     0.25,
     pedal_to: Annotated[float, typer.Option("--pedal-to", help="Final pedal 0..1.")] = 1.0,
     t_tip: Annotated[float, typer.Option("--t-tip", help="Pedal step time in s.")] = 0.5,
     duration: Annotated[float, typer.Option("--duration", help="Recorded time in s.")] = 3.0,
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("engine-tip-in"),
+    out: Annotated[Path, typer.Option("--out", "-o", callback=check_out_dir,
+                                      help="Output folder.")] = Path("engine-tip-in"),
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Tip-in at constant speed: engine torque and manifold pressure (paper Fig. 3, 4, 12).
 
     Writes engine.nc, torque.csv (t, torque for the drivetrain), summary.json and plots.
+    Example:
+
+    \b
+    drivetrain engine tip-in three-cylinder --speed 2000 -o engine
     """
     from drivetrain.engine import load_engine
 
@@ -115,17 +133,21 @@ def tip_in_cmd(
 def steady_cmd(
     engine: Annotated[str, typer.Argument(help="Built-in engine name or TOML file.")] =
     DEFAULT_ENGINE,
-    speed: Annotated[str, typer.Option("--speed", help="Engine speed, e.g. '1000 rpm'.")] =
-    "1000 rpm",
+    speed: Annotated[str, typer.Option("--speed", help=SPEED_HELP.format(1000))] = "1000 rpm",
     pedal: Annotated[float, typer.Option("--pedal", help="Pedal 0..1.")] = 1.0,
     cycles: Annotated[int, typer.Option("--cycles", help="Recorded cycles.")] = 6,
-    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("engine-steady"),
+    out: Annotated[Path, typer.Option("--out", "-o", callback=check_out_dir,
+                                      help="Output folder.")] = Path("engine-steady"),
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Steady operation: crank-angle-resolved torque, p-V diagram and order spectrum.
 
     The 1.5th order dominates a three-cylinder, the 3rd a six. Writes engine.nc, torque.csv,
-    spectrum.csv, summary.json and plots.
+    spectrum.csv, summary.json and plots. Example:
+
+    \b
+    drivetrain engine steady three-cylinder --speed 1000 -o engine-steady
     """
     from drivetrain.engine import load_engine
 
@@ -146,7 +168,13 @@ def info_cmd(
     engine: Annotated[str, typer.Argument(help="Built-in engine name or TOML file.")] =
     DEFAULT_ENGINE,
 ) -> None:
-    """Print the engine: geometry, grid and sources."""
+    """Print the engine: geometry, grid and sources.
+
+    Example:
+
+    \b
+    drivetrain engine info three-cylinder
+    """
     from drivetrain.engine import load_engine
     from drivetrain.engine.assembly import cell_count_summary
 

@@ -4,14 +4,16 @@ front (paper §4.3-4.4 and beyond)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_out_dir,
     console,
+    flag_errors,
     print_json,
     user_errors,
 )
@@ -19,6 +21,7 @@ from drivetrain.cli._methodology import (
     MODIFY_HELP,
     USE_CASE_HELP,
     base_vehicle,
+    check_use_case_flags,
     json_text,
     parse_formats,
     parse_groups,
@@ -26,12 +29,12 @@ from drivetrain.cli._methodology import (
     write_figure,
 )
 from drivetrain.errors import ParameterError
-from drivetrain.io import atomic_output_dir
-from drivetrain.methodology.groups import groups_from, parse_group
-from drivetrain.methodology.measures import Measure, MeasureRanking, rank_measures
-from drivetrain.methodology.pareto import ParetoFront, pareto_front
-from drivetrain.methodology.tradeoff import TradeOff, best_tradeoff, variation_for_targets
-from drivetrain.sensitivity.fitting import FitResult
+
+if TYPE_CHECKING:
+    from drivetrain.methodology.measures import Measure, MeasureRanking
+    from drivetrain.methodology.pareto import ParetoFront
+    from drivetrain.methodology.tradeoff import TradeOff
+    from drivetrain.sensitivity.fitting import FitResult
 
 
 def register(app: typer.Typer) -> None:
@@ -73,11 +76,13 @@ def measures(
     points: Annotated[int, typer.Option("--points", help="Pareto grid points per parameter.")]
     = 41,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write the rankings (CSV, JSON) and figures (conflict map, Pareto "
-                            "front) to this folder (replaced).")] = None,
+        "--out", "-o", callback=check_out_dir,
+        help="Write the rankings (CSV, JSON) and figures (conflict map, Pareto front) to this "
+             "folder.")] = None,
     formats: Annotated[str, typer.Option("--format", help="Figure formats, comma separated.")]
     = "png,svg,pdf",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Palliation measures: parameters and pairs that move every use case the wanted way.
 
@@ -88,15 +93,36 @@ def measures(
     size with the first-order (eq. 19) and the exact frequencies. With --target: the exact
     factors of the pair that reach the target frequencies; with --pareto: the best trade-off
     and the Pareto front within bounds. Example:
+
+    \b
     drivetrain measures --pair "c7+c8, c2" -t shuffle=2.8Hz -t cyclic_irregularity=15.5Hz --pareto
     """
+    from drivetrain.methodology.groups import groups_from, parse_group
+    from drivetrain.methodology.measures import rank_measures
+    from drivetrain.methodology.pareto import pareto_front
+    from drivetrain.methodology.tradeoff import best_tradeoff, variation_for_targets
+
     with user_errors():
         car = base_vehicle(vehicle, modify)
         fig_formats = parse_formats(formats)
+        check_use_case_flags(car, use_case)
         if no_ties and tie:
             raise ParameterError("--tie and --no-ties exclude each other", key="--tie")
-        ties: Any = "none" if no_ties else ([parse_group(t) for t in tie] if tie else
-                                            "symmetric")
+        ties: Any = "none"
+        if not no_ties:
+            ties = "symmetric"
+            if tie:
+                with flag_errors("--tie", ", ".join(tie)):
+                    ties = [parse_group(t) for t in tie]
+                    groups_from(car, list(tie))
+        if exclude:
+            with flag_errors("--exclude", ", ".join(exclude)):
+                groups_from(car, list(exclude))
+        groups = parse_groups(pair)
+        if groups is not None:
+            with flag_errors("--pair", pair):
+                groups_from(car, groups)  # names checked now, before any computation
+        targets = parse_targets(target)
         try:
             ranking = rank_measures(car, use_case, ties=ties, kinds=kind or ("inertia",
                                                                              "stiffness"),
@@ -105,15 +131,11 @@ def measures(
             if isinstance(exc, ParameterError):
                 raise
             raise ParameterError(str(exc), key="--factor", value=factor) from None
-        groups = parse_groups(pair)
-        if groups is not None:
-            groups_from(car, groups)  # names checked now, also without --target/--pareto
         if groups is None and (target or pareto):
             if not ranking.pairs:
                 raise ParameterError("no pair solves the conflict; give one with --pair",
                                      key="--pair")
             groups = [g.label for g in ranking.pairs[0].groups]
-        targets = parse_targets(target)
         fit = (variation_for_targets(car, targets, groups, use_cases=use_case)
                if targets and groups else None)
         trade = front = None
@@ -183,6 +205,8 @@ def _as_dict(ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | N
 
 def _print(ranking: MeasureRanking, top: int, fit: FitResult | None, trade: TradeOff | None,
            front: ParetoFront | None) -> None:
+    from rich.table import Table
+
     names = ranking.use_case_names
     for case in ranking.sensitivities.use_cases:
         console.print(f"[bold]{case.describe()}[/]")
@@ -224,6 +248,7 @@ def _print(ranking: MeasureRanking, top: int, fit: FitResult | None, trade: Trad
 def _write(out: Path, ranking: MeasureRanking, fit: FitResult | None, trade: TradeOff | None,
            front: ParetoFront | None, formats: tuple[str, ...],
            targets: dict[str, float]) -> None:
+    from drivetrain.io import atomic_output_dir
     from drivetrain.plotting.conflict import conflict_map
     from drivetrain.plotting.pareto import pareto_figure
 

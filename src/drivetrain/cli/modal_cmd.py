@@ -2,19 +2,21 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    check_gear_flag,
     console,
     print_json,
     user_errors,
     vehicle_from_cli,
 )
-from drivetrain.modal import ModalResult, modal_analysis
+
+if TYPE_CHECKING:
+    from drivetrain.modal import ModalResult
 
 
 def register(app: typer.Typer) -> None:
@@ -38,9 +40,17 @@ def modal(
 
     Prints the eigenfrequencies, modal inertia and stiffness (eq. (11)-(12)), mode labels and the
     sensitivity coefficients phi (stiffnesses, eq. (20)) and kappa (inertias, eq. (21)).
+    Examples:
+
+    \b
+    drivetrain modal reference-6cyl --gear 5 --modify "c2*=0.5, c7*=2, c8=c7"
+    drivetrain modal --gear 1 --json
     """
+    from drivetrain.modal import modal_analysis
+
     with user_errors():
         car = vehicle_from_cli(vehicle, modify)
+        check_gear_flag(car, gear)
         result = modal_analysis(car, gear, simplified=not full)
     if as_json:
         print_json(result.to_dict())
@@ -49,6 +59,8 @@ def modal(
 
 
 def _print_tables(result: ModalResult, titles: dict[str, str]) -> None:
+    from rich.table import Table
+
     attrs = result.dataset.attrs
     mods = f", modified: {attrs['modifications']}" if attrs.get("modifications") else ""
     head = Table(title=f"{attrs.get('vehicle', '')}, gear {attrs.get('gear', '')}: "

@@ -4,13 +4,14 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_out_dir,
     console,
     print_json,
     user_errors,
@@ -19,13 +20,14 @@ from drivetrain.cli._methodology import (
     MODIFY_HELP,
     USE_CASE_HELP,
     base_vehicle,
+    check_use_case_flags,
     json_text,
     parse_formats,
     write_figure,
 )
-from drivetrain.io import atomic_output_dir
-from drivetrain.methodology.groups import make_groups
-from drivetrain.methodology.sensitivities import UseCaseSensitivities, use_case_sensitivities
+
+if TYPE_CHECKING:
+    from drivetrain.methodology.sensitivities import UseCaseSensitivities
 
 
 def register(app: typer.Typer) -> None:
@@ -39,12 +41,13 @@ def sensitivity(
     = None,
     modify: Annotated[str | None, typer.Option("--modify", "-m", help=MODIFY_HELP)] = None,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write the figures (bars of kappa and phi, conflict map; PNG, SVG, "
-                            "PDF and one interactive HTML page) and the data (CSV, JSON) to "
-                            "this folder (replaced).")] = None,
+        "--out", "-o", callback=check_out_dir,
+        help="Write the figures (bars of kappa and phi, conflict map; PNG, SVG, PDF and one "
+             "interactive HTML page) and the data (CSV, JSON) to this folder.")] = None,
     formats: Annotated[str, typer.Option("--format", help="Figure formats, comma separated.")]
     = "png,svg,pdf",
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Sensitivity coefficients of the use cases (paper §4.2-4.3, Figures 7-10).
 
@@ -53,10 +56,15 @@ def sensitivity(
     the stiffness coefficients phi (eq. 20) of every element, side by side, so that a parameter
     high for one use case and low for the other stands out. gain = sign(objective) d ln f/d ln p
     is the relative improvement per relative increase. Example:
-    drivetrain sensitivity -u "shuffle=1:1:raise" -u "boom=6:DMF:lower" -o figures
+
+    \b
+    drivetrain sensitivity -u "shuffle=1:1:raise" -u "boom=6:2:lower" -o figures
     """
+    from drivetrain.methodology.sensitivities import use_case_sensitivities
+
     with user_errors():
         car = base_vehicle(vehicle, modify)
+        check_use_case_flags(car, use_case)
         fig_formats = parse_formats(formats)
         sens = use_case_sensitivities(car, use_case)
         if out is not None:
@@ -88,6 +96,8 @@ def _as_dict(sens: UseCaseSensitivities) -> dict:
 
 
 def _print(sens: UseCaseSensitivities) -> None:
+    from rich.table import Table
+
     for case in sens.use_cases:
         console.print(f"[bold]{case.describe()}[/]")
     d = sens.dataset
@@ -107,6 +117,8 @@ def _print(sens: UseCaseSensitivities) -> None:
 
 
 def _write(sens: UseCaseSensitivities, out: Path, formats: tuple[str, ...]) -> None:
+    from drivetrain.io import atomic_output_dir
+    from drivetrain.methodology.groups import make_groups
     from drivetrain.plotting.conflict import conflict_map
     from drivetrain.plotting.interactive import (
         conflict_map_interactive,

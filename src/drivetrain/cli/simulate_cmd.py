@@ -9,17 +9,20 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_gear_flag,
+    check_out_dir,
+    check_out_file,
     console,
+    flag_quantity,
     print_json,
     user_errors,
     vehicle_from_cli,
 )
 from drivetrain.errors import ParameterError
-from drivetrain.units import parse_quantity
 
 simulate_app = typer.Typer(help="Non-linear time simulation (paper §2.2-2.3, §3, §4.5).",
                            no_args_is_help=True)
@@ -27,7 +30,7 @@ simulate_app = typer.Typer(help="Non-linear time simulation (paper §2.2-2.3, §
 VehicleArg = Annotated[str, typer.Argument(help="Built-in vehicle name or TOML file.")]
 ModifyOpt = Annotated[str | None, typer.Option("--modify", "-m", help=(
     "Modification expression, e.g. 'c2*=0.5, c7*=2, c8=c7', or a stored one (mod1)."))]
-OutOpt = Annotated[Path | None, typer.Option("--out", "-o", help=(
+OutOpt = Annotated[Path | None, typer.Option("--out", "-o", callback=check_out_dir, help=(
     "Results folder (written atomically): result.nc, metrics.json, overview.png."))]
 
 
@@ -35,8 +38,8 @@ def register(app: typer.Typer) -> None:
     app.add_typer(simulate_app, name="simulate")
 
 
-def _speed(text: str | None, unit: str, key: str) -> float | None:
-    return None if text is None else parse_quantity(text, unit, key=key, positive=True)
+def _speed(text: str | None, unit: str, key: str, bare: str) -> float | None:
+    return None if text is None else flag_quantity(text, unit, key, bare=bare, positive=True)
 
 
 def _write(out: Path, result, metrics: dict | None, plot: bool) -> None:
@@ -60,18 +63,20 @@ def tip_in(
     vehicle: VehicleArg = DEFAULT_VEHICLE,
     gear: Annotated[int, typer.Option("--gear", "-g")] = 1,
     speed: Annotated[str | None, typer.Option(
-        "--speed", help="Vehicle speed before the tip-in, e.g. '18 km/h'.")] = None,
+        "--speed", help="Vehicle speed before the tip-in, e.g. '18 km/h' (a bare number is "
+                        "km/h); default 18 km/h.")] = None,
     engine_speed: Annotated[str | None, typer.Option(
-        "--engine-speed", help="Or the engine speed, e.g. '1500 rpm'.")] = None,
+        "--engine-speed", help="Or the engine speed, e.g. '1500 rpm' (a bare number is rpm)."
+    )] = None,
     torque: Annotated[Path | None, typer.Option(
         "--torque", help="Torque trace: CSV with a time column, or MDF4 (with --channel).")] = None,
     channel: Annotated[str | None, typer.Option("--channel")] = None,
     step: Annotated[str, typer.Option(
-        "--step", help="Without --torque: the torque after the tip-in, e.g. '150 N*m'.")] =
-    "150 N*m",
+        "--step", help="Without --torque: the engine torque after the tip-in, e.g. '150 N*m' "
+                       "(a bare number is N*m).")] = "150 N*m",
     base_torque: Annotated[str | None, typer.Option(
-        "--base-torque", help="Part-load torque before the tip-in (road grade solved); default: "
-                              "the level-road load.")] = None,
+        "--base-torque", help="Part-load torque before the tip-in (road grade solved; a bare "
+                              "number is N*m); default: the level-road load.")] = None,
     t_tip: Annotated[float, typer.Option("--t-tip", help="Tip-in time [s].")] = 0.5,
     rise_time: Annotated[float, typer.Option("--rise-time", help="Ramp time [s].")] = 0.02,
     duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
@@ -80,20 +85,31 @@ def tip_in(
     out: OutOpt = None,
     plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
     as_json: Annotated[bool, typer.Option("--json")] = False,
+    force: ForceOpt = False,
 ) -> None:
-    """Tip-in from steady driving (paper §2.3) and its shuffle metrics (paper §3)."""
+    """Tip-in from steady driving (paper §2.3) and its shuffle metrics (paper §3).
+
+    Examples:
+
+    \b
+    drivetrain simulate tip-in --gear 1 --step 150 -o tip-in
+    drivetrain simulate tip-in --gear 2 --speed "30 km/h" --step "200 N*m" --json
+    """
+    from rich.table import Table
+
     from drivetrain.simulation import CompiledSolver, TipIn, TorqueInput, simulate
 
     with user_errors():
         car = vehicle_from_cli(vehicle, modify)
-        v = _speed(speed, "m/s", "--speed")
-        om = _speed(engine_speed, "rad/s", "--engine-speed")
+        check_gear_flag(car, gear)
+        v = _speed(speed, "m/s", "--speed", "km/h")
+        om = _speed(engine_speed, "rad/s", "--engine-speed", "rpm")
         if v is None and om is None:
-            v = 5.0
+            v = 5.0  # 18 km/h
         trace = (TorqueInput.from_file(torque, channel) if torque is not None
-                 else parse_quantity(step, "N*m", key="--step"))
-        base = None if base_torque is None else parse_quantity(base_torque, "N*m",
-                                                               key="--base-torque")
+                 else flag_quantity(step, "N*m", "--step", bare="N*m"))
+        base = None if base_torque is None else flag_quantity(base_torque, "N*m",
+                                                              "--base-torque", bare="N*m")
         man = TipIn(gear=gear, vehicle_speed=v, engine_speed=om, torque=trace, base_torque=base,
                     t_tip=t_tip, rise_time=rise_time, duration=duration)
         result = simulate(car, man, CompiledSolver(rtol=rtol))
@@ -119,10 +135,13 @@ def tip_in(
 def steady(
     vehicle: VehicleArg = DEFAULT_VEHICLE,
     gear: Annotated[int, typer.Option("--gear", "-g")] = 5,
-    engine_speed: Annotated[str, typer.Option("--engine-speed")] = "1000 rpm",
-    mean_torque: Annotated[str, typer.Option("--mean-torque")] = "100 N*m",
+    engine_speed: Annotated[str, typer.Option(
+        "--engine-speed", help="Engine speed (a bare number is rpm).")] = "1000 rpm",
+    mean_torque: Annotated[str, typer.Option(
+        "--mean-torque", help="Mean engine torque (a bare number is N*m).")] = "100 N*m",
     order: Annotated[list[str] | None, typer.Option(
-        "--order", help="ORDER=AMPLITUDE, e.g. '1.5=120 N*m' (repeatable).")] = None,
+        "--order", help="ORDER=AMPLITUDE, e.g. '1.5=120 N*m' (repeatable; a bare amplitude is "
+                        "N*m).")] = None,
     torque: Annotated[Path | None, typer.Option(
         "--torque", help="One engine cycle of torque (CSV/MDF4) instead of --order.")] = None,
     channel: Annotated[str | None, typer.Option("--channel")] = None,
@@ -131,14 +150,24 @@ def steady(
     modify: ModifyOpt = None,
     out: OutOpt = None,
     plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
+    force: ForceOpt = False,
 ) -> None:
-    """Steady operation at a fixed engine speed with a periodic torque (paper §4.5, Fig. 14)."""
+    """Steady operation at a fixed engine speed with a periodic torque (paper §4.5, Fig. 14).
+
+    Example:
+
+    \b
+    drivetrain simulate steady --gear 5 --engine-speed 1000 --order "1.5=120 N*m"
+    """
+    from rich.table import Table
+
     from drivetrain.simulation import SteadyPeriodic, TorqueInput, simulate
 
     with user_errors():
         car = vehicle_from_cli(vehicle, modify)
-        om = parse_quantity(engine_speed, "rad/s", key="--engine-speed", positive=True)
-        mean = parse_quantity(mean_torque, "N*m", key="--mean-torque")
+        check_gear_flag(car, gear)
+        om = flag_quantity(engine_speed, "rad/s", "--engine-speed", bare="rpm", positive=True)
+        mean = flag_quantity(mean_torque, "N*m", "--mean-torque", bare="N*m")
         if torque is not None:
             period = 2.0 * 2 * math.pi / om * car.engine.strokes / 4
             tq = TorqueInput.from_file(torque, channel, period=period)
@@ -147,7 +176,7 @@ def steady(
             for spec in order or [f"{car.engine.firing_order}=100 N*m"]:
                 key, _, amp = spec.partition("=")
                 try:
-                    orders[float(key)] = parse_quantity(amp, "N*m", key="--order")
+                    orders[float(key)] = flag_quantity(amp, "N*m", "--order", bare="N*m")
                 except ValueError:
                     raise ParameterError("expected ORDER=AMPLITUDE", key="--order",
                                          value=spec) from None
@@ -175,9 +204,10 @@ def compare(
     variable: Annotated[str, typer.Option("--variable")] = "acceleration",
     shift: Annotated[float, typer.Option("--shift", help="Added to the measured time [s].")] =
     0.0,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Figure file (png/pdf).")] =
-    None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", callback=check_out_file,
+                                             help="Figure file (png/pdf).")] = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Overlay a measured channel on a simulated variable; RMS, frequency, amplitude errors."""
     import xarray as xr
@@ -216,14 +246,24 @@ def compare(
 def linearise_cmd(
     vehicle: VehicleArg = DEFAULT_VEHICLE,
     gears: Annotated[str, typer.Option("--gears", help="Comma-separated, default all.")] = "",
-    engine_speed: Annotated[str, typer.Option("--engine-speed")] = "2000 rpm",
+    engine_speed: Annotated[str, typer.Option(
+        "--engine-speed", help="Engine speed of the operating point (a bare number is rpm).")] =
+    "2000 rpm",
     torque: Annotated[str | None, typer.Option(
-        "--torque", help="Engine torque at the operating point (default: level-road load).")] =
-    None,
+        "--torque", help="Engine torque at the operating point (a bare number is N*m; default: "
+                         "level-road load).")] = None,
     modify: ModifyOpt = None,
     as_json: Annotated[bool, typer.Option("--json")] = False,
 ) -> None:
-    """Damped modes of the linearised full model beside the simplified chain (paper §4.1)."""
+    """Damped modes of the linearised full model beside the simplified chain (paper §4.1).
+
+    Example:
+
+    \b
+    drivetrain simulate linearise --gears 1,5 --engine-speed 1500
+    """
+    from rich.table import Table
+
     from drivetrain.simulation.linearise import compare_with_simplified
 
     with user_errors():
@@ -233,8 +273,10 @@ def linearise_cmd(
         except ValueError:
             raise ParameterError("expected comma-separated gear numbers", key="--gears",
                                  value=gears) from None
-        om = parse_quantity(engine_speed, "rad/s", key="--engine-speed", positive=True)
-        tq = None if torque is None else parse_quantity(torque, "N*m", key="--torque")
+        for g in gear_list or ():
+            check_gear_flag(car, g, "--gears", gears)
+        om = flag_quantity(engine_speed, "rad/s", "--engine-speed", bare="rpm", positive=True)
+        tq = None if torque is None else flag_quantity(torque, "N*m", "--torque", bare="N*m")
         comp = compare_with_simplified(car, gear_list, engine_speed=om, torque=tq)
     frame = comp.table()
     if as_json:

@@ -6,18 +6,21 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-)
 
-from drivetrain.cli._common import DEFAULT_VEHICLE, console, user_errors, vehicle_from_cli
-from drivetrain.cli._methodology import USE_CASE_HELP, parse_formats, parse_targets
-from drivetrain.report.context import StudyConfig
-from drivetrain.report.study import run_study
+from drivetrain.cli._common import (
+    DEFAULT_VEHICLE,
+    ForceOpt,
+    check_out_dir,
+    console,
+    user_errors,
+    vehicle_from_cli,
+)
+from drivetrain.cli._methodology import (
+    USE_CASE_HELP,
+    check_use_case_flags,
+    parse_formats,
+    parse_targets,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -27,7 +30,9 @@ def register(app: typer.Typer) -> None:
 def study(
     vehicle: Annotated[str, typer.Argument(help="Built-in vehicle name or TOML file.")] =
     DEFAULT_VEHICLE,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Report folder (replaced).")] =
+    out: Annotated[Path, typer.Option(
+        "--out", "-o", callback=check_out_dir,
+        help="Report folder; an earlier report there is replaced, other files are kept.")] =
     Path("report"),
     use_case: Annotated[list[str] | None, typer.Option("--use-case", "-u", help=USE_CASE_HELP)]
     = None,
@@ -58,6 +63,7 @@ def study(
     simulate: Annotated[bool, typer.Option(
         "--simulate/--no-simulate", help="Run the time simulations of §4.5 (tip-in shuffle, "
                                          "cyclic irregularity at 1000 rpm).")] = True,
+    force: ForceOpt = False,
 ) -> None:
     """Run the methodology of the paper (§4) and write one report folder.
 
@@ -70,10 +76,25 @@ def study(
     values beside ours. Output:
     report.html (self-contained: figures embedded, opens offline), interactive.html, the
     figures as PNG/SVG/PDF, the tables as CSV, summary.md and study.json. Running it twice gives
-    the same files.
+    the same files. Example:
+
+    \b
+    drivetrain study reference-6cyl --out report
     """
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    from drivetrain.report.context import StudyConfig
+    from drivetrain.report.study import run_study
+
     with user_errors():
         car = vehicle_from_cli(vehicle)
+        check_use_case_flags(car, use_case)
         config = StudyConfig(
             use_cases=tuple(use_case or ()), modifications=tuple(variant or ()),
             orders=tuple(order or ()), campbell_from_rpm=from_rpm, max_factor=max_factor,
@@ -81,7 +102,7 @@ def study(
             formats=parse_formats(formats), interactive=interactive, engine=engine,
             simulate=simulate)
         with Progress(TextColumn("{task.description:<60}"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=console, transient=True) as progress:
+                      TimeElapsedColumn(), console=console.get(), transient=True) as progress:
             analysis = progress.add_task("analysis", total=None)
 
             def advance_analysis(description: str, done: int, total: int) -> None:

@@ -6,10 +6,12 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_gear_flag,
+    check_out_dir,
     console,
     print_json,
     user_errors,
@@ -37,8 +39,10 @@ def verify(
     shuffle_gear: Annotated[int, typer.Option("--shuffle-gear", help="Gear of the tip-in.")] = 1,
     ci_gear: Annotated[int, typer.Option("--ci-gear", help="Gear of the steady run.")] = 5,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Write the results (netCDF), tables (CSV) and figures here.")] = None,
+        "--out", "-o", callback=check_out_dir,
+        help="Write the results (netCDF), tables (CSV) and figures to this folder.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    force: ForceOpt = False,
 ) -> None:
     """Verify the measures with the detailed models (paper §4.5).
 
@@ -46,8 +50,13 @@ def verify(
     fixed-point iteration on the crank speed (shuffle metrics of every variant, Figures 12, 13,
     15), and steady operation at 1000 rpm in 5th gear under the crank-angle resolved engine
     torque (torque amplitude of every shaft, Figures 14, 16). Every variant sees the same
-    engine excitation.
+    engine excitation. Example:
+
+    \b
+    drivetrain verify -o verification
     """
+    from rich.table import Table
+
     from drivetrain.engine import load_engine
     from drivetrain.io import atomic_output_dir
     from drivetrain.methodology.variants import variants as make_variants
@@ -62,6 +71,8 @@ def verify(
 
     with user_errors():
         car = vehicle_from_cli(vehicle)
+        check_gear_flag(car, shuffle_gear, "--shuffle-gear")
+        check_gear_flag(car, ci_gear, "--ci-gear")
         variants = make_variants(car, tuple(modify or ()))
         model = load_engine(engine)
         with console.status("tip-in: engine and drivetrain coupled ..."):

@@ -1,18 +1,50 @@
-"""Atomic writes: a failed run never leaves a half-written result behind.
+"""Atomic writes: a failed run never leaves a half-written result behind, and never loses a file.
 
 A file is written to a temporary sibling and moved into place with :func:`os.replace`, which is
 atomic on POSIX and Windows for paths on the same file system. A folder of results is assembled in
-a temporary sibling folder and swapped in as a whole.
+a temporary sibling folder that carries the marker of :mod:`drivetrain.io.outputs`; on success it
+is swapped in as a whole when the old folder holds only files of an earlier run, otherwise its
+files are moved in one by one and every other file stays. What may be written where is decided by
+:func:`drivetrain.io.outputs.check_output_dir` (called again here, and by the command line before
+any computation).
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
+
+from drivetrain.errors import ParameterError
+from drivetrain.io.outputs import (
+    MARKER,
+    check_output_dir,
+    read_marker,
+    remove_stale_temporaries,
+)
+
+_GRANTS: dict[str, tuple[bool, str | None]] = {}
+_WRITTEN: list[Path] = []
+
+
+def grant_output(path: str | Path, *, force: bool, command: str | None) -> None:
+    """Record the command line's decision for ``path`` (used by the next write to it).
+
+    The command line checks its ``--out`` and ``--force`` options before any computation; the
+    library code that writes the folder later (e.g. ``StudyResult.write``) takes ``force`` and
+    the command name for the marker from here.
+    """
+    _GRANTS[os.path.abspath(path)] = (force, command)
+
+
+def written_paths() -> list[Path]:
+    """Outputs this process has put in place so far (for the message of an interrupted run)."""
+    return list(_WRITTEN)
 
 
 def _umask() -> int:
@@ -37,6 +69,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             os.fsync(handle.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+        _WRITTEN.append(path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -49,12 +82,35 @@ def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> P
     return atomic_write_bytes(path, text.encode(encoding))
 
 
+def _marker_text(command: str | None, files: list[str], **extra: object) -> str:
+    from drivetrain import __version__
+
+    data = {"tool": "drivetrain", "version": __version__, "command": command, **extra}
+    if files or not extra:
+        data["files"] = files
+    return json.dumps(data, indent=2) + "\n"
+
+
 @contextlib.contextmanager
-def atomic_output_dir(path: str | Path) -> Iterator[Path]:
+def atomic_output_dir(path: str | Path, *, force: bool | None = None,
+                      command: str | None = None) -> Iterator[Path]:
     """Build a results folder in a temporary sibling and move it to ``path`` on success.
 
+    Parameters
+    ----------
+    path
+        The output folder. Refused (:class:`~drivetrain.errors.ParameterError`) when it is a
+        file, a non-empty folder without the marker (unless ``force``), or a place such as the
+        current, home or root folder (see :func:`~drivetrain.io.outputs.check_output_dir`).
+    force
+        Write into a non-empty folder without the marker: only the files written are replaced.
+        ``None``: as granted by the command line for this path (default ``False``).
+    command
+        Recorded in the marker (default: as granted by the command line).
+
     On an exception the temporary folder is removed and an existing ``path`` is left untouched.
-    On success an existing ``path`` is replaced as a whole.
+    On success the folder holds the new files and the marker; files that an earlier run did not
+    write are kept. Leftovers of killed runs into the same ``path`` are removed first.
 
     Examples
     --------
@@ -64,20 +120,64 @@ def atomic_output_dir(path: str | Path) -> Iterator[Path]:
     ...     _ = (tmp / "a.txt").write_text("hello")
     >>> (root / "report" / "a.txt").read_text()
     'hello'
+    >>> sorted(p.name for p in (root / "report").iterdir())
+    ['.drivetrain-output', 'a.txt']
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-    os.chmod(tmp, 0o777 & ~_umask())  # a normal folder, not mkdtemp's owner-only mode
+    granted_force, granted_command = _GRANTS.pop(os.path.abspath(path), (False, None))
+    force = granted_force if force is None else force
+    command = granted_command if command is None else command
+    check_output_dir(path, force=force)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(path)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+        os.chmod(tmp, 0o777 & ~_umask())  # a normal folder, not mkdtemp's owner-only mode
+        (tmp / MARKER).write_text(_marker_text(command, [], pid=os.getpid(),
+                                               started=time.time()), encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"cannot write here: {exc.strerror or exc}", key="--out",
+                             value=str(path)) from None
     try:
         yield tmp
+        _commit(tmp, path, force=force, command=command)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = None
-    if path.exists():
+    _WRITTEN.append(path)
+
+
+def _commit(tmp: Path, path: Path, *, force: bool, command: str | None) -> None:
+    files = sorted(p.name for p in tmp.iterdir() if p.name != MARKER)
+    (tmp / MARKER).write_text(_marker_text(command, files), encoding="utf-8")
+    if not path.exists():
+        os.replace(tmp, path)
+        return
+    marker = read_marker(path)
+    ours = set(marker.get("files", [])) if marker else set()
+    foreign = {p.name for p in path.iterdir()} - ours - {MARKER}
+    if not foreign:  # only an earlier run's files (or nothing): swap the folder as a whole
         old = path.with_name(f".{path.name}.old-{os.getpid()}")
         os.replace(path, old)
-    os.replace(tmp, path)
-    if old is not None:
+        os.replace(tmp, path)
         shutil.rmtree(old, ignore_errors=True)
+        return
+    clash = sorted(foreign & set(files))
+    if clash and not force:
+        raise ParameterError(
+            f"would replace {', '.join(clash)}, not written by drivetrain; nothing written "
+            "(add --force to replace them)", key="--out", value=str(path))
+    for name in files:  # file by file: the user's files stay where they are
+        target = path / name
+        if target.is_dir() and not target.is_symlink():
+            shutil.rmtree(target)
+        os.replace(tmp / name, target)
+    for name in sorted(ours - set(files)):  # outputs of an earlier run this one no longer makes
+        old_file = path / name
+        if old_file.is_dir() and not old_file.is_symlink():
+            shutil.rmtree(old_file, ignore_errors=True)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                old_file.unlink()
+    os.replace(tmp / MARKER, path / MARKER)
+    os.rmdir(tmp)
