@@ -320,3 +320,28 @@ def test_ctrl_c_prints_one_line_and_writes_nothing(tmp_path):
     assert err.strip().splitlines()[-1] == "interrupted, nothing written"
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_full_disk_while_writing_is_one_line_and_keeps_the_old_folder(tmp_path):
+    import errno
+
+    out = tmp_path / "out"
+    with atomic_output_dir(out) as tmp:
+        (tmp / "a.csv").write_text("good")
+    with pytest.raises(ParameterError, match="No space left on device; nothing written"), \
+            atomic_output_dir(out) as tmp:
+        (tmp / "a.csv").write_text("half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+    assert (out / "a.csv").read_text() == "good"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_an_interrupt_while_writing_leaves_nothing(tmp_path):
+    from drivetrain.cli import Interrupted
+    from drivetrain.io.atomic import written_paths
+
+    before = written_paths()
+    with pytest.raises(Interrupted), atomic_output_dir(tmp_path / "out") as tmp:
+        (tmp / "a.csv").write_text("half")
+        raise Interrupted
+    assert list(tmp_path.iterdir()) == [] and written_paths() == before

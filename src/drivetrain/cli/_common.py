@@ -136,11 +136,12 @@ def check_out_dir(ctx: typer.Context, value: Path | None) -> Path | None:
     if value is None or ctx.resilient_parsing:
         return value
     from drivetrain.io.atomic import grant_output
-    from drivetrain.io.outputs import check_output_dir
+    from drivetrain.io.outputs import check_output_dir, remove_stale_temporaries
 
     force = bool(ctx.params.get("force", False))
     with user_errors():
         check_output_dir(value, force=force)
+    remove_stale_temporaries(value)  # leftovers of a killed run into the same place
     grant_output(value, force=force, command=_command_name(ctx))
     return value
 

@@ -12,6 +12,7 @@ any computation).
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import shutil
@@ -39,6 +40,7 @@ def grant_output(path: str | Path, *, force: bool, command: str | None) -> None:
     library code that writes the folder later (e.g. ``StudyResult.write``) takes ``force`` and
     the command name for the marker from here.
     """
+    _GRANTS.clear()  # one command line, one output: nothing carries over to a later call
     _GRANTS[os.path.abspath(path)] = (force, command)
 
 
@@ -141,10 +143,21 @@ def atomic_output_dir(path: str | Path, *, force: bool | None = None,
     try:
         yield tmp
         _commit(tmp, path, force=force, command=command)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if exc.errno not in _PLACE_ERRORS:
+            raise
+        raise ParameterError(f"cannot write the results: {exc.strerror}; nothing written",
+                             key="--out", value=str(path)) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     _WRITTEN.append(path)
+
+
+# errors of the place written to (not of the program): reported in one line
+_PLACE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.EROFS,
+                 errno.EXDEV, errno.ENAMETOOLONG}
 
 
 def _commit(tmp: Path, path: Path, *, force: bool, command: str | None) -> None:
