@@ -317,7 +317,7 @@ def test_ctrl_c_prints_one_line_and_writes_nothing(tmp_path):
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines()[-1] == "interrupted, nothing written"
+    assert err.strip() == "interrupted, nothing written"
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
 
