@@ -1,0 +1,165 @@
+"""``forced_response``: the steady response to engine orders over engine speed, per gear."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from drivetrain.errors import ParameterError
+from drivetrain.response.damping import DampingModel, parse_damping
+from drivetrain.response.excitation import Excitation, parse_excitation
+from drivetrain.response.harmonic import evaluate, peak_to_peak, refine_peaks
+
+if TYPE_CHECKING:
+    from drivetrain.network import Network
+    from drivetrain.response.result import ForcedResponse
+    from drivetrain.vehicles import Vehicle
+
+__all__ = ["DEFAULT_RPM", "build_system", "forced_response"]
+
+DEFAULT_RPM = np.linspace(600.0, 7000.0, 500)
+"""Default engine-speed grid [rpm]: 600-7000 rpm, 500 speeds (before peak refinement)."""
+
+
+def build_system(vehicle: Vehicle | Network, gear: int | None, damping: DampingModel,
+                 boundary: str, node: str | None, rpm: np.ndarray,
+                 operating_torque: float | None = None,
+                 operating_rpm: Sequence[float] | None = None) -> Any:
+    """The linear system of one gear for the chosen boundary."""
+    from drivetrain.response.system import chain_system, linearised_system
+
+    if boundary == "chain":
+        return chain_system(vehicle, gear, damping, node)
+    if boundary == "linearised":
+        from drivetrain.network import Network
+
+        if isinstance(vehicle, Network):
+            raise ParameterError("the linearised boundary needs a vehicle (tires, chassis)",
+                                 key="boundary", value=boundary)
+        if operating_rpm is None:
+            lo, hi = float(np.min(rpm)), float(np.max(rpm))
+            nodes = np.arange(250.0 * math.floor(lo / 250.0), hi + 250.0, 250.0)
+            nodes = nodes[nodes > 0.0]
+            operating_rpm = np.union1d(nodes, [lo, hi]) if rpm.size > 1 else [lo]
+        return linearised_system(vehicle, gear, damping, node, operating_rpm, operating_torque)
+    raise ParameterError("unknown boundary", key="boundary", value=boundary,
+                         expected="'chain' or 'linearised'")
+
+
+def _grid(rpm: Any) -> np.ndarray:
+    if rpm is None:
+        return DEFAULT_RPM.copy()
+    if isinstance(rpm, str):
+        parts = rpm.split(":")
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            raise ParameterError("expected START:STOP:STEP or START:STOP [rpm]", key="rpm",
+                                 value=rpm) from None
+        if len(values) == 2:
+            values.append(10.0)
+        if len(values) != 3 or values[2] <= 0 or values[1] < values[0]:
+            raise ParameterError("expected START:STOP:STEP with STOP >= START, STEP > 0",
+                                 key="rpm", value=rpm)
+        start, stop, step = values
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        grid = start + step * np.arange(count)
+    else:
+        grid = np.atleast_1d(np.asarray(rpm, dtype=float))
+    if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0.0):
+        raise ParameterError("engine speeds must be finite and positive", key="rpm",
+                             value=rpm, expected="rpm > 0")
+    return np.unique(grid)
+
+
+def forced_response(
+    vehicle: Vehicle | Network,
+    gear: int | Sequence[int] | None = None,
+    *,
+    orders: float | Sequence[float] | None = None,
+    excitation: str | float | Excitation = "100 N*m",
+    damping: str | DampingModel | None = None,
+    rpm: Any = None,
+    boundary: str = "chain",
+    node: str | None = None,
+    refine: bool = True,
+    operating_torque: float | None = None,
+    operating_rpm: Sequence[float] | None = None,
+) -> ForcedResponse:
+    """Steady forced response to engine orders over engine speed, for one or more gears.
+
+    Parameters
+    ----------
+    vehicle
+        A vehicle, or a network (then ``gear`` is ignored and the network is used as given).
+    gear
+        Gear or gears (default: all gears of the vehicle).
+    orders
+        Engine orders [1/rev]; default the firing order and the vehicle's extra orders.
+    excitation
+        ``"100 N*m"`` (flat), a table file (``.csv``/``.toml``), or an :class:`Excitation`
+        (e.g. :class:`~drivetrain.response.excitation.EngineExcitation`).
+    damping
+        See :func:`~drivetrain.response.damping.parse_damping`; default ``elements``.
+    rpm
+        Engine speeds [rpm] (array, or ``"START:STOP:STEP"``); default 600-7000 rpm, 500 speeds.
+    boundary
+        ``"chain"`` (simplified chain of §4.1, default) or ``"linearised"`` (full model
+        linearised about steady driving).
+    node
+        Excitation node; default the engine torque node of the vehicle file.
+    refine
+        Add the exact peak speed of every spring torque near every resonance to the grid
+        (golden-section search; see :func:`~drivetrain.response.harmonic.refine_peaks`).
+    operating_torque, operating_rpm
+        Linearised boundary: mean engine torque of the operating point [N*m] (default road
+        load) and the speeds at which the model is linearised (default every 250 rpm).
+
+    Returns
+    -------
+    ForcedResponse
+    """
+    from drivetrain.network import Network
+    from drivetrain.response.result import ForcedResponse, build_dataset
+
+    model = parse_damping(damping)
+    exc = parse_excitation(excitation)
+    grid = _grid(rpm)
+    is_network = isinstance(vehicle, Network)
+    if is_network:
+        gears = [0]
+    elif gear is None:
+        gears = list(range(1, vehicle.n_gears + 1))
+    else:
+        gears = [int(g) for g in np.atleast_1d(gear)]
+        for g in gears:
+            vehicle.check_gear(g)
+    if orders is None:
+        if is_network:
+            raise ParameterError("give the orders for a network", key="orders")
+        orders = [vehicle.engine.firing_order, *vehicle.engine.extra_orders]
+    order_list = sorted({float(o) for o in np.atleast_1d(orders)})
+    if not order_list or any(not (math.isfinite(o) and o > 0) for o in order_list):
+        raise ParameterError("orders must be positive", key="orders", value=orders,
+                             expected="order > 0 [1/rev]")
+    systems = {g: build_system(vehicle, None if is_network else g, model, boundary, node, grid,
+                               operating_torque, operating_rpm) for g in gears}
+    extra: list[np.ndarray] = []
+    if refine and grid.size >= 3:
+        for system in systems.values():
+            res = evaluate(system, order_list, grid, exc)
+            amp = np.abs(res["stiffness_torque"] + res["damper_torque"])
+            extra.append(refine_peaks(system, order_list, grid, amp, exc))
+    refined = np.concatenate(extra) if extra else np.empty(0)
+    full = np.unique(np.concatenate([grid, refined]))
+    # drop refined points closer than 1e-9 relative to a neighbour (duplicates of a grid point)
+    keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
+    full = full[keep]
+    results = {g: evaluate(s, order_list, full, exc) for g, s in systems.items()}
+    ptp = {g: peak_to_peak(r["stiffness_torque"] + r["damper_torque"], order_list)
+           for g, r in results.items()}
+    ds = build_dataset(systems, results, ptp, order_list, full, grid, exc, model, boundary)
+    return ForcedResponse(ds, systems=systems, excitation=exc, orders=order_list)

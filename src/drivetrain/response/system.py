@@ -1,0 +1,276 @@
+"""The linear damped system of the forced response, assembled from the torsional network.
+
+Two boundaries:
+
+* ``"chain"`` - the simplified chain of paper §4.1 (rims fixed to the inertial frame, vehicle
+  mass neglected; :meth:`Vehicle.network(gear).grounded(rims)`, i.e. :meth:`Vehicle.simplified`
+  with its dampers kept), second-order form
+
+  .. math::  (C - \\Omega^2 M + i \\Omega D)\\, \\hat q = \\hat F ;
+
+* ``"linearised"`` - the full model (rims on tires, vehicle free) linearised about the steady
+  state at each engine speed (:func:`drivetrain.simulation.linearise.jacobian`), first-order form
+  ``dy/dt = A y + b T`` with ``y = [z, w, v]``, solved as
+  :math:`(i\\Omega I - A)\\hat y = b\\hat T`.
+
+Every matrix comes from the network maps (``M``, ``C``, ``D``, ``G``, ``K[node]``); none is
+written here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from drivetrain.errors import ParameterError
+from drivetrain.network import Network
+from drivetrain.response.damping import DampingModel, modal_damping_matrix, parse_damping
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles import Vehicle
+
+__all__ = ["ChainSystem", "StateSpaceSystem", "chain_system", "linearised_system"]
+
+RPM = math.pi / 30.0
+
+
+def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[str]]:
+    from drivetrain.modal import modal_analysis
+
+    modes = modal_analysis(network.without_damping(), groups=groups)
+    return 2.0 * math.pi * modes.frequencies_hz, modes.labels
+
+
+def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> np.ndarray:
+    """Modal and Rayleigh damping matrices (the element dampers are added separately)."""
+    m = network.mass_matrix()
+    c = network.stiffness_matrix()
+    d = np.zeros_like(m)
+    if model.modal:
+        d = d + modal_damping_matrix(m, c, model.mode_zetas(labels))
+    if model.rayleigh is not None:
+        alpha, beta = model.rayleigh
+        d = d + alpha * m + beta * c
+    return d
+
+
+@dataclass(frozen=True)
+class ChainSystem:
+    """``M q'' + D q' + C q = k_e T(t)`` on the simplified chain.
+
+    Attributes
+    ----------
+    network
+        The chain with the vehicle file's dampers (used only if ``damping.elements``).
+    node
+        Node of the excitation torque (``k_e = K[node]``).
+    damping
+        The damping model.
+    mass, stiffness, damping_matrix
+        ``M``, ``C``, ``D`` (all parts of the damping model summed).
+    force
+        ``k_e``: generalised force of a unit torque at :attr:`node`.
+    spring_damping
+        ``d_k`` of the springs as they act (zero without ``elements``): the damper part of the
+        spring torque.
+    omega, labels, zetas
+        Undamped natural frequencies [rad/s], labels and modal damping ratios of the chain.
+    """
+
+    network: Network
+    node: str
+    damping: DampingModel
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping_matrix: np.ndarray
+    force: np.ndarray
+    spring_damping: np.ndarray
+    omega: np.ndarray
+    labels: list[str]
+    zetas: np.ndarray
+    attrs: dict[str, Any] = field(default_factory=dict)
+    boundary: str = "chain"
+
+    @property
+    def n(self) -> int:
+        return self.network.n_dofs
+
+    def dynamic_matrix(self, omega: np.ndarray) -> np.ndarray:
+        """``Z = C - Omega^2 M + i Omega D``, shape ``(S, n, n)`` for ``S`` frequencies."""
+        w = np.asarray(omega, dtype=float)[:, None, None]
+        return self.stiffness - w**2 * self.mass + 1j * w * self.damping_matrix
+
+    def solve(self, omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """Complex coordinate amplitudes ``q`` for torque phasors ``torque`` at ``omega``.
+
+        Returns shape ``(S, n)``: ``q(t) = Re(q e^{i Omega t})``.
+        """
+        z = self.dynamic_matrix(omega)
+        rhs = np.asarray(torque, dtype=complex)[:, None] * self.force
+        return np.linalg.solve(z, rhs[..., None])[..., 0]
+
+    def spring_parts(self, omega: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and damper parts of every spring torque, ``c_k g_k^T q`` and
+        ``i Omega d_k g_k^T q``, shape ``(S, m)`` each."""
+        twist = q @ self.network.twist_map.T
+        stiff = twist * self.network.stiffness
+        damp = 1j * np.asarray(omega)[:, None] * twist * self.spring_damping
+        return stiff, damp
+
+    def body_angles(self, q: np.ndarray) -> np.ndarray:
+        """Angle phasors of every inertia, shape ``(S, n_inertias)``."""
+        return q @ self.network.inertia_map.T
+
+
+def chain_system(system: Vehicle | Network, gear: int | None = None,
+                 damping: str | DampingModel | None = None,
+                 node: str | None = None) -> ChainSystem:
+    """The simplified chain of ``system`` in ``gear`` with the chosen damping.
+
+    Parameters
+    ----------
+    system
+        A vehicle (then ``gear`` is required) or a network used as it is.
+    damping
+        A :class:`DampingModel` or its text (:func:`parse_damping`); default ``elements``.
+    node
+        Excitation node; default the vehicle's engine torque node (``[engine] torque_node``, the
+        crankshaft), for a network its first inertia.
+    """
+    model = parse_damping(damping)
+    if isinstance(system, Network):
+        network, groups, attrs = system, {}, {}
+        node = node or system.inertias[0].node
+    else:
+        if gear is None:
+            raise ParameterError("a vehicle needs a gear", key="gear")
+        system.check_gear(gear)
+        network = system.network(gear).grounded(system.wheel_nodes)
+        groups = system.groups()
+        node = node or system.engine.torque_node
+        attrs = {"vehicle": system.name, "gear": int(gear),
+                 "modifications": "; ".join(system.applied)}
+    force = network.node_map(node)
+    if not np.any(force):
+        raise ParameterError("the excitation node is fixed", key="node", value=node)
+    omega, labels = _labels(network, groups)
+    d_el = network.damping if model.elements else np.zeros(len(network.springs))
+    d = network.damping_matrix(d_el) + _extra_damping(network, model, labels)
+    zetas = model.mode_zetas(labels) if model.modal else np.zeros(len(labels))
+    return ChainSystem(network=network, node=node, damping=model,
+                       mass=network.mass_matrix(), stiffness=network.stiffness_matrix(),
+                       damping_matrix=d, force=force, spring_damping=d_el, omega=omega,
+                       labels=labels, zetas=zetas, attrs=attrs)
+
+
+@dataclass(frozen=True)
+class StateSpaceSystem:
+    """The full model linearised about steady driving, ``dy/dt = A(n) y + b T``.
+
+    ``A`` is the analytic Jacobian of the non-linear model at the steady state of each engine
+    speed in :attr:`rpm_nodes`; between them its entries are interpolated linearly in engine
+    speed (the tire slip stiffness and the air drag change smoothly with the vehicle speed).
+    """
+
+    model: Any
+    node: str
+    damping: DampingModel
+    rpm_nodes: np.ndarray
+    jacobians: np.ndarray
+    input: np.ndarray
+    spring_damping: np.ndarray
+    omega: np.ndarray
+    labels: list[str]
+    zetas: np.ndarray
+    attrs: dict[str, Any] = field(default_factory=dict)
+    boundary: str = "linearised"
+
+    @property
+    def network(self) -> Network:
+        return self.model.network
+
+    def jacobian_at(self, rpm: np.ndarray) -> np.ndarray:
+        """``A`` at every engine speed, shape ``(S, ny, ny)`` (linear interpolation)."""
+        rpm = np.asarray(rpm, dtype=float)
+        nodes = self.rpm_nodes
+        if nodes.size == 1:
+            return np.broadcast_to(self.jacobians[0], (rpm.size, *self.jacobians.shape[1:]))
+        i = np.clip(np.searchsorted(nodes, rpm) - 1, 0, nodes.size - 2)
+        t = ((rpm - nodes[i]) / (nodes[i + 1] - nodes[i]))[:, None, None]
+        return (1.0 - t) * self.jacobians[i] + t * self.jacobians[i + 1]
+
+    def solve(self, omega: np.ndarray, torque: np.ndarray, rpm: np.ndarray) -> np.ndarray:
+        """State phasors ``y`` (shape ``(S, ny)``) for torque phasors at ``omega``."""
+        a = self.jacobian_at(rpm)
+        ny = a.shape[-1]
+        z = 1j * np.asarray(omega)[:, None, None] * np.eye(ny) - a
+        rhs = np.asarray(torque, dtype=complex)[:, None] * self.input
+        return np.linalg.solve(z, rhs[..., None])[..., 0]
+
+    def spring_parts(self, omega: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        zs, ws, _ = self.model.slices()
+        stiff = y[:, zs] * self.network.stiffness
+        damp = (y[:, ws] @ self.network.twist_map.T) * self.spring_damping
+        return stiff, damp
+
+    def body_angles(self, omega: np.ndarray, y: np.ndarray) -> np.ndarray:
+        _, ws, _ = self.model.slices()
+        return (y[:, ws] @ self.network.inertia_map.T) / (1j * np.asarray(omega)[:, None])
+
+    def vehicle_speed(self, y: np.ndarray) -> np.ndarray:
+        return y[:, self.model.slices()[2]]
+
+
+def linearised_system(vehicle: Vehicle, gear: int, damping: str | DampingModel | None = None,
+                      node: str | None = None, rpm_nodes: Any = None,
+                      torque: float | None = None) -> StateSpaceSystem:
+    """The full model of ``vehicle`` in ``gear`` linearised at the steady states of
+    ``rpm_nodes`` (default every 250 rpm from idle to the maximum speed).
+
+    Parameters
+    ----------
+    torque
+        Mean engine torque of the operating point [N*m]; ``None``: the level-road load (the
+        road grade is solved to hold the speed when given, as in :class:`SteadyPeriodic`).
+    damping
+        ``elements`` keeps the dampers of the vehicle file; modal damping acts on the undamped
+        modes of the free network (its rigid-body mode undamped); the tires damp in any case.
+    """
+    from drivetrain.simulation.initial import steady_state
+    from drivetrain.simulation.linearise import jacobian
+    from drivetrain.simulation.model import DrivetrainModel
+
+    model_spec = parse_damping(damping)
+    vehicle.check_gear(gear)
+    model = DrivetrainModel.from_vehicle(vehicle, gear, damping=model_spec.elements)
+    node = node or vehicle.engine.torque_node
+    if rpm_nodes is None:
+        lo = max(250.0, 250.0 * math.floor(vehicle.engine.idle_rpm / 250.0))
+        rpm_nodes = np.arange(lo, vehicle.engine.max_rpm + 250.0, 250.0)
+    nodes = np.unique(np.atleast_1d(np.asarray(rpm_nodes, dtype=float)))
+    if np.any(nodes <= 0.0):
+        raise ParameterError("engine speeds must be positive", key="rpm", value=nodes.min())
+    free = model.network
+    omega, labels = _labels(free, vehicle.groups())
+    extra = _extra_damping(free.without_damping(), model_spec, labels)
+    zs, ws, iv = model.slices()
+    jacs = []
+    for rpm in nodes:
+        steady = steady_state(model, engine_speed=rpm * RPM, torque=torque)
+        a = jacobian(steady.model, steady.y)
+        a[ws, ws] -= steady.model.minv @ extra
+        jacs.append(a)
+    b = np.zeros(model.ny)
+    b[ws] = model.minv @ free.node_map(node)
+    zetas = model_spec.mode_zetas(labels) if model_spec.modal else np.zeros(len(labels))
+    attrs = {"vehicle": vehicle.name, "gear": int(gear),
+             "modifications": "; ".join(vehicle.applied),
+             "operating_torque": "road load" if torque is None else float(torque)}
+    return StateSpaceSystem(model=model, node=node, damping=model_spec, rpm_nodes=nodes,
+                            jacobians=np.array(jacs), input=b,
+                            spring_damping=free.damping if model_spec.elements
+                            else np.zeros(len(free.springs)),
+                            omega=omega, labels=labels, zetas=zetas, attrs=attrs)
