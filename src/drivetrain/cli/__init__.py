@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.simulate_cmd",
     "drivetrain.cli.engine_cmd",
     "drivetrain.cli.verify_cmd",
+    "drivetrain.cli.response_cmd",
 )
 
 app = typer.Typer(

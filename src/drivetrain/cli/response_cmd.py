@@ -1,0 +1,113 @@
+"""``drivetrain response``: steady forced response to engine orders over engine speed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from drivetrain.cli._common import (
+    DEFAULT_VEHICLE,
+    console,
+    print_json,
+    user_errors,
+    vehicle_from_cli,
+)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("response")(response)
+
+
+def response(
+    vehicle: Annotated[str, typer.Argument(help="Built-in vehicle name or TOML file.")] =
+    DEFAULT_VEHICLE,
+    gear: Annotated[list[int] | None, typer.Option(
+        "--gear", "-g", help="Engaged gear (repeatable); default 5.")] = None,
+    order: Annotated[list[float] | None, typer.Option(
+        "--order", help="Engine order [1/rev] (repeatable); default the firing order and the "
+                        "vehicle's extra orders.")] = None,
+    excitation: Annotated[str, typer.Option(
+        "--excitation", "-e", help="Torque amplitude on the engine node for every order, e.g. "
+                                   "'100 N*m', or a table file (.csv/.toml) of amplitude and "
+                                   "phase over engine speed.")] = "100 N*m",
+    damping: Annotated[str, typer.Option(
+        "--damping", "-d", help="Damping that acts, comma-separated: 'elements' (dampers of "
+                                "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08' "
+                                "(modal), 'rayleigh=ALPHA,BETA'.")] = "elements",
+    rpm: Annotated[str, typer.Option(
+        "--rpm", help="Engine speeds START:STOP:STEP [rpm]; peaks are refined.")] =
+    "600:7000:12.8",
+    element: Annotated[list[str] | None, typer.Option(
+        "--element", help="Springs to report (repeatable); default all.")] = None,
+    modify: Annotated[str | None, typer.Option(
+        "--modify", "-m", help="Modification expression or stored modification name.")] = None,
+    boundary: Annotated[str, typer.Option(
+        "--boundary", help="'chain' (simplified chain of paper §4.1, rims fixed) or "
+                           "'linearised' (full model about steady driving).")] = "chain",
+    no_refine: Annotated[bool, typer.Option(
+        "--no-refine", help="Keep the grid as given (no peak refinement).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    out: Annotated[Path | None, typer.Option(
+        "--out", "-o", help="Results folder (atomic): response.nc, response.json, "
+                            "order_cuts.png, map_<element>.png.")] = None,
+) -> None:
+    """Forced response: torque amplitude of every shaft over engine speed, per order and gear.
+
+    Solves (C - Omega^2 M + i Omega D) x = F for every order and speed, Omega = order 2 pi n/60,
+    with the excitation on the engine node. Prints the peaks (speed, amplitude, mode).
+    """
+    from drivetrain.response import forced_response
+
+    with user_errors():
+        car = vehicle_from_cli(vehicle, modify)
+        result = forced_response(car, gear or [5], orders=order, excitation=excitation,
+                                 damping=damping, rpm=rpm, boundary=boundary,
+                                 refine=not no_refine)
+        springs = list(element) if element else None
+        if springs:
+            known = [str(s) for s in result.dataset["spring"].values]
+            bad = [s for s in springs if s not in known]
+            if bad:
+                from drivetrain.errors import ParameterError
+
+                raise ParameterError(f"no such spring; springs: {', '.join(known)}",
+                                     key="element", value=bad[0])
+    data = result.to_dict(springs)
+    if out is not None:
+        _write(out, result, data, springs)
+    if as_json:
+        print_json(data)
+        return
+    _print(result, data)
+
+
+def _write(out: Path, result, data: dict, springs: list[str] | None) -> None:
+    import json
+
+    from drivetrain.io import atomic_output_dir
+    from drivetrain.plotting.save import save_figure
+
+    with atomic_output_dir(out) as tmp:
+        result.to_netcdf(tmp / "response.nc")
+        (tmp / "response.json").write_text(json.dumps(data, indent=2) + "\n")
+        save_figure(result.plot(springs=springs), tmp / "order_cuts", ["png"], dpi=110)
+        for s in springs or [str(result.dataset["spring"].values[-2])]:
+            save_figure(result.plot_map(s), tmp / f"map_{s}", ["png"], dpi=110)
+    if not data:
+        return
+    console.print(f"wrote {out}")
+
+
+def _print(result, data: dict) -> None:
+    from rich.table import Table
+
+    console.print("\n".join(result.summary()), highlight=False)
+    table = Table(title="resonance peaks")
+    for col in ("gear", "order", "element", "rpm", "amplitude [N m]", "mode"):
+        table.add_column(col, justify="left" if col in ("element", "mode") else "right")
+    for p in data["peaks"]:
+        table.add_row(str(p["gear"]), f"{p['order']:g}", p["element"], f"{p['rpm']:.0f}",
+                      f"{p['amplitude_nm']:.4g}", p["mode_label"])
+    console.print(table)

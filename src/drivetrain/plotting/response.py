@@ -1,0 +1,130 @@
+"""Figures of the forced response: order cuts with Campbell crossings, a speed x frequency
+colour map, sensitivity and measure bars. Matplotlib is imported inside the functions."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from drivetrain.plotting.style import color, figure_axes, linestyle, mode_color, style
+
+__all__ = ["measure_bars", "order_cuts", "response_map", "sensitivity_bars"]
+
+
+def order_cuts(result: Any, springs: Sequence[str] | None = None, gear: int | None = None,
+               ax: Any = None) -> Any:
+    """Torque amplitude of ``springs`` over engine speed for every order (log scale), the
+    Campbell crossings ``n = 60 f_i / k`` of the undamped modes marked as dotted lines."""
+    d = result.dataset
+    g = result._gear(gear)
+    springs = list(springs) if springs is not None else [str(s) for s in d["spring"].values]
+    with style():
+        fig, ax = figure_axes(ax, 7.5, 4.5)
+        rpm = result.rpm
+        orders = [float(o) for o in d["order"].values]
+        for i, s in enumerate(springs):
+            for j, o in enumerate(orders):
+                amp = d["torque_amplitude"].sel(gear=g, order=o, spring=s).values
+                ax.plot(rpm, amp, color=color(i), linestyle=linestyle(j),
+                        label=f"{s}, order {o:g}")
+        nat = d["natural_frequency"].sel(gear=g).values
+        labels = d["mode_label"].sel(gear=g).values
+        lo, hi = rpm[0], rpm[-1]
+        for o in orders:
+            for m, (f, lab) in enumerate(zip(nat, labels, strict=True)):
+                if not np.isfinite(f) or f <= 0:
+                    continue
+                n = 60.0 * f / o
+                if lo <= n <= hi:
+                    ax.axvline(n, color=mode_color(m), linestyle=":", linewidth=0.8)
+                    ax.annotate(f"{lab} ({o:g})", (n, 1.0), xycoords=("data", "axes fraction"),
+                                rotation=90, fontsize="xx-small", va="top", ha="right",
+                                color=mode_color(m))
+        ax.set_yscale("log")
+        ax.set_xlabel("engine speed [rpm]")
+        ax.set_ylabel("torque amplitude [N m]")
+        ax.set_title(f"{d.attrs.get('vehicle', '')} gear {g}: {d.attrs.get('damping', '')}, "
+                     f"{d.attrs.get('boundary', '')}", fontsize="small")
+        ax.legend(fontsize="x-small", ncol=2)
+    return fig
+
+
+def response_map(result: Any, spring: str, gear: int | None = None, ax: Any = None) -> Any:
+    """Colour map of the torque amplitude of ``spring`` over engine speed (x) and excitation
+    frequency (y): every order is a ray ``f = k n / 60``, coloured by its amplitude; the
+    natural frequencies are horizontal lines."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import LogNorm
+
+    d = result.dataset
+    g = result._gear(gear)
+    with style():
+        fig, ax = figure_axes(ax, 7.5, 4.5)
+        rpm = result.rpm
+        amp_all = d["torque_amplitude"].sel(gear=g, spring=spring).values
+        positive = amp_all[amp_all > 0]
+        norm = LogNorm(vmin=max(float(positive.min()), float(positive.max()) * 1e-4),
+                       vmax=float(positive.max())) if positive.size else None
+        line = None
+        for j, o in enumerate(d["order"].values):
+            f = float(o) * rpm / 60.0
+            pts = np.column_stack([rpm, f])
+            segs = np.stack([pts[:-1], pts[1:]], axis=1)
+            line = LineCollection(segs, cmap="viridis", norm=norm, linewidths=6)
+            line.set_array(0.5 * (amp_all[j, 1:] + amp_all[j, :-1]))
+            ax.add_collection(line)
+            ax.annotate(f"{float(o):g}", (rpm[-1], f[-1]), fontsize="x-small")
+        for fn, lab in zip(d["natural_frequency"].sel(gear=g).values,
+                           d["mode_label"].sel(gear=g).values, strict=True):
+            if np.isfinite(fn):
+                ax.axhline(fn, color="0.5", linewidth=0.6, linestyle=":")
+                ax.annotate(str(lab), (rpm[0], fn), fontsize="xx-small", va="bottom")
+        top = float(d["order"].values.max()) * rpm[-1] / 60.0
+        ax.set_xlim(rpm[0], rpm[-1])
+        ax.set_ylim(0.0, top * 1.05)
+        ax.set_xlabel("engine speed [rpm]")
+        ax.set_ylabel("excitation frequency [Hz]")
+        ax.set_title(f"{spring} torque amplitude, gear {g}", fontsize="small")
+        if line is not None:
+            fig.colorbar(line, ax=ax, label="torque amplitude [N m]")
+    return fig
+
+
+def sensitivity_bars(sens: Any, ax: Any = None, top: int = 12) -> Any:
+    """Horizontal bars of ``d ln|T| / d ln p`` at the band maximum, largest first."""
+    table = sens.ranking().head(top)
+    with style():
+        fig, ax = figure_axes(ax, 6.0, 0.3 * len(table) + 1.2)
+        y = np.arange(len(table))[::-1]
+        ax.barh(y, table["at_peak"], color=[color(0 if v < 0 else 1) for v in table["at_peak"]])
+        ax.set_yticks(y, [str(i) for i in table.index])
+        ax.axvline(0.0, color="k", linewidth=0.6)
+        ax.set_xlabel("d ln|T| / d ln p at the band maximum")
+        a = sens.dataset.attrs
+        ax.set_title(f"{a['element']}, order {a['order']:g}, {a['rpm_from']:.0f}-"
+                     f"{a['rpm_to']:.0f} rpm", fontsize="small")
+    return fig
+
+
+def measure_bars(ranking: Any, ax: Any = None) -> Any:
+    """Exact relative amplitude change of every measure, beside its first-order prediction."""
+    d = ranking.dataset
+    n = d.sizes["measure"]
+    with style():
+        fig, ax = figure_axes(ax, 7.0, 0.3 * n + 1.2)
+        y = np.arange(n)[::-1]
+        ax.barh(y + 0.2, 100 * d["change"].values, height=0.4, color=color(0), label="exact")
+        ax.barh(y - 0.2, 100 * d["predicted_change"].values, height=0.4, color=color(2),
+                label="first order")
+        ax.set_yticks(y, [f"{e} (freq. rank {r})" for e, r in
+                          zip(d["expression"].values, d["frequency_rank"].values, strict=True)],
+                      fontsize="x-small")
+        ax.axvline(0.0, color="k", linewidth=0.6)
+        ax.set_xlabel("amplitude change [%]")
+        ax.set_title(d.attrs["target"], fontsize="small")
+        ax.legend(fontsize="x-small")
+    return fig
+
+
