@@ -1,0 +1,199 @@
+"""Compiled kernels of the forced response over many variants (numpy reference:
+:mod:`drivetrain.response.batch`).
+
+``harmonic_batch`` solves ``(C - Omega^2 M + i Omega D) q = k_e F`` for every variant and speed
+with a banded complex-symmetric ``L D L^T`` factorisation (no pivoting; ``Z`` is complex
+symmetric and, with the chain's tree topology, banded: the reference has bandwidth 2), falling
+back to Gaussian elimination with partial pivoting when a pivot is small. ``harmonic_batch_modal``
+sums the modal receptances of classically (modally) damped variants,
+``q = sum_i v_i v_i^T k_e F / (omega_i^2 - Omega^2 + 2 i zeta_i omega_i Omega)``.
+Both return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the requested springs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["harmonic_batch", "harmonic_batch_modal"]
+
+
+@njit(cache=True)
+def _solve_pivoted(a: np.ndarray, b: np.ndarray) -> None:
+    """Gaussian elimination with partial pivoting, in place; the solution is left in ``b``."""
+    n = b.size
+    for k in range(n):
+        p = k
+        best = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > best:
+                best = abs(a[i, k])
+                p = i
+        if p != k:
+            for j in range(n):
+                t = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = t
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            f = a[i, k] * inv
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+                b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+@njit(cache=True)
+def _solve_banded_symmetric(z: np.ndarray, b: np.ndarray, bw: int, work: np.ndarray) -> bool:
+    """Banded ``L D L^T`` of complex-symmetric ``z`` (lower band of width ``bw``), in place.
+
+    Returns False (and leaves ``b`` untouched) if a pivot is small relative to the diagonal.
+    """
+    n = b.size
+    scale = 0.0
+    for i in range(n):
+        if abs(z[i, i]) > scale:
+            scale = abs(z[i, i])
+    for i in range(n):
+        work[i] = b[i]
+    for k in range(n):
+        d = z[k, k]
+        if abs(d) <= 1e-13 * scale:
+            return False
+        inv = 1.0 / d
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            f = z[i, k] * inv
+            if f != 0.0:
+                for j in range(k + 1, i + 1):
+                    z[i, j] -= f * z[j, k]  # column k still unscaled here
+                work[i] -= f * work[k]
+        for i in range(k + 1, hi):
+            z[i, k] *= inv
+    for k in range(n - 1, -1, -1):
+        s = work[k] / z[k, k]
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            s -= z[i, k] * work[i]
+        work[k] = s
+    for i in range(n):
+        b[i] = work[i]
+    return True
+
+
+@njit(cache=True)
+def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                   force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
+                   omega: np.ndarray, torque: np.ndarray, bandwidth: int) -> np.ndarray:
+    """Torque amplitudes of ``V`` variants at ``S`` frequencies.
+
+    Parameters
+    ----------
+    mass, stiffness, damping
+        ``M``, ``C``, ``D`` of every variant, shape ``(V, n, n)``.
+    force
+        ``k_e``, shape ``(n,)``.
+    twist
+        ``g_k`` of the requested springs, shape ``(m, n)``.
+    c, d
+        Their stiffness and damper coefficients per variant, shape ``(V, m)``.
+    omega, torque
+        Frequencies [rad/s] and excitation phasors [N*m], shape ``(S,)``.
+    bandwidth
+        Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``|T|``, shape ``(V, S, m)``.
+    """
+    n_var = mass.shape[0]
+    n = mass.shape[1]
+    m = twist.shape[0]
+    n_s = omega.size
+    out = np.empty((n_var, n_s, m))
+    z = np.empty((n, n), dtype=np.complex128)
+    b = np.empty(n, dtype=np.complex128)
+    work = np.empty(n, dtype=np.complex128)
+    for v in range(n_var):
+        for s in range(n_s):
+            w = omega[s]
+            w2 = w * w
+            for i in range(n):
+                for j in range(n):
+                    z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
+                                      w * damping[v, i, j])
+                b[i] = force[i] * torque[s]
+            if not _solve_banded_symmetric(z, b, bandwidth, work):
+                for i in range(n):
+                    for j in range(n):
+                        z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
+                                          w * damping[v, i, j])
+                    b[i] = force[i] * torque[s]
+                _solve_pivoted(z, b)
+            for k in range(m):
+                t = 0.0 + 0.0j
+                for i in range(n):
+                    t += twist[k, i] * b[i]
+                out[v, s, k] = abs(complex(c[v, k], w * d[v, k]) * t)
+    return out
+
+
+@njit(cache=True)
+def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarray,
+                         force: np.ndarray, twist: np.ndarray, c: np.ndarray,
+                         omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    """Torque amplitudes of modally damped variants by modal superposition.
+
+    Parameters
+    ----------
+    omega2, shapes
+        Undamped eigenvalues ``(V, n)`` and mass-normalised modes ``(V, n, n)`` (columns).
+    zetas
+        Modal damping ratios, shape ``(V, n)``.
+    force, twist, c, omega, torque
+        As in :func:`harmonic_batch` (no element dampers: the spring torque is ``c_k g_k^T q``).
+    """
+    n_var, n = omega2.shape
+    m = twist.shape[0]
+    n_s = omega.size
+    out = np.empty((n_var, n_s, m))
+    part = np.empty((m, n))
+    wn = np.empty(n)
+    h = np.empty(n)
+    r = np.empty(n, dtype=np.complex128)
+    for v in range(n_var):
+        for i in range(n):
+            vf = 0.0
+            for j in range(n):
+                vf += shapes[v, j, i] * force[j]
+            for k in range(m):
+                gv = 0.0
+                for j in range(n):
+                    gv += twist[k, j] * shapes[v, j, i]
+                part[k, i] = c[v, k] * gv * vf
+            wn[i] = np.sqrt(max(omega2[v, i], 0.0))
+            h[i] = 2.0 * zetas[v, i] * wn[i]
+        for s in range(n_s):
+            w = omega[s]
+            w2 = w * w
+            for i in range(n):
+                re = omega2[v, i] - w2
+                im = h[i] * w
+                den = re * re + im * im
+                r[i] = complex(re / den, -im / den)
+            f = torque[s]
+            for k in range(m):
+                t = 0.0 + 0.0j
+                for i in range(n):
+                    t += part[k, i] * r[i]
+                out[v, s, k] = abs(t * f)
+    return out
