@@ -192,8 +192,7 @@ def test_superposition_against_time_samples():
     signal = np.real(a * np.exp(1j * 1.0 * theta) + b * np.exp(1j * 1.5 * theta))
     exact = signal.max() - signal.min()
     got = float(peak_to_peak(np.array([a, b]), [1.0, 1.5]))
-    assert got == pytest.approx(exact, rel=2e-3)
-    assert got <= exact * (1 + 1e-9)
+    assert got == pytest.approx(exact, rel=1e-8)  # Newton-polished extremes, not samples
 
 
 @settings(max_examples=40, deadline=None)
@@ -203,10 +202,10 @@ def test_superposition_bounds(phasors):
     orders = [0.5, 1.5, 3.0][:len(phasors)]
     x = np.array(phasors)
     ptp = float(peak_to_peak(x, orders))
-    assert ptp <= 2 * np.sum(np.abs(x)) * (1 + 1e-12) + 1e-12
+    assert ptp <= 2 * np.sum(np.abs(x)) * (1 + 1e-12) + 1e-9
     # zero mean: (max - s)(s - min) >= 0 integrates to -max min >= rms^2, so ptp >= 2 rms
     rms = math.sqrt(np.sum(np.abs(x) ** 2) / 2.0)
-    assert ptp >= 2 * rms * (1 - 2e-3) - 1e-12
+    assert ptp >= 2 * rms * (1 - 1e-9) - 1e-9
 
 
 def test_bad_input_is_a_parameter_error():
@@ -219,3 +218,28 @@ def test_bad_input_is_a_parameter_error():
         forced_response(net, orders=[1.0], boundary="free")
     with pytest.raises(ParameterError):
         forced_response(net, orders=[1.0], excitation="100 kg")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.complex_numbers(max_magnitude=1e3, allow_nan=False, allow_infinity=False),
+                min_size=3, max_size=3))
+def test_superposition_equals_dense_sampling(phasors):
+    orders = [0.5, 1.5, 2.5]
+    x = np.array(phasors)
+    theta = np.linspace(0.0, 4 * np.pi, 200001)
+    sig = np.real(np.exp(1j * np.outer(theta, orders)) @ x)
+    for backend in ("numba", "numpy"):
+        assert float(peak_to_peak(x, orders, backend=backend)) == pytest.approx(
+            sig.max() - sig.min(), rel=1e-6, abs=1e-6)
+
+
+def test_compiled_solve_equals_numpy():
+    from drivetrain.vehicles import load_vehicle
+
+    car = load_vehicle("reference-6cyl")
+    for damping in ("elements", "zeta=0.05", "none"):
+        system = chain_system(car, 3, damping)
+        w = np.linspace(1.0, 800.0, 301)
+        f = np.exp(1j * w / 50.0)
+        np.testing.assert_allclose(system.solve(w, f), system.solve(w, f, backend="numpy"),
+                                   rtol=1e-9, atol=1e-18)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["harmonic_batch", "harmonic_batch_modal"]
+__all__ = ["harmonic_batch", "harmonic_batch_modal", "harmonic_solve", "peak_to_peak_kernel"]
 
 
 @njit(cache=True)
@@ -196,4 +196,97 @@ def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarr
                 for i in range(n):
                     t += part[k, i] * r[i]
                 out[v, s, k] = abs(t * f)
+    return out
+
+
+@njit(cache=True)
+def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                   force: np.ndarray, omega: np.ndarray, torque: np.ndarray,
+                   bandwidth: int) -> np.ndarray:
+    """Coordinate phasors ``q`` of one system at ``S`` frequencies, shape ``(S, n)`` (the
+    solve of :func:`harmonic_batch` without the output map)."""
+    n = mass.shape[0]
+    n_s = omega.size
+    out = np.empty((n_s, n), dtype=np.complex128)
+    z = np.empty((n, n), dtype=np.complex128)
+    b = np.empty(n, dtype=np.complex128)
+    work = np.empty(n, dtype=np.complex128)
+    for s in range(n_s):
+        w = omega[s]
+        w2 = w * w
+        for i in range(n):
+            for j in range(n):
+                z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
+            b[i] = force[i] * torque[s]
+        if not _solve_banded_symmetric(z, b, bandwidth, work):
+            for i in range(n):
+                for j in range(n):
+                    z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
+                b[i] = force[i] * torque[s]
+            _solve_pivoted(z, b)
+        for i in range(n):
+            out[s, i] = b[i]
+    return out
+
+
+@njit(cache=True)
+def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, th: float
+            ) -> tuple[float, float, float]:
+    """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(k.size):
+        c = np.cos(k[i] * th)
+        sn = np.sin(k[i] * th)
+        v = re[p, i] * c - im[p, i] * sn
+        s0 += v
+        s1 -= k[i] * (re[p, i] * sn + im[p, i] * c)
+        s2 -= k[i] * k[i] * v
+    return s0, s1, s2
+
+
+@njit(cache=True)
+def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, cos_t: np.ndarray,
+                        sin_t: np.ndarray, theta: np.ndarray, spacing: float,
+                        newton: int) -> np.ndarray:
+    """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` for every row of ``X``
+    (``re``, ``im``: shape ``(P, K)``): sampled at ``theta`` (tables ``cos(k theta)``,
+    ``sin(k theta)`` of shape ``(K, N)``), the extreme samples polished by Newton steps on
+    ``s' = 0`` no longer than ``spacing`` (reference: :func:`drivetrain.response.harmonic.
+    peak_to_peak` with ``backend="numpy"``)."""
+    n_p = re.shape[0]
+    n_k, n = cos_t.shape
+    out = np.empty(n_p)
+    for p in range(n_p):
+        hi = -np.inf
+        lo = np.inf
+        ihi = 0
+        ilo = 0
+        for j in range(n):
+            v = 0.0
+            for i in range(n_k):
+                v += re[p, i] * cos_t[i, j] - im[p, i] * sin_t[i, j]
+            if v > hi:
+                hi = v
+                ihi = j
+            if v < lo:
+                lo = v
+                ilo = j
+        for start, sign in ((ihi, 1.0), (ilo, -1.0)):
+            th = theta[start]
+            for _ in range(newton):
+                s0, s1, s2 = _signal(re, im, p, k, th)
+                if s2 == 0.0:
+                    break
+                step = s1 / s2
+                if abs(step) >= spacing:
+                    break
+                th -= step
+            s0, s1, s2 = _signal(re, im, p, k, th)
+            if sign > 0.0 and s0 > hi:
+                hi = s0
+            if sign < 0.0 and s0 < lo:
+                lo = s0
+        out[p] = hi - lo
     return out

@@ -146,20 +146,24 @@ def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray, amplitud
     return best
 
 
-def _period_samples(orders: Sequence[float], per_period: int = 64) -> np.ndarray:
-    """Crank angles over one common period of all orders (orders rational, denominators up to
-    1000): ``theta`` in ``[0, 2 pi / g)`` with ``g`` the greatest common divisor of the orders."""
+def _period(orders: Sequence[float]) -> float:
+    """Common period [rad of crank angle] of all orders (rational, denominators up to 1000):
+    ``2 pi / g`` with ``g`` the greatest common divisor of the orders."""
     fracs = [Fraction(float(o)).limit_denominator(1000) for o in orders]
     den = math.lcm(*(f.denominator for f in fracs))
     nums = [int(f * den) for f in fracs]
-    base = Fraction(math.gcd(*nums), den)
-    period = 2.0 * math.pi / float(base)
-    n = max(256, int(per_period * max(float(o) for o in orders) / float(base)))
-    return np.arange(n) * (period / n)
+    return 2.0 * math.pi / float(Fraction(math.gcd(*nums), den))
 
 
-def peak_to_peak(phasors: np.ndarray, orders: Sequence[float]) -> np.ndarray:
-    """Peak-to-peak of ``sum_k Re(X_k e^{i k theta})`` over one common period.
+def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 24,
+                 newton: int = 3, backend: str = "numba") -> np.ndarray:
+    """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
+    (compiled kernel; the numpy reference with ``backend="numpy"``).
+
+    The signal is sampled at ``per_period`` points per period of the highest order; the largest
+    and smallest samples are then polished by ``newton`` Newton steps on ``s'(theta) = 0``
+    (``s' = sum Re(i k X_k e^{i k theta})``, ``s'' = -sum Re(k^2 X_k e^{i k theta})``), so the
+    extremes are exact, not sampled.
 
     Parameters
     ----------
@@ -174,14 +178,30 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float]) -> np.ndarray:
     phasors = np.asarray(phasors)
     if len(orders) == 1:
         return 2.0 * np.abs(phasors[0])
-    theta = _period_samples(orders)
-    basis = np.exp(1j * np.outer(np.asarray(orders, dtype=float), theta))  # (K, N)
-    flat = phasors.reshape(phasors.shape[0], -1)
-    out = np.empty(flat.shape[1])
-    chunk = 4096
-    for start in range(0, flat.shape[1], chunk):
-        sig = np.real(np.einsum("kp,kn->pn", flat[:, start:start + chunk], basis))
-        # refine the sampled extremes by the exact derivative-free bound: sampling at
-        # per_period points per period of the highest order under-reads by < 1 - cos(pi/64)
-        out[start:start + chunk] = sig.max(axis=1) - sig.min(axis=1)
-    return out.reshape(phasors.shape[1:])
+    k = np.asarray(orders, dtype=float)
+    period = _period(orders)
+    n = max(16, int(math.ceil(per_period * float(k.max()) * period / (2.0 * math.pi))))
+    theta = np.arange(n) * (period / n)
+    flat = phasors.reshape(phasors.shape[0], -1).T  # (P, K)
+    re, im = np.ascontiguousarray(flat.real), np.ascontiguousarray(flat.imag)
+    if backend == "numba":
+        from drivetrain.response._kernels import peak_to_peak_kernel
+
+        arg = np.outer(k, theta)
+        return peak_to_peak_kernel(re, im, k, np.cos(arg), np.sin(arg), theta, period / n,
+                                   newton).reshape(phasors.shape[1:])
+    sig = re @ np.cos(np.outer(k, theta)) - im @ np.sin(np.outer(k, theta))  # (P, N), BLAS
+    out = []
+    for pick in (np.argmax(sig, axis=1), np.argmin(sig, axis=1)):
+        th = theta[pick]
+        for _ in range(newton):
+            e = np.exp(1j * np.outer(th, k))  # (P, K)
+            d1 = np.real(np.sum(1j * k * flat * e, axis=1))
+            d2 = -np.real(np.sum(k**2 * flat * e, axis=1))
+            step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
+            # a Newton step longer than one sample spacing left the basin: keep the sample
+            th = th - np.where(np.abs(step) < period / n, step, 0.0)
+        out.append(np.real(np.sum(flat * np.exp(1j * np.outer(th, k)), axis=1)))
+    hi = np.maximum(out[0], sig.max(axis=1))
+    lo = np.minimum(out[1], sig.min(axis=1))
+    return (hi - lo).reshape(phasors.shape[1:])

@@ -38,10 +38,20 @@ RPM = math.pi / 30.0
 
 
 def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[str]]:
-    from drivetrain.modal import modal_analysis
+    """Undamped natural frequencies [rad/s] and energy-based labels (as
+    :func:`drivetrain.modal.modal_analysis`, without building its dataset)."""
+    from drivetrain.modal.labels import mode_labels
+    from drivetrain.modal.solve import eigh_generalized
+    from drivetrain.sensitivity.coefficients import energy_fractions
 
-    modes = modal_analysis(network.without_damping(), groups=groups)
-    return 2.0 * math.pi * modes.frequencies_hz, modes.labels
+    mass = network.mass_diagonal() if network.has_diagonal_mass else network.mass_matrix()
+    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass)
+    phi, kappa = energy_fractions(network.twist_map, network.inertia_map, network.stiffness,
+                                  network.inertia, omega2, shapes)
+    frequency = np.sqrt(omega2) / (2.0 * math.pi)
+    labels = mode_labels(frequency, phi, kappa, network.spring_names, network.inertia_names,
+                         groups)
+    return 2.0 * math.pi * frequency, list(labels)
 
 
 def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> np.ndarray:
@@ -103,14 +113,31 @@ class ChainSystem:
         w = np.asarray(omega, dtype=float)[:, None, None]
         return self.stiffness - w**2 * self.mass + 1j * w * self.damping_matrix
 
-    def solve(self, omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    def solve(self, omega: np.ndarray, torque: np.ndarray, backend: str = "numba"
+              ) -> np.ndarray:
         """Complex coordinate amplitudes ``q`` for torque phasors ``torque`` at ``omega``.
 
-        Returns shape ``(S, n)``: ``q(t) = Re(q e^{i Omega t})``.
+        Returns shape ``(S, n)``: ``q(t) = Re(q e^{i Omega t})``. ``backend="numba"``: the
+        banded complex-symmetric kernel (:func:`~drivetrain.response._kernels.harmonic_solve`);
+        ``"numpy"``: stacked :func:`numpy.linalg.solve` (the reference).
         """
+        omega = np.ascontiguousarray(omega, dtype=float)
+        torque = np.ascontiguousarray(np.broadcast_to(torque, omega.shape), dtype=complex)
+        if backend == "numba":
+            from drivetrain.response._kernels import harmonic_solve
+
+            return harmonic_solve(self.mass, self.stiffness, self.damping_matrix, self.force,
+                                  omega, torque, self.bandwidth)
         z = self.dynamic_matrix(omega)
-        rhs = np.asarray(torque, dtype=complex)[:, None] * self.force
+        rhs = torque[:, None] * self.force
         return np.linalg.solve(z, rhs[..., None])[..., 0]
+
+    @property
+    def bandwidth(self) -> int:
+        """Lower bandwidth of ``Z`` (union pattern of ``M``, ``C``, ``D``)."""
+        pattern = (self.mass != 0) | (self.stiffness != 0) | (self.damping_matrix != 0)
+        i, j = np.nonzero(pattern)
+        return int(np.max(np.abs(i - j), initial=0))
 
     def spring_parts(self, omega: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and damper parts of every spring torque, ``c_k g_k^T q`` and
