@@ -90,6 +90,41 @@ def _solve_banded_symmetric(z: np.ndarray, b: np.ndarray, bw: int, work: np.ndar
 
 
 @njit(cache=True)
+def _solve_band(zb: np.ndarray, work: np.ndarray, bw: int, pivots: np.ndarray) -> bool:
+    """``L D L^T`` solve of a complex-symmetric band matrix in band storage
+    (``zb[i, t] = Z[i, i - t]``, ``t = 0..bw``), right-hand side in ``work``, in place.
+    Returns False if a pivot is small relative to the largest diagonal entry (squared moduli
+    are compared: no square roots in the loop). ``pivots`` holds the reciprocal pivots."""
+    n = work.size
+    scale2 = 0.0
+    for i in range(n):
+        a2 = zb[i, 0].real ** 2 + zb[i, 0].imag ** 2
+        if a2 > scale2:
+            scale2 = a2
+    for k in range(n):
+        d = zb[k, 0]
+        if d.real ** 2 + d.imag ** 2 <= 1e-26 * scale2:
+            return False
+        inv = 1.0 / d
+        pivots[k] = inv
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            f = zb[i, i - k] * inv
+            for j in range(k + 1, i + 1):
+                zb[i, i - j] -= f * zb[j, j - k]  # column k still unscaled here
+            work[i] -= f * work[k]
+        for i in range(k + 1, hi):
+            zb[i, i - k] *= inv
+    for k in range(n - 1, -1, -1):
+        x = work[k] * pivots[k]
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            x -= zb[i, i - k] * work[i]
+        work[k] = x
+    return True
+
+
+@njit(cache=True)
 def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
                    omega: np.ndarray, torque: np.ndarray, bandwidth: int) -> np.ndarray:
@@ -119,20 +154,29 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     n = mass.shape[1]
     m = twist.shape[0]
     n_s = omega.size
+    bw = bandwidth
     out = np.empty((n_var, n_s, m))
+    mb = np.zeros((n, bw + 1))
+    cb = np.zeros((n, bw + 1))
+    db = np.zeros((n, bw + 1))
+    zb = np.empty((n, bw + 1), dtype=np.complex128)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    work = np.empty(n, dtype=np.complex128)
+    pivots = np.empty(n, dtype=np.complex128)
     for v in range(n_var):
+        for i in range(n):
+            for t in range(min(i, bw) + 1):
+                mb[i, t] = mass[v, i, i - t]
+                cb[i, t] = stiffness[v, i, i - t]
+                db[i, t] = damping[v, i, i - t]
         for s in range(n_s):
             w = omega[s]
             w2 = w * w
             for i in range(n):
-                for j in range(n):
-                    z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
-                                      w * damping[v, i, j])
+                for t in range(min(i, bw) + 1):
+                    zb[i, t] = complex(cb[i, t] - w2 * mb[i, t], w * db[i, t])
                 b[i] = force[i] * torque[s]
-            if not _solve_banded_symmetric(z, b, bandwidth, work):
+            if not _solve_band(zb, b, bw, pivots):
                 for i in range(n):
                     for j in range(n):
                         z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
@@ -142,8 +186,10 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
             for k in range(m):
                 t = 0.0 + 0.0j
                 for i in range(n):
-                    t += twist[k, i] * b[i]
-                out[v, s, k] = abs(complex(c[v, k], w * d[v, k]) * t)
+                    if twist[k, i] != 0.0:
+                        t += twist[k, i] * b[i]
+                tt = complex(c[v, k], w * d[v, k]) * t
+                out[v, s, k] = np.sqrt(tt.real * tt.real + tt.imag * tt.imag)
     return out
 
 
