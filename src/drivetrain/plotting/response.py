@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from drivetrain.plotting.style import color, figure_axes, linestyle, mode_color, style
+from drivetrain.plotting.style import color, figure_axes, linestyle, mode_color, new_figure, style
 
-__all__ = ["measure_bars", "order_cuts", "response_map", "sensitivity_bars"]
+__all__ = ["measure_bars", "order_cuts", "response_map", "sensitivity_bars", "variant_cuts"]
 
 
 def order_cuts(result: Any, springs: Sequence[str] | None = None, gear: int | None = None,
@@ -128,3 +128,33 @@ def measure_bars(ranking: Any, ax: Any = None) -> Any:
     return fig
 
 
+
+
+def variant_cuts(results: dict[str, Any], springs: Sequence[str], gears: Sequence[int]) -> Any:
+    """A grid of order cuts: rows ``gears``, columns ``springs``; line colour the variant,
+    line style the order; the first variant's Campbell crossings dotted."""
+    with style():
+        fig = new_figure(4.0 * len(springs), 3.0 * len(gears))
+        axes = fig.subplots(len(gears), len(springs), squeeze=False)
+        first = next(iter(results.values()))
+        for r, g in enumerate(gears):
+            for c, s in enumerate(springs):
+                ax = axes[r][c]
+                for i, (name, res) in enumerate(results.items()):
+                    d = res.dataset
+                    for j, o in enumerate(d["order"].values):
+                        ax.plot(res.rpm, d["torque_amplitude"].sel(gear=g, order=o, spring=s),
+                                color=color(i), linestyle=linestyle(j), linewidth=1.0,
+                                label=f"{name}, order {float(o):g}")
+                d0 = first.dataset
+                for m, f in enumerate(d0["natural_frequency"].sel(gear=g).values):
+                    for o in d0["order"].values:
+                        n = 60.0 * f / float(o)
+                        if first.rpm[0] <= n <= first.rpm[-1]:
+                            ax.axvline(n, color=mode_color(m), linestyle=":", linewidth=0.6)
+                ax.set_yscale("log")
+                ax.set_title(f"{s}, gear {g}", fontsize="small")
+                ax.set_xlabel("engine speed [rpm]")
+                ax.set_ylabel("torque amplitude [N m]")
+        axes[0][0].legend(fontsize="xx-small", ncol=2)
+    return fig

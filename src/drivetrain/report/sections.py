@@ -436,6 +436,7 @@ class PaperComparisonSection:
 def default_sections() -> list[StudySection]:
     """The sections of the methodology (§4.1-4.4) and of its verification by time simulation
     (§4.5), in report order."""
+    from drivetrain.report.response import ForcedResponseSection
     from drivetrain.report.verification import (
         CyclicIrregularitySection,
         ShuffleVerificationSection,
@@ -444,4 +445,4 @@ def default_sections() -> list[StudySection]:
     return [EigenfrequencySection(), SensitivitySection(), ModificationsSection(),
             MeasuresSection(), HowMuchSection(), CampbellSection(),
             ShuffleVerificationSection(), CyclicIrregularitySection(),
-            PaperComparisonSection()]
+            ForcedResponseSection(), PaperComparisonSection()]
