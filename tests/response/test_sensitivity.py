@@ -109,3 +109,29 @@ def test_forced_response_result_sensitivities_and_peak():
     assert s.dataset.attrs["peak_rpm"] == pytest.approx(900.0)
     ranking = s.ranking()
     assert ranking.index[0] == "c2"  # the DMF spring dominates the 1.5th-order sideshaft torque
+
+
+def test_how_much_reaches_the_amplitude_target():
+    from drivetrain.methodology.groups import ParameterGroup, scaled_vehicle
+    from drivetrain.response.sensitivity import AmplitudeTarget, required_amplitude_variation
+
+    target = AmplitudeTarget("c7", 1.5, 5, (900.0, 1500.0), points=31)
+    fit = required_amplitude_variation(CAR, target, ["c2"], reduction=0.5)
+    assert fit["converged"]
+    assert fit["factors"]["c2"] < 1.0  # a softer DMF spring
+    # re-computed independently of the iteration: the band maximum is halved
+    car = scaled_vehicle(CAR, {ParameterGroup(("c2",), "stiffness"): fit["factors"]["c2"]})
+    value, _ = target.value(car)
+    assert value == pytest.approx(0.5 * fit["original"], rel=2e-4)
+
+
+def test_amplitude_ranking_first_order_agrees_in_sign_for_small_steps():
+    from drivetrain.methodology.measures import rank_measures
+    from drivetrain.response.sensitivity import AmplitudeTarget, rank_by_amplitude
+
+    target = AmplitudeTarget("c7", 1.5, 5, (900.0, 1500.0), points=31)
+    ranking = rank_by_amplitude(CAR, target, ranking=rank_measures(CAR, factor=1.05))
+    d = ranking.dataset
+    # 5 % changes: the exact change and the first-order prediction agree closely
+    np.testing.assert_allclose(d["predicted_change"], d["change"], atol=0.01)
+    assert np.all(np.diff(d["change"].values) >= 0)
