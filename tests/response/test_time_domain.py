@@ -45,3 +45,21 @@ def test_modal_chain_against_time_integration(rpm):
                           rpm=[rpm], refine=False)
     freq_amp = res.dataset["torque_amplitude"].isel(gear=0, order=0, rpm=0).values
     np.testing.assert_allclose(time_amp, freq_amp, rtol=0.01)
+
+
+@pytest.mark.parametrize("rpm, mean", [(1000.0, 150.0), (2000.0, 100.0)])
+def test_linearised_full_model_against_steady_periodic(rpm, mean):
+    """The full non-linear model (tires, vehicle) integrated in time with a small sinusoidal
+    torque on the mean: every shaft's half peak-to-peak agrees with the linearised forced
+    response within 2 %."""
+    from drivetrain.simulation import SteadyPeriodic, TorqueInput, simulate
+
+    omega = rpm * math.pi / 30
+    torque = TorqueInput.harmonic(mean, omega, {1.5: 5.0})
+    sim = simulate(CAR, SteadyPeriodic(gear=5, engine_speed=omega, torque=torque,
+                                       duration=4.0, settle=3.0))
+    time_amp = sim.amplitude().values
+    res = forced_response(CAR, 5, orders=[1.5], excitation=5.0, rpm=[rpm],
+                          boundary="linearised", operating_torque=mean, refine=False)
+    freq_amp = res.dataset["torque_amplitude"].isel(gear=0, order=0, rpm=0).values
+    np.testing.assert_allclose(freq_amp, time_amp, rtol=0.02)
