@@ -135,3 +135,32 @@ def test_amplitude_ranking_first_order_agrees_in_sign_for_small_steps():
     # 5 % changes: the exact change and the first-order prediction agree closely
     np.testing.assert_allclose(d["predicted_change"], d["change"], atol=0.01)
     assert np.all(np.diff(d["change"].values) >= 0)
+
+
+@pytest.mark.parametrize("damping", ["elements", "zeta=0.04", "elements, rayleigh=0.2,1e-5"])
+def test_linearised_boundary_against_central_differences(damping):
+    from drivetrain.response import linearised_system
+
+    rpm, mean = 1000.0, 150.0
+    system = linearised_system(CAR, 5, damping, rpm_nodes=[rpm], torque=mean)
+    sens = amplitude_sensitivities(system, "c7", 1.5, [rpm], "100 N*m")
+
+    def amplitude(car):
+        s = linearised_system(car, 5, damping, rpm_nodes=[rpm], torque=mean)
+        w = np.array([1.5 * rpm * math.pi / 30])
+        y = s.solve(w, np.array([100.0]), np.array([rpm]))
+        stiff, damp = s.spring_parts(w, y)
+        return abs(stiff[0, 6] + damp[0, 6])
+
+    h = 1e-5
+    per_gear = {n for n, i in CAR.info.items() if i.per_gear}
+    for i, name in enumerate(str(p) for p in sens.dataset["parameter"].values):
+        value = float(sens.dataset["value"].values[i])
+        if value == 0.0:
+            continue
+        key = f"{name}[5]" if name in per_gear else name
+        up = amplitude(CAR.with_values({key: value * (1 + h)}))
+        down = amplitude(CAR.with_values({key: value * (1 - h)}))
+        fd = (math.log(up) - math.log(down)) / (math.log(1 + h) - math.log(1 - h))
+        exact = float(sens.dataset["sensitivity"].values[i, 0])
+        assert exact == pytest.approx(fd, rel=1e-3, abs=1e-5), name

@@ -161,6 +161,124 @@ def torque_derivatives(system: ChainSystem, element: str, omega: np.ndarray,
     return names, kinds, values, torque, dt
 
 
+def state_space_torque_derivatives(system: Any, element: str, omega: np.ndarray,
+                                   force: np.ndarray, rpm: np.ndarray,
+                                   parameters: Sequence[str] | None = None
+                                   ) -> tuple[list[str], list[str], np.ndarray, np.ndarray,
+                                              np.ndarray]:
+    """``T`` and ``dT/dp`` of spring ``element`` for the linearised full model.
+
+    With ``Y = (i Omega I - A)^{-1} b F`` and ``T = a^T Y`` (``a``: ``c_k`` on the twist
+    ``z_k``, ``d_k g_k`` on the speeds), ``dT/dp = lambda^T (dA/dp Y + db/dp F) + da^T/dp Y``
+    with ``(i Omega I - A)^T lambda = a``. The steady operating point (speeds, tire slip, road
+    grade) does not depend on stiffness, damping or inertia at a given engine speed and mean
+    torque, so the tire and vehicle rows of ``A`` are held exactly. ``dA/dc_k`` has the column
+    ``-M^{-1} g_k`` in the ``(w, z_k)`` block; ``dA/dd_k`` the block ``-M^{-1} g_k g_k^T`` in
+    ``(w, w)``; an inertia changes ``M^{-1}``: ``d(M^{-1}) = -M^{-1} h h^T M^{-1}``, so
+    ``dA_w = -M^{-1} h h^T A_w`` and ``db_w = -M^{-1} h h^T b_w`` (plus the modal-damping
+    eigen-derivative of the free network when modal damping acts).
+    """
+    model = system.model
+    net = system.network
+    if element not in net.spring_names:
+        raise ParameterError(f"no such spring; springs: {', '.join(net.spring_names)}",
+                             key="element", value=element)
+    k = net.spring_names.index(element)
+    zs, ws, _ = model.slices()
+    n = net.n_dofs
+    ny = model.ny
+    minv = model.minv
+    a_all = system.jacobian_at(rpm)  # (S, ny, ny)
+    w = np.asarray(omega, dtype=float)
+    zmat = 1j * w[:, None, None] * np.eye(ny) - a_all
+    rhs = np.asarray(force, dtype=complex)[:, None] * system.input
+    y = np.linalg.solve(zmat, rhs[..., None])[..., 0]
+    out = np.zeros(ny)
+    out[zs.start + k] = net.stiffness[k]
+    dvec = np.zeros(ny, dtype=complex)
+    dvec[ws] = system.spring_damping[k] * net.twist_map[k]
+    a_vec = out + dvec
+    lam = np.linalg.solve(np.swapaxes(zmat, -1, -2), np.broadcast_to(a_vec, y.shape)[..., None]
+                          )[..., 0]
+    torque = y @ a_vec
+    model_spec = system.damping
+    names: list[str] = []
+    kinds: list[str] = []
+    values: list[float] = []
+    derivs: list[np.ndarray] = []  # (S,) complex dT/dp
+    free = net.without_damping()
+    m_free, c_free = free.mass_matrix(), free.stiffness_matrix()
+    modal_dd = None
+    if model_spec.modal:
+        zetas = system.zetas  # per mode of the free network, held fixed
+        zeros = np.zeros((n, n))
+        dm = np.array([zeros] * len(net.springs) + list(net.inertia_outer))
+        dc = np.array(list(net.spring_outer) + [zeros] * len(net.inertias))
+        modal_dd = modal_damping_derivative(m_free, c_free, zetas, dm, dc)
+    ray = model_spec.rayleigh
+    for i, spring in enumerate(net.springs):
+        da_y = np.zeros_like(y)
+        da_y[:, ws] = -(minv @ net.twist_map[i])[None, :] * y[:, zs.start + i][:, None]
+        extra = np.zeros((n, n))
+        if modal_dd is not None:
+            extra = extra + modal_dd[i]
+        if ray is not None:
+            extra = extra + ray[1] * net.spring_outer[i]
+        if np.any(extra):
+            da_y[:, ws] -= y[:, ws] @ (minv @ extra).T
+        dt = np.einsum("si,si->s", lam, da_y)
+        if i == k:
+            dt = dt + y[:, zs.start + i]
+        names.append(spring.name)
+        kinds.append("stiffness")
+        values.append(spring.stiffness)
+        derivs.append(dt)
+    for l_, inertia in enumerate(net.inertias):
+        h = net.inertia_map[l_]
+        mh = minv @ h
+        aw = a_all[:, ws, :]  # (S, n, ny)
+        da_y = np.zeros_like(y)
+        da_y[:, ws] = -mh[None, :] * (np.einsum("i,sij,sj->s", h, aw, y))[:, None]
+        extra = np.zeros((n, n))
+        if modal_dd is not None:
+            extra = extra + modal_dd[len(net.springs) + l_]
+        if ray is not None:
+            extra = extra + ray[0] * net.inertia_outer[l_]
+        if np.any(extra):
+            da_y[:, ws] -= y[:, ws] @ (minv @ extra).T
+        db = np.zeros_like(y)
+        db[:, ws] = -mh[None, :] * (h @ system.input[ws]) * np.asarray(force)[:, None]
+        dt = np.einsum("si,si->s", lam, da_y + db)
+        names.append(inertia.name)
+        kinds.append("inertia")
+        values.append(inertia.inertia)
+        derivs.append(dt)
+    if model_spec.elements:
+        for i, spring in enumerate(net.springs):
+            g = net.twist_map[i]
+            da_y = np.zeros_like(y)
+            da_y[:, ws] = -(minv @ g)[None, :] * (y[:, ws] @ g)[:, None]
+            dt = np.einsum("si,si->s", lam, da_y)
+            if i == k:
+                dt = dt + y[:, ws] @ g
+            names.append(f"{spring.name}.damping")
+            kinds.append("damping")
+            values.append(spring.damping)
+            derivs.append(dt)
+    dt_all = np.array(derivs).T
+    if parameters is not None:
+        missing = [p for p in parameters if p not in names]
+        if missing:
+            raise ParameterError(f"no such parameter; parameters: {', '.join(names)}",
+                                 key="parameters", value=missing[0])
+        idx = [names.index(p) for p in parameters]
+        names = [names[i] for i in idx]
+        kinds = [kinds[i] for i in idx]
+        values = [values[i] for i in idx]
+        dt_all = dt_all[:, idx]
+    return names, kinds, np.array(values), torque, dt_all
+
+
 class AmplitudeSensitivity(DatasetResult):
     """``d ln|T| / d ln p`` of one spring torque amplitude.
 
@@ -204,19 +322,20 @@ def amplitude_sensitivities(system: ChainSystem, element: str, order: float,
     Parameters
     ----------
     system
-        The chain (:func:`~drivetrain.response.system.chain_system`); the linearised boundary
-        has no sensitivities here.
+        The chain (:func:`~drivetrain.response.system.chain_system`) or the linearised full
+        model (:func:`~drivetrain.response.system.linearised_system`, see
+        :func:`state_space_torque_derivatives`).
     """
-    if getattr(system, "boundary", "") != "chain":
-        raise ParameterError("amplitude sensitivities are implemented for the chain boundary",
-                             key="boundary", value=getattr(system, "boundary", None),
-                             expected="'chain'")
     exc = parse_excitation(excitation)
     speeds = np.atleast_1d(np.asarray(rpm, dtype=float))
     omega = rpm_to_omega([order], speeds)[0]
     force = exc.phasors([order], speeds)[0]
-    names, kinds, values, torque, dt = torque_derivatives(system, element, omega, force,
-                                                          parameters)
+    if getattr(system, "boundary", "") == "linearised":
+        names, kinds, values, torque, dt = state_space_torque_derivatives(
+            system, element, omega, force, speeds, parameters)
+    else:
+        names, kinds, values, torque, dt = torque_derivatives(system, element, omega, force,
+                                                              parameters)
     amp2 = np.abs(torque) ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
         sens = (values[None, :] * np.real(np.conj(torque)[:, None] * dt)
