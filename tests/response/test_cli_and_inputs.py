@@ -168,3 +168,13 @@ def test_engine_spectrum_is_cached(tmp_path, monkeypatch):
     exc = EngineExcitation(engine, grid_rpm=grid)
     assert abs(exc.phasors([1.5], np.array([1500.0]))[0, 0]) == pytest.approx(15.0, rel=1e-4)
     assert parameter_hash(engine.parameters) != parameter_hash(other.parameters)
+
+
+def test_cli_linearised_boundary_and_modification():
+    args = ["response", "--order", "1.5", "--rpm", "1000:1000:1", "--json", "--element",
+            "c7", "--boundary", "linearised"]
+    orig = json.loads(runner.invoke(app, args).stdout)
+    mod1 = json.loads(runner.invoke(app, [*args, "--modify", "mod1"]).stdout)
+    assert orig["boundary"] == "linearised"
+    # paper mod1 lowers the 1000 rpm sideshaft torque of the 1.5th order (§4.5, Figure 14)
+    assert mod1["amplitude_nm"]["c7"][0] < 0.8 * orig["amplitude_nm"]["c7"][0]

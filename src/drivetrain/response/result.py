@@ -157,7 +157,7 @@ class ForcedResponse(DatasetResult):
                         continue
                     idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
                     for i in idx:
-                        f = float(o) * rpm[i] / 60.0
+                        f = float(float(o) * rpm[i] / 60.0)
                         valid = np.isfinite(nat) & (nat > 0)
                         j = int(np.argmin(np.where(valid, np.abs(np.log(f / np.where(
                             valid, nat, 1.0))), np.inf)))
