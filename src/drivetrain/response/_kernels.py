@@ -276,26 +276,32 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
 
 
 @njit(cache=True)
-def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, th: float
-            ) -> tuple[float, float, float]:
-    """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``."""
+def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, mult: np.ndarray,
+            base: float, th: float) -> tuple[float, float, float]:
+    """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``; the orders are
+    ``k = mult * base`` with ``mult`` ascending integers, so ``e^{i k th}`` are powers of one
+    ``e^{i base th}`` (one sine and cosine per call)."""
+    z = complex(np.cos(base * th), np.sin(base * th))
+    power = 1.0 + 0.0j
+    current = 0
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
     for i in range(k.size):
-        c = np.cos(k[i] * th)
-        sn = np.sin(k[i] * th)
-        v = re[p, i] * c - im[p, i] * sn
-        s0 += v
-        s1 -= k[i] * (re[p, i] * sn + im[p, i] * c)
-        s2 -= k[i] * k[i] * v
+        while current < mult[i]:
+            power *= z
+            current += 1
+        x = complex(re[p, i], im[p, i]) * power
+        s0 += x.real
+        s1 -= k[i] * x.imag
+        s2 -= k[i] * k[i] * x.real
     return s0, s1, s2
 
 
 @njit(cache=True)
-def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, cos_t: np.ndarray,
-                        sin_t: np.ndarray, theta: np.ndarray, spacing: float,
-                        newton: int) -> np.ndarray:
+def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.ndarray,
+                        base: float, cos_t: np.ndarray, sin_t: np.ndarray, theta: np.ndarray,
+                        spacing: float, newton: int) -> np.ndarray:
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` for every row of ``X``
     (``re``, ``im``: shape ``(P, K)``): sampled at ``theta`` (tables ``cos(k theta)``,
     ``sin(k theta)`` of shape ``(K, N)``), the extreme samples polished by Newton steps on
@@ -322,14 +328,14 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, cos_t: np
         for start, sign in ((ihi, 1.0), (ilo, -1.0)):
             th = theta[start]
             for _ in range(newton):
-                s0, s1, s2 = _signal(re, im, p, k, th)
+                s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
                 if s2 == 0.0:
                     break
                 step = s1 / s2
                 if abs(step) >= spacing:
                     break
                 th -= step
-            s0, s1, s2 = _signal(re, im, p, k, th)
+            s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
             if sign > 0.0 and s0 > hi:
                 hi = s0
             if sign < 0.0 and s0 < lo:

@@ -146,13 +146,18 @@ def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray, amplitud
     return best
 
 
-def _period(orders: Sequence[float]) -> float:
-    """Common period [rad of crank angle] of all orders (rational, denominators up to 1000):
-    ``2 pi / g`` with ``g`` the greatest common divisor of the orders."""
+def _base_order(orders: Sequence[float]) -> Fraction:
+    """Greatest common divisor of the orders (rational, denominators up to 1000)."""
     fracs = [Fraction(float(o)).limit_denominator(1000) for o in orders]
     den = math.lcm(*(f.denominator for f in fracs))
     nums = [int(f * den) for f in fracs]
-    return 2.0 * math.pi / float(Fraction(math.gcd(*nums), den))
+    return Fraction(math.gcd(*nums), den)
+
+
+def _period(orders: Sequence[float]) -> float:
+    """Common period [rad of crank angle] of all orders: ``2 pi / g``, ``g`` their greatest
+    common divisor."""
+    return 2.0 * math.pi / float(_base_order(orders))
 
 
 def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 24,
@@ -187,8 +192,14 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     if backend == "numba":
         from drivetrain.response._kernels import peak_to_peak_kernel
 
-        arg = np.outer(k, theta)
-        return peak_to_peak_kernel(re, im, k, np.cos(arg), np.sin(arg), theta, period / n,
+        base = _base_order(orders)
+        mult = np.array([round(Fraction(float(o)).limit_denominator(1000) / base)
+                         for o in orders], dtype=np.int64)
+        order = np.argsort(mult, kind="stable")
+        arg = np.outer(k[order], theta)
+        return peak_to_peak_kernel(np.ascontiguousarray(re[:, order]),
+                                   np.ascontiguousarray(im[:, order]), k[order], mult[order],
+                                   float(base), np.cos(arg), np.sin(arg), theta, period / n,
                                    newton).reshape(phasors.shape[1:])
     sig = re @ np.cos(np.outer(k, theta)) - im @ np.sin(np.outer(k, theta))  # (P, N), BLAS
     out = []
