@@ -178,3 +178,13 @@ def test_cli_linearised_boundary_and_modification():
     assert orig["boundary"] == "linearised"
     # paper mod1 lowers the 1000 rpm sideshaft torque of the 1.5th order (§4.5, Figure 14)
     assert mod1["amplitude_nm"]["c7"][0] < 0.8 * orig["amplitude_nm"]["c7"][0]
+
+
+def test_engine_excitation_from_text():
+    from drivetrain.response import parse_excitation
+
+    exc = parse_excitation("engine:three-cylinder:0.5")
+    assert isinstance(exc, EngineExcitation)
+    assert exc.pedal == 0.5 and exc.engine.cylinders == 3
+    with pytest.raises(ParameterError):
+        parse_excitation("engine:three-cylinder:2")

@@ -30,8 +30,9 @@ def response(
                         "vehicle's extra orders.")] = None,
     excitation: Annotated[str, typer.Option(
         "--excitation", "-e", help="Torque amplitude on the engine node for every order, e.g. "
-                                   "'100 N*m', or a table file (.csv/.toml) of amplitude and "
-                                   "phase over engine speed.")] = "100 N*m",
+                                   "'100 N*m', a table file (.csv/.toml) of amplitude and "
+                                   "phase over engine speed, or 'engine:three-cylinder[:PEDAL]' "
+                                   "(the engine model's order spectrum, cached).")] = "100 N*m",
     damping: Annotated[str, typer.Option(
         "--damping", "-d", help="Damping that acts, comma-separated: 'elements' (dampers of "
                                 "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08' "

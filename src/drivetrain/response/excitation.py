@@ -323,12 +323,26 @@ class EngineExcitation(Excitation):
 
 def parse_excitation(text: str | float | Excitation) -> Excitation:
     """An excitation from an amplitude with unit (``"100 N*m"``), a table file (``.csv`` or
-    ``.toml``) or an :class:`Excitation`."""
+    ``.toml``), the engine model (``"engine:three-cylinder"`` or ``"engine:NAME:PEDAL"``,
+    pedal 0..1, default full load) or an :class:`Excitation`."""
     if isinstance(text, Excitation):
         return text
     if isinstance(text, int | float):
         return FlatExcitation(float(text))
     s = str(text).strip()
+    if s.lower().startswith("engine:"):
+        from drivetrain.engine import load_engine
+
+        name, _, pedal_text = s[len("engine:"):].partition(":")
+        try:
+            pedal = float(pedal_text) if pedal_text else 1.0
+        except ValueError:
+            raise ParameterError("the pedal must be a number in [0, 1]", key="excitation",
+                                 value=s, expected="engine:NAME:PEDAL") from None
+        if not 0.0 <= pedal <= 1.0:
+            raise ParameterError("the pedal must lie in [0, 1]", key="excitation", value=s,
+                                 expected="engine:NAME:PEDAL")
+        return EngineExcitation(load_engine(name.strip()), pedal=pedal)
     if s.lower().endswith((".csv", ".toml")):
         return TableExcitation.from_file(s)
     from drivetrain.units import parse_quantity
