@@ -50,6 +50,8 @@ def full_order_response(car, repeats: int) -> None:
     forced_response(car, gears, orders=orders, rpm=rpm, refine=False)  # warm
     t_fast = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm,
                                              refine=False), repeats)
+    t_plain = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm,
+                                              refine=False, superpose=False), repeats)
     t_refined = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm), 1)
     systems = [chain_system(car, g) for g in gears]
     w = (np.asarray(orders)[:, None] * rpm[None, :] * np.pi / 30).ravel()
@@ -62,9 +64,10 @@ def full_order_response(car, repeats: int) -> None:
 
     t_loop = _median(loop, repeats)
     print(f"full order response (8 DOF, 3 orders x 500 speeds x 6 gears, all outputs): "
-          f"{1e3 * t_fast:.1f} ms warm (refined peaks: {1e3 * t_refined:.0f} ms); "
+          f"{1e3 * t_fast:.1f} ms warm, {1e3 * t_plain:.1f} ms without the superposed "
+          f"peak-to-peak (refined peaks: {1e3 * t_refined:.0f} ms); "
           f"np.linalg.solve loop (solves only): {1e3 * t_loop:.1f} ms; "
-          f"ratio {t_loop / t_fast:.1f}x")
+          f"ratio {t_loop / t_fast:.1f}x ({t_loop / t_plain:.1f}x)")
 
 
 def variants(car, n: int, repeats: int) -> None:

@@ -88,6 +88,7 @@ def forced_response(
     refine: bool = True,
     operating_torque: float | None = None,
     operating_rpm: Sequence[float] | None = None,
+    superpose: bool = True,
 ) -> ForcedResponse:
     """Steady forced response to engine orders over engine speed, for one or more gears.
 
@@ -117,6 +118,9 @@ def forced_response(
     operating_torque, operating_rpm
         Linearised boundary: mean engine torque of the operating point [N*m] (default road
         load) and the speeds at which the model is linearised (default every 250 rpm).
+    superpose
+        Also compute ``torque_peak_to_peak``, the peak-to-peak of all orders superposed
+        phase-correctly (the most expensive output; with one order it is twice the amplitude).
 
     Returns
     -------
@@ -159,7 +163,7 @@ def forced_response(
     keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
     full = full[keep]
     results = {g: evaluate(s, order_list, full, exc) for g, s in systems.items()}
-    ptp = {g: peak_to_peak(r["stiffness_torque"] + r["damper_torque"], order_list)
-           for g, r in results.items()}
+    ptp = ({g: peak_to_peak(r["stiffness_torque"] + r["damper_torque"], order_list)
+            for g, r in results.items()} if superpose else None)
     ds = build_dataset(systems, results, ptp, order_list, full, grid, exc, model, boundary)
     return ForcedResponse(ds, systems=systems, excitation=exc, orders=order_list)

@@ -18,7 +18,7 @@ __all__ = ["ForcedResponse", "build_dataset"]
 
 
 def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarray]],
-                  ptp: dict[int, np.ndarray], orders: Sequence[float], rpm: np.ndarray,
+                  ptp: dict[int, np.ndarray] | None, orders: Sequence[float], rpm: np.ndarray,
                   grid: np.ndarray, excitation: Excitation, damping: DampingModel,
                   boundary: str) -> xr.Dataset:
     """Assemble the xarray Dataset (units in attributes; complex values as amplitude and phase,
@@ -61,9 +61,6 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
         "damper_torque_amplitude": (dims_s, np.abs(damp), {"units": "N*m",
                                     "long_name": "|i Omega d_k g_k^T q| (element dampers)"}),
         "damper_torque_phase": (dims_s, np.angle(damp), {"units": "rad"}),
-        "torque_peak_to_peak": (("gear", "rpm", "spring"), np.stack([ptp[g] for g in gears]),
-                                {"units": "N*m", "long_name": "peak-to-peak of all orders "
-                                 "superposed phase-correctly"}),
         "angle_amplitude": (dims_b, np.abs(angle), {"units": "rad"}),
         "angle_phase": (dims_b, np.angle(angle), {"units": "rad"}),
         "speed_amplitude": (dims_b, np.abs(angle) * w, {"units": "rad/s"}),
@@ -78,6 +75,11 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
         "modal_damping_ratio": (("gear", "mode"), zeta, {"units": "1"}),
         "mode_label": (("gear", "mode"), labels),
     }
+    if ptp is not None:
+        data["torque_peak_to_peak"] = (
+            ("gear", "rpm", "spring"), np.stack([ptp[g] for g in gears]),
+            {"units": "N*m", "long_name": "peak-to-peak of all orders superposed "
+             "phase-correctly"})
     if boundary == "linearised":
         v = stack("vehicle_speed")
         data["vehicle_acceleration_amplitude"] = (("gear", "order", "rpm"),
