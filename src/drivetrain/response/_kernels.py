@@ -89,7 +89,7 @@ def _solve_banded_symmetric(z: np.ndarray, b: np.ndarray, bw: int, work: np.ndar
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve_band(zb: np.ndarray, work: np.ndarray, bw: int, pivots: np.ndarray) -> bool:
     """``L D L^T`` solve of a complex-symmetric band matrix in band storage
     (``zb[i, t] = Z[i, i - t]``, ``t = 0..bw``), right-hand side in ``work``, in place.
@@ -275,7 +275,7 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, mult: np.ndarray,
             base: float, th: float) -> tuple[float, float, float]:
     """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``; the orders are

@@ -161,7 +161,7 @@ def _period(orders: Sequence[float]) -> float:
 
 
 def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 24,
-                 newton: int = 3, backend: str = "numba") -> np.ndarray:
+                 newton: int = 2, backend: str = "numba") -> np.ndarray:
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
     (compiled kernel; the numpy reference with ``backend="numpy"``).
 
