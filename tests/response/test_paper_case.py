@@ -13,7 +13,7 @@ from drivetrain.engine import three_cylinder
 from drivetrain.response.verification import compare_with_time_simulation
 from drivetrain.vehicles import load_vehicle
 
-TIME_SIMULATION_NM = {"original": 110.0, "mod1": 68.0, "mod2": 101.0}
+TIME_SIMULATION_NM = {"original": 110.0, "mod1": 68.0, "mod2": 100.0}  # README table, drivetrain verify
 
 
 @pytest.fixture(scope="module")
