@@ -191,14 +191,20 @@ class LongitudinalVehicle:
         front, rear = self.axle_loads(driving_force, speed)
         return rear if self.driven_axle == "rear" else front
 
-    def parameter_array(self) -> np.ndarray:
-        """The parameters as a float array for the compiled kernel (layout: see
-        :mod:`drivetrain.simulation._kernels`)."""
-        return np.array([
-            self.mass, self.equivalent_mass, self.weight, self.grade, self.cg_height,
-            self.cg_to_front_axle, self.cg_to_rear_axle, self.air_density * self.drag_area,
-            self.rolling_resistance, self.speed_floor, 1.0 if self.driven_axle == "rear" else 0.0,
-            float(self.n_driven), self.weight * math.cos(self.grade),
-            self.weight * math.sin(self.grade), 1.0 / self.equivalent_mass,
-            self.mass / self.equivalent_mass, 1.0 / self.wheelbase, 1.0 / self.n_driven,
-        ])
+    def kernel_parameters(self) -> dict[str, float]:
+        """The parameters and derived constants by name, as the compiled kernel reads them
+        (names: :data:`drivetrain.simulation._kernels.VEHICLE_FIELDS`)."""
+        return {
+            "mass": self.mass, "equivalent_mass": self.equivalent_mass, "weight": self.weight,
+            "grade": self.grade, "cg_height": self.cg_height,
+            "cg_to_front_axle": self.cg_to_front_axle, "cg_to_rear_axle": self.cg_to_rear_axle,
+            "drag_factor": self.air_density * self.drag_area,
+            "rolling_resistance": self.rolling_resistance, "speed_floor": self.speed_floor,
+            "rear_driven": 1.0 if self.driven_axle == "rear" else 0.0,
+            "n_driven": float(self.n_driven),
+            "weight_normal": self.weight * math.cos(self.grade),
+            "weight_grade": self.weight * math.sin(self.grade),
+            "inv_equivalent_mass": 1.0 / self.equivalent_mass,
+            "mass_ratio": self.mass / self.equivalent_mass,
+            "inv_wheelbase": 1.0 / self.wheelbase, "inv_n_driven": 1.0 / self.n_driven,
+        }

@@ -21,13 +21,13 @@ axle load ``F_load = A(v) + B sum_i F_i`` (paper eq. (5) generalised, see
 :mod:`drivetrain.chassis.longitudinal`), solved by Newton's method to round-off in every call.
 
 The model arrives packed in one integer array ``ip`` and one float array ``fp``
-(:attr:`DrivetrainModel.packed`, layout in :func:`offsets`): numba reference-counts every array
-argument of every call, so a kernel with two dozen array arguments spends most of its time on
-that. The vehicle block of ``fp`` (:meth:`LongitudinalVehicle.parameter_array`)::
-
-    0 m, 1 m_eq, 2 W, 3 theta, 4 h, 5 l_f, 6 l_r, 7 rho*c_d*A, 8 c_r, 9 v_s, 10 rear driven (1/0),
-    11 n_driven, and derived: 12 W cos(theta), 13 W sin(theta), 14 1/m_eq, 15 m/m_eq,
-    16 1/(l_f + l_r), 17 1/n_driven
+(:attr:`DrivetrainModel.packed`): numba reference-counts every array argument of every call, so a
+kernel with two dozen array arguments spends most of its time on that. This module owns the
+layout: the fields by name (:data:`TIRE_FIELDS`, :data:`VEHICLE_FIELDS`, :data:`WHEEL_FIELDS`,
+:data:`IP_SIZES`, :data:`IP_BLOCKS`, :data:`FP_BLOCKS`), the module-level offsets the kernels read
+(``V_DRAG_FACTOR``, ``IP_STIFFNESS``, ...: compile-time constants to numba), and :func:`pack` /
+:func:`unpack`, through which everything else goes by name. The fixed-size parameters come first
+in ``fp`` at constant offsets; the header of ``ip`` holds the start of every variable block.
 
 Integrator: the Dormand-Prince 5(4) pair (Dormand & Prince 1980, J. Comput. Appl. Math. 6, 19-26;
 coefficients and the free-interpolant matrix ``P`` of Shampine 1986 as in ``scipy.integrate.RK45``),
@@ -136,50 +136,147 @@ def next_knot(t, tt, period):
 
 
 # --------------------------------------------------------------------------------------------
-# packed parameters (few array arguments: numba reference-counts every array argument per call)
-IP_M, IP_N, IP_NW, IP_DIAG, IP_VEH, IP_NNZ, IP_NNZW = 0, 1, 2, 3, 4, 5, 6
-IP_HEAD = 7
-"""``ip`` = [m, n, nw, mass_diag, has_vehicle, nnz, nnz_w, G as CSR: ptr (m+1), idx (nnz),
-G^T as CSR: ptr (n+1), idx (nnz), wheel map as CSR: ptr (nw+1), idx (nnz_w)]. Both orientations
-of G so that the twist rates ``G w`` and the generalised spring forces ``G^T tau`` are gathers
-into a register, not scatters through memory; the wheel map (rows ``h_i``, usually one entry)
-sparse as well. The wheel-map values follow ``radius, floor`` in ``fp``."""
+# packed parameters: the one layout (few array arguments: numba reference-counts every array
+# argument per call). Everything else packs and unpacks by name with :func:`pack` / :func:`unpack`.
+#
+# fp = [fixed block | variable blocks]. The fixed block has compile-time offsets (module-level
+# integers, constants to numba): the 13 magic-formula coefficients, the vehicle, the wheel.
+TIRE_FIELDS = tuple(f"b{i}" for i in range(13))
+VEHICLE_FIELDS = (
+    "mass",                  # m [kg]
+    "equivalent_mass",       # m_eq = m + J_f / r^2 [kg]
+    "weight",                # W = m g [N]
+    "grade",                 # theta [rad]
+    "cg_height",             # h [m]
+    "cg_to_front_axle",      # l_f [m]
+    "cg_to_rear_axle",       # l_r [m]
+    "drag_factor",           # rho c_d A [kg/m]
+    "rolling_resistance",    # c_r [1]
+    "speed_floor",           # v_s [m/s]
+    "rear_driven",           # 1.0 rear, 0.0 front
+    "n_driven",              # driven tires [1]
+    "weight_normal",         # W cos(theta) [N]
+    "weight_grade",          # W sin(theta) [N]
+    "inv_equivalent_mass",   # 1 / m_eq [1/kg]
+    "mass_ratio",            # m / m_eq [1]
+    "inv_wheelbase",         # 1 / (l_f + l_r) [1/m]
+    "inv_n_driven",          # 1 / n_driven [1]
+)
+WHEEL_FIELDS = ("radius", "slip_speed_floor")  # r [m], v_s of the slip [m/s]
+O_TIRE = 0
+O_VEH = O_TIRE + len(TIRE_FIELDS)
+(V_MASS, V_EQUIVALENT_MASS, V_WEIGHT, V_GRADE, V_CG_HEIGHT, V_CG_TO_FRONT_AXLE,
+ V_CG_TO_REAR_AXLE, V_DRAG_FACTOR, V_ROLLING_RESISTANCE, V_SPEED_FLOOR, V_REAR_DRIVEN,
+ V_N_DRIVEN, V_WEIGHT_NORMAL, V_WEIGHT_GRADE, V_INV_EQUIVALENT_MASS, V_MASS_RATIO,
+ V_INV_WHEELBASE, V_INV_N_DRIVEN) = range(O_VEH, O_VEH + len(VEHICLE_FIELDS))
+O_WHEEL = O_VEH + len(VEHICLE_FIELDS)
+W_RADIUS, W_SLIP_SPEED_FLOOR = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
+FP_FIXED = O_WHEEL + len(WHEEL_FIELDS)
+"""Length of the fixed block of ``fp``; the variable blocks follow."""
+
+# ip = [header | variable integer blocks]. The header holds the sizes and the start of every
+# variable block (of ip itself or of fp), so no kernel computes an offset.
+IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w")
+"""Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
+entries of the wheel map."""
+IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx")
+"""G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
+idx nnz_w): both orientations of G so that the twist rates ``G w`` and the generalised spring
+forces ``G^T tau`` are gathers into a register, not scatters through memory."""
+FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val")
+"""Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
+k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w)."""
+(IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W,
+ IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX,
+ IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
+ IP_W_VAL) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+IP_HEAD = len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS)
+"""Length of the header of ``ip``; the integer blocks follow."""
+
+
+def _check_names() -> None:
+    """The constants above are the field names in capitals (checked at import)."""
+    g = globals()
+    groups = [("V_", VEHICLE_FIELDS, O_VEH), ("W_", WHEEL_FIELDS, O_WHEEL),
+              ("IP_", IP_SIZES + IP_BLOCKS + FP_BLOCKS, 0)]
+    for prefix, names, start in groups:
+        for i, name in enumerate(names):
+            if g.get(prefix + name.upper()) != start + i:
+                raise RuntimeError(f"layout constant {prefix + name.upper()} is not {start + i}")
+
+
+_check_names()
+
+
+def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
+    m, n, nw, nnz, nnz_w = (sizes[k] for k in ("m", "n", "nw", "nnz", "nnz_w"))
+    return {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
+            "w_idx": nnz_w, "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
+            "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w}
+
+
+def pack(sizes: dict[str, int], fixed: dict[str, float],
+         blocks: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """``(ip, fp)`` from the sizes (:data:`IP_SIZES`), the fixed parameters by name
+    (:data:`TIRE_FIELDS`, :data:`VEHICLE_FIELDS`, :data:`WHEEL_FIELDS`) and the blocks by name
+    (:data:`IP_BLOCKS`, :data:`FP_BLOCKS`; flattened row major). Every name exactly once."""
+    fixed_names = TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS
+    for what, given, expected in (("sizes", sizes, IP_SIZES), ("fixed", fixed, fixed_names),
+                                  ("blocks", blocks, IP_BLOCKS + FP_BLOCKS)):
+        if set(given) != set(expected):
+            raise ValueError(f"{what}: missing {sorted(set(expected) - set(given))}, "
+                             f"unknown {sorted(set(given) - set(expected))}")
+    lengths = _block_sizes(sizes)
+    flat = {k: np.ravel(v) for k, v in blocks.items()}
+    for name, size in lengths.items():
+        if flat[name].size != size:
+            raise ValueError(f"block {name!r} has {flat[name].size} entries, expected {size}")
+    head = np.zeros(IP_HEAD, dtype=np.int64)
+    head[:len(IP_SIZES)] = [int(sizes[k]) for k in IP_SIZES]
+    at = IP_HEAD
+    for i, name in enumerate(IP_BLOCKS):
+        head[IP_G_PTR + i] = at
+        at += lengths[name]
+    at = FP_FIXED
+    for i, name in enumerate(FP_BLOCKS):
+        head[IP_G_VAL + i] = at
+        at += lengths[name]
+    ip = np.concatenate([head, *(flat[k] for k in IP_BLOCKS)]).astype(np.int64)
+    fp = np.concatenate([np.array([float(fixed[k]) for k in fixed_names]),
+                         *(flat[k] for k in FP_BLOCKS)]).astype(float)
+    return np.ascontiguousarray(ip), np.ascontiguousarray(fp)
+
+
+def unpack(ip: np.ndarray, fp: np.ndarray) -> tuple[dict[str, int], dict[str, float],
+                                                       dict[str, np.ndarray]]:
+    """The inverse of :func:`pack`: ``(sizes, fixed, blocks)`` by name (blocks flat)."""
+    sizes = {k: int(ip[i]) for i, k in enumerate(IP_SIZES)}
+    fixed = {k: float(fp[i]) for i, k in enumerate(TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS)}
+    lengths = _block_sizes(sizes)
+    blocks = {}
+    for i, name in enumerate(IP_BLOCKS):
+        start = int(ip[IP_G_PTR + i])
+        blocks[name] = ip[start:start + lengths[name]].copy()
+    for i, name in enumerate(FP_BLOCKS):
+        start = int(ip[IP_G_VAL + i])
+        blocks[name] = fp[start:start + lengths[name]].copy()
+    return sizes, fixed, blocks
 
 
 @njit(cache=True, inline="always")
-def offsets(ip):
-    """Offsets in ``fp``: G values, (G^T values follow), c, d, minv, k_eng, wheel_map, b, veh,
-    radius (floor follows)."""
-    m = ip[IP_M]
-    n = ip[IP_N]
-    nw = ip[IP_NW]
-    nnz = ip[IP_NNZ]
-    o_val = 0
-    o_c = o_val + 2 * nnz
-    o_d = o_c + m
-    o_minv = o_d + m
-    o_ke = o_minv + n * n
-    o_wm = o_ke + n
-    o_b = o_wm + nw * n
-    o_veh = o_b + 13
-    o_r = o_veh + 18
-    return o_val, o_c, o_d, o_minv, o_ke, o_wm, o_b, o_veh, o_r
-
-
-@njit(cache=True, inline="always")
-def road_terms(v, fp, o_veh):
+def road_terms(v, fp):
     """Drag, rolling resistance, climbing force [N] and the load coefficients (A, B) of the
     driven axle, ``F_load = A + B F_x`` (:mod:`drivetrain.chassis.longitudinal`)."""
-    drag = 0.5 * fp[o_veh + 7] * v * abs(v)
-    w_cos = fp[o_veh + 12]
-    roll = fp[o_veh + 8] * w_cos * v / max(abs(v), fp[o_veh + 9])
-    climb = fp[o_veh + 13]
-    ratio = fp[o_veh + 15]
-    h = fp[o_veh + 4]
-    rear_a = (w_cos * fp[o_veh + 5] + h * ((1.0 - ratio) * (drag + climb) - ratio * roll)) * fp[
-        o_veh + 16]
-    rear_b = h * ratio * fp[o_veh + 16]
-    if fp[o_veh + 10] > 0.5:
+    drag = 0.5 * fp[V_DRAG_FACTOR] * v * abs(v)
+    w_cos = fp[V_WEIGHT_NORMAL]
+    roll = fp[V_ROLLING_RESISTANCE] * w_cos * v / max(abs(v), fp[V_SPEED_FLOOR])
+    climb = fp[V_WEIGHT_GRADE]
+    ratio = fp[V_MASS_RATIO]
+    h = fp[V_CG_HEIGHT]
+    rear_a = (w_cos * fp[V_CG_TO_FRONT_AXLE]
+              + h * ((1.0 - ratio) * (drag + climb) - ratio * roll)) * fp[V_INV_WHEELBASE]
+    rear_b = h * ratio * fp[V_INV_WHEELBASE]
+    if fp[V_REAR_DRIVEN] > 0.5:
         return drag, roll, climb, rear_a, rear_b
     return drag, roll, climb, w_cos - rear_a, -rear_b
 
@@ -187,7 +284,8 @@ def road_terms(v, fp, o_veh):
 @njit(cache=True, inline="always")
 def mf_load_terms(load, fp, o_b):
     """Load-dependent terms of the magic formula at tire load ``load`` [N]:
-    ``(fz, D, dD, B, dB, E, dE)`` with ``fz`` in kN and derivatives per kN."""
+    ``(fz, D, dD, B, dB, E, dE)`` with ``fz`` in kN and derivatives per kN; ``fp[o_b + i]`` is
+    the coefficient ``b_i`` (:data:`TIRE_FIELDS`)."""
     fz = load / 1000.0
     c = fp[o_b]
     d = (fp[o_b + 1] * fz + fp[o_b + 2]) * fz
@@ -256,32 +354,30 @@ def tire_forces(y, ip, fp, work):
     m = ip[IP_M]
     n = ip[IP_N]
     nw = ip[IP_NW]
-    o_val, o_c, o_d, o_minv, o_ke, o_wm, o_b, o_veh, o_r = offsets(ip)
-    radius = fp[o_r]
-    floor = fp[o_r + 1]
+    radius = fp[W_RADIUS]
+    floor = fp[W_SLIP_SPEED_FLOOR]
     w_slip = m + n
     w_f = w_slip + nw
     w_fs = w_f + nw
     w_fz = w_fs + nw
     v = y[m + n]
-    nnz = ip[IP_NNZ]
-    p_w = IP_HEAD + m + 1 + nnz + n + 1 + nnz
-    i_w = p_w + nw + 1
-    o_w = o_r + 2
+    p_w = ip[IP_W_PTR]
+    i_w = ip[IP_W_IDX]
+    o_w = ip[IP_W_VAL]
     for i in range(nw):
         om = 0.0
         for p in range(ip[p_w + i], ip[p_w + i + 1]):
             om += fp[o_w + p] * y[m + ip[i_w + p]]
         rw = radius * om
         work[w_slip + i] = (rw - v) / max(abs(rw), floor)
-    drag, roll, climb, a_load, b_load = road_terms(v, fp, o_veh)
+    drag, roll, climb, a_load, b_load = road_terms(v, fp)
     work[m + n + 4 * nw + 5] = drag + roll + climb
-    inv_nd = fp[o_veh + 17]
-    c = fp[o_b]
-    b9 = fp[o_b + 9]
-    b10 = fp[o_b + 10]
-    b11 = fp[o_b + 11]
-    b12 = fp[o_b + 12]
+    inv_nd = fp[V_INV_N_DRIVEN]
+    c = fp[O_TIRE]
+    b9 = fp[O_TIRE + 9]
+    b10 = fp[O_TIRE + 10]
+    b11 = fp[O_TIRE + 11]
+    b12 = fp[O_TIRE + 12]
     w_last = m + n + 4 * nw + 4
     load = work[w_last]
     if not load > 0.0:  # cold start (NaN or no load yet): the load without the tire forces
@@ -291,7 +387,7 @@ def tire_forces(y, ip, fp, work):
         total = 0.0
         dsum = 0.0
         if load * inv_nd > 1e-9:
-            fz, d, dd, bb, dbb, e, de = mf_load_terms(load * inv_nd, fp, o_b)
+            fz, d, dd, bb, dbb, e, de = mf_load_terms(load * inv_nd, fp, O_TIRE)
             for i in range(nw):
                 if i > 0 and work[w_slip + i] == work[w_slip + i - 1]:
                     # the same slip (a symmetric axle): the same numbers, bit for bit
@@ -344,12 +440,14 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
     m = ip[IP_M]
     n = ip[IP_N]
     nw = ip[IP_NW]
-    o_val, o_c, o_d, o_minv, o_ke, o_wm, o_b, o_veh, o_r = offsets(ip)
     w_gen = m
     w_x = m + n + 4 * nw
     # spring torques and twist rates
-    p_ptr = IP_HEAD
-    p_idx = IP_HEAD + m + 1
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    o_c = ip[IP_STIFFNESS]
+    o_d = ip[IP_DAMPING]
     for k in range(m):
         rate = 0.0
         for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
@@ -358,10 +456,10 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
         work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
     # generalised forces: engine torque minus G^T tau (gather over the columns of G)
     t_eng = torque_at(t, tt, tv, period)
-    nnz = ip[IP_NNZ]
-    q_ptr = p_idx + nnz
-    q_idx = q_ptr + n + 1
-    o_valt = o_val + nnz
+    q_ptr = ip[IP_GT_PTR]
+    q_idx = ip[IP_GT_IDX]
+    o_valt = ip[IP_GT_VAL]
+    o_ke = ip[IP_K_ENG]
     for j in range(n):
         acc_j = fp[o_ke + j] * t_eng
         for p in range(ip[q_ptr + j], ip[q_ptr + j + 1]):
@@ -372,23 +470,24 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
     acc = 0.0
     if nw > 0:
         load, total, _ = tire_forces(y, ip, fp, work)
-        radius = fp[o_r]
-        p_w = q_idx + nnz
-        i_w = p_w + nw + 1
-        o_w = o_r + 2
+        radius = fp[W_RADIUS]
+        p_w = ip[IP_W_PTR]
+        i_w = ip[IP_W_IDX]
+        o_w = ip[IP_W_VAL]
         for i in range(nw):
             rf = radius * work[m + n + nw + i]
             for p in range(ip[p_w + i], ip[p_w + i + 1]):
                 work[w_gen + ip[i_w + p]] -= fp[o_w + p] * rf
-    if ip[IP_VEH] != 0:
+    if ip[IP_HAS_VEHICLE] != 0:
         if nw > 0:
             resist = work[m + n + 4 * nw + 5]  # from tire_forces, same state
         else:
-            drag, roll, climb, _, _ = road_terms(y[m + n], fp, o_veh)
+            drag, roll, climb, _, _ = road_terms(y[m + n], fp)
             resist = drag + roll + climb
-        acc = (total - resist) * fp[o_veh + 14]
+        acc = (total - resist) * fp[V_INV_EQUIVALENT_MASS]
     dy[m + n] = acc
-    if ip[IP_DIAG] != 0:
+    o_minv = ip[IP_MINV]
+    if ip[IP_MASS_DIAG] != 0:
         for j in range(n):
             dy[m + j] = fp[o_minv + j * n + j] * work[w_gen + j]
     else:

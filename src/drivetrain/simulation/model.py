@@ -126,9 +126,6 @@ class DrivetrainModel:
         self.M = network.mass_matrix()
         self.mass_diag = bool(network.has_diagonal_mass)
         self.minv = np.ascontiguousarray(np.linalg.inv(self.M))
-        self.tire_b = np.array(tire.b if tire is not None else np.zeros(13), dtype=float)
-        self.veh = (vehicle.parameter_array() if vehicle is not None
-                    else np.zeros(18))
         self.has_vehicle = vehicle is not None
         self._packed: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -205,23 +202,39 @@ class DrivetrainModel:
         """``(twists, speeds, vehicle speed index)`` in ``y``."""
         return slice(0, self.m), slice(self.m, self.m + self.n), self.m + self.n
 
+    def kernel_parameters(self) -> tuple[dict[str, int], dict[str, float],
+                                         dict[str, np.ndarray]]:
+        """``(sizes, fixed, blocks)`` by name for :func:`drivetrain.simulation._kernels.pack`:
+        the sizes, the tire coefficients ``b0..b12``, the vehicle
+        (:meth:`LongitudinalVehicle.kernel_parameters`, zeros without one), the wheel, and the
+        network's matrices (``G`` and ``G^T`` and the wheel map as CSR)."""
+        from drivetrain.simulation._kernels import TIRE_FIELDS, VEHICLE_FIELDS
+
+        csc = _csr(self.G.T)
+        wcsr = _csr(self.wheel_map)
+        sizes = {"m": self.m, "n": self.n, "nw": len(self.wheel_nodes),
+                 "mass_diag": int(self.mass_diag), "has_vehicle": int(self.has_vehicle),
+                 "nnz": int(self.csr.val.size), "nnz_w": int(wcsr.val.size)}
+        tire = (dict(zip(TIRE_FIELDS, self.tire.b, strict=True)) if self.tire is not None
+                else dict.fromkeys(TIRE_FIELDS, 0.0))
+        vehicle = (self.vehicle.kernel_parameters() if self.vehicle is not None
+                   else dict.fromkeys(VEHICLE_FIELDS, 0.0))
+        fixed = {**tire, **vehicle, "radius": self.radius, "slip_speed_floor": self.floor}
+        blocks = {"g_ptr": self.csr.ptr, "g_idx": self.csr.idx, "gt_ptr": csc.ptr,
+                  "gt_idx": csc.idx, "w_ptr": wcsr.ptr, "w_idx": wcsr.idx,
+                  "g_val": self.csr.val, "gt_val": csc.val, "stiffness": self.stiffness,
+                  "damping": self.damping, "minv": self.minv, "k_eng": self.k_eng,
+                  "wheel_map": self.wheel_map, "w_val": wcsr.val}
+        return sizes, fixed, blocks
+
     @property
     def packed(self) -> tuple[np.ndarray, np.ndarray]:
         """``(ip, fp)``: the model packed into one integer and one float array for the compiled
-        kernels (layout: :func:`drivetrain.simulation._kernels.offsets`)."""
+        kernels (layout: :func:`drivetrain.simulation._kernels.pack`)."""
         if self._packed is None:
-            nnz = int(self.csr.val.size)
-            csc = _csr(self.G.T)
-            wcsr = _csr(self.wheel_map)
-            ip = np.concatenate([
-                [self.m, self.n, len(self.wheel_nodes), int(self.mass_diag),
-                 int(self.has_vehicle), nnz, int(wcsr.val.size)], self.csr.ptr, self.csr.idx,
-                csc.ptr, csc.idx, wcsr.ptr, wcsr.idx]).astype(np.int64)
-            fp = np.concatenate([self.csr.val, csc.val, self.stiffness, self.damping,
-                                 self.minv.ravel(), self.k_eng, self.wheel_map.ravel(),
-                                 self.tire_b, self.veh,
-                                 [self.radius, self.floor], wcsr.val]).astype(float)
-            self._packed = (np.ascontiguousarray(ip), np.ascontiguousarray(fp))
+            from drivetrain.simulation._kernels import pack
+
+            self._packed = pack(*self.kernel_parameters())
         return self._packed
 
     def kernel_args(self, tt: np.ndarray, tv: np.ndarray, period: float) -> tuple[Any, ...]:
