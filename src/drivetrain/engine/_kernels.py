@@ -33,6 +33,10 @@ import math
 import numpy as np
 from numba import njit as _numba_njit
 
+from drivetrain._numba_cache import install as _install_cache
+
+_install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
+
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """LLVM fast-math flags of the kernels. ``nnan`` and ``ninf`` are deliberately absent so that
 NaN and infinity stay detectable (the divergence checks rely on it); the others allow

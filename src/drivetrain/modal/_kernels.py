@@ -21,6 +21,10 @@ import math
 import numpy as np
 from numba import njit
 
+from drivetrain._numba_cache import install as _install_cache
+
+_install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
+
 __all__ = ["modal_batch_diagonal"]
 
 

@@ -44,6 +44,10 @@ import math
 import numpy as np
 from numba import njit
 
+from drivetrain._numba_cache import install as _install_cache
+
+_install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
+
 # Dormand-Prince 5(4) tableau
 _C = np.array([0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0])
 _A = np.array([

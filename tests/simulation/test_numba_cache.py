@@ -1,0 +1,124 @@
+"""The numba cache policy (:mod:`drivetrain._numba_cache`): a kernel edit changes the key, a
+reinstall of the same source (new mtimes, another place) finds the cache, the user's
+NUMBA_CACHE_DIR is the root, and every kernel of the package uses the policy."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import drivetrain
+from drivetrain import _numba_cache as nc
+
+PACKAGE = Path(drivetrain.__file__).resolve().parent
+
+
+def _copy_package(dest: Path) -> Path:
+    target = dest / "drivetrain"
+    shutil.copytree(PACKAGE, target, ignore=shutil.ignore_patterns("__pycache__"))
+    return target
+
+
+def test_the_key_follows_the_content_of_every_kernel_file(tmp_path):
+    copy = _copy_package(tmp_path)
+    key = nc._hash_sources(copy)
+    assert key == nc.source_key()  # same content elsewhere: same key
+    kernel = copy / "simulation" / "_kernels.py"
+    os.utime(kernel, (1_000_000_000, 1_000_000_000))  # new mtime only (a reinstall)
+    assert nc._hash_sources(copy) == key
+    kernel.write_text(kernel.read_text() + "\n# an edit\n")
+    edited = nc._hash_sources(copy)
+    assert edited != key
+    # a kernel file another kernel may import from counts as well
+    (copy / "engine" / "_kernels_shared.py").write_text("X = 1\n")
+    assert nc._hash_sources(copy) not in (key, edited)
+
+
+def test_a_non_kernel_file_leaves_the_key(tmp_path):
+    copy = _copy_package(tmp_path)
+    key = nc._hash_sources(copy)
+    (copy / "report" / "study.py").write_text("# changed\n")
+    assert nc._hash_sources(copy) == key
+
+
+def test_the_folder_is_keyed_by_version_and_source(monkeypatch, tmp_path):
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    numba_config = sys.modules.get("numba.core.config")
+    if numba_config is not None:
+        monkeypatch.setattr(numba_config, "CACHE_DIR", "")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    if sys.platform.startswith("linux"):
+        assert nc.cache_root() == tmp_path / "xdg" / "drivetrain" / "numba"
+    assert nc.cache_dir().name == f"{drivetrain.__version__}-{nc.source_key()[:16]}"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
+    assert nc.cache_dir().parent == tmp_path / "mine" / "drivetrain"
+
+
+def test_every_kernel_module_uses_the_policy():
+    """Each ``*_kernels*.py`` installs the locator before its decorators (else numba would cache
+    in ``__pycache__`` with a per-file stamp)."""
+    modules = sorted(PACKAGE.rglob(nc.KERNEL_PATTERN))
+    assert len(modules) >= 3
+    for path in modules:
+        name = ".".join(("drivetrain", *path.relative_to(PACKAGE).with_suffix("").parts))
+        module = importlib.import_module(name)
+        cached = [obj for obj in vars(module).values()
+                  if getattr(obj, "_cache", None) is not None and hasattr(obj, "py_func")
+                  and obj.py_func.__module__ == name]
+        assert cached, name
+        for dispatcher in cached:
+            locator = dispatcher._cache._impl.locator
+            assert type(locator).__name__ == "DrivetrainCacheLocator", (name, dispatcher)
+            assert Path(locator.get_cache_path()).parent == nc.cache_dir()
+            assert locator.get_source_stamp() == nc.source_key()
+
+
+_PROBE = """
+import sys
+from drivetrain.simulation import _kernels as k
+import numpy as np
+k.next_knot(0.1, np.array([0.0, 0.5, 1.0]), 0.0)
+print(k.next_knot.stats.cache_hits.get(k.next_knot.signatures[0], 0), k.__file__)
+"""
+
+
+def _probe(src: Path, cache: Path) -> tuple[int, str]:
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache)}
+    out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True,
+                         check=True, cwd=src)
+    hits, where = out.stdout.split()
+    return int(hits), where
+
+
+def test_a_reinstall_finds_the_cache_and_an_edit_recompiles(tmp_path):
+    cache = tmp_path / "numba-cache"
+    first = _copy_package(tmp_path / "install-1")
+    hits, where = _probe(first.parent, cache)
+    assert hits == 0 and where.startswith(str(first))  # compiled, in the copy
+    assert list((cache / "drivetrain").glob("*/simulation/_kernels.next_knot-*.nbi"))
+    second = _copy_package(tmp_path / "install-2")  # same source, new place, new mtimes
+    assert _probe(second.parent, cache)[0] == 1  # loaded from the cache
+    kernel = second / "simulation" / "_kernels.py"
+    kernel.write_text(kernel.read_text() + "\n# edited\n")
+    assert _probe(second.parent, cache)[0] == 0  # never the stale one
+    assert len(list((cache / "drivetrain").iterdir())) == 2
+
+
+def test_the_policy_leaves_other_numba_code_alone(tmp_path):
+    code = ("import drivetrain.simulation._kernels\n"
+            "from numba import njit\n"
+            "@njit(cache=True)\n"
+            "def f(x):\n    return x + 1\n"
+            "f(1)\n"
+            "print(type(f._cache._impl.locator).__name__)\n")
+    script = tmp_path / "user_code.py"
+    script.write_text(code)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True,
+                         check=True, cwd=tmp_path)
+    assert out.stdout.strip() == "InTreeCacheLocator"
+    assert list((tmp_path / "__pycache__").glob("user_code.f-*.nbi"))
