@@ -6,13 +6,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-)
 
 from drivetrain.cli._common import DEFAULT_VEHICLE, console, user_errors, vehicle_from_cli
 from drivetrain.cli._methodology import USE_CASE_HELP, parse_formats, parse_targets
@@ -80,22 +73,11 @@ def study(
             targets=parse_targets(target) if target else None,
             formats=parse_formats(formats), interactive=interactive, engine=engine,
             simulate=simulate)
-        with Progress(TextColumn("{task.description:<60}"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=console, transient=True) as progress:
-            analysis = progress.add_task("analysis", total=None)
+        from drivetrain.progress import progress_display
 
-            def advance_analysis(description: str, done: int, total: int) -> None:
-                progress.update(analysis, description=description[:60], completed=done,
-                                total=total)
-
-            result = run_study(car, progress=advance_analysis, config=config)
-            writing = progress.add_task("writing", total=None)
-
-            def advance_writing(description: str, done: int, total: int) -> None:
-                progress.update(writing, description=f"writing {description}"[:60],
-                                completed=done, total=total)
-
-            folder = result.write(out, progress=advance_writing)
+        with progress_display(console) as display:
+            result = run_study(car, progress=display.task(), config=config)
+            folder = result.write(out, progress=display.task("writing"))
     console.print(f"report written to [bold]{folder}[/] (open {folder / 'report.html'})")
     for note in result.notes:
         console.print(f"  {note}")

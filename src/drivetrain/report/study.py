@@ -37,6 +37,7 @@ from drivetrain.methodology.use_cases import (
 )
 from drivetrain.methodology.variants import variants as make_variants
 from drivetrain.modal import ModalResult
+from drivetrain.progress import step
 from drivetrain.report.context import StudyConfig, StudyContext
 from drivetrain.report.items import FigureItem, SectionResult
 from drivetrain.report.sections import StudySection, default_sections
@@ -180,6 +181,23 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
+_SECTION_KERNELS = {"measures": ("modal",), "how_much": ("modal",), "campbell": ("modal",),
+                    "verification_shuffle": ("engine", "simulation"),
+                    "verification_cyclic_irregularity": ("engine", "simulation")}
+"""The compiled kernels (:data:`drivetrain.progress.KERNELS`) a section needs: the progress
+says when they compile (first run only)."""
+
+
+def _kernels_of(section: StudySection, context: StudyContext) -> tuple[str, ...]:
+    kernels = _SECTION_KERNELS.get(getattr(section, "key", ""), ())
+    if "engine" in kernels:
+        from drivetrain.report.verification import study_engine
+
+        if study_engine(context) is None:
+            return ()  # the section is skipped
+    return kernels
+
+
 def run_study(
     vehicle: Vehicle,
     progress: Progress | None = None,
@@ -210,8 +228,8 @@ def run_study(
     chosen = list(default_sections() if sections is None else sections)
     results = []
     for done, section in enumerate(chosen):
-        report(section.title, done, len(chosen))
-        results.append(section.run(context))
+        with step(report, section.title, done, len(chosen), _kernels_of(section, context)):
+            results.append(section.run(context))
     report("done", len(chosen), len(chosen))
     modes = {(variant, case.name): context.modal(variant, case.gear)
              for variant in context.variants for case in resolved}

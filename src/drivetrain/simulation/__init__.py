@@ -6,13 +6,41 @@ what is driven (:class:`TipIn`, :class:`SteadyPeriodic`), a solver integrates
 :class:`SimulationResult`.
 """
 
-from drivetrain.simulation.initial import SteadyState, steady_state
-from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
-from drivetrain.simulation.model import DrivetrainModel
-from drivetrain.simulation.result import SimulationResult
-from drivetrain.simulation.simulate import simulate
-from drivetrain.simulation.solvers import CompiledSolver, ScipySolver
-from drivetrain.simulation.torque import TorqueInput
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+_WHERE = {
+    "CompiledSolver": "solvers", "DrivetrainModel": "model", "ScipySolver": "solvers",
+    "SimulationResult": "result", "SteadyPeriodic": "manoeuvres", "SteadyState": "initial",
+    "TipIn": "manoeuvres", "TorqueInput": "torque", "simulate": "simulate",
+    "steady_state": "initial",
+}
+"""Public name -> submodule, imported on first use (xarray and scipy.optimize only when a
+result or a steady state is made; the compiled kernels import without either)."""
+
+if TYPE_CHECKING:
+    from drivetrain.simulation.initial import SteadyState, steady_state
+    from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
+    from drivetrain.simulation.model import DrivetrainModel
+    from drivetrain.simulation.result import SimulationResult
+    from drivetrain.simulation.simulate import simulate
+    from drivetrain.simulation.solvers import CompiledSolver, ScipySolver
+    from drivetrain.simulation.torque import TorqueInput
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        value = getattr(import_module(f"drivetrain.simulation.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'drivetrain.simulation' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_WHERE])
+
 
 __all__ = [
     "CompiledSolver",

@@ -1,0 +1,227 @@
+"""Progress of long commands: the first-run compile notice, and plain lines off a terminal.
+
+Two things a user should never have to guess:
+
+* **Compiling.** The numba kernels compile on their first use and then load from the cache
+  (:mod:`drivetrain._numba_cache`). Before a step that needs a kernel, :func:`missing_kernels`
+  looks for its cache (the dispatcher's index file, stamped with the current kernel source); if it
+  is absent, the step's description says so - "compiling the engine kernel, first run only, about
+  150 s" - until the cache appears (:func:`step`).
+* **Not a terminal** (CI, ``| tee``, a log file): no live bar, which would print nothing or
+  garbage, but plain lines: one per step and a heartbeat at least every :data:`HEARTBEAT` seconds
+  during a long step (:class:`PlainProgress`).
+
+Light on purpose (standard library only at import): the CLI imports it at start.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import IO, Any
+
+__all__ = ["KERNELS", "PlainProgress", "compile_notice", "missing_kernels", "progress_display",
+           "step"]
+
+Report = Callable[[str, int, int], None]
+"""``report(description, done, total)``."""
+
+HEARTBEAT = 5.0
+"""Seconds without output after which :class:`PlainProgress` prints a heartbeat line (the
+promise is at least one line every 10 s)."""
+
+
+@dataclass(frozen=True)
+class KernelGroup:
+    """The compiled entry points of one kernel module and their cold compile time."""
+
+    title: str
+    module: str
+    entry_points: tuple[str, ...]
+    seconds: float
+    """Cold compile time [s] of the entry points together, measured with
+    ``benchmarks/bench_cold_start.py`` on the 2-core development machine (rounded up)."""
+
+
+KERNELS: dict[str, KernelGroup] = {
+    "engine": KernelGroup("the engine kernel", "drivetrain.engine._kernels", ("run_engine",),
+                          240.0),
+    "simulation": KernelGroup("the drivetrain simulation kernel",
+                              "drivetrain.simulation._kernels", ("integrate_rk43", "outputs"),
+                              30.0),
+    "modal": KernelGroup("the modal kernel", "drivetrain.modal._kernels",
+                         ("modal_batch_diagonal",), 10.0),
+}
+
+
+def _is_cached(dispatcher: Any) -> bool:
+    if getattr(dispatcher, "signatures", None):
+        return True  # compiled or loaded in this process
+    cache = getattr(dispatcher, "_cache", None)
+    try:
+        return bool(cache._cache_file._load_index())  # numba internals: be lenient
+    except Exception:  # noqa: BLE001 - unknown layout of a numba version: say nothing
+        return True
+
+
+def missing_kernels(names: Sequence[str]) -> list[str]:
+    """The kernel groups of :data:`KERNELS` among ``names`` that will compile on first use
+    (imports their modules, which imports numba; compiles nothing)."""
+    missing = []
+    for name in names:
+        group = KERNELS[name]
+        module = importlib.import_module(group.module)
+        dispatchers = [getattr(module, e) for e in group.entry_points if hasattr(module, e)]
+        if not all(_is_cached(d) for d in dispatchers):
+            missing.append(name)
+    return missing
+
+
+def compile_notice(names: Sequence[str]) -> str:
+    """``"compiling the engine kernel and ..., first run only, about N s"``."""
+    titles = [KERNELS[n].title for n in names]
+    what = titles[0] if len(titles) == 1 else ", ".join(titles[:-1]) + " and " + titles[-1]
+    seconds = sum(KERNELS[n].seconds for n in names)
+    return f"compiling {what}, first run only, about {seconds:.0f} s"
+
+
+@contextmanager
+def step(report: Report, description: str, done: int, total: int,
+         kernels: Sequence[str] = (), poll: float = 0.5) -> Iterator[None]:
+    """Report a step; if some of its ``kernels`` have no cache, say that they compile and
+    return to the plain description once their caches exist (a watcher thread)."""
+    missing = missing_kernels(kernels) if kernels else []
+    if not missing:
+        report(description, done, total)
+        yield
+        return
+    report(f"{compile_notice(missing)} ({description})", done, total)
+    stop = threading.Event()
+
+    def watch() -> None:
+        while not stop.wait(poll):
+            if not missing_kernels(missing):
+                report(description, done, total)
+                return
+
+    watcher = threading.Thread(target=watch, name="drivetrain-compile-watch", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        watcher.join()
+
+
+class PlainProgress:
+    """Progress as plain lines: one per new description, and ``... still <description>
+    (<elapsed> s)`` after :data:`HEARTBEAT` seconds without output (a daemon thread).
+
+    Parameters
+    ----------
+    stream
+        Where to write (flushed after every line).
+    heartbeat
+        Seconds of silence before a heartbeat line.
+    """
+
+    def __init__(self, stream: IO[str], heartbeat: float = HEARTBEAT,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.stream = stream
+        self.heartbeat = heartbeat
+        self.clock = clock
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._description = ""
+        self._since = self._last = clock()
+
+    def _write(self, line: str) -> None:
+        self.stream.write(line + "\n")
+        self.stream.flush()
+        self._last = self.clock()
+
+    def task(self, prefix: str = "") -> Report:
+        """A ``report(description, done, total)`` callback; ``prefix`` before the description."""
+
+        def report(description: str, done: int, total: int) -> None:
+            text = f"{prefix} {description}".strip()
+            with self._lock:
+                if text == self._description:
+                    return
+                self._description = text
+                self._since = self.clock()
+                counter = f"[{done}/{total}] " if total else ""
+                self._write(f"{counter}{text}")
+
+        return report
+
+    def _beat(self) -> None:
+        while not self._stop.wait(min(1.0, self.heartbeat / 2)):
+            with self._lock:
+                now = self.clock()
+                if self._description and now - self._last >= self.heartbeat:
+                    self._write(f"  ... still {self._description} ({now - self._since:.0f} s)")
+
+    def __enter__(self) -> PlainProgress:
+        self._thread = threading.Thread(target=self._beat, name="drivetrain-heartbeat",
+                                        daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+
+class _RichProgress:
+    """The live bar on a terminal (rich refreshes it, elapsed time included, ten times a
+    second)."""
+
+    def __init__(self, console: Any) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+        from rich.table import Column
+
+        text = TextColumn("{task.description}", markup=False,
+                          table_column=Column(no_wrap=True, overflow="ellipsis"))
+        self._progress = Progress(text, BarColumn(),
+                                  MofNCompleteColumn(), TimeElapsedColumn(), console=console,
+                                  transient=True)
+
+    def task(self, prefix: str = "") -> Report:
+        task_id: list[Any] = []
+
+        def report(description: str, done: int, total: int) -> None:
+            text = f"{prefix} {description}".strip()
+            if not task_id:
+                task_id.append(self._progress.add_task(text, total=total or None))
+            self._progress.update(task_id[0], description=text, completed=done,
+                                  total=total or None)
+
+        return report
+
+    def __enter__(self) -> _RichProgress:
+        self._progress.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._progress.__exit__(*exc)
+
+
+def progress_display(console: Any) -> PlainProgress | _RichProgress:
+    """The live bar on a terminal, plain lines with a heartbeat otherwise (``console``: a
+    :class:`rich.console.Console`); a context manager whose ``task(prefix)`` gives callbacks."""
+    if getattr(console, "is_terminal", False):
+        return _RichProgress(console)
+    return PlainProgress(console.file)
