@@ -5,8 +5,9 @@ Prints
   ``--repeat`` runs of the integrator, and of the whole ``simulate`` call with the outputs);
 * the same manoeuvre with :func:`scipy.integrate.solve_ivp` (RK45, same tolerances) on the plain
   numpy right-hand side, measured in the same run, and the ratio;
-* the numba compile time: a fresh process with the kernel cache removed (cold) and one with the
-  cache in place (warm: loading only), first call of each;
+* the numba compile time: a fresh process on an empty numba cache folder (cold; a temporary
+  ``NUMBA_CACHE_DIR``, so no real cache is touched) and a second one on that cache (warm:
+  loading only), first call of each;
 * the largest difference of the two solutions (speeds, rad/s).
 
 Usage: ``python benchmarks/bench_simulation.py [--repeat 7] [--no-scipy] [--no-compile]``
@@ -22,8 +23,8 @@ for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MK
 import argparse  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -40,14 +41,10 @@ print(f"{time.perf_counter() - t1:.3f}")
 """
 
 
-def _first_call(clear: bool) -> float:
-    import drivetrain.simulation._kernels as k
-
-    cache = Path(k.__file__).parent / "__pycache__"
-    if clear:
-        for f in list(cache.glob("_kernels*.nbi")) + list(cache.glob("_kernels*.nbc")):
-            f.unlink()
+def _first_call(cache: str) -> float:
+    """First call in a fresh process on the numba cache folder ``cache`` (empty: cold)."""
     env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = cache
     out = subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True, text=True,
                          env=env, check=True)
     return float(out.stdout.strip().splitlines()[-1])
@@ -84,9 +81,10 @@ def main() -> None:
     args = parser.parse_args()
 
     if not args.no_compile:
-        cold = _first_call(clear=True)
-        warm = _first_call(clear=False)
-        print(f"numba first call: cold (compile, cache removed) {cold:.2f} s, "
+        with tempfile.TemporaryDirectory(prefix="drivetrain-bench-cache-") as cache:
+            cold = _first_call(cache)
+            warm = _first_call(cache)
+        print(f"numba first call: cold (compile, fresh cache) {cold:.2f} s, "
               f"warm (cache load) {warm:.2f} s")
 
     from drivetrain.simulation import CompiledSolver, ScipySolver, TipIn, simulate

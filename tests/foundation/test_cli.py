@@ -4,6 +4,7 @@ import json
 from importlib import resources
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from drivetrain.cli import app
@@ -54,16 +55,16 @@ def test_clear_errors_and_exit_code_2(tmp_path):
     assert missing.exit_code == 2 and "no such file" in missing.output
 
 
-def test_study_writes_a_deterministic_report(tmp_path):
-    # figure formats and the time simulations of §4.5 are tested elsewhere
+@pytest.mark.slow
+def test_study_writes_the_report(tmp_path):
+    # determinism (run twice, same bytes), figure formats and the time simulations of §4.5:
+    # tests/methodology/test_report.py
     options = ["--format", "svg", "--no-interactive", "--no-simulate"]
     first = runner.invoke(app, ["study", "--out", str(tmp_path / "a"), *options])
-    second = runner.invoke(app, ["study", "--out", str(tmp_path / "b"), *options])
-    assert first.exit_code == 0 and second.exit_code == 0, first.output
+    assert first.exit_code == 0, first.output
     files = sorted(p.name for p in (tmp_path / "a").iterdir())
     assert {"summary.md", "study.json", "frequencies.csv", "paper_comparison.csv"} <= set(files)
-    for name in files:
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    assert "[0/9] Eigenfrequencies" in first.output  # not a terminal: plain progress lines
     payload = json.loads((tmp_path / "a" / "study.json").read_text())
     rows = payload["tables"]["paper_comparison"]
     assert len(rows) == 6 and all(abs(r["difference_hz"]) <= 0.05 for r in rows)
