@@ -11,6 +11,7 @@ MODULES = ["drivetrain.engine", "drivetrain.engine.model", "drivetrain.engine.sp
            "drivetrain.engine.gas", "drivetrain.engine.orifice"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", MODULES)
 def test_docstring_examples(name):
     module = importlib.import_module(name)

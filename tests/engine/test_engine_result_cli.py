@@ -17,6 +17,7 @@ import drivetrain
 ROOT = Path(drivetrain.__file__).resolve().parent
 
 
+@pytest.mark.slow
 def test_dataset_has_si_units_and_drivetrain_interface(tip_in_three):
     r = tip_in_three
     ds = r.dataset
@@ -37,6 +38,7 @@ def test_dataset_has_si_units_and_drivetrain_interface(tip_in_three):
     assert "torque" in repr(r) and "three-cylinder" in repr(r)
 
 
+@pytest.mark.slow
 def test_netcdf_roundtrip(tip_in_three, tmp_path):
     path = tip_in_three.to_netcdf(tmp_path / "r.nc")
     back = xr.open_dataset(path)
@@ -46,6 +48,7 @@ def test_netcdf_roundtrip(tip_in_three, tmp_path):
     back.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["torque", "manifold", "turbo", "pressure", "pv", "spectrum"])
 def test_plots_return_figures(tip_in_three, kind):
     from matplotlib.figure import Figure
@@ -55,6 +58,7 @@ def test_plots_return_figures(tip_in_three, kind):
     assert fig.axes
 
 
+@pytest.mark.slow
 def test_unknown_plot_kind(tip_in_three):
     with pytest.raises(ValueError, match="unknown plot kind"):
         tip_in_three.plot("nope")
@@ -71,6 +75,7 @@ def _engine_cli() -> typer.Typer:
     return app
 
 
+@pytest.mark.slow
 def test_cli_tip_in_and_steady(tmp_path):
     app = _engine_cli()
     runner = CliRunner()

@@ -28,6 +28,7 @@ def window(result, name, t0, t1):
 # ------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_kernel_equals_numpy_reference(six):
     m = tip_in(2000, 0.25, 1.0, t_tip=0.005, duration=0.1, settle_time=0.01)
     state = initial_state(six.layout, pedal=0.25, t=-0.01)
@@ -45,6 +46,7 @@ def test_kernel_equals_numpy_reference(six):
     np.testing.assert_allclose(kernel.tc_state, ref.tc_state, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_runs_are_bit_for_bit_deterministic(three):
     a = three.steady(1500, 0.5, cycles=1, settle_time=0.05)
     b = three.steady(1500, 0.5, cycles=1, settle_time=0.05)
@@ -52,6 +54,7 @@ def test_runs_are_bit_for_bit_deterministic(three):
         assert np.array_equal(a[name].values, b[name].values), name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fixture", ["tip_in_six", "tip_in_three", "steady_six_part_load"])
 def test_energy_and_mass_accounts_close_to_round_off(fixture, request):
     result = request.getfixturevalue(fixture)
@@ -63,6 +66,7 @@ def test_energy_and_mass_accounts_close_to_round_off(fixture, request):
                                         abs=1e-12 * a["mass_intake"])
 
 
+@pytest.mark.slow
 def test_steady_state_energy_balance(steady_six_part_load):
     # fuel power = indicated work + wall heat (cylinders, pipes) + intercooler heat
     #              + exhaust enthalpy - intake enthalpy + turbocharger friction
@@ -79,6 +83,7 @@ def test_steady_state_energy_balance(steady_six_part_load):
     assert 0.25 < eta_i < 0.40  # part-load SI engine, net indicated
 
 
+@pytest.mark.slow
 def test_torque_integral_equals_thermodynamic_work(steady_six_part_load):
     r = steady_six_part_load
     b = r.energy_balance()
@@ -88,6 +93,7 @@ def test_torque_integral_equals_thermodynamic_work(steady_six_part_load):
         b["energy_indicated_work"] - b["energy_friction_work"], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_cycle_work_is_the_integral_of_p_dv(steady_six_part_load):
     ds = steady_six_part_load.dataset
     t = ds["time"].values
@@ -110,6 +116,7 @@ def test_cycle_work_is_the_integral_of_p_dv(steady_six_part_load):
 # ------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rpm", [1500, 3000])
 def test_full_load_plateau_about_400_nm(six, rpm):
     r = six.steady(rpm, 1.0, cycles=3, settle_time=0.7)
@@ -120,6 +127,7 @@ def test_full_load_plateau_about_400_nm(six, rpm):
     assert 60e5 < pmax < 110e5
 
 
+@pytest.mark.slow
 def test_tip_in_steep_first_rise_then_turbo_delayed_rise(tip_in_six):
     r = tip_in_six
     part = window(r, "torque", 0.1, 0.45)
@@ -137,6 +145,7 @@ def test_tip_in_steep_first_rise_then_turbo_delayed_rise(tip_in_six):
     assert window(r, "turbo_speed", 2.5, 3.0) > 2.0 * window(r, "turbo_speed", 0.1, 0.45)
 
 
+@pytest.mark.slow
 def test_three_cylinder_torque_about_half(tip_in_six, tip_in_three):
     final6 = window(tip_in_six, "torque", 2.5, 3.0)
     final3 = window(tip_in_three, "torque", 2.5, 3.0)
@@ -152,6 +161,7 @@ def test_three_cylinder_torque_about_half(tip_in_six, tip_in_three):
         assert reach - 0.5 < 0.2
 
 
+@pytest.mark.slow
 def test_order_spectra_at_1000_rpm(six, three):
     s3 = three.steady(1000, 1.0, cycles=3, settle_time=0.4).order_spectrum()
     s6 = six.steady(1000, 1.0, cycles=3, settle_time=0.4).order_spectrum()
@@ -167,6 +177,7 @@ def test_order_spectra_at_1000_rpm(six, three):
 # ------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_prescribed_speed_time_series(three):
     m = prescribed([0.0, 0.2], [1500 * RPM, 2500 * RPM], [0.0], [0.5], duration=0.2,
                    settle_time=0.05)
@@ -180,6 +191,7 @@ def test_prescribed_speed_time_series(three):
     assert t.shape == torque.shape and np.all(np.diff(t) > 0)
 
 
+@pytest.mark.slow
 def test_divergence_is_reported_with_time_and_state(tmp_path):
     from dataclasses import replace
 
@@ -191,6 +203,7 @@ def test_divergence_is_reported_with_time_and_state(tmp_path):
     assert "cylinder" in message and "t = " in message and "crank angle" in message
 
 
+@pytest.mark.slow
 def test_non_physical_pipe_state_names_the_cell(three):
     m = steady(2000, 0.5, cycles=1, settle_time=0.0)
     state = initial_state(three.layout, pedal=0.5)

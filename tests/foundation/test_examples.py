@@ -6,7 +6,9 @@ from pathlib import Path
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
-SCRIPTS = sorted(p.name for p in EXAMPLES.glob("*.py"))
+ENGINE = {"engine_model.py", "verification.py"}  # run the engine kernel
+SCRIPTS = [pytest.param(name, marks=pytest.mark.slow) if name in ENGINE else name
+           for name in sorted(p.name for p in EXAMPLES.glob("*.py"))]
 
 
 @pytest.mark.parametrize("script", SCRIPTS)

@@ -122,6 +122,7 @@ def test_campbell_on_a_user_file_with_every_gear_and_a_variant(user_file):
     assert data["variants"] == ["original", "soft", "stiff"]
 
 
+@pytest.mark.slow
 def test_study_on_a_user_file(user_file, tmp_path):
     result = run("study", str(user_file), "-o", str(tmp_path / "r"), "--format", "svg",
                  "--no-interactive", "-t", "shuffle=4.2 Hz", "-t", "boom=15 Hz")

@@ -56,6 +56,7 @@ def written(tmp_path_factory):
     return first, root / "a", root / "b"
 
 
+@pytest.mark.slow
 def test_running_twice_gives_the_same_files(written):
     _, a, b = written
     names = sorted(p.name for p in a.iterdir())
@@ -71,6 +72,7 @@ def test_running_twice_gives_the_same_files(written):
         assert {f"fig-{stem}.{fmt}" for fmt in ("png", "svg", "pdf")} <= set(names)
 
 
+@pytest.mark.slow
 def test_the_report_is_valid_self_contained_html(written):
     study, a, _ = written
     page = (a / "report.html").read_text(encoding="utf-8")
@@ -93,6 +95,7 @@ def test_the_report_is_valid_self_contained_html(written):
     assert len(ids) == len(set(ids))  # no duplicate ids
 
 
+@pytest.mark.slow
 def test_the_papers_values_beside_ours(written):
     study, a, _ = written
     comparison = pd.read_csv(a / "paper_comparison.csv")
@@ -110,6 +113,7 @@ def test_the_papers_values_beside_ours(written):
     assert "17.1" in cells and "15.5" in cells  # the published numbers sit in the table
 
 
+@pytest.mark.slow
 def test_json_and_markdown_carry_the_tables(written):
     study, a, _ = written
     payload = json.loads((a / "study.json").read_text())
@@ -123,6 +127,7 @@ def test_json_and_markdown_carry_the_tables(written):
     assert "## Campbell diagram (Figure 11)" in (a / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_interactive_page_inlines_plotly_once(written):
     _, a, _ = written
     page = (a / "interactive.html").read_text(encoding="utf-8")

@@ -131,6 +131,7 @@ def test_engine_and_drivetrain_coupling_converges_to_a_consistent_pair():
     assert d["acceleration"].shape[0] == 2
 
 
+@pytest.mark.slow
 def test_shuffle_verification_reproduces_the_papers_findings_with_the_engine_model():
     from drivetrain.engine import three_cylinder
 
@@ -164,6 +165,7 @@ def test_cyclic_irregularity_is_linear_in_the_pulsation_and_zero_without_it():
     assert low.shaft == "c7"  # the default: the sideshaft on a rim
 
 
+@pytest.mark.slow
 def test_cyclic_irregularity_verification_with_the_engine_model():
     from drivetrain.engine import three_cylinder
 
@@ -211,6 +213,7 @@ def test_verification_figures_have_a_line_per_variant():
     assert all(f"amplitude:{v}:{s}" in bars for v in variants for s in ("c2", "c7"))
 
 
+@pytest.mark.slow
 def test_verify_command(tmp_path):
     import json
 
