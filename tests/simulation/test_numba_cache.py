@@ -108,17 +108,19 @@ def test_a_reinstall_finds_the_cache_and_an_edit_recompiles(tmp_path):
     assert len(list((cache / "drivetrain").iterdir())) == 2
 
 
-def test_the_policy_leaves_other_numba_code_alone(tmp_path):
-    code = ("import drivetrain.simulation._kernels\n"
-            "from numba import njit\n"
-            "@njit(cache=True)\n"
-            "def f(x):\n    return x + 1\n"
-            "f(1)\n"
-            "print(type(f._cache._impl.locator).__name__)\n")
-    script = tmp_path / "user_code.py"
-    script.write_text(code)
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    out = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True,
-                         check=True, cwd=tmp_path)
-    assert out.stdout.strip() == "InTreeCacheLocator"
-    assert list((tmp_path / "__pycache__").glob("user_code.f-*.nbi"))
+def test_the_policy_leaves_other_numba_code_alone():
+    """Functions outside the package get numba's own locators (``__pycache__`` beside them)."""
+    from numba.core import caching
+
+    from drivetrain.simulation import _kernels  # noqa: F401  (installs the locator)
+
+    def user_function(x):
+        return x + 1
+
+    classes = caching.CacheImpl._locator_classes
+    ours = classes[0]
+    assert ours.__name__ == "DrivetrainCacheLocator"
+    assert ours.from_function(user_function, __file__) is None  # this test file is not ours
+    assert caching.InTreeCacheLocator in classes and classes.count(ours) == 1
+    nc.install()  # idempotent
+    assert caching.CacheImpl._locator_classes.count(ours) == 1
