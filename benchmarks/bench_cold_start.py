@@ -30,7 +30,7 @@ BASELINE = """
 import time
 t0 = time.perf_counter()
 from numba import njit
-@njit(cache=True)
+@njit
 def chain(n):
     x = 1.0
     s = 0.0
@@ -77,7 +77,9 @@ def _env(cache: str) -> dict[str, str]:
 
 def _python(code: str, cache: str) -> float:
     out = subprocess.run([sys.executable, "-c", code], env=_env(cache), capture_output=True,
-                         text=True, check=True)
+                         text=True)
+    if out.returncode:
+        raise SystemExit(f"benchmark step failed:\n{code}\n{out.stderr}")
     return float(out.stdout.strip().splitlines()[-1])
 
 
