@@ -99,3 +99,36 @@ def test_the_notice_shows_while_compiling_and_not_once_cached(tmp_path):
     assert cold[2] == "[]"
     warm = _probe(str(tmp_path))  # a new process: the cache is on disk
     assert warm == ["[]", "['a step']", "[]"]
+
+
+class _Modal:
+    """A stand-in for a study section that needs the modal kernel."""
+
+    key = "measures"
+    title = "A section on the modal kernel"
+
+    def __init__(self, compiled: list[bool]) -> None:
+        self.compiled = compiled
+
+    def run(self, context):
+        from drivetrain.report.items import SectionResult
+
+        time.sleep(0.3)
+        self.compiled[0] = True  # as numba writes the cache index
+        time.sleep(0.3)
+        return SectionResult(self.key, self.title)
+
+
+def test_the_study_progress_names_the_compiling_kernel(monkeypatch):
+    from drivetrain.report import run_study
+    from drivetrain.vehicles import load_vehicle
+
+    compiled = [False]
+    monkeypatch.setattr(pg, "missing_kernels",
+                        lambda names: [] if compiled[0] else [n for n in names if n == "modal"])
+    calls: list[str] = []
+    run_study(load_vehicle("reference-6cyl"), progress=lambda text: calls.append(text),
+              sections=[_Modal(compiled)])
+    assert calls == [f"{pg.compile_notice(['modal'])} (A section on the modal kernel)",
+                     "A section on the modal kernel", "done"]
+    assert pg.compile_notice(["modal"]).startswith("compiling the modal kernel, first run only")
