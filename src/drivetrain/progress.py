@@ -44,17 +44,18 @@ class KernelGroup:
     entry_points: tuple[str, ...]
     seconds: float
     """Cold compile time [s] of the entry points together, measured with
-    ``benchmarks/bench_cold_start.py`` on the 2-core development machine (rounded up)."""
+    ``benchmarks/bench_cold_start.py`` on the 2-core development machine at load 4-5
+    (2026-12-15: engine 98 s, simulation 15 s, modal 16-22 s), rounded."""
 
 
 KERNELS: dict[str, KernelGroup] = {
     "engine": KernelGroup("the engine kernel", "drivetrain.engine._kernels", ("run_engine",),
-                          240.0),
+                          100.0),
     "simulation": KernelGroup("the drivetrain simulation kernel",
                               "drivetrain.simulation._kernels", ("integrate_rk43", "outputs"),
-                              30.0),
+                              15.0),
     "modal": KernelGroup("the modal kernel", "drivetrain.modal._kernels",
-                         ("modal_batch_diagonal",), 10.0),
+                         ("modal_batch_diagonal",), 20.0),
 }
 
 
