@@ -104,7 +104,7 @@ def test_the_notice_shows_while_compiling_and_not_once_cached(tmp_path):
 class _Modal:
     """A stand-in for a study section that needs the modal kernel."""
 
-    key = "measures"
+    key = "campbell"
     title = "A section on the modal kernel"
 
     def __init__(self, compiled: list[bool]) -> None:

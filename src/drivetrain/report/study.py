@@ -181,11 +181,11 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-_SECTION_KERNELS = {"measures": ("modal",), "how_much": ("modal",), "campbell": ("modal",),
-                    "verification_shuffle": ("engine", "simulation"),
+_SECTION_KERNELS = {"campbell": ("modal",), "verification_shuffle": ("engine", "simulation"),
                     "verification_cyclic_irregularity": ("engine", "simulation")}
 """The compiled kernels (:data:`drivetrain.progress.KERNELS`) a section needs: the progress
-says when they compile (first run only)."""
+says when they compile (first run only). The measures use the modal kernel only for large
+batches; the Campbell diagram always does."""
 
 
 def _kernels_of(section: StudySection, context: StudyContext) -> tuple[str, ...]:
