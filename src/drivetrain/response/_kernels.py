@@ -15,6 +15,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from drivetrain._numba_cache import install as _install_cache
+
+_install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
+
 __all__ = ["harmonic_batch", "harmonic_batch_modal", "harmonic_solve", "peak_to_peak_kernel"]
 
 
