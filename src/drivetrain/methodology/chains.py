@@ -91,7 +91,8 @@ class GearChains:
                 sweep["phi"].values if sensitivities else None,
                 sweep["kappa"].values if sensitivities else None)
         mass = network.mass_diagonal(j) if network.has_diagonal_mass else network.mass_matrix(j)
-        omega2, shapes = eigh_generalized(network.stiffness_matrix(c), mass)
+        omega2, shapes = eigh_generalized(network.stiffness_matrix(c), mass,
+                                          network.rigid_body_modes)
         phi = kappa = None
         if sensitivities:
             phi, kappa = energy_fractions(network.twist_map, network.inertia_map, c, j, omega2,

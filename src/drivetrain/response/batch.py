@@ -114,7 +114,7 @@ def batch_response(system: Any, gear: int | None = None, *,
     stiff = net.stiffness_matrix(c)
     damp = net.damping_matrix(d_el)
     if model.modal:
-        omega2, shapes = eigh_generalized(stiff, mass)
+        omega2, shapes = eigh_generalized(stiff, mass, net.rigid_body_modes)
         mv = mass @ shapes
         h = 2.0 * zetas * np.sqrt(np.maximum(omega2, 0.0))
         damp = damp + np.einsum("vim,vm,vjm->vij", mv, h, mv)

@@ -96,7 +96,7 @@ def parameter_derivatives(system: ChainSystem, parameters: Sequence[str] | None 
     if model.modal:
         from drivetrain.modal.solve import eigh_generalized
 
-        omega2, shapes = eigh_generalized(system.stiffness, system.mass)
+        omega2, shapes = eigh_generalized(system.stiffness, system.mass, net.rigid_body_modes)
         mv = system.mass @ shapes
         for i in range(n):
             names.append(f"zeta[{i + 1}]")

@@ -45,7 +45,8 @@ def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[
     from drivetrain.sensitivity.coefficients import energy_fractions
 
     mass = network.mass_diagonal() if network.has_diagonal_mass else network.mass_matrix()
-    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass)
+    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass,
+                                      network.rigid_body_modes)
     phi, kappa = energy_fractions(network.twist_map, network.inertia_map, network.stiffness,
                                   network.inertia, omega2, shapes)
     frequency = np.sqrt(omega2) / (2.0 * math.pi)
