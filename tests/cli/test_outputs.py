@@ -251,7 +251,29 @@ def test_the_next_run_cleans_up_after_a_sigkill(tmp_path):
 COMMANDS_WITH_OUT = [
     ["study"], ["verify"], ["campbell"], ["sensitivity"], ["measures"], ["calibrate"],
     ["simulate", "tip-in"], ["simulate", "steady"], ["engine", "tip-in"], ["engine", "steady"],
+    ["response"],
 ]
+
+
+def _commands_with_out_folder() -> list[list[str]]:
+    """Every command of the app whose ``--out`` is a folder (``simulate compare`` writes a file)."""
+    import typer.main
+
+    found = []
+
+    def walk(command, path: list[str]) -> None:
+        if hasattr(command, "commands"):  # a group
+            for name, sub in command.commands.items():
+                walk(sub, [*path, name])
+        elif any("--out" in p.opts for p in command.params) and path != ["simulate", "compare"]:
+            found.append(path)
+
+    walk(typer.main.get_command(app), [])
+    return found
+
+
+def test_the_list_covers_every_command_with_an_output_folder():
+    assert sorted(_commands_with_out_folder()) == sorted(COMMANDS_WITH_OUT)
 
 
 @pytest.mark.parametrize("command", COMMANDS_WITH_OUT, ids=" ".join)

@@ -64,7 +64,8 @@ def test_cli_writes_files(tmp_path):
                               "--element", "c7", "-o", str(out)])
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["map_c7.png", "order_cuts.png", "response.json", "response.nc"]
+    assert names == [".drivetrain-output", "map_c7.png", "order_cuts.png", "response.json",
+                     "response.nc"]
     import xarray as xr
 
     with xr.open_dataset(out / "response.nc") as ds:

@@ -9,6 +9,8 @@ import typer
 
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
+    ForceOpt,
+    check_out_dir,
     console,
     print_json,
     user_errors,
@@ -51,8 +53,10 @@ def response(
         "--no-refine", help="Keep the grid as given (no peak refinement).")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     out: Annotated[Path | None, typer.Option(
-        "--out", "-o", help="Results folder (atomic): response.nc, response.json, "
-                            "order_cuts.png, map_<element>.png.")] = None,
+        "--out", "-o", callback=check_out_dir,
+        help="Results folder (atomic): response.nc, response.json, order_cuts.png, "
+             "map_<element>.png.")] = None,
+    force: ForceOpt = False,
 ) -> None:
     """Forced response: torque amplitude of every shaft over engine speed, per order and gear.
 
@@ -74,7 +78,7 @@ def response(
                 from drivetrain.errors import ParameterError
 
                 raise ParameterError(f"no such spring; springs: {', '.join(known)}",
-                                     key="element", value=bad[0])
+                                     key="--element", value=bad[0])
     data = result.to_dict(springs)
     if out is not None:
         _write(out, result, data, springs)
