@@ -96,7 +96,6 @@ baseline_s = time.perf_counter() - t0
 t0 = time.perf_counter()
 from drivetrain.engine import _kernels as K
 from drivetrain.engine import six_cylinder, tip_in
-from drivetrain.engine.assembly import build_layout
 engine = six_cylinder()
 man = tip_in(2000.0, 0.25, 1.0, 0.5, 3.0)
 import_engine_s = time.perf_counter() - t0
@@ -106,12 +105,13 @@ engine.run_raw(man, max_steps=1)
 run_engine_s = time.perf_counter() - t0
 
 par = engine.parameters
-gas, rgas, tmid = par.gas.kernel_arrays()
+lay = engine.layout
+gas, rgas, tmid = lay.gas
 t0 = time.perf_counter()
 out = np.zeros((11, 5))
 v0 = float(par.crank.volume(-np.pi))
-K.run_closed_cylinder(1e-3, 0.0, 300.0, -np.pi, 0.0, 200.0, 10, build_layout(par).eng, gas,
-                      rgas, tmid, -15.0, 0.0, True, 1e5, v0, 300.0, out)
+K.run_closed_cylinder(1e-3, 0.0, 300.0, -np.pi, 0.0, 200.0, 10, lay.cylinder, lay.gas, -15.0,
+                      0.0, True, 1e5, v0, 300.0, out)
 closed_cylinder_s = time.perf_counter() - t0
 
 n = 8

@@ -18,7 +18,12 @@ from drivetrain.engine import _kernels as K
 from drivetrain.engine.assembly import build_layout
 from drivetrain.engine.combustion import Wiebe
 from drivetrain.engine.crank_drive import firing_offsets
-from drivetrain.engine.heat_transfer import woschni_coefficient, woschni_velocity
+from drivetrain.engine.heat_transfer import (
+    motored_pressure,
+    woschni_coefficient,
+    woschni_constants,
+    woschni_velocity,
+)
 from drivetrain.engine.parameters import load_parameters
 
 PAR = load_parameters("six-cylinder")
@@ -92,8 +97,7 @@ def test_firing_offsets_of_the_inline_six():
 # closed cylinder with the engine's Heun step
 # ------------------------------------------------------------------------------------------------
 
-ENG = build_layout(PAR).eng
-GAS_ARR = GAS.kernel_arrays()
+LAYOUT = build_layout(PAR)
 
 
 def closed_cylinder(theta0, theta1, steps, *, b0=0.0, t0=300.0, p0=1e5, fuel=0.0, soc=-15.0,
@@ -101,8 +105,9 @@ def closed_cylinder(theta0, theta1, steps, *, b0=0.0, t0=300.0, p0=1e5, fuel=0.0
     v0 = float(CRANK.volume(theta0))
     m = p0 * v0 / (float(GAS.gas_constant(b0)) * t0)
     out = np.zeros((steps + 1, 5))
-    work, q, qw = K.run_closed_cylinder(m, b0, t0, theta0, theta1, rpm * np.pi / 30, steps, ENG,
-                                        *GAS_ARR, soc, fuel, heat, p0, v0, t0, out)
+    work, q, qw = K.run_closed_cylinder(m, b0, t0, theta0, theta1, rpm * np.pi / 30, steps,
+                                        LAYOUT.cylinder, LAYOUT.gas, soc, fuel, heat, p0, v0, t0,
+                                        out)
     return out, work, q, qw, m
 
 
@@ -143,6 +148,42 @@ def test_closed_cycle_energy_bookkeeping_and_work_integral():
     trapezoid = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v)))
     assert work == pytest.approx(trapezoid, rel=2e-5)
     assert 0.25 * q < work < 0.5 * q  # indicated efficiency of an SI high-pressure cycle
+
+
+def test_closed_cylinder_wall_heat_is_woschni_with_the_engine_switch():
+    # the harness' wall heat against a trapezoid of the numpy Woschni coefficient on its own
+    # recorded trace, phases from the reference switch (combustion term from SOC to EVO)
+    soc, rpm, steps = -15.0, 2000.0, 1440
+    out, _, _, qw, _ = closed_cylinder(-np.pi, np.pi, steps, b0=0.05, t0=330.0, p0=1.4e5,
+                                       fuel=4.0e-5, soc=soc, heat=True, rpm=rpm)
+    wh, omega = PAR.wall_heat, rpm * np.pi / 30
+    dt = 2 * np.pi / steps / omega
+    p_ref, v_ref, t_ref = 1.4e5, out[0, 1], 330.0
+    evo_after_soc = (PAR.exhaust_valves.opens - soc) % 720.0
+    h = np.empty(steps + 1)
+    for i, (theta, v, p, t, _) in enumerate(out):
+        c1, c2 = woschni_constants(False, (np.degrees(theta) - soc) % 720.0, evo_after_soc)
+        p_mot = float(motored_pressure(p_ref, v_ref, v, wh.polytropic_exponent)) if c2 else p
+        w = woschni_velocity(CRANK.stroke * omega / np.pi, c1, c2, CRANK.displacement, t_ref,
+                             p_ref, v_ref, p, p_mot)
+        h[i] = wh.multiplier * float(woschni_coefficient(CRANK.bore, p, t, w))
+    ap = CRANK.piston_area
+    s_pos = (out[:, 1] - CRANK.clearance_volume) / ap
+    area_t = (wh.head_area_factor * ap * (out[:, 3] - wh.head_temperature)
+              + wh.piston_area_factor * ap * (out[:, 3] - wh.piston_temperature)
+              + np.pi * CRANK.bore * (s_pos + CRANK.clearance_volume / ap)
+              * (out[:, 3] - wh.liner_temperature))
+    # Heun: coefficient frozen at the step start, trapezoid of the two end states
+    trapezoid = float(np.sum(0.5 * dt * h[:-1] * (area_t[:-1] + area_t[1:])))
+    assert qw == pytest.approx(trapezoid, rel=1e-3)
+
+
+@pytest.mark.parametrize("valve_open", [False, True])
+def test_woschni_switch_kernel_equals_reference(valve_open):
+    for psi in np.linspace(0.0, 719.9, 73):
+        for evo in (120.0, 145.0, 160.0):
+            assert K.woschni_constants(valve_open, psi, evo) == woschni_constants(valve_open, psi,
+                                                                                 evo)
 
 
 def test_wiebe_burned_fraction_is_the_integral_of_the_rate():

@@ -37,12 +37,16 @@ def test_lift_curve_shape():
 @settings(max_examples=80, deadline=None)
 @given(phi=st.floats(0.0, 719.999))
 def test_kernel_lift_and_area_equal_numpy(phi):
-    eng = LAYOUT.eng
-    for vs, base, table in ((IV, K.E_IV_N, LAYOUT.iv_table), (EV, K.E_EV_N, LAYOUT.ev_table)):
-        lift = K.valve_lift(phi, eng[base + 3], eng[base + 4], eng[base + 2], eng[base + 5])
+    c, tb = LAYOUT.cylinder, LAYOUT.tables
+    for vs, valve in ((IV, (c.iv_count, c.iv_diameter, c.iv_lift, c.iv_opens, c.iv_closes,
+                            c.iv_exponent, tb.iv_table)),
+                      (EV, (c.ev_count, c.ev_diameter, c.ev_lift, c.ev_opens, c.ev_closes,
+                            c.ev_exponent, tb.ev_table))):
+        count, diameter, max_lift, opens, closes, exponent, table = valve
+        lift = K.valve_lift(phi, opens, closes, max_lift, exponent)
         assert lift == pytest.approx(float(vs.lift(phi)), rel=1e-12, abs=1e-15)
         for reverse in (False, True):
-            cda = K.valve_cda(lift, eng[base], eng[base + 1], table, reverse)
+            cda = K.valve_cda(lift, count, diameter, table, reverse)
             assert cda == pytest.approx(float(vs.effective_area(phi, reverse)), rel=1e-12,
                                         abs=1e-15)
 
@@ -66,5 +70,6 @@ def test_throttle_area_and_pedal_map():
     assert areas[0] == pytest.approx(th.leakage_area)
     assert float(th.opening(1.0)) == 1.0 and float(th.opening(0.0)) == 0.0
     for o in (0.0, 0.13, 0.5, 1.0):
-        assert K.throttle_cda(o, LAYOUT.eng, *LAYOUT.throttle_cd) == pytest.approx(
+        assert K.throttle_cda(o, LAYOUT.air, LAYOUT.tables.thr_opening,
+                              LAYOUT.tables.thr_cd) == pytest.approx(
             float(th.effective_area(o)), rel=1e-12)

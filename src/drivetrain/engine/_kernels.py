@@ -10,6 +10,26 @@ modules beside it -- ``gas.py``, ``orifice.py``, ``pipes.py``, ``valves.py``, ``
 ``heat_transfer.py``, ``crank_drive.py``, ``turbocharger.py``, ``reference.py`` -- and the tests
 compare the two.
 
+The engine loop :func:`run_engine` is a short driver over per-subsystem kernels: cylinder
+(:func:`cylinders_step`, :func:`cylinder_heun`), valves and ports (:func:`valve_lifts`,
+:func:`port_cda`), pipes (:func:`all_pipes_advance`), plenums and junctions
+(:func:`gas_properties`, :func:`volumes_update`, :func:`pipe_end_links`), turbocharger and
+wastegate (:func:`compressor_step`, :func:`turbine_power`, :func:`turbo_shaft_step`,
+:func:`controllers_step`), intercooler (:func:`intercooler_step`) and crank drive
+(:func:`crank_start`, :func:`crank_torque`). Parameters and state arrive as the named tuples
+:class:`Gas`, :class:`Network`, :class:`Cylinder`, :class:`Air`, :class:`Turbo`, :class:`Tables`,
+:class:`Run`, :class:`State`, :class:`Record` and :class:`Work`, built in ``assembly.py`` only.
+
+Two numba costs shape the code. (1) Every array handed to a function, or read out of a tuple,
+takes an atomic reference count (``NRT_incref``/``decref``) per call or access: the parameter
+records ``Cylinder``, ``Air`` and ``Turbo`` hold floats only (free to pass), and
+:func:`run_engine` takes the arrays out of the other records once and hands them on by name.
+(2) Inlining at numba IR level (``inline="always"``, needed for helpers that take arrays)
+costs compile time per inlined *copy*, and nested call sites multiply: the map lookups have one
+call site per level (the old compressor flow inlined 36 copies of the map functions, now 5), and
+helpers of scalars only are left to LLVM's inliner, which costs nothing at run time. Physical
+constants come from :mod:`.constants` (shared with the numpy references).
+
 Array conventions
 -----------------
 gas : (2, 2, 12)
@@ -29,9 +49,33 @@ W : (n_cells, 13)
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit as _numba_njit
+
+from drivetrain.engine import constants as _C
+from drivetrain.engine.constants import (
+    COLBURN_FACTOR,
+    REYNOLDS_LAMINAR,
+    SUTHERLAND_MU_REF,
+    SUTHERLAND_S,
+    SUTHERLAND_T_REF,
+    T_GAS_MAX,
+    WOSCHNI_C1_GAS_EXCHANGE,
+    WOSCHNI_C1_HIGH_PRESSURE,
+    WOSCHNI_C2_COMBUSTION,
+    WOSCHNI_EXP_BORE,
+    WOSCHNI_EXP_PRESSURE_VELOCITY,
+    WOSCHNI_EXP_TEMPERATURE,
+    WOSCHNI_SCALE,
+)
+
+_STAMP = (3.26, -0.2, 0.8, -0.55, 6.18, 2.28, 3.24e-3, 0.7, 2300.0, 1.716e-5, 273.15, 110.4,
+          6000.0)
+if _C.KERNEL_STAMP != _STAMP:  # numba would load machine code with the old values frozen in
+    raise ImportError("drivetrain.engine.constants changed: update _STAMP in _kernels.py (this "
+                      "also invalidates the numba cache of the kernels)")
 
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """LLVM fast-math flags of the kernels. ``nnan`` and ``ninf`` are deliberately absent so that
@@ -134,7 +178,7 @@ def gas_temperature_from_h(hval, b, t_guess, gas, tmid):
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def orifice_constants(gam):
     """``(pi*, choke factor, sqrt(2 g/(g-1)), 1/g)`` of the isentropic nozzle for ``gamma``."""
     lg = math.log(2.0 / (gam + 1.0))
@@ -143,7 +187,7 @@ def orifice_constants(gam):
     return crit, choke, math.sqrt(2.0 * gam / (gam - 1.0)), 1.0 / gam
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def orifice_flow_c(base, p_up, p_dn, crit, choke, kk, inv_gam):
     """Isentropic nozzle flow with precomputed constants, ``base = Cd A / sqrt(R T0)`` (see
     :func:`orifice_flow`)."""
@@ -177,7 +221,7 @@ def orifice_flow(cda, p_up, t_up, p_dn, gam, r):
     return orifice_flow_c(cda / math.sqrt(r * t_up), p_up, p_dn, crit, choke, kk, inv_gam)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def face_flow_bound(cda, area, rho, drive, resistance, dynamic_head):
     """Incompressible root, an upper bound of the compressible face flow (see orifice.py)."""
     if drive <= 0.0 or cda <= 0.0:
@@ -271,7 +315,7 @@ def face_flow(cda, area, compressible, p_star, z, rho_p, t0_p, gam_p, r_p,
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def limited_slope(dm, dp, limiter):
     """Slope limiter: 0 none (first order), 1 minmod, 2 van Leer (Toro 2009, §13.8 / §14.4)."""
     if limiter == 0:
@@ -327,8 +371,8 @@ def hllc_flux(rl, ul, pl, yl, el, cl, rr, ur, pr, yr, er, cr, F, face):
 def sutherland_viscosity(t):
     """Dynamic viscosity of air, Sutherland's law (White 2006, Table 1-2: 1.716e-5 Pa s at
     273.15 K, S = 110.4 K)."""
-    return 1.716e-5 * (273.15 + 110.4) / (273.15 * math.sqrt(273.15)) * t * math.sqrt(t) / (
-        t + 110.4)
+    return SUTHERLAND_MU_REF * (SUTHERLAND_T_REF + SUTHERLAND_S) / (
+        SUTHERLAND_T_REF * math.sqrt(SUTHERLAND_T_REF)) * t * math.sqrt(t) / (t + SUTHERLAND_S)
 
 
 @njit(cache=True)
@@ -341,7 +385,7 @@ def fanning_friction(reynolds, roughness_term):
     """
     if reynolds < 1.0:
         reynolds = 1.0
-    if reynolds < 2300.0:
+    if reynolds < REYNOLDS_LAMINAR:
         return 16.0 / reynolds
     x = 1.8 * math.log10(roughness_term + 6.9 / reynolds)
     return 0.25 / (x * x)
@@ -542,7 +586,7 @@ def pipe_update(U, W, F, i0, n, f0, dt, dx, diameter, wall_t, friction_mult, hea
 
     ``U_i += -dt/dx (F_{i+1/2} - F_{i-1/2}) + dt S_i`` with the sources per unit volume
     (paper eq. (2) with ``k_f = 2 f u|u| / D``, Fanning ``f``; Reynolds-Colburn analogy
-    ``h = (f/2) rho |u| cp Pr^(-2/3)`` for the wall heat flux, Pr = 0.7):
+    ``h = (f/2) rho |u| cp Pr^(-2/3)`` for the wall heat flux, ``Pr``: constants.py):
 
     ``S = [0, -rho k_f, 4 h (T_w - T) / D, 0]``.
 
@@ -552,7 +596,6 @@ def pipe_update(U, W, F, i0, n, f0, dt, dx, diameter, wall_t, friction_mult, hea
     """
     lam = dt / dx
     q_wall = 0.0
-    pr_factor = 0.7 ** (-2.0 / 3.0)
     for j in range(n):
         i = i0 + j
         fl = f0 + j
@@ -569,7 +612,7 @@ def pipe_update(U, W, F, i0, n, f0, dt, dx, diameter, wall_t, friction_mult, hea
             mom_src = -friction_mult * rho * 2.0 * f * u * au / diameter
             if heat_mult > 0.0:
                 cp = W[i, 12]
-                hcoef = heat_mult * 0.5 * f * rho * au * cp * pr_factor
+                hcoef = heat_mult * 0.5 * f * rho * au * cp * COLBURN_FACTOR
                 heat_src = 4.0 * hcoef * (wall_t - t) / diameter
         U[i, 0] -= lam * (F[fr, 0] - F[fl, 0])
         U[i, 1] -= lam * (F[fr, 1] - F[fl, 1]) - dt * mom_src
@@ -691,7 +734,7 @@ def run_single_pipe(U, W, dx, diameter, wall_t, friction_mult, heat_mult, roughn
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def crank_kinematics(theta, r, rod):
     """Slider crank without pin offset: ``s, s', s''`` (see crank_drive.py)."""
     st = math.sin(theta)
@@ -705,26 +748,35 @@ def crank_kinematics(theta, r, rod):
 
 
 @njit(cache=True, inline="always")
-def table_interp(x, xs, ys):
-    """Piecewise linear interpolation, constant beyond the ends (like ``np.interp``)."""
-    n = xs.shape[0]
-    if x <= xs[0]:
-        return ys[0]
-    if x >= xs[n - 1]:
-        return ys[n - 1]
+def bracket(x, xs):
+    """Index ``lo`` of the interval ``xs[lo] <= x < xs[lo + 1]`` of increasing ``xs`` (binary
+    search; ``x`` strictly inside ``(xs[0], xs[-1])``)."""
     lo = 0
-    hi = n - 1
+    hi = xs.shape[0] - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if xs[mid] <= x:
             lo = mid
         else:
             hi = mid
-    w = (x - xs[lo]) / (xs[hi] - xs[lo])
-    return ys[lo] + w * (ys[hi] - ys[lo])
+    return lo
 
 
 @njit(cache=True, inline="always")
+def table_interp(x, xs, ys):
+    """Piecewise linear interpolation, constant beyond the ends (like ``np.interp``); the one
+    table lookup of all kernels (rows of 2-D tables are passed as views ``xs[j, :n]``)."""
+    n = xs.shape[0]
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[n - 1]:
+        return ys[n - 1]
+    lo = bracket(x, xs)
+    w = (x - xs[lo]) / (xs[lo + 1] - xs[lo])
+    return ys[lo] + w * (ys[lo + 1] - ys[lo])
+
+
+@njit(cache=True)
 def wrap720(angle):
     """``angle`` modulo 720 deg for ``angle`` in ``[-720, 1440)`` (no fmod call)."""
     if angle < 0.0:
@@ -734,27 +786,7 @@ def wrap720(angle):
     return angle
 
 
-@njit(cache=True, inline="always")
-def table_rows_interp(x, table, row):
-    """Interpolate row ``row`` of ``table`` against row 0, constant beyond the ends."""
-    n = table.shape[1]
-    if x <= table[0, 0]:
-        return table[row, 0]
-    if x >= table[0, n - 1]:
-        return table[row, n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if table[0, mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    w = (x - table[0, lo]) / (table[0, hi] - table[0, lo])
-    return table[row, lo] + w * (table[row, hi] - table[row, lo])
-
-
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def valve_lift(phi, opens, closes, max_lift, exponent):
     """Lift [m] at cycle angle ``phi`` in ``[0, 720)`` deg (sin^k profile, see valves.py)."""
     duration = wrap720(closes - opens)
@@ -776,11 +808,11 @@ def valve_cda(lift, count, diameter, table, reverse):
     """Effective area ``n Cd(L/d) pi d^2/4`` [m^2]; ``table`` rows: L/d, Cd forward, Cd reverse."""
     if lift <= 0.0:
         return 0.0
-    cd = table_rows_interp(lift / diameter, table, 2 if reverse else 1)
+    cd = table_interp(lift / diameter, table[0], table[2 if reverse else 1])
     return count * cd * math.pi * diameter * diameter / 4.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wiebe_fraction(psi, duration, a, m):
     """Normalised Wiebe burned fraction at ``psi`` deg after the start (see combustion.py)."""
     if psi <= 0.0:
@@ -791,7 +823,7 @@ def wiebe_fraction(psi, duration, a, m):
     return (1.0 - math.exp(-a * xi ** (m + 1.0))) / (1.0 - math.exp(-a))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def woschni_h(bore, p, t, mean_speed, c1, c2, vd, t_ref, p_ref, v_ref, p_mot):
     """Woschni heat transfer coefficient [W/(m^2 K)] (see heat_transfer.py)."""
     w = c1 * mean_speed + c2 * vd * t_ref / (p_ref * v_ref) * (p - p_mot)
@@ -800,8 +832,9 @@ def woschni_h(bore, p, t, mean_speed, c1, c2, vd, t_ref, p_ref, v_ref, p_mot):
         w = wmin
     if w <= 0.0:
         return 0.0
-    return 3.26 * math.exp(-0.2 * math.log(bore) + 0.8 * math.log(p / 1000.0 * w)
-                           - 0.55 * math.log(t))
+    return WOSCHNI_SCALE * math.exp(WOSCHNI_EXP_BORE * math.log(bore)
+                                    + WOSCHNI_EXP_PRESSURE_VELOCITY * math.log(p / 1000.0 * w)
+                                    + WOSCHNI_EXP_TEMPERATURE * math.log(t))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -821,14 +854,8 @@ def compressor_line(j, pr, c_pr, c_m, c_eta, c_counts, surge_fall):
         if f < 0.0:
             f = 0.0
         return c_m[j, n - 1] * f, c_eta[j, n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if c_pr[j, mid] <= pr:
-            lo = mid
-        else:
-            hi = mid
+    lo = bracket(pr, c_pr[j, :n])
+    hi = lo + 1
     w = (pr - c_pr[j, lo]) / (c_pr[j, hi] - c_pr[j, lo])
     return (c_m[j, lo] + w * (c_m[j, hi] - c_m[j, lo]),
             c_eta[j, lo] + w * (c_eta[j, hi] - c_eta[j, lo]))
@@ -846,62 +873,48 @@ def compressor_scaled_line(j, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, s
 
 @njit(cache=True, inline="always")
 def compressor_lookup(speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, surge_fall):
-    """Corrected mass flow and efficiency at corrected speed [rad/s] and pressure ratio."""
+    """Corrected mass flow and efficiency at corrected speed [rad/s] and pressure ratio: linear
+    in speed between the two neighbouring speed lines, the end lines scaled beyond the map."""
     n = c_speeds.shape[0]
+    w = 0.0
     if speed <= c_speeds[0]:
-        return compressor_scaled_line(0, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
-                                      surge_fall)
-    if speed >= c_speeds[n - 1]:
-        return compressor_scaled_line(n - 1, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
-                                      surge_fall)
-    j = 0
-    while c_speeds[j + 1] <= speed:
-        j += 1
-    w = (speed - c_speeds[j]) / (c_speeds[j + 1] - c_speeds[j])
-    m0, e0 = compressor_scaled_line(j, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
+        j0 = 0
+        j1 = 0
+    elif speed >= c_speeds[n - 1]:
+        j0 = n - 1
+        j1 = n - 1
+    else:
+        j0 = 0
+        while c_speeds[j0 + 1] <= speed:
+            j0 += 1
+        j1 = j0 + 1
+        w = (speed - c_speeds[j0]) / (c_speeds[j1] - c_speeds[j0])
+    m0, e0 = compressor_scaled_line(j0, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
                                     surge_fall)
-    m1, e1 = compressor_scaled_line(j + 1, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
+    if j1 == j0:
+        return m0, e0
+    m1, e1 = compressor_scaled_line(j1, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
                                     surge_fall)
     return (1.0 - w) * m0 + w * m1, (1.0 - w) * e0 + w * e1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def turbine_parabola(bsr, bsr_opt, eta_max):
     x = (bsr - bsr_opt) / bsr_opt
     return eta_max * (1.0 - x * x)
 
 
 @njit(cache=True, inline="always")
-def row_interp(x, xs, ys, j, n):
-    """``table_interp`` on row ``j`` (first ``n`` points) of 2-D tables, without slicing."""
-    if x <= xs[j, 0]:
-        return ys[j, 0]
-    if x >= xs[j, n - 1]:
-        return ys[j, n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if xs[j, mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    w = (x - xs[j, lo]) / (xs[j, hi] - xs[j, lo])
-    return ys[j, lo] + w * (ys[j, hi] - ys[j, lo])
-
-
-@njit(cache=True, inline="always")
 def turbine_line(j, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, bsr_opt, eta_max):
     n = t_counts[j]
-    area = row_interp(er, t_er, t_area, j, n)
-    if bsr < t_bsr[j, 0]:
-        eta = t_eta[j, 0] - (turbine_parabola(t_bsr[j, 0], bsr_opt, eta_max)
-                             - turbine_parabola(bsr, bsr_opt, eta_max))
-    elif bsr > t_bsr[j, n - 1]:
-        eta = t_eta[j, n - 1] - (turbine_parabola(t_bsr[j, n - 1], bsr_opt, eta_max)
-                                 - turbine_parabola(bsr, bsr_opt, eta_max))
+    area = table_interp(er, t_er[j, :n], t_area[j, :n])
+    if bsr < t_bsr[j, 0] or bsr > t_bsr[j, n - 1]:
+        # beyond the measured points: the parabola's change from the end point
+        edge = 0 if bsr < t_bsr[j, 0] else n - 1
+        eta = t_eta[j, edge] - (turbine_parabola(t_bsr[j, edge], bsr_opt, eta_max)
+                                - turbine_parabola(bsr, bsr_opt, eta_max))
     else:
-        eta = row_interp(bsr, t_bsr, t_eta, j, n)
+        eta = table_interp(bsr, t_bsr[j, :n], t_eta[j, :n])
     if eta < 0.0:
         eta = 0.0
     return area, eta
@@ -918,18 +931,24 @@ def turbine_lookup(speed_red, er, t_speeds, t_er, t_area, t_bsr, t_eta, t_counts
     cs = math.sqrt(2.0 * cp * (1.0 - math.exp(-(g - 1.0) / g * math.log(erq))))
     bsr = 0.5 * diameter * speed_red / cs
     n = t_speeds.shape[0]
+    w = 0.0
     if speed_red <= t_speeds[0]:
-        return turbine_line(0, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
-                            t_refs[4])
-    if speed_red >= t_speeds[n - 1]:
-        return turbine_line(n - 1, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
-                            t_refs[4])
-    j = 0
-    while t_speeds[j + 1] <= speed_red:
-        j += 1
-    w = (speed_red - t_speeds[j]) / (t_speeds[j + 1] - t_speeds[j])
-    a0, e0 = turbine_line(j, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3], t_refs[4])
-    a1, e1 = turbine_line(j + 1, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
+        j0 = 0
+        j1 = 0
+    elif speed_red >= t_speeds[n - 1]:
+        j0 = n - 1
+        j1 = n - 1
+    else:
+        j0 = 0
+        while t_speeds[j0 + 1] <= speed_red:
+            j0 += 1
+        j1 = j0 + 1
+        w = (speed_red - t_speeds[j0]) / (t_speeds[j1] - t_speeds[j0])
+    a0, e0 = turbine_line(j0, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
+                          t_refs[4])
+    if j1 == j0:
+        return a0, e0
+    a1, e1 = turbine_line(j1, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
                           t_refs[4])
     return (1.0 - w) * a0 + w * a1, (1.0 - w) * e0 + w * e1
 
@@ -945,112 +964,159 @@ def isentropic_enthalpy_rise(t0, b, ratio, gas, rgas, tmid):
     _, hs = gas_cp_h(ts, b, gas, tmid)
     return hs - h0
 
+# ------------------------------------------------------------------------------------------------
+# manoeuvre profiles and the implicit compressor flow
+# ------------------------------------------------------------------------------------------------
 
-# ------------------------------------------------------------------------------------------------
-# the engine system: one compiled loop (reference: reference.py; layout: assembly.py)
-# ------------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def cylinder_heun(m1, b1, u0, t0, p0, v0, dv0, s0, v1, dv1, s1, dt, sources, hw, eng, gas, rgas,
-                  tmid):
-    """Heun's method for the internal energy of one cylinder over one step (paper eq. (1)).
+def profile_value(ts, vs, t):
+    """Value of the piecewise linear profile at ``t`` (constant beyond its ends)."""
+    return table_interp(t, ts, vs)
 
-    ``dU/dt = dQ/dt + dE/dt + dW/dt``: the enthalpy flows of the valves and the Wiebe heat release
-    enter as ``sources`` [J] (already integrated over the step; the mass is then ``m1`` with
-    burned fraction ``b1``), the volume work ``-p dV`` and the Woschni wall heat (coefficient
-    ``hw`` frozen over the step) by the trapezoid of the start state and the predicted end state
-    (one Newton step for the predictor temperature). Returns ``(U1, T1, T*, p*, work, wall heat)``
-    with the work and wall heat of the step [J] consistent with the update, so that the energy
-    accounts close to round-off.
-    """
-    qw0 = cylinder_wall_heat(hw, t0, s0, eng)
-    rate0 = -p0 * dv0 - qw0
-    u_star = u0 + sources + dt * rate0
-    t_star = gas_temperature_newton_step(u_star / m1, b1, t0, gas, rgas, tmid)
-    p1 = m1 * gas_r(b1, rgas) * t_star / v1
-    qw1 = cylinder_wall_heat(hw, t_star, s1, eng)
-    u1 = u0 + sources + 0.5 * dt * (rate0 - p1 * dv1 - qw1)
-    t1 = gas_temperature_from_e(u1 / m1, b1, t_star, gas, rgas, tmid)
-    return u1, t1, t_star, p1, 0.5 * dt * (p0 * dv0 + p1 * dv1), 0.5 * dt * (qw0 + qw1)
+
+@njit(cache=True, inline="always")
+def profile_slope(ts, vs, t):
+    """Slope of the piecewise linear profile at ``t`` (binary search: long series from a
+    drivetrain run stay cheap); zero outside the table."""
+    n = ts.shape[0]
+    if n < 2 or t <= ts[0] or t >= ts[n - 1]:
+        return 0.0
+    lo = bracket(t, ts)
+    return (vs[lo + 1] - vs[lo]) / (ts[lo + 1] - ts[lo])
+
+
 
 
 @njit(cache=True)
-def run_closed_cylinder(m, b0, t0, theta0, theta1, omega, steps, eng, gas, rgas, tmid,
-                        soc, fuel_mass, heat_transfer, p_ref, v_ref, t_ref, out):
-    """A cylinder with closed valves from crank angle ``theta0`` to ``theta1`` [rad after firing
-    TDC] at constant speed, with the engine's Heun step, Wiebe heat release (start ``soc`` [deg],
-    fuel ``fuel_mass``) and, if ``heat_transfer``, Woschni (reference state ``p_ref, v_ref,
-    t_ref``). Validation harness of :func:`cylinder_heun`.
+def crossed(angle, phi_old, dphi):
+    """True when ``angle`` lies in ``(phi_old, phi_old + dphi]`` modulo 720 deg (both angles in
+    ``[0, 720)``)."""
+    d = wrap720(angle - phi_old)
+    return d > 0.0 and d <= dphi
 
-    Writes ``theta, V, p, T, U`` per step into ``out`` (steps + 1 rows) and returns
-    ``(work, heat release, wall heat)`` [J].
+
+@njit(cache=True)
+def compressor_flow(omega_tc, p01, t01, p_v, alpha, c_speeds, c_pr, c_m, c_eta, c_counts,
+                    c_refs):
+    """Implicit compressor mass flow into a volume with compliance ``alpha`` (Illinois method).
+
+    Root of ``g(m) = m - mdot_map(PR(m))``, ``PR(m) = (p_v + alpha m) / p01``, in
+    ``[0, mdot_map(PR(0))]``; one map lookup per evaluation (at ``m = 0``, at the upper end of the
+    bracket, then at most 80 Illinois steps). Returns ``(mdot, PR, eta)``.
     """
-    r_crank = 0.5 * eng[E_STROKE]
-    rod = eng[E_ROD]
-    ap = eng[E_AP]
-    lam = eng[E_LAMBDA]
-    lam_c = lam if lam < 1.0 else 1.0
-    dtheta = (theta1 - theta0) / steps
-    dt = dtheta / omega
-    deg = 180.0 / math.pi
-    s0, ds0, _ = crank_kinematics(theta0, r_crank, rod)
-    v0 = eng[E_VC] + ap * s0
-    r0 = gas_r(b0, rgas)
-    cp, h = gas_cp_h(t0, b0, gas, tmid)
-    u = m * (h - r0 * t0)
-    t = t0
-    b = b0
-    mb = m * b0
-    work = 0.0
-    q_total = 0.0
-    qw_total = 0.0
-    theta = theta0
-    out[0, 0] = theta
-    out[0, 1] = v0
-    out[0, 2] = m * r0 * t / v0
-    out[0, 3] = t
-    out[0, 4] = u
-    mean_speed = eng[E_STROKE] * omega / math.pi
-    for i in range(steps):
-        th1 = theta + dtheta
-        s1, ds1, _ = crank_kinematics(th1, r_crank, rod)
-        v1 = eng[E_VC] + ap * s1
-        dv0 = ap * ds0 * omega
-        dv1 = ap * ds1 * omega
-        p0 = m * gas_r(b, rgas) * t / v0
-        x_old = wiebe_fraction(theta * deg - soc, eng[E_DUR], eng[E_WA], eng[E_WM])
-        x_new = wiebe_fraction(th1 * deg - soc, eng[E_DUR], eng[E_WA], eng[E_WM])
-        dmf = fuel_mass * (x_new - x_old)
-        q_comb = lam_c * eng[E_LHV] * dmf
-        m_new = m + dmf
-        mb = mb + (1.0 + lam_c * eng[E_AFR]) * dmf
-        b1 = min(max(mb / m_new, 0.0), 1.0)
-        hw = 0.0
-        if heat_transfer:
-            c2 = 3.24e-3 if theta * deg >= soc else 0.0
-            hw = cylinder_heat_coefficient(p0, t, mean_speed, 2.28, c2, p_ref, v_ref, t_ref, v0,
-                                           eng)
-        u, t, _, _, w, qw = cylinder_heun(m_new, b1, u, t, p0, v0, dv0, s0, v1, dv1, s1, dt,
-                                          q_comb, hw, eng, gas, rgas, tmid)
-        m = m_new
-        b = b1
-        work += w
-        q_total += q_comb
-        qw_total += qw
-        theta = th1
-        s0 = s1
-        ds0 = ds1
-        v0 = v1
-        out[i + 1, 0] = theta
-        out[i + 1, 1] = v1
-        out[i + 1, 2] = m * gas_r(b, rgas) * t / v1
-        out[i + 1, 3] = t
-        out[i + 1, 4] = u
-    return work, q_total, qw_total
+    t_ref = c_refs[0]
+    p_ref = c_refs[1]
+    fall = c_refs[2]
+    sq = math.sqrt(t01 / t_ref)
+    speed = omega_tc / sq
+    scale = (p01 / p_ref) / sq
+    x = 0.0
+    lo = 0.0
+    flo = 0.0
+    hi = 0.0
+    fhi = 0.0
+    side = 0
+    pr = p_v / p01
+    e = 0.0
+    for it in range(82):
+        pr = (p_v + alpha * x) / p01
+        mx, e = compressor_lookup(speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, fall)
+        if it == 0:
+            m_hi = mx * scale
+            if m_hi <= 0.0:
+                return 0.0, p_v / p01, e
+            flo = -m_hi
+            hi = m_hi
+            x = hi
+            continue
+        fx = x - mx * scale
+        if it == 1:
+            fhi = fx
+            if fhi <= 0.0:
+                break
+        else:
+            if fx > 0.0:
+                hi = x
+                fhi = fx
+                if side == 1:
+                    flo *= 0.5
+                side = 1
+            elif fx < 0.0:
+                lo = x
+                flo = fx
+                if side == -1:
+                    fhi *= 0.5
+                side = -1
+            else:
+                break
+            if hi - lo <= 1e-12 * hi or it == 81:
+                break
+        x = (lo * fhi - hi * flo) / (fhi - flo)
+    return x, pr, e
 
+
+# ------------------------------------------------------------------------------------------------
+# the engine system (reference: reference.py; the records below are built in assembly.py only)
+# ------------------------------------------------------------------------------------------------
+
+Gas = namedtuple("Gas", ["coef", "r", "tmid"])
+"""Gas model: packed mixture coefficients ``(2, 2, 12)``, gas constants ``(2,)``, ``T_mid``."""
+
+Network = namedtuple("Network", ["pipe_int", "pipe_real", "vol_real", "link_int", "link_real"])
+"""Pipes, volumes and pipe-end links (columns: see :mod:`.assembly`)."""
+
+Cylinder = namedtuple("Cylinder", [
+    "bore", "stroke", "rod", "clearance", "piston_area", "oscillating_mass", "crankcase_pressure",
+    "iv_count", "iv_diameter", "iv_lift", "iv_opens", "iv_closes", "iv_exponent",
+    "ev_count", "ev_diameter", "ev_lift", "ev_opens", "ev_closes", "ev_exponent",
+    "soc", "duration", "wiebe_a", "wiebe_m", "retard", "retard_pressure", "lam", "lhv", "afr",
+    "head_factor", "piston_factor", "t_head", "t_piston", "t_liner", "polytropic", "heat_mult",
+    "fr_c0", "fr_cp", "fr_cs", "fr_css"])
+"""Cylinder, valves, combustion, wall heat, friction and crank drive (floats, SI units; angles
+in deg of the 720 deg cycle with firing TDC at 0)."""
+
+Air = namedtuple("Air", [
+    "p_amb", "t_amb", "filter_loss", "filter_flow", "ic_effectiveness", "ic_coolant",
+    "ic_area", "thr_diameter", "thr_closed", "thr_leak", "thr_tau"])
+"""Ambient, air filter, intercooler and throttle (floats)."""
+
+Turbo = namedtuple("Turbo", [
+    "inertia", "friction_power", "ref_speed", "min_speed", "wg_area", "kp", "ki", "ff", "tau",
+    "pedal_start", "n_paths"])
+"""Turbocharger shaft and wastegate controller (floats; ``n_paths`` int)."""
+
+Tables = namedtuple("Tables", [
+    "offset", "iv_table", "ev_table", "thr_opening", "thr_cd", "pedal_points", "pedal_opening",
+    "boost_speed", "boost_target", "c_speeds", "c_pr", "c_m", "c_eta", "c_counts", "c_refs",
+    "t_speeds", "t_er", "t_area", "t_bsr", "t_eta", "t_counts", "t_refs"])
+"""Arrays of the engine: firing offsets [rad], valve Cd tables (rows L/d, Cd forward,
+reverse), throttle Cd and pedal map, boost target, compressor and turbine maps."""
+
+Run = namedtuple("Run", ["t_end", "t_record", "cfl", "dth_max", "dth_out", "limiter",
+                         "settle", "max_steps", "speed_t", "speed", "pedal_t", "pedal"])
+"""Run control and the manoeuvre (engine speed [rad/s] and pedal against time)."""
+
+State = namedtuple("State", ["U", "W", "vol_state", "vol_t", "cyl_state", "cyl_aux",
+                             "tc_state", "clock"])
+"""Mutable state arrays (see :class:`.assembly.EngineState`), advanced in place."""
+
+Record = namedtuple("Record", ["out", "out_cyl", "out_path", "cycles", "cycle_count", "acc",
+                               "status", "fail"])
+"""Output buffers, energy accounts, status ``[code, index, steps, -]`` and failure values."""
+
+Work = namedtuple("Work", [
+    "F", "WL", "WR", "link_q", "pipe_smax", "vol_acc", "vol_prop", "cyl_acc", "cyl_prop",
+    "cyl_mdot", "cyl_kin", "cyl_lift", "cyl_phi", "cyl_qw", "path_val", "cur", "prev", "cur_c",
+    "prev_c", "cur_p", "prev_p"])
+"""Scratch arrays of one run (sizes: see :func:`.assembly.kernel_inputs`); ``vol_prop`` and
+``cyl_prop`` hold ``p, gamma, R, Y, h`` (and ``V`` for cylinders) in the columns ``G_*``."""
 
 T_TOL_STEP = 5.0
 """Newton tolerance [K] of the cell temperatures in engine steps (see primitives_from_conserved)."""
+
+# gas properties of volumes and cylinders at the start of a step (vol_prop, cyl_prop columns)
+G_P, G_GAMMA, G_R, G_Y, G_H, G_V = 0, 1, 2, 3, 4, 5
 
 # link kinds (link_int columns: pipe, side 0 left / 1 right, kind, target, path)
 LINK_WALL = 0
@@ -1061,24 +1127,7 @@ LINK_INTAKE = 4
 LINK_EXHAUST = 5
 LINK_TURBINE = 6
 
-# eng (engine parameter vector) indices
-E_BORE, E_STROKE, E_ROD, E_VC, E_AP, E_MOSC, E_PCC = 0, 1, 2, 3, 4, 5, 6
-E_IV_N, E_IV_D, E_IV_L, E_IV_O, E_IV_C, E_IV_K = 7, 8, 9, 10, 11, 12
-E_EV_N, E_EV_D, E_EV_L, E_EV_O, E_EV_C, E_EV_K = 13, 14, 15, 16, 17, 18
-E_SOC, E_DUR, E_WA, E_WM, E_RETARD, E_RETARD_P, E_LAMBDA, E_LHV, E_AFR = (
-    19, 20, 21, 22, 23, 24, 25, 26, 27)
-E_HEAD_F, E_PISTON_F, E_T_HEAD, E_T_PISTON, E_T_LINER, E_NPOLY, E_HT_MULT = (
-    28, 29, 30, 31, 32, 33, 34)
-E_FR_C0, E_FR_CP, E_FR_CS, E_FR_CSS = 35, 36, 37, 38
-E_P_AMB, E_T_AMB, E_AF_DP, E_AF_M, E_IC_EFF, E_IC_TC, E_IC_A, E_TAIL_A = (
-    39, 40, 41, 42, 43, 44, 45, 46)
-E_THR_D, E_THR_PSI0, E_THR_LEAK, E_THR_TAU = 47, 48, 49, 50
-N_ENG = 51
-
-# turbocharger parameters and state
-TC_J, TC_PF, TC_WREF, TC_WMIN, TC_AWG, TC_KP, TC_KI, TC_FF, TC_TAU, TC_PEDAL0, TC_NPATHS = (
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)
-N_TC_PAR = 11
+# turbocharger and actuator state
 TS_OMEGA, TS_WG, TS_INT, TS_THR, TS_MCOMP, TS_ER0 = 0, 1, 2, 3, 4, 5
 
 # cylinder auxiliary state
@@ -1086,11 +1135,6 @@ A_T, A_MF, A_PIVC, A_VIVC, A_TIVC, A_PMAX, A_PMAX_LAST, A_WORK, A_QW, A_AIR, A_S
     0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11)
 A_RESID, A_FUEL_BURNED = 12, 13
 N_AUX = 14
-
-# run parameters
-R_T_END, R_T_RECORD, R_CFL, R_DTH_MAX, R_DTH_OUT, R_LIMITER, R_SETTLE, R_MAX_STEPS = (
-    0, 1, 2, 3, 4, 5, 6, 7)
-N_RUN = 8
 
 # outputs
 (OUT_T, OUT_THETA, OUT_OMEGA, OUT_TORQUE, OUT_TGAS, OUT_TINERTIA, OUT_TFRIC, OUT_PEDAL,
@@ -1120,6 +1164,697 @@ V_COMP_OUT, V_IC_OUT, V_PLENUM = 0, 1, 2
 ST_DONE, ST_MAX_STEPS, ST_PIPE, ST_VOLUME, ST_CYLINDER, ST_TURBO, ST_OUTPUT = 0, 1, 2, 3, 4, 5, 6
 
 
+# -- cylinder ------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def woschni_constants(valve_open, psi, evo_after_soc):
+    """Woschni ``(C1, C2)`` of a cylinder (heat_transfer.py): gas exchange while a valve is open,
+    else the high-pressure ``C1`` with the combustion term ``C2`` from the start of combustion
+    (``psi`` deg after it, in ``[0, 720)``) until exhaust valve opening (``evo_after_soc`` deg
+    after it). The engine and the closed-cylinder harness both use this switch."""
+    if valve_open:
+        return WOSCHNI_C1_GAS_EXCHANGE, 0.0
+    return WOSCHNI_C1_HIGH_PRESSURE, (WOSCHNI_C2_COMBUSTION if psi < evo_after_soc else 0.0)
+
+
+@njit(cache=True)
+def cylinder_heat_coefficient(p, t, mean_speed, c1, c2, p_ivc, v_ivc, t_ivc, volume, cyl):
+    """Woschni coefficient [W/(m^2 K)] of one cylinder, motored pressure from the IVC state."""
+    vd = cyl.piston_area * cyl.stroke
+    if c2 > 0.0:
+        p_mot = p_ivc * math.exp(cyl.polytropic * math.log(v_ivc / volume))
+    else:
+        p_mot = p
+    return cyl.heat_mult * woschni_h(cyl.bore, p, t, mean_speed, c1, c2, vd, t_ivc, p_ivc, v_ivc,
+                                     p_mot)
+
+
+@njit(cache=True)
+def cylinder_wall_heat(h, t, s, cyl):
+    """Wall heat flow [W] out of the gas: ``h sum_k A_k (T - T_k)`` (head, piston, liner)."""
+    ap = cyl.piston_area
+    a_liner = math.pi * cyl.bore * (s + cyl.clearance / ap)
+    return h * (cyl.head_factor * ap * (t - cyl.t_head) + cyl.piston_factor * ap
+                * (t - cyl.t_piston) + a_liner * (t - cyl.t_liner))
+
+
+@njit(cache=True, inline="always")
+def cylinder_heun(m1, b1, u0, t0, p0, v0, dv0, s0, v1, dv1, s1, dt, sources, hw, cyl, gcoef,
+                  rgas, tmid):
+    """Heun's method for the internal energy of one cylinder over one step (paper eq. (1)).
+
+    ``dU/dt = dQ/dt + dE/dt + dW/dt``: the enthalpy flows of the valves and the Wiebe heat release
+    enter as ``sources`` [J] (already integrated over the step; the mass is then ``m1`` with
+    burned fraction ``b1``), the volume work ``-p dV`` and the Woschni wall heat (coefficient
+    ``hw`` frozen over the step) by the trapezoid of the start state and the predicted end state
+    (one Newton step for the predictor temperature). Returns ``(U1, T1, T*, p*, work, wall heat)``
+    with the work and wall heat of the step [J] consistent with the update, so that the energy
+    accounts close to round-off.
+    """
+    qw0 = cylinder_wall_heat(hw, t0, s0, cyl)
+    rate0 = -p0 * dv0 - qw0
+    u_star = u0 + sources + dt * rate0
+    t_star = gas_temperature_newton_step(u_star / m1, b1, t0, gcoef, rgas, tmid)
+    p1 = m1 * gas_r(b1, rgas) * t_star / v1
+    qw1 = cylinder_wall_heat(hw, t_star, s1, cyl)
+    u1 = u0 + sources + 0.5 * dt * (rate0 - p1 * dv1 - qw1)
+    t1 = gas_temperature_from_e(u1 / m1, b1, t_star, gcoef, rgas, tmid)
+    return u1, t1, t_star, p1, 0.5 * dt * (p0 * dv0 + p1 * dv1), 0.5 * dt * (qw0 + qw1)
+
+
+@njit(cache=True)
+def run_closed_cylinder(m, b0, t0, theta0, theta1, omega, steps, cyl, gas, soc, fuel_mass,
+                        heat_transfer, p_ref, v_ref, t_ref, out):
+    """A cylinder with closed valves from crank angle ``theta0`` to ``theta1`` [rad after firing
+    TDC] at constant speed, with the engine's Heun step, Wiebe heat release (start ``soc`` [deg
+    after firing TDC], fuel ``fuel_mass``) and, if ``heat_transfer``, Woschni with the engine's
+    switch :func:`woschni_constants` (reference state ``p_ref, v_ref, t_ref``). Validation
+    harness of :func:`cylinder_heun`.
+
+    Writes ``theta, V, p, T, U`` per step into ``out`` (steps + 1 rows) and returns
+    ``(work, heat release, wall heat)`` [J].
+    """
+    gcoef = gas.coef
+    rgas = gas.r
+    tmid = gas.tmid
+    r_crank = 0.5 * cyl.stroke
+    ap = cyl.piston_area
+    lam_c = cyl.lam if cyl.lam < 1.0 else 1.0
+    dtheta = (theta1 - theta0) / steps
+    dt = dtheta / omega
+    deg = 180.0 / math.pi
+    evo_after_soc = wrap720(cyl.ev_opens - soc)
+    s0, ds0, _ = crank_kinematics(theta0, r_crank, cyl.rod)
+    v0 = cyl.clearance + ap * s0
+    r0 = gas_r(b0, rgas)
+    cp, h = gas_cp_h(t0, b0, gcoef, tmid)
+    u = m * (h - r0 * t0)
+    t = t0
+    b = b0
+    mb = m * b0
+    work = 0.0
+    q_total = 0.0
+    qw_total = 0.0
+    theta = theta0
+    out[0, 0] = theta
+    out[0, 1] = v0
+    out[0, 2] = m * r0 * t / v0
+    out[0, 3] = t
+    out[0, 4] = u
+    mean_speed = cyl.stroke * omega / math.pi
+    for i in range(steps):
+        th1 = theta + dtheta
+        s1, ds1, _ = crank_kinematics(th1, r_crank, cyl.rod)
+        v1 = cyl.clearance + ap * s1
+        dv0 = ap * ds0 * omega
+        dv1 = ap * ds1 * omega
+        p0 = m * gas_r(b, rgas) * t / v0
+        x_old = wiebe_fraction(theta * deg - soc, cyl.duration, cyl.wiebe_a, cyl.wiebe_m)
+        x_new = wiebe_fraction(th1 * deg - soc, cyl.duration, cyl.wiebe_a, cyl.wiebe_m)
+        dmf = fuel_mass * (x_new - x_old)
+        q_comb = lam_c * cyl.lhv * dmf
+        m_new = m + dmf
+        mb = mb + (1.0 + lam_c * cyl.afr) * dmf
+        b1 = min(max(mb / m_new, 0.0), 1.0)
+        hw = 0.0
+        if heat_transfer:
+            c1, c2 = woschni_constants(False, wrap720(theta * deg - soc), evo_after_soc)
+            hw = cylinder_heat_coefficient(p0, t, mean_speed, c1, c2, p_ref, v_ref, t_ref, v0,
+                                           cyl)
+        u, t, _, _, w, qw = cylinder_heun(m_new, b1, u, t, p0, v0, dv0, s0, v1, dv1, s1, dt,
+                                          q_comb, hw, cyl, gcoef, rgas, tmid)
+        m = m_new
+        b = b1
+        work += w
+        q_total += q_comb
+        qw_total += qw
+        theta = th1
+        s0 = s1
+        ds0 = ds1
+        v0 = v1
+        out[i + 1, 0] = theta
+        out[i + 1, 1] = v1
+        out[i + 1, 2] = m * gas_r(b, rgas) * t / v1
+        out[i + 1, 3] = t
+        out[i + 1, 4] = u
+    return work, q_total, qw_total
+
+
+@njit(cache=True, inline="always")
+def gas_properties(states, temps, volumes, prop, acc, gcoef, rgas, tmid):
+    """``p, gamma, R, Y, h`` of 0D gas masses (volumes or cylinders) at the start of a step
+    into ``prop``; clears the flow accumulators ``acc``."""
+    for v in range(states.shape[0]):
+        m = states[v, 0]
+        b = min(max(states[v, 1] / m, 0.0), 1.0)
+        r = gas_r(b, rgas)
+        cp, h = gas_cp_h(temps[v], b, gcoef, tmid)
+        prop[v, G_Y] = b
+        prop[v, G_R] = r
+        prop[v, G_GAMMA] = cp / (cp - r)
+        prop[v, G_H] = h
+        prop[v, G_P] = m * r * temps[v] / volumes[v]
+        acc[v, 0] = 0.0
+        acc[v, 1] = 0.0
+        acc[v, 2] = 0.0
+
+
+@njit(cache=True, inline="always")
+def cylinder_volumes(kin, prop, cyl):
+    """Cylinder volumes ``V_c + A_p s`` into ``prop[:, G_V]``."""
+    for k in range(kin.shape[0]):
+        prop[k, G_V] = cyl.clearance + cyl.piston_area * kin[k, 0]
+
+
+@njit(cache=True, inline="always")
+def cylinder_cycle_end(k, m1, mb1, b1, p_new, v1, t1, t_new, recording, cyl, aux, cycles,
+                       cycle_count):
+    """Intake valve closing of cylinder ``k``: record the finished cycle, set the trapped air,
+    fuel, IVC state and start of combustion of the next one."""
+    j = cycle_count[k]
+    if recording and j < cycles.shape[0]:
+        cycles[j, k, CY_T] = t_new
+        cycles[j, k, CY_WORK] = aux[k, A_WORK]
+        cycles[j, k, CY_FUEL] = aux[k, A_FUEL_BURNED]
+        cycles[j, k, CY_AIR] = aux[k, A_AIR]
+        cycles[j, k, CY_PMAX] = aux[k, A_PMAX]
+        cycles[j, k, CY_QWALL] = aux[k, A_QW]
+        cycles[j, k, CY_RESIDUAL] = aux[k, A_RESID]
+        cycle_count[k] = j + 1
+    air = m1 - mb1
+    if air < 0.0:
+        air = 0.0
+    aux[k, A_AIR] = air
+    aux[k, A_RESID] = b1
+    aux[k, A_MF] = air / (cyl.lam * cyl.afr)
+    aux[k, A_PIVC] = p_new
+    aux[k, A_VIVC] = v1
+    aux[k, A_TIVC] = t1
+    retard = cyl.retard * (p_new - cyl.retard_pressure)
+    aux[k, A_SOC] = cyl.soc + (retard if retard > 0.0 else 0.0)
+    aux[k, A_PMAX_LAST] = aux[k, A_PMAX]
+    aux[k, A_PMAX] = 0.0
+    aux[k, A_WORK] = 0.0
+    aux[k, A_QW] = 0.0
+    aux[k, A_FUEL_BURNED] = 0.0
+    aux[k, A_XB] = 0.0
+
+
+@njit(cache=True, inline="always")
+def cylinders_step(theta_new, omega, omega_new, dt, dphi, t_new, recording, cyl, offset,
+                   cyl_state, aux, prop, cyl_acc, kin, lift, phi, qwall, cycles, cycle_count, acc,
+                   gcoef, rgas, tmid):
+    """Advance every cylinder over one step: Wiebe heat release, Woschni wall heat and Heun's
+    method (:func:`cylinder_heun`) with the valve flows of the step as sources; valve lifts at
+    the new angle; the cycle end at intake valve closing. Returns ``(-1, 0)`` or the failing
+    cylinder and its mass or temperature out of range."""
+    ap = cyl.piston_area
+    lam_c = cyl.lam if cyl.lam < 1.0 else 1.0
+    mean_speed = cyl.stroke * omega / math.pi
+    for k in range(cyl_state.shape[0]):
+        th1 = theta_new - offset[k]
+        phi_old = phi[k]
+        s0 = kin[k, 0]
+        ds0 = kin[k, 1]
+        s1, ds1, d2s1 = crank_kinematics(th1, 0.5 * cyl.stroke, cyl.rod)
+        v0 = prop[k, G_V]
+        v1 = cyl.clearance + ap * s1
+        dv0 = ap * ds0 * omega
+        dv1 = ap * ds1 * omega_new
+        m0 = cyl_state[k, 0]
+        mb0 = cyl_state[k, 1]
+        u0 = cyl_state[k, 2]
+        t0c = aux[k, A_T]
+        p0 = prop[k, G_P]
+        soc = aux[k, A_SOC]
+        psi_old = wrap720(phi_old - soc)
+        if psi_old + dphi >= 720.0:
+            x_old = 0.0
+            psi_new = psi_old + dphi - 720.0
+        else:
+            x_old = wiebe_fraction(psi_old, cyl.duration, cyl.wiebe_a, cyl.wiebe_m)
+            psi_new = psi_old + dphi
+        dxb = wiebe_fraction(psi_new, cyl.duration, cyl.wiebe_a, cyl.wiebe_m) - x_old
+        dmf = aux[k, A_MF] * dxb
+        q_comb = lam_c * cyl.lhv * dmf
+        dmb_comb = (1.0 + lam_c * cyl.afr) * dmf
+        m1 = m0 + dt * cyl_acc[k, 0] + dmf
+        mb1 = mb0 + dt * cyl_acc[k, 1] + dmb_comb
+        if not (m1 > 0.0):
+            return k, m1
+        c1, c2 = woschni_constants(lift[k, 0] > 0.0 or lift[k, 1] > 0.0, psi_old,
+                                   wrap720(cyl.ev_opens - soc))
+        hw = cylinder_heat_coefficient(p0, t0c, mean_speed, c1, c2, aux[k, A_PIVC],
+                                       aux[k, A_VIVC], aux[k, A_TIVC], v0, cyl)
+        b1 = min(max(mb1 / m1, 0.0), 1.0)
+        u1, t1, t_star, p1, work, qw = cylinder_heun(
+            m1, b1, u0, t0c, p0, v0, dv0, s0, v1, dv1, s1, dt, dt * cyl_acc[k, 2] + q_comb,
+            hw, cyl, gcoef, rgas, tmid)
+        if not (t_star > 0.0 and t_star < T_GAS_MAX and t1 > 0.0 and t1 < T_GAS_MAX):
+            return k, (t1 if t_star > 0.0 and t_star < T_GAS_MAX else t_star)
+        cyl_state[k, 0] = m1
+        cyl_state[k, 1] = mb1
+        cyl_state[k, 2] = u1
+        aux[k, A_T] = t1
+        kin[k, 0] = s1
+        kin[k, 1] = ds1
+        kin[k, 2] = d2s1
+        phi1 = phi_old + dphi
+        if phi1 >= 720.0:
+            phi1 -= 720.0
+        phi[k] = phi1
+        lift[k, 0], lift[k, 1] = valve_lifts(phi1, cyl)
+        qwall[k] = qw / dt
+        aux[k, A_WORK] += work
+        aux[k, A_QW] += qw
+        aux[k, A_FUEL_BURNED] += dmf
+        aux[k, A_XB] += dxb
+        p_new = m1 * gas_r(b1, rgas) * t1 / v1
+        if p_new > aux[k, A_PMAX]:
+            aux[k, A_PMAX] = p_new
+        if recording:
+            acc[ACC_FUEL] += q_comb
+            acc[ACC_WIND] += work
+            acc[ACC_QCYL] += qw
+            acc[ACC_MFUEL] += dmf
+        if crossed(cyl.iv_closes, phi_old, dphi):
+            cylinder_cycle_end(k, m1, mb1, b1, p_new, v1, t1, t_new, recording, cyl, aux, cycles,
+                               cycle_count)
+    return -1, 0.0
+
+
+# -- valves and ports ------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def valve_lifts(phi, cyl):
+    """Intake and exhaust valve lift [m] at cycle angle ``phi`` [deg]."""
+    return (valve_lift(phi, cyl.iv_opens, cyl.iv_closes, cyl.iv_lift, cyl.iv_exponent),
+            valve_lift(phi, cyl.ev_opens, cyl.ev_closes, cyl.ev_lift, cyl.ev_exponent))
+
+
+@njit(cache=True, inline="always")
+def port_cda(kind, lift_iv, lift_ev, reverse_iv, reverse_ev, cyl, iv_table, ev_table):
+    """Effective valve area of an intake or exhaust link for the flow direction (reverse: into
+    the pipe for the intake, into the cylinder for the exhaust)."""
+    if kind == LINK_INTAKE:
+        return valve_cda(lift_iv, cyl.iv_count, cyl.iv_diameter, iv_table, reverse_iv)
+    return valve_cda(lift_ev, cyl.ev_count, cyl.ev_diameter, ev_table, reverse_ev)
+
+
+# -- plenums and junctions -------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def volumes_update(dt, vol_state, vol_t, vol_acc, gcoef, rgas, tmid):
+    """Explicit update of mass, burned mass and energy of the volumes with the accumulated
+    flows; new temperatures. Returns ``(-1, 0)`` or ``(volume, bad value)``."""
+    for v in range(vol_state.shape[0]):
+        vol_state[v, 0] += dt * vol_acc[v, 0]
+        vol_state[v, 1] += dt * vol_acc[v, 1]
+        vol_state[v, 2] += dt * vol_acc[v, 2]
+        m = vol_state[v, 0]
+        if not (m > 0.0):
+            return v, m
+        b = min(max(vol_state[v, 1] / m, 0.0), 1.0)
+        tv = gas_temperature_from_e(vol_state[v, 2] / m, b, vol_t[v], gcoef, rgas, tmid)
+        if not (tv > 0.0 and tv < T_GAS_MAX):
+            return v, tv
+        vol_t[v] = tv
+    return -1, 0.0
+
+
+@njit(cache=True, inline="always")
+def volume_pressure(v, vol_state, vol_t, vol_real, rgas):
+    """Pressure [Pa] of volume ``v`` from its current state."""
+    m = vol_state[v, 0]
+    b = min(max(vol_state[v, 1] / m, 0.0), 1.0)
+    return m * gas_r(b, rgas) * vol_t[v] / vol_real[v, 0]
+
+
+# -- pipe ends -----------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def pipe_end_links(dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_t, vol_prop,
+                   vol_acc, cyl_aux, cyl_prop, cyl_acc, cyl_mdot, cyl_lift, tc_state, path_val, acc,
+                   valve_tables, turbine_map, gas):
+    """Boundary fluxes of every pipe end (walls, junctions, throttle, valves, turbine scrolls,
+    tail) with the implicit orifice flows of :func:`face_flow`; the flows accumulate into the
+    cylinders and volumes. ``valve_tables`` is ``(intake, exhaust)``, ``turbine_map`` the
+    arguments of :func:`turbine_lookup` after ``er`` (at most 30 arguments: CPython passes more
+    as ``*args``, which numba's inliner refuses). Returns ``(m_throttle, m_tail, P_turbine,
+    m_turbine, m_wastegate, sum eta m_turbine)``."""
+    net_i = net.link_int
+    pipe_int = net.pipe_int
+    pipe_real = net.pipe_real
+    link_real = net.link_real
+    vol_real = net.vol_real
+    iv_table, ev_table = valve_tables
+    t_speeds, t_er, t_area, t_bsr, t_eta, t_counts, t_refs = turbine_map
+    gcoef = gas.coef
+    rgas = gas.r
+    tmid = gas.tmid
+    n_paths = tc.n_paths
+    omega_tc = tc_state[TS_OMEGA]
+    cp_amb, h_amb = gas_cp_h(air.t_amb, 0.0, gcoef, tmid)
+    m_throttle = 0.0
+    m_tail = 0.0
+    p_turb = 0.0
+    m_turb = 0.0
+    m_wg = 0.0
+    eta_turb_w = 0.0
+    for lk in range(net_i.shape[0]):
+        p = net_i[lk, 0]
+        side = net_i[lk, 1]
+        kind = net_i[lk, 2]
+        target = net_i[lk, 3]
+        path = net_i[lk, 4]
+        i0 = pipe_int[p, 0]
+        n = pipe_int[p, 1]
+        i = i0 if side == 0 else i0 + n - 1
+        face = pipe_int[p, 2] + (0 if side == 0 else n)
+        sgn = -1.0 if side == 0 else 1.0
+        if kind == LINK_WALL:
+            wall_flux(W, i, sgn, F, face)
+            continue
+        area = pipe_real[p, 1]
+        rho = W[i, 0]
+        u = W[i, 1]
+        pc = W[i, 2]
+        y = W[i, 3]
+        gam = W[i, 5]
+        c = W[i, 6]
+        r = gas_r(y, rgas)
+        p_star = pc + sgn * rho * c * u
+        z = c / area
+        t0 = W[i, 4] + 0.5 * u * u / (gam * r / (gam - 1.0))
+        h0 = W[i, 7] + 0.5 * u * u
+        compressible = True
+        a_t = 0.0
+        eta_t = 0.0
+        if kind == LINK_INTAKE or kind == LINK_EXHAUST:
+            # valves and ports: the cylinder side
+            pv = cyl_prop[target, G_P]
+            tv = cyl_aux[target, A_T]
+            gv = cyl_prop[target, G_GAMMA]
+            rv = cyl_prop[target, G_R]
+            bv = cyl_prop[target, G_Y]
+            hv = cyl_prop[target, G_H]
+            alpha = dt * gv * rv * tv / cyl_prop[target, G_V]
+            cda = port_cda(kind, cyl_lift[target, 0], cyl_lift[target, 1], p_star < pv,
+                           p_star >= pv, cyl, iv_table, ev_table)
+        elif kind == LINK_TAIL:
+            pv = air.p_amb
+            tv = air.t_amb
+            gv = cp_amb / (cp_amb - rgas[0])
+            rv = rgas[0]
+            bv = 0.0
+            hv = h_amb
+            alpha = 0.0
+            cda = link_real[lk, 0]
+        else:
+            # plenums and junctions, the throttle, the turbine scrolls
+            pv = vol_prop[target, G_P]
+            tv = vol_t[target]
+            gv = vol_prop[target, G_GAMMA]
+            rv = vol_prop[target, G_R]
+            bv = vol_prop[target, G_Y]
+            hv = vol_prop[target, G_H]
+            alpha = dt * gv * rv * tv / vol_real[target, 0]
+            if kind == LINK_JUNCTION:
+                cda = area
+                compressible = False
+            elif kind == LINK_THROTTLE:
+                cda = thr_cda
+            else:
+                a_map, eta_t = turbine_lookup(omega_tc / math.sqrt(t0), tc_state[TS_ER0 + path],
+                                              t_speeds, t_er, t_area, t_bsr, t_eta, t_counts,
+                                              t_refs)
+                a_t = a_map / n_paths
+                cda = a_t + tc_state[TS_WG] * tc.wg_area / n_paths
+        q = face_flow(cda, area, compressible, p_star, z, rho, t0, gam, r, pv, tv, gv, rv,
+                      alpha, link_q[lk])
+        link_q[lk] = q
+        p_face = p_star - z * q
+        if p_face < 1e-3 * pc:
+            p_face = 1e-3 * pc
+        if q >= 0.0:
+            rho_f = rho
+            h0t = h0
+            yt = y
+        else:
+            rho_f = p_face / (rv * tv)
+            h0t = hv
+            yt = bv
+        g = sgn * q / area
+        F[face, 0] = g
+        F[face, 1] = g * g / rho_f + p_face
+        F[face, 2] = g * h0t
+        F[face, 3] = g * yt
+        e_in = q * h0t
+        if kind == LINK_TURBINE:
+            pt, mt, er = turbine_power(q, cda, a_t, eta_t, p_face, rho, area, pv, alpha, t0, y,
+                                       gcoef, rgas, tmid)
+            tc_state[TS_ER0 + path] = er
+            path_val[path, OP_ER] = er
+            path_val[path, OP_M_TURB] = mt
+            path_val[path, OP_P_TURB_IN] = pc
+            e_in -= pt
+            p_turb += pt
+            m_turb += mt
+            m_wg += q - mt
+            eta_turb_w += eta_t * mt
+        if kind == LINK_INTAKE or kind == LINK_EXHAUST:
+            cyl_acc[target, 0] += q
+            cyl_acc[target, 1] += q * yt
+            cyl_acc[target, 2] += e_in
+            if kind == LINK_INTAKE:
+                cyl_mdot[target, 0] = q
+            else:
+                cyl_mdot[target, 1] = -q
+        elif kind == LINK_TAIL:
+            m_tail = q
+            if recording:
+                acc[ACC_HOUT] += dt * e_in
+                acc[ACC_MOUT] += dt * q
+        else:
+            vol_acc[target, 0] += q
+            vol_acc[target, 1] += q * yt
+            vol_acc[target, 2] += e_in
+            if kind == LINK_THROTTLE:
+                m_throttle = q
+    return m_throttle, m_tail, p_turb, m_turb, m_wg, eta_turb_w
+
+
+# -- turbocharger and wastegate --------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def turbine_power(q, cda, a_t, eta_t, p_face, rho, area, pv, alpha, t0, y, gcoef, rgas, tmid):
+    """Turbine share ``m_t = q A_t / CdA`` of a scroll flow and its power ``m_t eta dh_s`` with
+    the expansion ratio from the upstream total pressure (the next step's map point); returns
+    ``(power [W], m_t, ER)``."""
+    if q > 0.0 and cda > 0.0:
+        mt = q * a_t / cda
+        p_up0 = p_face + q * q / (2.0 * rho * area * area)
+        er = p_up0 / (pv + alpha * q)
+        if er < 1.0:
+            er = 1.0
+        dh_s = -isentropic_enthalpy_rise(t0, y, 1.0 / er, gcoef, rgas, tmid)
+        return mt * eta_t * dh_s, mt, er
+    return 0.0, 0.0, 1.0
+
+
+@njit(cache=True, inline="always")
+def compressor_step(dt, recording, air, tc_state, vol_prop, vol_t, vol_real, vol_acc, acc,
+                    c_speeds, c_pr, c_m, c_eta, c_counts, c_refs, gcoef, rgas, tmid):
+    """Compressor flow from ambient (through the air filter) into the compressor outlet volume
+    (implicit, :func:`compressor_flow`) with the outlet enthalpy of the map efficiency. Returns
+    ``(mdot, PR, eta, power)``."""
+    v = V_COMP_OUT
+    _, h_amb = gas_cp_h(air.t_amb, 0.0, gcoef, tmid)
+    m_prev = tc_state[TS_MCOMP]
+    p01 = air.p_amb - air.filter_loss * (m_prev / air.filter_flow) ** 2
+    alpha0 = dt * vol_prop[v, G_GAMMA] * vol_prop[v, G_R] * vol_t[v] / vol_real[v, 0]
+    m_c, pr_c, eta_c = compressor_flow(tc_state[TS_OMEGA], p01, air.t_amb, vol_prop[v, G_P],
+                                       alpha0, c_speeds, c_pr, c_m, c_eta, c_counts, c_refs)
+    dh_s = isentropic_enthalpy_rise(air.t_amb, 0.0, pr_c, gcoef, rgas, tmid)
+    eta_cc = eta_c if eta_c > 0.05 else 0.05
+    h02 = h_amb + (dh_s / eta_cc if pr_c >= 1.0 else dh_s * eta_cc)
+    vol_acc[v, 0] += m_c
+    vol_acc[v, 2] += m_c * h02
+    tc_state[TS_MCOMP] = m_c
+    if recording:
+        acc[ACC_HIN] += dt * m_c * h_amb
+        acc[ACC_MIN] += dt * m_c
+    return m_c, pr_c, eta_c, m_c * (h02 - h_amb)
+
+
+@njit(cache=True, inline="always")
+def turbo_shaft_step(dt, t, p_turb, p_comp, settle, recording, tc, tc_state, acc):
+    """Shaft energy ``J w^2/2`` with turbine, compressor and bearing friction power
+    ``P_f (w/w_ref)^2``, floored at the minimum speed (the floor's energy is accounted)."""
+    omega_tc = tc_state[TS_OMEGA]
+    inertia = tc.inertia * (settle if t < 0.0 else 1.0)
+    ratio_w = omega_tc / tc.ref_speed
+    p_fric = tc.friction_power * ratio_w * ratio_w
+    e_kin = 0.5 * inertia * omega_tc * omega_tc + dt * (p_turb - p_comp - p_fric)
+    e_min = 0.5 * inertia * tc.min_speed ** 2
+    if e_kin < e_min:
+        if recording:
+            acc[ACC_EFLOOR] += e_min - e_kin
+        e_kin = e_min
+    tc_state[TS_OMEGA] = math.sqrt(2.0 * e_kin / inertia)
+    if recording:
+        acc[ACC_WTURB] += dt * p_turb
+        acc[ACC_WCOMP] += dt * p_comp
+        acc[ACC_WTCF] += dt * p_fric
+
+
+@njit(cache=True, inline="always")
+def controllers_step(dt, omega, pedal, p_charge, air, tc, tc_state, boost_speed, boost_target,
+                     pedal_points, pedal_opening):
+    """Wastegate PI controller on the charge pressure (anti-windup by conditional integration)
+    and the first-order throttle actuator; returns the boost target [Pa]."""
+    full = table_interp(omega, boost_speed, boost_target)
+    ramp = (pedal - tc.pedal_start) / (1.0 - tc.pedal_start)
+    ramp = min(max(ramp, 0.0), 1.0)
+    p_target = air.p_amb + (full - air.p_amb) * ramp
+    if pedal <= tc.pedal_start:
+        u_cmd = 1.0
+        tc_state[TS_INT] = (1.0 - tc.ff) / tc.ki if tc.ki > 0.0 else 0.0
+    else:
+        err = p_charge - p_target
+        u_cmd = tc.ff + tc.kp * err + tc.ki * tc_state[TS_INT]
+        if (0.0 < u_cmd < 1.0) or (u_cmd >= 1.0 and err < 0.0) or (u_cmd <= 0.0 and err > 0.0):
+            tc_state[TS_INT] += err * dt
+        u_cmd = min(max(u_cmd, 0.0), 1.0)
+    tc_state[TS_WG] += dt / tc.tau * (u_cmd - tc_state[TS_WG])
+    thr_target = table_interp(pedal, pedal_points, pedal_opening)
+    tc_state[TS_THR] += dt / air.thr_tau * (thr_target - tc_state[TS_THR])
+    return p_target
+
+
+# -- intercooler -----------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def intercooler_step(dt, recording, air, vol_prop, vol_t, vol_real, vol_acc, acc, gcoef, tmid):
+    """Flow between the compressor and intercooler outlet volumes through the effective area
+    (incompressible, implicit in both compliances); forward flow leaves at
+    ``T_out = T_in - eps (T_in - T_coolant)``, the removed heat is accounted."""
+    va = V_COMP_OUT
+    vb = V_IC_OUT
+    alpha_a = dt * vol_prop[va, G_GAMMA] * vol_prop[va, G_R] * vol_t[va] / vol_real[va, 0]
+    alpha_b = dt * vol_prop[vb, G_GAMMA] * vol_prop[vb, G_R] * vol_t[vb] / vol_real[vb, 0]
+    pa = vol_prop[va, G_P]
+    pb = vol_prop[vb, G_P]
+    if pa >= pb:
+        rho_a = pa / (vol_prop[va, G_R] * vol_t[va])
+        q_ic = face_flow_bound(air.ic_area, 1.0, rho_a, pa - pb, alpha_a + alpha_b, False)
+        t_out = vol_t[va] - air.ic_effectiveness * (vol_t[va] - air.ic_coolant)
+        _, h_out = gas_cp_h(t_out, vol_prop[va, G_Y], gcoef, tmid)
+        vol_acc[va, 0] -= q_ic
+        vol_acc[va, 1] -= q_ic * vol_prop[va, G_Y]
+        vol_acc[va, 2] -= q_ic * vol_prop[va, G_H]
+        vol_acc[vb, 0] += q_ic
+        vol_acc[vb, 1] += q_ic * vol_prop[va, G_Y]
+        vol_acc[vb, 2] += q_ic * h_out
+        if recording:
+            acc[ACC_QIC] += dt * q_ic * (vol_prop[va, G_H] - h_out)
+    else:
+        rho_b = pb / (vol_prop[vb, G_R] * vol_t[vb])
+        q_ic = face_flow_bound(air.ic_area, 1.0, rho_b, pb - pa, alpha_a + alpha_b, False)
+        vol_acc[vb, 0] -= q_ic
+        vol_acc[vb, 1] -= q_ic * vol_prop[vb, G_Y]
+        vol_acc[vb, 2] -= q_ic * vol_prop[vb, G_H]
+        vol_acc[va, 0] += q_ic
+        vol_acc[va, 1] += q_ic * vol_prop[vb, G_Y]
+        vol_acc[va, 2] += q_ic * vol_prop[vb, G_H]
+
+
+@njit(cache=True, inline="always")
+def throttle_cda(opening, air, thr_opening, thr_cd):
+    """Effective throttle area (see throttle.py)."""
+    if opening < 0.0:
+        opening = 0.0
+    if opening > 1.0:
+        opening = 1.0
+    psi0 = air.thr_closed
+    psi = psi0 + opening * (0.5 * math.pi - psi0)
+    d = air.thr_diameter
+    area = math.pi * d * d / 4.0 * (1.0 - math.cos(psi) / math.cos(psi0))
+    return table_interp(opening, thr_opening, thr_cd) * area + air.thr_leak
+
+
+# -- crank drive -----------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def crank_start(theta, cyl, offset, cyl_state, aux, kin, lift, phi, gcoef, rgas, tmid):
+    """Cylinder temperatures from the energies, kinematics and valve lifts at ``theta``."""
+    deg = 180.0 / math.pi
+    for k in range(cyl_state.shape[0]):
+        b = min(max(cyl_state[k, 1] / cyl_state[k, 0], 0.0), 1.0)
+        aux[k, A_T] = gas_temperature_from_e(cyl_state[k, 2] / cyl_state[k, 0], b, aux[k, A_T],
+                                             gcoef, rgas, tmid)
+        th = theta - offset[k]
+        s, ds, d2s = crank_kinematics(th, 0.5 * cyl.stroke, cyl.rod)
+        kin[k, 0] = s
+        kin[k, 1] = ds
+        kin[k, 2] = d2s
+        p = (th * deg) % 720.0
+        phi[k] = p
+        lift[k, 0], lift[k, 1] = valve_lifts(p, cyl)
+
+
+@njit(cache=True, inline="always")
+def crank_torque(omega, omega_dot, cyl, cyl_state, aux, kin, lift, mdot, qwall, cur_c, rgas):
+    """Crankshaft torque at the end of a step: gas torque ``(p - p_cc) A_p ds/dtheta``,
+    oscillating-mass inertia torque and the friction torque ``fmep V_D / (4 pi)`` (paper §2.1;
+    crank_drive.py, friction.py). Fills the per-cylinder outputs; returns
+    ``(torque, gas, inertia, friction)``."""
+    n_cyl = cyl_state.shape[0]
+    ap = cyl.piston_area
+    t_gas = 0.0
+    t_in = 0.0
+    pmax_mean = 0.0
+    for k in range(n_cyl):
+        s = kin[k, 0]
+        ds = kin[k, 1]
+        d2s = kin[k, 2]
+        vk = cyl.clearance + ap * s
+        m = cyl_state[k, 0]
+        b = min(max(cyl_state[k, 1] / m, 0.0), 1.0)
+        pk = m * gas_r(b, rgas) * aux[k, A_T] / vk
+        tg = (pk - cyl.crankcase_pressure) * ap * ds
+        ti = -cyl.oscillating_mass * (d2s * omega * omega + ds * omega_dot) * ds
+        t_gas += tg
+        t_in += ti
+        pmax_mean += aux[k, A_PMAX_LAST] / n_cyl
+        cur_c[k, OC_P] = pk
+        cur_c[k, OC_T] = aux[k, A_T]
+        cur_c[k, OC_V] = vk
+        cur_c[k, OC_XB] = aux[k, A_XB]
+        cur_c[k, OC_BURNED] = b
+        cur_c[k, OC_MASS] = m
+        cur_c[k, OC_M_IN] = mdot[k, 0]
+        cur_c[k, OC_M_EX] = mdot[k, 1]
+        cur_c[k, OC_TGAS] = tg
+        cur_c[k, OC_LIFT_IV] = lift[k, 0]
+        cur_c[k, OC_LIFT_EV] = lift[k, 1]
+        cur_c[k, OC_QWALL] = qwall[k]
+    sp = cyl.stroke * omega / math.pi
+    fmep = cyl.fr_c0 + cyl.fr_cp * pmax_mean + cyl.fr_cs * sp + cyl.fr_css * sp * sp
+    t_fric = fmep * (n_cyl * ap * cyl.stroke) / (4.0 * math.pi)
+    return t_gas + t_in - t_fric, t_gas, t_in, t_fric
+
+
+# -- the loop --------------------------------------------------------------------------------------
+
+
 @njit(cache=True)
 def stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state, inertia, omega_tc):
     """Energy (sensible internal + kinetic + turbo shaft) and gas mass held by the system."""
@@ -1142,137 +1877,75 @@ def stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state, inertia, om
 
 
 @njit(cache=True, inline="always")
-def profile_value(ts, vs, t):
-    return table_interp(t, ts, vs)
+def system_outputs(cur, cur_p, flows, vol_state, vol_t, vol_real, tc_state, path_val, rgas):
+    """Volume, turbocharger and exhaust-path outputs of the current state into ``cur`` and
+    ``cur_p``; ``flows`` is ``(m_comp, m_throttle, m_turbine, m_wastegate, m_tail, P_turbine,
+    P_compressor, PR, eta_c, eta_t)``."""
+    cur[OUT_THROTTLE] = tc_state[TS_THR]
+    cur[OUT_WASTEGATE] = tc_state[TS_WG]
+    cur[OUT_P_COMP] = volume_pressure(V_COMP_OUT, vol_state, vol_t, vol_real, rgas)
+    cur[OUT_T_COMP] = vol_t[V_COMP_OUT]
+    cur[OUT_P_CHARGE] = volume_pressure(V_IC_OUT, vol_state, vol_t, vol_real, rgas)
+    cur[OUT_T_CHARGE] = vol_t[V_IC_OUT]
+    cur[OUT_P_PLENUM] = volume_pressure(V_PLENUM, vol_state, vol_t, vol_real, rgas)
+    cur[OUT_T_PLENUM] = vol_t[V_PLENUM]
+    vt = vol_state.shape[0] - 1
+    cur[OUT_P_TURB_OUT] = volume_pressure(vt, vol_state, vol_t, vol_real, rgas)
+    cur[OUT_T_TURB_OUT] = vol_t[vt]
+    cur[OUT_TURBO_SPEED] = tc_state[TS_OMEGA]
+    (cur[OUT_M_COMP], cur[OUT_M_THROTTLE], cur[OUT_M_TURBINE], cur[OUT_M_WASTEGATE],
+     cur[OUT_M_TAIL], cur[OUT_P_TURBINE], cur[OUT_P_COMPRESSOR], cur[OUT_PR_COMP],
+     cur[OUT_ETA_COMP], cur[OUT_ETA_TURB]) = flows
+    for j in range(cur_p.shape[0]):
+        vc = 3 + j
+        cur_p[j, OP_P_COLL] = volume_pressure(vc, vol_state, vol_t, vol_real, rgas)
+        cur_p[j, OP_T_COLL] = vol_t[vc]
+        cur_p[j, OP_P_TURB_IN] = path_val[j, OP_P_TURB_IN]
+        cur_p[j, OP_ER] = path_val[j, OP_ER]
+        cur_p[j, OP_M_TURB] = path_val[j, OP_M_TURB]
 
 
 @njit(cache=True, inline="always")
-def profile_slope(ts, vs, t):
-    """Slope of the piecewise linear profile at ``t`` (binary search: long series from a
-    drivetrain run stay cheap); zero outside the table."""
-    n = ts.shape[0]
-    if n < 2 or t <= ts[0] or t >= ts[n - 1]:
-        return 0.0
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ts[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
-    return (vs[hi] - vs[lo]) / (ts[hi] - ts[lo])
+def copy_outputs(cur, prev, cur_c, prev_c, cur_p, prev_p):
+    """``prev = cur`` for the three output groups (explicit loops: numba's slice assignment
+    compiles its string-formatting error path, about 20 s of a cold compile)."""
+    for q in range(N_OUT):
+        prev[q] = cur[q]
+    for k in range(cur_c.shape[0]):
+        for q in range(N_OC):
+            prev_c[k, q] = cur_c[k, q]
+    for j in range(cur_p.shape[0]):
+        for q in range(N_OP):
+            prev_p[j, q] = cur_p[j, q]
 
 
 @njit(cache=True, inline="always")
-def throttle_cda(opening, eng, thr_open_pts, thr_cd):
-    """Effective throttle area (see throttle.py)."""
-    if opening < 0.0:
-        opening = 0.0
-    if opening > 1.0:
-        opening = 1.0
-    psi0 = eng[E_THR_PSI0]
-    psi = psi0 + opening * (0.5 * math.pi - psi0)
-    d = eng[E_THR_D]
-    area = math.pi * d * d / 4.0 * (1.0 - math.cos(psi) / math.cos(psi0))
-    return table_interp(opening, thr_open_pts, thr_cd) * area + eng[E_THR_LEAK]
-
-
-@njit(cache=True, inline="always")
-def cylinder_heat_coefficient(p, t, mean_speed, c1, c2, p_ivc, v_ivc, t_ivc, volume, eng):
-    """Woschni coefficient [W/(m^2 K)] of one cylinder, motored pressure from the IVC state."""
-    bore = eng[E_BORE]
-    vd = eng[E_AP] * eng[E_STROKE]
-    if c2 > 0.0:
-        p_mot = p_ivc * math.exp(eng[E_NPOLY] * math.log(v_ivc / volume))
-    else:
-        p_mot = p
-    return eng[E_HT_MULT] * woschni_h(bore, p, t, mean_speed, c1, c2, vd, t_ivc, p_ivc, v_ivc,
-                                      p_mot)
-
-
-@njit(cache=True, inline="always")
-def cylinder_wall_heat(h, t, s, eng):
-    """Wall heat flow [W] out of the gas: ``h sum_k A_k (T - T_k)`` (head, piston, liner)."""
-    ap = eng[E_AP]
-    a_liner = math.pi * eng[E_BORE] * (s + eng[E_VC] / ap)
-    return h * (eng[E_HEAD_F] * ap * (t - eng[E_T_HEAD]) + eng[E_PISTON_F] * ap
-                * (t - eng[E_T_PISTON]) + a_liner * (t - eng[E_T_LINER]))
-
-
-@njit(cache=True, inline="always")
-def crossed(angle, phi_old, dphi):
-    """True when ``angle`` lies in ``(phi_old, phi_old + dphi]`` modulo 720 deg (both angles in
-    ``[0, 720)``)."""
-    d = wrap720(angle - phi_old)
-    return d > 0.0 and d <= dphi
+def record_outputs(theta, theta_next, n_out, dth_out, cur, prev, cur_c, prev_c, cur_p, prev_p,
+                   out, out_cyl, out_path):
+    """Linear interpolation of the outputs between the previous and the current step onto the
+    crank-angle grid ``theta_next, theta_next + dth_out, ...`` up to ``theta``. Returns
+    ``(n_out, theta_next, buffer full)``."""
+    while theta_next <= theta:
+        if n_out >= out.shape[0]:
+            return n_out, theta_next, True
+        span = theta - prev[OUT_THETA]
+        w = (theta_next - prev[OUT_THETA]) / span if span > 0.0 else 1.0
+        for q in range(N_OUT):
+            out[n_out, q] = prev[q] + w * (cur[q] - prev[q])
+        for k in range(cur_c.shape[0]):
+            for q in range(N_OC):
+                out_cyl[n_out, k, q] = prev_c[k, q] + w * (cur_c[k, q] - prev_c[k, q])
+        for j in range(cur_p.shape[0]):
+            for q in range(N_OP):
+                out_path[n_out, j, q] = prev_p[j, q] + w * (cur_p[j, q] - prev_p[j, q])
+        out[n_out, OUT_THETA] = theta_next
+        n_out += 1
+        theta_next += dth_out
+    return n_out, theta_next, False
 
 
 @njit(cache=True)
-def compressor_flow(omega_tc, p01, t01, p_v, alpha, c_speeds, c_pr, c_m, c_eta, c_counts,
-                    c_refs):
-    """Implicit compressor mass flow into a volume with compliance ``alpha`` (Illinois method).
-
-    Returns ``(mdot, PR, eta)``.
-    """
-    t_ref = c_refs[0]
-    p_ref = c_refs[1]
-    fall = c_refs[2]
-    sq = math.sqrt(t01 / t_ref)
-    speed = omega_tc / sq
-    scale = (p01 / p_ref) / sq
-    m_hi, e = compressor_lookup(speed, p_v / p01, c_speeds, c_pr, c_m, c_eta, c_counts, fall)
-    m_hi *= scale
-    if m_hi <= 0.0:
-        return 0.0, p_v / p01, e
-    lo = 0.0
-    flo = -m_hi
-    hi = m_hi
-    mh, e = compressor_lookup(speed, (p_v + alpha * hi) / p01, c_speeds, c_pr, c_m, c_eta,
-                              c_counts, fall)
-    fhi = hi - mh * scale
-    x = hi
-    side = 0
-    if fhi > 0.0:
-        for _ in range(80):
-            x = (lo * fhi - hi * flo) / (fhi - flo)
-            mx, e = compressor_lookup(speed, (p_v + alpha * x) / p01, c_speeds, c_pr, c_m,
-                                      c_eta, c_counts, fall)
-            fx = x - mx * scale
-            if fx > 0.0:
-                hi = x
-                fhi = fx
-                if side == 1:
-                    flo *= 0.5
-                side = 1
-            elif fx < 0.0:
-                lo = x
-                flo = fx
-                if side == -1:
-                    fhi *= 0.5
-                side = -1
-            else:
-                break
-            if hi - lo <= 1e-12 * hi:
-                break
-    pr = (p_v + alpha * x) / p01
-    _, e = compressor_lookup(speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, fall)
-    return x, pr, e
-
-
-@njit(cache=True)
-def run_engine(gas, rgas, tmid,
-               pipe_int, pipe_real, U, W,
-               vol_state, vol_real, vol_t,
-               cyl_state, cyl_aux, cyl_offset, eng, iv_table, ev_table,
-               link_int, link_real,
-               tc_state, tc_par,
-               c_speeds, c_pr, c_m, c_eta, c_counts, c_refs,
-               t_speeds, t_er, t_area, t_bsr, t_eta, t_counts, t_refs,
-               boost_speed, boost_target, thr_open_pts, thr_cd, ped_pts, ped_open,
-               prof_t, prof_omega, ped_t, ped_val,
-               run_par, clock,
-               out, out_cyl, out_path, cycles, cycle_count, acc, status, fail):
+def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     """Advance the whole engine (pipes, volumes, cylinders, turbocharger, controls) in time.
 
     One explicit step of size ``dt = CFL min(dx / (|u| + c))`` (capped by a crank-angle step)
@@ -1281,527 +1954,181 @@ def run_engine(gas, rgas, tmid,
     cylinders (Heun's method for work and wall heat, valve flows and Wiebe heat release as step
     sources), turbocharger shaft and controllers. All exchanges are flux-conservative, so mass and
     energy accounts close to round-off. Outputs are interpolated to a uniform crank-angle grid.
-    Returns the number of output rows.
+
+    The arguments are the records above, built by :func:`drivetrain.engine.assembly.kernel_inputs`
+    (``Cylinder``, ``Air`` and ``Turbo`` hold floats only). Their arrays are taken out once here
+    and handed to the subsystem kernels by name: a record of arrays passed to a function, or an
+    array read out of a record inside a loop, costs an atomic reference count per array and
+    access. Returns the number of output rows.
     """
-    n_pipes = pipe_int.shape[0]
-    n_cells = U.shape[0]
-    n_vol = vol_state.shape[0]
-    n_cyl = cyl_state.shape[0]
-    n_links = link_int.shape[0]
-    n_paths = int(tc_par[TC_NPATHS])
-    F = np.zeros((n_cells + n_pipes, 4))
-    WL = np.zeros((n_cells, 6))
-    WR = np.zeros((n_cells, 6))
-    vol_acc = np.zeros((n_vol, 3))
-    cyl_acc = np.zeros((n_cyl, 3))
-    cyl_mdot = np.zeros((n_cyl, 2))
-    vol_p = np.zeros(n_vol)
-    vol_g = np.zeros(n_vol)
-    vol_r = np.zeros(n_vol)
-    vol_b = np.zeros(n_vol)
-    vol_h = np.zeros(n_vol)
-    cyl_p = np.zeros(n_cyl)
-    cyl_g = np.zeros(n_cyl)
-    cyl_r = np.zeros(n_cyl)
-    cyl_b = np.zeros(n_cyl)
-    cyl_h = np.zeros(n_cyl)
-    cyl_v = np.zeros(n_cyl)
-    cyl_qw = np.zeros(n_cyl)
-    path_val = np.zeros((n_paths, N_OP))
-    cyl_kin = np.zeros((n_cyl, 3))
-    cyl_lift = np.zeros((n_cyl, 2))
-    cyl_phi = np.zeros(n_cyl)
-    link_q = np.zeros(n_links)
-    pipe_smax = np.zeros(n_pipes)
-    cur = np.zeros(N_OUT)
-    prev = np.zeros(N_OUT)
-    cur_c = np.zeros((n_cyl, N_OC))
-    prev_c = np.zeros((n_cyl, N_OC))
-    cur_p = np.zeros((n_paths, N_OP))
-    prev_p = np.zeros((n_paths, N_OP))
+    gcoef = gas.coef
+    rgas = gas.r
+    tmid = gas.tmid
+    pipe_int = net.pipe_int
+    pipe_real = net.pipe_real
+    vol_real = net.vol_real
+    offset = tb.offset
+    valve_tables = (tb.iv_table, tb.ev_table)
+    thr_opening = tb.thr_opening
+    thr_cd = tb.thr_cd
+    pedal_points = tb.pedal_points
+    pedal_opening = tb.pedal_opening
+    boost_speed = tb.boost_speed
+    boost_target = tb.boost_target
+    c_speeds = tb.c_speeds
+    c_pr = tb.c_pr
+    c_m = tb.c_m
+    c_eta = tb.c_eta
+    c_counts = tb.c_counts
+    c_refs = tb.c_refs
+    turbine_map = (tb.t_speeds, tb.t_er, tb.t_area, tb.t_bsr, tb.t_eta, tb.t_counts, tb.t_refs)
+    speed_t = run.speed_t
+    speed = run.speed
+    pedal_t = run.pedal_t
+    pedal_v = run.pedal
+    U = st.U
+    W = st.W
+    vol_state = st.vol_state
+    vol_t = st.vol_t
+    cyl_state = st.cyl_state
+    cyl_aux = st.cyl_aux
+    tc_state = st.tc_state
+    clock = st.clock
+    out = rec.out
+    out_cyl = rec.out_cyl
+    out_path = rec.out_path
+    cycles = rec.cycles
+    cycle_count = rec.cycle_count
+    acc = rec.acc
+    status = rec.status
+    fail = rec.fail
+    F = wk.F
+    WL = wk.WL
+    WR = wk.WR
+    link_q = wk.link_q
+    pipe_smax = wk.pipe_smax
+    vol_acc = wk.vol_acc
+    vol_prop = wk.vol_prop
+    cyl_acc = wk.cyl_acc
+    cyl_prop = wk.cyl_prop
+    cyl_mdot = wk.cyl_mdot
+    cyl_kin = wk.cyl_kin
+    cyl_lift = wk.cyl_lift
+    cyl_phi = wk.cyl_phi
+    cyl_qw = wk.cyl_qw
+    path_val = wk.path_val
+    cur = wk.cur
+    prev = wk.prev
+    cur_c = wk.cur_c
+    prev_c = wk.prev_c
+    cur_p = wk.cur_p
+    prev_p = wk.prev_p
 
     t = clock[0]
     theta = clock[1]
-    t_end = run_par[R_T_END]
-    t_record = run_par[R_T_RECORD]
-    cfl = run_par[R_CFL]
-    dth_max = run_par[R_DTH_MAX]
-    dth_out = run_par[R_DTH_OUT]
-    limiter = int(run_par[R_LIMITER])
-    settle = run_par[R_SETTLE]
-    max_steps = int(run_par[R_MAX_STEPS])
+    t_end = run.t_end
+    t_record = run.t_record
     n_out = 0
     theta_next = 0.0
     have_prev = False
     steps = 0
     deg = 180.0 / math.pi
-    r_crank = 0.5 * eng[E_STROKE]
-    rod = eng[E_ROD]
-    ap = eng[E_AP]
-    vd_total = n_cyl * ap * eng[E_STROKE]
-    p_amb = eng[E_P_AMB]
-    t_amb = eng[E_T_AMB]
-    cp_amb, h_amb = gas_cp_h(t_amb, 0.0, gas, tmid)
     status[0] = ST_DONE
 
-    for p in range(n_pipes):
-        init_cell_caloric(W, pipe_int[p, 0], pipe_int[p, 1], gas, rgas, tmid)
-    dt_cfl = all_pipes_primitives(U, W, pipe_int, pipe_real, pipe_smax, gas, rgas, tmid, 1e-9)
+    for p in range(pipe_int.shape[0]):
+        init_cell_caloric(W, pipe_int[p, 0], pipe_int[p, 1], gcoef, rgas, tmid)
+    dt_cfl = all_pipes_primitives(U, W, pipe_int, pipe_real, pipe_smax, gcoef, rgas, tmid, 1e-9)
     if dt_cfl < 0.0:
         status[0] = ST_PIPE
         status[1] = int(-1.0 - dt_cfl)
         fail[0] = t
         fail[1] = theta
         return 0
-    for v in range(n_vol):
+    for v in range(vol_state.shape[0]):
         b = min(max(vol_state[v, 1] / vol_state[v, 0], 0.0), 1.0)
-        vol_t[v] = gas_temperature_from_e(vol_state[v, 2] / vol_state[v, 0], b, vol_t[v], gas,
+        vol_t[v] = gas_temperature_from_e(vol_state[v, 2] / vol_state[v, 0], b, vol_t[v], gcoef,
                                           rgas, tmid)
-    for k in range(n_cyl):
-        b = min(max(cyl_state[k, 1] / cyl_state[k, 0], 0.0), 1.0)
-        cyl_aux[k, A_T] = gas_temperature_from_e(cyl_state[k, 2] / cyl_state[k, 0], b,
-                                                 cyl_aux[k, A_T], gas, rgas, tmid)
-        th = theta - cyl_offset[k]
-        s, ds, d2s = crank_kinematics(th, r_crank, rod)
-        cyl_kin[k, 0] = s
-        cyl_kin[k, 1] = ds
-        cyl_kin[k, 2] = d2s
-        phi = (th * deg) % 720.0
-        cyl_phi[k] = phi
-        cyl_lift[k, 0] = valve_lift(phi, eng[E_IV_O], eng[E_IV_C], eng[E_IV_L], eng[E_IV_K])
-        cyl_lift[k, 1] = valve_lift(phi, eng[E_EV_O], eng[E_EV_C], eng[E_EV_L], eng[E_EV_K])
+    crank_start(theta, cyl, offset, cyl_state, cyl_aux, cyl_kin, cyl_lift, cyl_phi, gcoef, rgas,
+                tmid)
 
     while t < t_end * (1.0 - 1e-15) if t_end > 0.0 else t < t_end - 1e-15:
-        if steps >= max_steps:
+        if steps >= run.max_steps:
             status[0] = ST_MAX_STEPS
             break
         recording = t >= t_record
         if recording and acc[ACC_STARTED] == 0.0:
-            e0, m0 = stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state,
-                                        tc_par[TC_J], tc_state[TS_OMEGA])
+            e0, m0 = stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state, tc.inertia,
+                                        tc_state[TS_OMEGA])
             acc[ACC_E0] = e0
             acc[ACC_M0] = m0
             acc[ACC_STARTED] = 1.0
-        # ---- 0D states at time n
-        for v in range(n_vol):
-            m = vol_state[v, 0]
-            b = min(max(vol_state[v, 1] / m, 0.0), 1.0)
-            r = gas_r(b, rgas)
-            cp, h = gas_cp_h(vol_t[v], b, gas, tmid)
-            vol_b[v] = b
-            vol_r[v] = r
-            vol_g[v] = cp / (cp - r)
-            vol_h[v] = h
-            vol_p[v] = m * r * vol_t[v] / vol_real[v, 0]
-            vol_acc[v, 0] = 0.0
-            vol_acc[v, 1] = 0.0
-            vol_acc[v, 2] = 0.0
-        for k in range(n_cyl):
-            cyl_v[k] = eng[E_VC] + ap * cyl_kin[k, 0]
-            m = cyl_state[k, 0]
-            b = min(max(cyl_state[k, 1] / m, 0.0), 1.0)
-            r = gas_r(b, rgas)
-            cp, h = gas_cp_h(cyl_aux[k, A_T], b, gas, tmid)
-            cyl_b[k] = b
-            cyl_r[k] = r
-            cyl_g[k] = cp / (cp - r)
-            cyl_h[k] = h
-            cyl_p[k] = m * r * cyl_aux[k, A_T] / cyl_v[k]
-            cyl_acc[k, 0] = 0.0
-            cyl_acc[k, 1] = 0.0
-            cyl_acc[k, 2] = 0.0
-        # ---- time step
-        omega = profile_value(prof_t, prof_omega, t)
-        dt = cfl * dt_cfl
-        if dth_max / omega < dt:
-            dt = dth_max / omega
+        # ---- plenums, junctions and cylinders: 0D states at time n
+        gas_properties(vol_state, vol_t, vol_real[:, 0], vol_prop, vol_acc, gcoef, rgas, tmid)
+        cylinder_volumes(cyl_kin, cyl_prop, cyl)
+        gas_properties(cyl_state, cyl_aux[:, A_T], cyl_prop[:, G_V], cyl_prop, cyl_acc, gcoef,
+                       rgas, tmid)
+        # ---- time step and crank angle
+        omega = profile_value(speed_t, speed, t)
+        dt = run.cfl * dt_cfl
+        if run.dth_max / omega < dt:
+            dt = run.dth_max / omega
         if t < t_record and t + dt > t_record:
             dt = t_record - t  # the record starts exactly at t_record
         if t + dt > t_end:
             dt = t_end - t
         t_new = t + dt
-        omega_new = profile_value(prof_t, prof_omega, t_new)
+        omega_new = profile_value(speed_t, speed, t_new)
         dtheta = 0.5 * dt * (omega + omega_new)
         theta_new = theta + dtheta
-        dphi = dtheta * deg
-        omega_dot = profile_slope(prof_t, prof_omega, t)
-        # ---- controls at time n
-        pedal = profile_value(ped_t, ped_val, t)
-        thr_cda = throttle_cda(tc_state[TS_THR], eng, thr_open_pts, thr_cd)
-        omega_tc = tc_state[TS_OMEGA]
-        # ---- pipe ends
-        m_throttle = 0.0
-        m_tail = 0.0
-        p_turb = 0.0
-        m_turb = 0.0
-        m_wg = 0.0
-        eta_turb_w = 0.0
-        for lk in range(n_links):
-            p = link_int[lk, 0]
-            side = link_int[lk, 1]
-            kind = link_int[lk, 2]
-            target = link_int[lk, 3]
-            path = link_int[lk, 4]
-            i0 = pipe_int[p, 0]
-            n = pipe_int[p, 1]
-            i = i0 if side == 0 else i0 + n - 1
-            face = pipe_int[p, 2] + (0 if side == 0 else n)
-            sgn = -1.0 if side == 0 else 1.0
-            if kind == LINK_WALL:
-                wall_flux(W, i, sgn, F, face)
-                continue
-            area = pipe_real[p, 1]
-            rho = W[i, 0]
-            u = W[i, 1]
-            pc = W[i, 2]
-            y = W[i, 3]
-            tc = W[i, 4]
-            gam = W[i, 5]
-            c = W[i, 6]
-            r = gas_r(y, rgas)
-            cpc = gam * r / (gam - 1.0)
-            p_star = pc + sgn * rho * c * u
-            z = c / area
-            t0 = tc + 0.5 * u * u / cpc
-            h0 = W[i, 7] + 0.5 * u * u
-            compressible = True
-            a_t = 0.0
-            n_red = 0.0
-            eta_t = 0.0
-            if kind == LINK_INTAKE or kind == LINK_EXHAUST:
-                pv = cyl_p[target]
-                tv = cyl_aux[target, A_T]
-                gv = cyl_g[target]
-                rv = cyl_r[target]
-                bv = cyl_b[target]
-                hv = cyl_h[target]
-                alpha = dt * gv * rv * tv / cyl_v[target]
-                if kind == LINK_INTAKE:
-                    cda = valve_cda(cyl_lift[target, 0], eng[E_IV_N], eng[E_IV_D], iv_table,
-                                    p_star < pv)
-                else:
-                    cda = valve_cda(cyl_lift[target, 1], eng[E_EV_N], eng[E_EV_D], ev_table,
-                                    p_star >= pv)
-            elif kind == LINK_TAIL:
-                pv = p_amb
-                tv = t_amb
-                gv = cp_amb / (cp_amb - rgas[0])
-                rv = rgas[0]
-                bv = 0.0
-                hv = h_amb
-                alpha = 0.0
-                cda = link_real[lk, 0]
-            else:
-                pv = vol_p[target]
-                tv = vol_t[target]
-                gv = vol_g[target]
-                rv = vol_r[target]
-                bv = vol_b[target]
-                hv = vol_h[target]
-                alpha = dt * gv * rv * tv / vol_real[target, 0]
-                if kind == LINK_JUNCTION:
-                    cda = area
-                    compressible = False
-                elif kind == LINK_THROTTLE:
-                    cda = thr_cda
-                else:  # turbine scroll with its share of the wastegate
-                    n_red = omega_tc / math.sqrt(t0)
-                    a_map, eta_t = turbine_lookup(n_red, tc_state[TS_ER0 + path], t_speeds,
-                                                  t_er, t_area, t_bsr, t_eta, t_counts, t_refs)
-                    a_t = a_map / n_paths
-                    cda = a_t + tc_state[TS_WG] * tc_par[TC_AWG] / n_paths
-            q = face_flow(cda, area, compressible, p_star, z, rho, t0, gam, r, pv, tv, gv, rv,
-                          alpha, link_q[lk])
-            link_q[lk] = q
-            p_face = p_star - z * q
-            if p_face < 1e-3 * pc:
-                p_face = 1e-3 * pc
-            if q >= 0.0:
-                rho_f = rho
-                h0t = h0
-                yt = y
-            else:
-                rho_f = p_face / (rv * tv)
-                h0t = hv
-                yt = bv
-            g = sgn * q / area
-            F[face, 0] = g
-            F[face, 1] = g * g / rho_f + p_face
-            F[face, 2] = g * h0t
-            F[face, 3] = g * yt
-            e_in = q * h0t
-            if kind == LINK_TURBINE:
-                if q > 0.0 and cda > 0.0:
-                    mt = q * a_t / cda
-                    p_up0 = p_face + q * q / (2.0 * rho * area * area)
-                    er = p_up0 / (pv + alpha * q)
-                    if er < 1.0:
-                        er = 1.0
-                    tc_state[TS_ER0 + path] = er
-                    dh_s = -isentropic_enthalpy_rise(t0, y, 1.0 / er, gas, rgas, tmid)
-                    pt = mt * eta_t * dh_s
-                    e_in -= pt
-                    p_turb += pt
-                    m_turb += mt
-                    m_wg += q - mt
-                    eta_turb_w += eta_t * mt
-                    path_val[path, OP_ER] = er
-                    path_val[path, OP_M_TURB] = mt
-                else:
-                    tc_state[TS_ER0 + path] = 1.0
-                    path_val[path, OP_ER] = 1.0
-                    path_val[path, OP_M_TURB] = 0.0
-                    m_wg += q
-                path_val[path, OP_P_TURB_IN] = pc
-            if kind == LINK_INTAKE or kind == LINK_EXHAUST:
-                cyl_acc[target, 0] += q
-                cyl_acc[target, 1] += q * yt
-                cyl_acc[target, 2] += e_in
-                if kind == LINK_INTAKE:
-                    cyl_mdot[target, 0] = q
-                else:
-                    cyl_mdot[target, 1] = -q
-            elif kind == LINK_TAIL:
-                m_tail = q
-                if recording:
-                    acc[ACC_HOUT] += dt * e_in
-                    acc[ACC_MOUT] += dt * q
-            else:
-                vol_acc[target, 0] += q
-                vol_acc[target, 1] += q * yt
-                vol_acc[target, 2] += e_in
-                if kind == LINK_THROTTLE:
-                    m_throttle = q
-        # ---- compressor: ambient (through the air filter) -> compressor outlet volume
-        m_prev = tc_state[TS_MCOMP]
-        p01 = p_amb - eng[E_AF_DP] * (m_prev / eng[E_AF_M]) ** 2
-        alpha0 = dt * vol_g[V_COMP_OUT] * vol_r[V_COMP_OUT] * vol_t[V_COMP_OUT] / vol_real[
-            V_COMP_OUT, 0]
-        m_c, pr_c, eta_c = compressor_flow(omega_tc, p01, t_amb, vol_p[V_COMP_OUT], alpha0,
-                                           c_speeds, c_pr, c_m, c_eta, c_counts, c_refs)
-        dh_s = isentropic_enthalpy_rise(t_amb, 0.0, pr_c, gas, rgas, tmid)
-        eta_cc = eta_c if eta_c > 0.05 else 0.05
-        h02 = h_amb + (dh_s / eta_cc if pr_c >= 1.0 else dh_s * eta_cc)
-        p_comp = m_c * (h02 - h_amb)
-        vol_acc[V_COMP_OUT, 0] += m_c
-        vol_acc[V_COMP_OUT, 2] += m_c * h02
-        tc_state[TS_MCOMP] = m_c
-        if recording:
-            acc[ACC_HIN] += dt * m_c * h_amb
-            acc[ACC_MIN] += dt * m_c
-        # ---- intercooler: compressor outlet volume -> intercooler outlet volume
-        a_ic = eng[E_IC_A]
-        va = V_COMP_OUT
-        vb = V_IC_OUT
-        alpha_a = dt * vol_g[va] * vol_r[va] * vol_t[va] / vol_real[va, 0]
-        alpha_b = dt * vol_g[vb] * vol_r[vb] * vol_t[vb] / vol_real[vb, 0]
-        if vol_p[va] >= vol_p[vb]:
-            rho_a = vol_p[va] / (vol_r[va] * vol_t[va])
-            q_ic = face_flow_bound(a_ic, 1.0, rho_a, vol_p[va] - vol_p[vb], alpha_a + alpha_b,
-                                   False)
-            t_out = vol_t[va] - eng[E_IC_EFF] * (vol_t[va] - eng[E_IC_TC])
-            _, h_out = gas_cp_h(t_out, vol_b[va], gas, tmid)
-            vol_acc[va, 0] -= q_ic
-            vol_acc[va, 1] -= q_ic * vol_b[va]
-            vol_acc[va, 2] -= q_ic * vol_h[va]
-            vol_acc[vb, 0] += q_ic
-            vol_acc[vb, 1] += q_ic * vol_b[va]
-            vol_acc[vb, 2] += q_ic * h_out
-            if recording:
-                acc[ACC_QIC] += dt * q_ic * (vol_h[va] - h_out)
-        else:
-            rho_b = vol_p[vb] / (vol_r[vb] * vol_t[vb])
-            q_ic = face_flow_bound(a_ic, 1.0, rho_b, vol_p[vb] - vol_p[va], alpha_a + alpha_b,
-                                   False)
-            vol_acc[vb, 0] -= q_ic
-            vol_acc[vb, 1] -= q_ic * vol_b[vb]
-            vol_acc[vb, 2] -= q_ic * vol_h[vb]
-            vol_acc[va, 0] += q_ic
-            vol_acc[va, 1] += q_ic * vol_b[vb]
-            vol_acc[va, 2] += q_ic * vol_h[vb]
+        omega_dot = profile_slope(speed_t, speed, t)
+        pedal = profile_value(pedal_t, pedal_v, t)
+        thr_cda = throttle_cda(tc_state[TS_THR], air, thr_opening, thr_cd)
+        # ---- pipe ends: valves and ports, junctions, throttle, turbine, tail
+        m_throttle, m_tail, p_turb, m_turb, m_wg, eta_turb_w = pipe_end_links(
+            dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_t, vol_prop, vol_acc,
+            cyl_aux, cyl_prop, cyl_acc, cyl_mdot, cyl_lift, tc_state, path_val, acc,
+            valve_tables, turbine_map, gas)
+        # ---- compressor and intercooler
+        m_c, pr_c, eta_c, p_comp = compressor_step(
+            dt, recording, air, tc_state, vol_prop, vol_t, vol_real, vol_acc, acc, c_speeds, c_pr,
+            c_m, c_eta, c_counts, c_refs, gcoef, rgas, tmid)
+        intercooler_step(dt, recording, air, vol_prop, vol_t, vol_real, vol_acc, acc, gcoef,
+                         tmid)
         # ---- pipes
-        qp = all_pipes_advance(U, W, F, WL, WR, pipe_int, pipe_real, dt, limiter, gas, rgas,
-                               tmid)
+        qp = all_pipes_advance(U, W, F, WL, WR, pipe_int, pipe_real, dt, run.limiter, gcoef,
+                               rgas, tmid)
         if recording:
             acc[ACC_QPIPE] += qp
-        # ---- volumes
-        for v in range(n_vol):
-            vol_state[v, 0] += dt * vol_acc[v, 0]
-            vol_state[v, 1] += dt * vol_acc[v, 1]
-            vol_state[v, 2] += dt * vol_acc[v, 2]
-            m = vol_state[v, 0]
-            if not (m > 0.0):
-                status[0] = ST_VOLUME
-                status[1] = v
-                fail[0] = t_new
-                fail[1] = theta_new
-                fail[2] = m
-                return n_out
-            b = min(max(vol_state[v, 1] / m, 0.0), 1.0)
-            tv = gas_temperature_from_e(vol_state[v, 2] / m, b, vol_t[v], gas, rgas, tmid)
-            if not (tv > 0.0 and tv < 6000.0):
-                status[0] = ST_VOLUME
-                status[1] = v
-                fail[0] = t_new
-                fail[1] = theta_new
-                fail[2] = tv
-                return n_out
-            vol_t[v] = tv
+        # ---- plenums and junctions
+        v_bad, value = volumes_update(dt, vol_state, vol_t, vol_acc, gcoef, rgas, tmid)
+        if v_bad >= 0:
+            status[0] = ST_VOLUME
+            status[1] = v_bad
+            fail[0] = t_new
+            fail[1] = theta_new
+            fail[2] = value
+            return n_out
         # ---- cylinders
-        mean_speed = eng[E_STROKE] * omega / math.pi
-        lam = eng[E_LAMBDA]
-        lam_c = lam if lam < 1.0 else 1.0
-        for k in range(n_cyl):
-            th1 = theta_new - cyl_offset[k]
-            phi_old = cyl_phi[k]
-            s0 = cyl_kin[k, 0]
-            ds0 = cyl_kin[k, 1]
-            s1, ds1, d2s1 = crank_kinematics(th1, r_crank, rod)
-            v0 = cyl_v[k]
-            v1 = eng[E_VC] + ap * s1
-            dv0 = ap * ds0 * omega
-            dv1 = ap * ds1 * omega_new
-            m0 = cyl_state[k, 0]
-            mb0 = cyl_state[k, 1]
-            u0 = cyl_state[k, 2]
-            t0c = cyl_aux[k, A_T]
-            p0 = cyl_p[k]
-            soc = cyl_aux[k, A_SOC]
-            psi_old = wrap720(phi_old - soc)
-            if psi_old + dphi >= 720.0:
-                x_old = 0.0
-                psi_new = psi_old + dphi - 720.0
-            else:
-                x_old = wiebe_fraction(psi_old, eng[E_DUR], eng[E_WA], eng[E_WM])
-                psi_new = psi_old + dphi
-            dxb = wiebe_fraction(psi_new, eng[E_DUR], eng[E_WA], eng[E_WM]) - x_old
-            dmf = cyl_aux[k, A_MF] * dxb
-            q_comb = lam_c * eng[E_LHV] * dmf
-            dmb_comb = (1.0 + lam_c * eng[E_AFR]) * dmf
-            m1 = m0 + dt * cyl_acc[k, 0] + dmf
-            mb1 = mb0 + dt * cyl_acc[k, 1] + dmb_comb
-            if not (m1 > 0.0):
-                status[0] = ST_CYLINDER
-                status[1] = k
-                fail[0] = t_new
-                fail[1] = theta_new
-                fail[2] = m1
-                return n_out
-            if cyl_lift[k, 0] > 0.0 or cyl_lift[k, 1] > 0.0:
-                c1 = 6.18
-                c2 = 0.0
-            else:
-                c1 = 2.28
-                after_soc = psi_old < wrap720(eng[E_EV_O] - soc)
-                c2 = 3.24e-3 if after_soc else 0.0
-            hw = cylinder_heat_coefficient(p0, t0c, mean_speed, c1, c2, cyl_aux[k, A_PIVC],
-                                           cyl_aux[k, A_VIVC], cyl_aux[k, A_TIVC], v0, eng)
-            b1 = min(max(mb1 / m1, 0.0), 1.0)
-            u1, t1, t_star, p1, work, qw = cylinder_heun(
-                m1, b1, u0, t0c, p0, v0, dv0, s0, v1, dv1, s1, dt, dt * cyl_acc[k, 2] + q_comb,
-                hw, eng, gas, rgas, tmid)
-            if not (t_star > 0.0 and t_star < 6000.0 and t1 > 0.0 and t1 < 6000.0):
-                status[0] = ST_CYLINDER
-                status[1] = k
-                fail[0] = t_new
-                fail[1] = theta_new
-                fail[2] = t1 if t_star > 0.0 and t_star < 6000.0 else t_star
-                return n_out
-            cyl_state[k, 0] = m1
-            cyl_state[k, 1] = mb1
-            cyl_state[k, 2] = u1
-            cyl_aux[k, A_T] = t1
-            cyl_kin[k, 0] = s1
-            cyl_kin[k, 1] = ds1
-            cyl_kin[k, 2] = d2s1
-            phi1 = phi_old + dphi
-            if phi1 >= 720.0:
-                phi1 -= 720.0
-            cyl_phi[k] = phi1
-            cyl_lift[k, 0] = valve_lift(phi1, eng[E_IV_O], eng[E_IV_C], eng[E_IV_L],
-                                        eng[E_IV_K])
-            cyl_lift[k, 1] = valve_lift(phi1, eng[E_EV_O], eng[E_EV_C], eng[E_EV_L],
-                                        eng[E_EV_K])
-            cyl_qw[k] = qw / dt
-            cyl_aux[k, A_WORK] += work
-            cyl_aux[k, A_QW] += qw
-            cyl_aux[k, A_FUEL_BURNED] += dmf
-            cyl_aux[k, A_XB] += dxb
-            p_new = m1 * gas_r(b1, rgas) * t1 / v1
-            if p_new > cyl_aux[k, A_PMAX]:
-                cyl_aux[k, A_PMAX] = p_new
-            if recording:
-                acc[ACC_FUEL] += q_comb
-                acc[ACC_WIND] += work
-                acc[ACC_QCYL] += qw
-                acc[ACC_MFUEL] += dmf
-            if crossed(eng[E_IV_C], phi_old, dphi):
-                j = cycle_count[k]
-                if recording and j < cycles.shape[0]:
-                    cycles[j, k, CY_T] = t_new
-                    cycles[j, k, CY_WORK] = cyl_aux[k, A_WORK]
-                    cycles[j, k, CY_FUEL] = cyl_aux[k, A_FUEL_BURNED]
-                    cycles[j, k, CY_AIR] = cyl_aux[k, A_AIR]
-                    cycles[j, k, CY_PMAX] = cyl_aux[k, A_PMAX]
-                    cycles[j, k, CY_QWALL] = cyl_aux[k, A_QW]
-                    cycles[j, k, CY_RESIDUAL] = cyl_aux[k, A_RESID]
-                    cycle_count[k] = j + 1
-                air = m1 - mb1
-                if air < 0.0:
-                    air = 0.0
-                cyl_aux[k, A_AIR] = air
-                cyl_aux[k, A_RESID] = b1
-                cyl_aux[k, A_MF] = air / (lam * eng[E_AFR])
-                cyl_aux[k, A_PIVC] = p_new
-                cyl_aux[k, A_VIVC] = v1
-                cyl_aux[k, A_TIVC] = t1
-                retard = eng[E_RETARD] * (p_new - eng[E_RETARD_P])
-                cyl_aux[k, A_SOC] = eng[E_SOC] + (retard if retard > 0.0 else 0.0)
-                cyl_aux[k, A_PMAX_LAST] = cyl_aux[k, A_PMAX]
-                cyl_aux[k, A_PMAX] = 0.0
-                cyl_aux[k, A_WORK] = 0.0
-                cyl_aux[k, A_QW] = 0.0
-                cyl_aux[k, A_FUEL_BURNED] = 0.0
-                cyl_aux[k, A_XB] = 0.0
-        # ---- turbocharger shaft
-        inertia = tc_par[TC_J] * (settle if t < 0.0 else 1.0)
-        ratio_w = omega_tc / tc_par[TC_WREF]
-        p_fric = tc_par[TC_PF] * ratio_w * ratio_w
-        e_kin = 0.5 * inertia * omega_tc * omega_tc + dt * (p_turb - p_comp - p_fric)
-        e_min = 0.5 * inertia * tc_par[TC_WMIN] ** 2
-        if e_kin < e_min:
-            if recording:
-                acc[ACC_EFLOOR] += e_min - e_kin
-            e_kin = e_min
-        tc_state[TS_OMEGA] = math.sqrt(2.0 * e_kin / inertia)
-        if recording:
-            acc[ACC_WTURB] += dt * p_turb
-            acc[ACC_WCOMP] += dt * p_comp
-            acc[ACC_WTCF] += dt * p_fric
-        # ---- controllers: wastegate (PI on the charge pressure), throttle actuator
-        full = table_interp(omega, boost_speed, boost_target)
-        ramp = (pedal - tc_par[TC_PEDAL0]) / (1.0 - tc_par[TC_PEDAL0])
-        ramp = min(max(ramp, 0.0), 1.0)
-        p_target = p_amb + (full - p_amb) * ramp
-        if pedal <= tc_par[TC_PEDAL0]:
-            u_cmd = 1.0
-            tc_state[TS_INT] = (1.0 - tc_par[TC_FF]) / tc_par[TC_KI] if tc_par[TC_KI] > 0.0 \
-                else 0.0
-        else:
-            err = vol_p[V_IC_OUT] - p_target
-            u_cmd = tc_par[TC_FF] + tc_par[TC_KP] * err + tc_par[TC_KI] * tc_state[TS_INT]
-            if (0.0 < u_cmd < 1.0) or (u_cmd >= 1.0 and err < 0.0) or (u_cmd <= 0.0
-                                                                         and err > 0.0):
-                tc_state[TS_INT] += err * dt
-            u_cmd = min(max(u_cmd, 0.0), 1.0)
-        tc_state[TS_WG] += dt / tc_par[TC_TAU] * (u_cmd - tc_state[TS_WG])
-        thr_target = table_interp(pedal, ped_pts, ped_open)
-        tc_state[TS_THR] += dt / eng[E_THR_TAU] * (thr_target - tc_state[TS_THR])
+        k_bad, value = cylinders_step(theta_new, omega, omega_new, dt, dtheta * deg, t_new,
+                                      recording, cyl, offset, cyl_state, cyl_aux, cyl_prop,
+                                      cyl_acc, cyl_kin, cyl_lift, cyl_phi, cyl_qw, cycles,
+                                      cycle_count, acc, gcoef, rgas, tmid)
+        if k_bad >= 0:
+            status[0] = ST_CYLINDER
+            status[1] = k_bad
+            fail[0] = t_new
+            fail[1] = theta_new
+            fail[2] = value
+            return n_out
+        # ---- turbocharger shaft and controllers
+        turbo_shaft_step(dt, t, p_turb, p_comp, run.settle, recording, tc, tc_state, acc)
+        p_target = controllers_step(dt, omega, pedal, vol_prop[V_IC_OUT, G_P], air, tc, tc_state,
+                                    boost_speed, boost_target, pedal_points, pedal_opening)
         # ---- advance
         t = t_new
         theta = theta_new
         steps += 1
-        dt_cfl = all_pipes_primitives(U, W, pipe_int, pipe_real, pipe_smax, gas, rgas, tmid,
+        dt_cfl = all_pipes_primitives(U, W, pipe_int, pipe_real, pipe_smax, gcoef, rgas, tmid,
                                       T_TOL_STEP)
         if dt_cfl < 0.0:
             status[0] = ST_PIPE
@@ -1809,40 +2136,10 @@ def run_engine(gas, rgas, tmid,
             fail[0] = t
             fail[1] = theta
             return n_out
-        # ---- torque and outputs at the new time
-        t_gas = 0.0
-        t_in = 0.0
-        pmax_mean = 0.0
-        for k in range(n_cyl):
-            s = cyl_kin[k, 0]
-            ds = cyl_kin[k, 1]
-            d2s = cyl_kin[k, 2]
-            vk = eng[E_VC] + ap * s
-            m = cyl_state[k, 0]
-            b = min(max(cyl_state[k, 1] / m, 0.0), 1.0)
-            pk = m * gas_r(b, rgas) * cyl_aux[k, A_T] / vk
-            tg = (pk - eng[E_PCC]) * ap * ds
-            ti = -eng[E_MOSC] * (d2s * omega_new * omega_new + ds * omega_dot) * ds
-            t_gas += tg
-            t_in += ti
-            pmax_mean += cyl_aux[k, A_PMAX_LAST] / n_cyl
-            cur_c[k, OC_P] = pk
-            cur_c[k, OC_T] = cyl_aux[k, A_T]
-            cur_c[k, OC_V] = vk
-            cur_c[k, OC_XB] = cyl_aux[k, A_XB]
-            cur_c[k, OC_BURNED] = b
-            cur_c[k, OC_MASS] = m
-            cur_c[k, OC_M_IN] = cyl_mdot[k, 0]
-            cur_c[k, OC_M_EX] = cyl_mdot[k, 1]
-            cur_c[k, OC_TGAS] = tg
-            cur_c[k, OC_LIFT_IV] = cyl_lift[k, 0]
-            cur_c[k, OC_LIFT_EV] = cyl_lift[k, 1]
-            cur_c[k, OC_QWALL] = cyl_qw[k]
-        sp = eng[E_STROKE] * omega_new / math.pi
-        fmep = (eng[E_FR_C0] + eng[E_FR_CP] * pmax_mean + eng[E_FR_CS] * sp
-                + eng[E_FR_CSS] * sp * sp)
-        t_fric = fmep * vd_total / (4.0 * math.pi)
-        torque = t_gas + t_in - t_fric
+        # ---- crank drive: torque; outputs at the new time
+        torque, t_gas, t_in, t_fric = crank_torque(omega_new, omega_dot, cyl, cyl_state, cyl_aux,
+                                                   cyl_kin, cyl_lift, cyl_mdot, cyl_qw, cur_c,
+                                                   rgas)
         if recording:
             acc[ACC_WFRIC] += dt * t_fric * 0.5 * (omega + omega_new)
             acc[ACC_WBRAKE] += dt * torque * omega_new
@@ -1855,80 +2152,23 @@ def run_engine(gas, rgas, tmid,
         cur[OUT_TINERTIA] = t_in
         cur[OUT_TFRIC] = t_fric
         cur[OUT_PEDAL] = pedal
-        cur[OUT_THROTTLE] = tc_state[TS_THR]
-        cur[OUT_WASTEGATE] = tc_state[TS_WG]
         cur[OUT_BOOST_TARGET] = p_target
-        for v, (o_p, o_t) in enumerate(((OUT_P_COMP, OUT_T_COMP), (OUT_P_CHARGE, OUT_T_CHARGE),
-                                        (OUT_P_PLENUM, OUT_T_PLENUM))):
-            m = vol_state[v, 0]
-            b = min(max(vol_state[v, 1] / m, 0.0), 1.0)
-            cur[o_p] = m * gas_r(b, rgas) * vol_t[v] / vol_real[v, 0]
-            cur[o_t] = vol_t[v]
-        vt = n_vol - 1
-        m = vol_state[vt, 0]
-        b = min(max(vol_state[vt, 1] / m, 0.0), 1.0)
-        cur[OUT_P_TURB_OUT] = m * gas_r(b, rgas) * vol_t[vt] / vol_real[vt, 0]
-        cur[OUT_T_TURB_OUT] = vol_t[vt]
-        cur[OUT_TURBO_SPEED] = tc_state[TS_OMEGA]
-        cur[OUT_M_COMP] = m_c
-        cur[OUT_M_THROTTLE] = m_throttle
-        cur[OUT_M_TURBINE] = m_turb
-        cur[OUT_M_WASTEGATE] = m_wg
-        cur[OUT_M_TAIL] = m_tail
-        cur[OUT_P_TURBINE] = p_turb
-        cur[OUT_P_COMPRESSOR] = p_comp
-        cur[OUT_PR_COMP] = pr_c
-        cur[OUT_ETA_COMP] = eta_c
-        cur[OUT_ETA_TURB] = eta_turb_w / m_turb if m_turb > 0.0 else 0.0
-        for j in range(n_paths):
-            vc = 3 + j
-            m = vol_state[vc, 0]
-            b = min(max(vol_state[vc, 1] / m, 0.0), 1.0)
-            cur_p[j, OP_P_COLL] = m * gas_r(b, rgas) * vol_t[vc] / vol_real[vc, 0]
-            cur_p[j, OP_T_COLL] = vol_t[vc]
-            cur_p[j, OP_P_TURB_IN] = path_val[j, OP_P_TURB_IN]
-            cur_p[j, OP_ER] = path_val[j, OP_ER]
-            cur_p[j, OP_M_TURB] = path_val[j, OP_M_TURB]
+        system_outputs(cur, cur_p, (m_c, m_throttle, m_turb, m_wg, m_tail, p_turb, p_comp, pr_c,
+                                    eta_c, eta_turb_w / m_turb if m_turb > 0.0 else 0.0),
+                       vol_state, vol_t, vol_real, tc_state, path_val, rgas)
         if t >= t_record:
             if not have_prev:
                 theta_next = theta
                 have_prev = True
-                for q in range(N_OUT):
-                    prev[q] = cur[q]
-                for k in range(n_cyl):
-                    for q in range(N_OC):
-                        prev_c[k, q] = cur_c[k, q]
-                for j in range(n_paths):
-                    for q in range(N_OP):
-                        prev_p[j, q] = cur_p[j, q]
-            while theta_next <= theta:
-                if n_out >= out.shape[0]:
-                    status[0] = ST_OUTPUT
-                    break
-                span = theta - prev[OUT_THETA]
-                w = (theta_next - prev[OUT_THETA]) / span if span > 0.0 else 1.0
-                for q in range(N_OUT):
-                    out[n_out, q] = prev[q] + w * (cur[q] - prev[q])
-                for k in range(n_cyl):
-                    for q in range(N_OC):
-                        out_cyl[n_out, k, q] = prev_c[k, q] + w * (cur_c[k, q] - prev_c[k, q])
-                for j in range(n_paths):
-                    for q in range(N_OP):
-                        out_path[n_out, j, q] = prev_p[j, q] + w * (cur_p[j, q] - prev_p[j, q])
-                out[n_out, OUT_THETA] = theta_next
-                n_out += 1
-                theta_next += dth_out
-            if status[0] == ST_OUTPUT:
+                copy_outputs(cur, prev, cur_c, prev_c, cur_p, prev_p)
+            n_out, theta_next, full = record_outputs(theta, theta_next, n_out, run.dth_out, cur,
+                                                     prev, cur_c, prev_c, cur_p, prev_p, out,
+                                                     out_cyl, out_path)
+            if full:
+                status[0] = ST_OUTPUT
                 break
-            for q in range(N_OUT):
-                prev[q] = cur[q]
-            for k in range(n_cyl):
-                for q in range(N_OC):
-                    prev_c[k, q] = cur_c[k, q]
-            for j in range(n_paths):
-                for q in range(N_OP):
-                    prev_p[j, q] = cur_p[j, q]
-    e1, m1 = stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state, tc_par[TC_J],
+            copy_outputs(cur, prev, cur_c, prev_c, cur_p, prev_p)
+    e1, m1 = stored_energy_mass(pipe_int, pipe_real, U, vol_state, cyl_state, tc.inertia,
                                 tc_state[TS_OMEGA])
     acc[ACC_E1] = e1
     acc[ACC_M1] = m1

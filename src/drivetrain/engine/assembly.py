@@ -13,15 +13,17 @@ Square brackets are 0D volumes (plenums/junctions), arrows between a volume and 
 pipe-end links (see :mod:`.orifice`). The six-cylinder has two parallel exhaust paths, one per
 turbine scroll (cylinders 1-3 and 4-6); the three-cylinder has one.
 
-:func:`build_layout` turns :class:`~drivetrain.engine.parameters.EngineParameters` into the flat
-arrays of the compiled loop (``_kernels.run_engine``) once; :func:`initial_state` makes a start
-state.
+:func:`build_layout` turns :class:`~drivetrain.engine.parameters.EngineParameters` into the
+records of the compiled loop (``_kernels.Network``, ``Cylinder``, ``Air``, ``Turbo``, ``Tables``,
+``Gas``) once;
+:func:`initial_state` makes a start state; :func:`kernel_inputs` adds the run control, the output
+buffers and the scratch arrays of one run.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
@@ -35,30 +37,49 @@ from drivetrain.engine.pipes import LIMITERS, conserved_from_primitive, roughnes
 
 @dataclass
 class EngineLayout:
-    """Flat arrays describing the engine network (built once per engine)."""
+    """The engine network and its kernel records (built once per engine by
+    :func:`build_layout`, the only place that fills the records of ``_kernels``)."""
 
     parameters: EngineParameters
     pipe_names: list[str]
     pipe_specs: list[PipeSpec]
-    pipe_int: np.ndarray
-    pipe_real: np.ndarray
     volume_names: list[str]
-    vol_real: np.ndarray
-    link_int: np.ndarray
-    link_real: np.ndarray
-    cyl_offset: np.ndarray
-    eng: np.ndarray
-    iv_table: np.ndarray
-    ev_table: np.ndarray
-    tc_par: np.ndarray
-    compressor: tuple
-    turbine: tuple
-    boost: tuple[np.ndarray, np.ndarray]
-    throttle_cd: tuple[np.ndarray, np.ndarray]
-    pedal_map: tuple[np.ndarray, np.ndarray]
-    gas: tuple[np.ndarray, np.ndarray, float]
+    network: K.Network
+    cylinder: K.Cylinder
+    air: K.Air
+    turbo: K.Turbo
+    tables: K.Tables
+    gas: K.Gas
     limiter: int
-    extra: dict = field(default_factory=dict)
+
+    @property
+    def pipe_int(self) -> np.ndarray:
+        """Per pipe: first cell, cells, first face."""
+        return self.network.pipe_int
+
+    @property
+    def pipe_real(self) -> np.ndarray:
+        """Per pipe: dx, area, diameter, wall temperature, friction and heat multipliers,
+        Haaland roughness term."""
+        return self.network.pipe_real
+
+    @property
+    def vol_real(self) -> np.ndarray:
+        return self.network.vol_real
+
+    @property
+    def link_int(self) -> np.ndarray:
+        """Per pipe end: pipe, side, kind, target, exhaust path."""
+        return self.network.link_int
+
+    @property
+    def link_real(self) -> np.ndarray:
+        return self.network.link_real
+
+    @property
+    def cyl_offset(self) -> np.ndarray:
+        """Crank angle offset of each cylinder [rad]."""
+        return self.tables.offset
 
     @property
     def n_cells(self) -> int:
@@ -79,60 +100,74 @@ class EngineLayout:
         return slice(start, start + n)
 
 
-def _engine_vector(par: EngineParameters) -> np.ndarray:
-    eng = np.zeros(K.N_ENG)
-    cr = par.crank
-    eng[K.E_BORE] = cr.bore
-    eng[K.E_STROKE] = cr.stroke
-    eng[K.E_ROD] = cr.rod_length
-    eng[K.E_VC] = cr.clearance_volume
-    eng[K.E_AP] = cr.piston_area
-    eng[K.E_MOSC] = cr.oscillating_mass
-    eng[K.E_PCC] = par.crankcase_pressure
-    for base, vs in ((K.E_IV_N, par.intake_valves), (K.E_EV_N, par.exhaust_valves)):
-        eng[base:base + 6] = (vs.count, vs.diameter, vs.max_lift, vs.opens, vs.closes,
-                              vs.profile_exponent)
-    cb = par.combustion
-    eng[K.E_SOC] = cb.wiebe.start % 720.0
-    eng[K.E_DUR] = cb.wiebe.duration
-    eng[K.E_WA] = cb.wiebe.a
-    eng[K.E_WM] = cb.wiebe.m
-    eng[K.E_RETARD] = cb.start_retard_per_pressure
-    eng[K.E_RETARD_P] = cb.retard_reference_pressure
-    eng[K.E_LAMBDA] = cb.air_fuel_equivalence
-    eng[K.E_LHV] = par.gas.lower_heating_value
-    eng[K.E_AFR] = par.gas.afr_stoich
-    wh = par.wall_heat
-    eng[K.E_HEAD_F] = wh.head_area_factor
-    eng[K.E_PISTON_F] = wh.piston_area_factor
-    eng[K.E_T_HEAD] = wh.head_temperature
-    eng[K.E_T_PISTON] = wh.piston_temperature
-    eng[K.E_T_LINER] = wh.liner_temperature
-    eng[K.E_NPOLY] = wh.polytropic_exponent
-    eng[K.E_HT_MULT] = wh.multiplier
-    fr = par.friction
-    eng[K.E_FR_C0] = fr.constant
-    eng[K.E_FR_CP] = fr.peak_pressure_factor
-    eng[K.E_FR_CS] = fr.speed_factor
-    eng[K.E_FR_CSS] = fr.speed_squared_factor
-    eng[K.E_P_AMB] = par.ambient_pressure
-    eng[K.E_T_AMB] = par.ambient_temperature
-    eng[K.E_AF_DP] = par.air_filter_loss
-    eng[K.E_AF_M] = par.air_filter_reference_flow
-    eng[K.E_IC_EFF] = par.intercooler.effectiveness
-    eng[K.E_IC_TC] = par.intercooler.coolant_temperature
-    eng[K.E_IC_A] = par.intercooler.effective_area
-    eng[K.E_TAIL_A] = par.tail_effective_area
-    th = par.throttle
-    eng[K.E_THR_D] = th.diameter
-    eng[K.E_THR_PSI0] = th.closed_angle
-    eng[K.E_THR_LEAK] = th.leakage_area
-    eng[K.E_THR_TAU] = th.time_constant
-    return eng
-
-
 def _valve_table(vs) -> np.ndarray:
     return np.array([vs.lift_ratio, vs.cd_forward, vs.cd_reverse], dtype=float)
+
+
+def _cylinder_record(par: EngineParameters) -> K.Cylinder:
+    cr, cb, wh, fr = par.crank, par.combustion, par.wall_heat, par.friction
+    iv, ev = par.intake_valves, par.exhaust_valves
+    return K.Cylinder(
+        bore=cr.bore, stroke=cr.stroke, rod=cr.rod_length, clearance=cr.clearance_volume,
+        piston_area=cr.piston_area, oscillating_mass=cr.oscillating_mass,
+        crankcase_pressure=par.crankcase_pressure,
+        iv_count=float(iv.count), iv_diameter=iv.diameter, iv_lift=iv.max_lift,
+        iv_opens=iv.opens, iv_closes=iv.closes, iv_exponent=iv.profile_exponent,
+        ev_count=float(ev.count), ev_diameter=ev.diameter, ev_lift=ev.max_lift,
+        ev_opens=ev.opens, ev_closes=ev.closes, ev_exponent=ev.profile_exponent,
+        soc=cb.wiebe.start % 720.0, duration=cb.wiebe.duration, wiebe_a=cb.wiebe.a,
+        wiebe_m=cb.wiebe.m, retard=cb.start_retard_per_pressure,
+        retard_pressure=cb.retard_reference_pressure, lam=cb.air_fuel_equivalence,
+        lhv=par.gas.lower_heating_value, afr=par.gas.afr_stoich,
+        head_factor=wh.head_area_factor, piston_factor=wh.piston_area_factor,
+        t_head=wh.head_temperature, t_piston=wh.piston_temperature,
+        t_liner=wh.liner_temperature, polytropic=wh.polytropic_exponent,
+        heat_mult=wh.multiplier, fr_c0=fr.constant, fr_cp=fr.peak_pressure_factor,
+        fr_cs=fr.speed_factor, fr_css=fr.speed_squared_factor)
+
+
+def _floats(record):
+    """The record with every field as a Python float (one numba type per field)."""
+    return type(record)(*(float(v) for v in record))
+
+
+def _air_record(par: EngineParameters) -> K.Air:
+    th, ic = par.throttle, par.intercooler
+    return _floats(K.Air(
+        p_amb=par.ambient_pressure, t_amb=par.ambient_temperature,
+        filter_loss=par.air_filter_loss, filter_flow=par.air_filter_reference_flow,
+        ic_effectiveness=ic.effectiveness, ic_coolant=ic.coolant_temperature,
+        ic_area=ic.effective_area, thr_diameter=th.diameter, thr_closed=th.closed_angle,
+        thr_leak=th.leakage_area, thr_tau=th.time_constant))
+
+
+def _turbo_record(par: EngineParameters) -> K.Turbo:
+    tc = par.turbocharger
+    ctrl = tc.controller
+    return _floats(K.Turbo(
+        inertia=tc.inertia, friction_power=tc.friction_power, ref_speed=tc.reference_speed,
+        min_speed=tc.minimum_speed, wg_area=tc.wastegate_area, kp=ctrl.proportional_gain,
+        ki=ctrl.integral_gain, ff=ctrl.feedforward, tau=ctrl.time_constant,
+        pedal_start=ctrl.pedal_start, n_paths=0))._replace(n_paths=int(par.exhaust_paths))
+
+
+def _tables_record(par: EngineParameters) -> K.Tables:
+    th, ctrl = par.throttle, par.turbocharger.controller
+
+    def arr(x) -> np.ndarray:
+        return np.ascontiguousarray(x, dtype=float)
+
+    compressor = dict(zip(("c_speeds", "c_pr", "c_m", "c_eta", "c_counts", "c_refs"),
+                          par.turbocharger.compressor.kernel_arrays(), strict=True))
+    turbine = dict(zip(("t_speeds", "t_er", "t_area", "t_bsr", "t_eta", "t_counts", "t_refs"),
+                       par.turbocharger.turbine.kernel_arrays(), strict=True))
+    return K.Tables(
+        offset=arr(firing_offsets(par.firing_order, par.cylinders)),
+        iv_table=_valve_table(par.intake_valves), ev_table=_valve_table(par.exhaust_valves),
+        thr_opening=arr(th.opening_points), thr_cd=arr(th.discharge_coefficients),
+        pedal_points=arr(th.pedal_points), pedal_opening=arr(th.opening_for_pedal),
+        boost_speed=arr(ctrl.speed_points), boost_target=arr(ctrl.target_pressure),
+        **compressor, **turbine)
 
 
 def build_layout(par: EngineParameters, *, cell_length: float | None = None) -> EngineLayout:
@@ -195,33 +230,15 @@ def build_layout(par: EngineParameters, *, cell_length: float | None = None) -> 
             link_real[row, 0] = cda
         cell += n
 
-    tc = par.turbocharger
-    ctrl = tc.controller
-    tc_par = np.zeros(K.N_TC_PAR)
-    tc_par[K.TC_J] = tc.inertia
-    tc_par[K.TC_PF] = tc.friction_power
-    tc_par[K.TC_WREF] = tc.reference_speed
-    tc_par[K.TC_WMIN] = tc.minimum_speed
-    tc_par[K.TC_AWG] = tc.wastegate_area
-    tc_par[K.TC_KP] = ctrl.proportional_gain
-    tc_par[K.TC_KI] = ctrl.integral_gain
-    tc_par[K.TC_FF] = ctrl.feedforward
-    tc_par[K.TC_TAU] = ctrl.time_constant
-    tc_par[K.TC_PEDAL0] = ctrl.pedal_start
-    tc_par[K.TC_NPATHS] = n_paths
-    th = par.throttle
+    gas, rgas, tmid = par.gas.kernel_arrays()
     return EngineLayout(
         parameters=par, pipe_names=[p[0] for p in pipes], pipe_specs=[p[1] for p in pipes],
-        pipe_int=pipe_int, pipe_real=pipe_real, volume_names=volumes, vol_real=vol_real,
-        link_int=link_int, link_real=link_real,
-        cyl_offset=firing_offsets(par.firing_order, n_cyl), eng=_engine_vector(par),
-        iv_table=_valve_table(par.intake_valves), ev_table=_valve_table(par.exhaust_valves),
-        tc_par=tc_par, compressor=tc.compressor.kernel_arrays(),
-        turbine=tc.turbine.kernel_arrays(),
-        boost=(np.array(ctrl.speed_points), np.array(ctrl.target_pressure)),
-        throttle_cd=(np.array(th.opening_points), np.array(th.discharge_coefficients)),
-        pedal_map=(np.array(th.pedal_points), np.array(th.opening_for_pedal)),
-        gas=par.gas.kernel_arrays(), limiter=LIMITERS[par.numerics.limiter])
+        volume_names=volumes,
+        network=K.Network(pipe_int=pipe_int, pipe_real=pipe_real, vol_real=vol_real,
+                          link_int=link_int, link_real=link_real),
+        cylinder=_floats(_cylinder_record(par)), air=_air_record(par), turbo=_turbo_record(par),
+        tables=_tables_record(par),
+        gas=K.Gas(coef=gas, r=rgas, tmid=float(tmid)), limiter=LIMITERS[par.numerics.limiter])
 
 
 @dataclass
@@ -342,6 +359,61 @@ def initial_state(layout: EngineLayout, *, pedal: float, theta: float = 0.0,
     if tc.controller.integral_gain > 0.0:
         state.tc_state[K.TS_INT] = (1.0 - tc.controller.feedforward) / tc.controller.integral_gain
     return state
+
+
+@dataclass
+class KernelRun:
+    """Everything one call of ``_kernels.run_engine`` takes, in its argument order."""
+
+    run: K.Run
+    state: K.State
+    record: K.Record
+    work: K.Work
+
+    def arguments(self, layout: EngineLayout) -> tuple:
+        return (layout.gas, layout.network, layout.cylinder, layout.air, layout.turbo,
+                layout.tables, self.run, self.state, self.record, self.work)
+
+
+def kernel_inputs(layout: EngineLayout, state: EngineState, *, t_end: float, t_record: float,
+                  cfl: float, max_crank_step: float, output_step: float, settle_inertia: float,
+                  max_steps: int, speed: tuple[np.ndarray, np.ndarray],
+                  pedal: tuple[np.ndarray, np.ndarray], n_out: int, n_cycles: int) -> KernelRun:
+    """The run control, the state views, the output buffers and the scratch arrays of one run.
+
+    ``speed`` [rad/s] and ``pedal`` are ``(time, value)`` tables; ``n_out`` output rows on the
+    crank-angle grid of ``output_step`` [rad]; ``n_cycles`` cycle records per cylinder.
+    """
+    n_cyl, n_paths = layout.cylinders, layout.n_paths
+    n_cells, n_pipes = layout.n_cells, layout.pipe_int.shape[0]
+    n_vol, n_links = layout.vol_real.shape[0], layout.link_int.shape[0]
+    run = K.Run(t_end=float(t_end), t_record=float(t_record), cfl=float(cfl),
+                dth_max=float(max_crank_step), dth_out=float(output_step),
+                limiter=int(layout.limiter), settle=float(settle_inertia),
+                max_steps=int(min(max_steps, 2**62)),
+                speed_t=np.ascontiguousarray(speed[0], dtype=float),
+                speed=np.ascontiguousarray(speed[1], dtype=float),
+                pedal_t=np.ascontiguousarray(pedal[0], dtype=float),
+                pedal=np.ascontiguousarray(pedal[1], dtype=float))
+    st = K.State(U=state.U, W=state.W, vol_state=state.vol_state, vol_t=state.vol_t,
+                 cyl_state=state.cyl_state, cyl_aux=state.cyl_aux, tc_state=state.tc_state,
+                 clock=state.clock)
+    record = K.Record(out=np.zeros((n_out, K.N_OUT)), out_cyl=np.zeros((n_out, n_cyl, K.N_OC)),
+                      out_path=np.zeros((n_out, n_paths, K.N_OP)),
+                      cycles=np.zeros((n_cycles, n_cyl, K.N_CY)),
+                      cycle_count=np.zeros(n_cyl, dtype=np.int64), acc=np.zeros(K.N_ACC),
+                      status=np.zeros(4, dtype=np.int64), fail=np.zeros(3))
+    work = K.Work(
+        F=np.zeros((n_cells + n_pipes, 4)), WL=np.zeros((n_cells, 6)), WR=np.zeros((n_cells, 6)),
+        link_q=np.zeros(n_links), pipe_smax=np.zeros(n_pipes), vol_acc=np.zeros((n_vol, 3)),
+        vol_prop=np.zeros((n_vol, 6)), cyl_acc=np.zeros((n_cyl, 3)),
+        cyl_prop=np.zeros((n_cyl, 6)), cyl_mdot=np.zeros((n_cyl, 2)),
+        cyl_kin=np.zeros((n_cyl, 3)), cyl_lift=np.zeros((n_cyl, 2)), cyl_phi=np.zeros(n_cyl),
+        cyl_qw=np.zeros(n_cyl), path_val=np.zeros((n_paths, K.N_OP)), cur=np.zeros(K.N_OUT),
+        prev=np.zeros(K.N_OUT), cur_c=np.zeros((n_cyl, K.N_OC)),
+        prev_c=np.zeros((n_cyl, K.N_OC)), cur_p=np.zeros((n_paths, K.N_OP)),
+        prev_p=np.zeros((n_paths, K.N_OP)))
+    return KernelRun(run=run, state=st, record=record, work=work)
 
 
 def cell_count_summary(layout: EngineLayout) -> str:

@@ -16,9 +16,12 @@ Woschni (1967), SAE 670931, in the SI form given by Heywood (1988, ch. 12):
 with the mean piston speed ``S_p = 2 S n``, the state ``r`` at intake valve closing, the motored
 pressure ``p_m = p_r (V_r / V)^{n_p}`` (polytropic), and the constants
 
-* gas exchange: ``C1 = 6.18``, ``C2 = 0``;
+* gas exchange (a valve open): ``C1 = 6.18``, ``C2 = 0``;
 * compression: ``C1 = 2.28``, ``C2 = 0``;
-* combustion and expansion: ``C1 = 2.28``, ``C2 = 3.24e-3 m/(s K)``.
+* combustion and expansion (start of combustion to exhaust valve opening): ``C1 = 2.28``,
+  ``C2 = 3.24e-3 m/(s K)``
+
+(values in :mod:`.constants`, shared with the compiled kernel).
 
 The heat flow to the walls is ``Q_w = h sum_k A_k (T - T_k)`` over head, piston and liner (the liner
 area grows with the piston position).
@@ -28,9 +31,24 @@ from __future__ import annotations
 
 import numpy as np
 
-WOSCHNI_C1_GAS_EXCHANGE = 6.18
-WOSCHNI_C1_HIGH_PRESSURE = 2.28
-WOSCHNI_C2_COMBUSTION = 3.24e-3
+from drivetrain.engine.constants import (
+    WOSCHNI_C1_GAS_EXCHANGE,
+    WOSCHNI_C1_HIGH_PRESSURE,
+    WOSCHNI_C2_COMBUSTION,
+    WOSCHNI_EXP_BORE,
+    WOSCHNI_EXP_PRESSURE_VELOCITY,
+    WOSCHNI_EXP_TEMPERATURE,
+    WOSCHNI_SCALE,
+)
+
+
+def woschni_constants(valve_open: bool, psi: float, evo_after_soc: float) -> tuple[float, float]:
+    """``(C1, C2)`` of the phase: gas exchange while a valve is open; otherwise the
+    high-pressure ``C1`` with ``C2`` from the start of combustion (``psi`` deg after it, in
+    ``[0, 720)``) until exhaust valve opening (``evo_after_soc`` deg after it)."""
+    if valve_open:
+        return WOSCHNI_C1_GAS_EXCHANGE, 0.0
+    return WOSCHNI_C1_HIGH_PRESSURE, (WOSCHNI_C2_COMBUSTION if psi < evo_after_soc else 0.0)
 
 
 def motored_pressure(p_ref: float, v_ref: float, volume, polytropic_exponent: float = 1.32):
@@ -48,5 +66,7 @@ def woschni_velocity(mean_piston_speed: float, c1: float, c2: float, displacemen
 
 def woschni_coefficient(bore: float, pressure, temperature, velocity):
     """Heat transfer coefficient ``h = 3.26 B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8`` [W/(m^2 K)]."""
-    return (3.26 * bore ** -0.2 * (np.asarray(pressure) / 1000.0) ** 0.8
-            * np.asarray(temperature) ** -0.55 * np.asarray(velocity) ** 0.8)
+    return (WOSCHNI_SCALE * bore ** WOSCHNI_EXP_BORE
+            * (np.asarray(pressure) / 1000.0) ** WOSCHNI_EXP_PRESSURE_VELOCITY
+            * np.asarray(temperature) ** WOSCHNI_EXP_TEMPERATURE
+            * np.asarray(velocity) ** WOSCHNI_EXP_PRESSURE_VELOCITY)

@@ -21,7 +21,13 @@ import numpy as np
 
 from drivetrain.engine import _kernels as K
 from drivetrain.engine import manoeuvres as M
-from drivetrain.engine.assembly import EngineLayout, EngineState, build_layout, initial_state
+from drivetrain.engine.assembly import (
+    EngineLayout,
+    EngineState,
+    build_layout,
+    initial_state,
+    kernel_inputs,
+)
 from drivetrain.engine.parameters import EngineParameters, load_parameters
 from drivetrain.engine.parameters import derive_three_cylinder as _derive_parameters
 from drivetrain.engine.result import EngineResult, build_dataset
@@ -105,43 +111,24 @@ class Engine:
         out_step = math.radians(output_step_deg) if output_step_deg else num.output_step
         n_out_max = int(manoeuvre.duration * manoeuvre.max_speed / out_step * 1.05) + 16
         n_cycles_max = int(manoeuvre.duration * manoeuvre.max_speed / (4 * math.pi)) + 4
-        out = np.zeros((n_out_max, K.N_OUT))
-        out_cyl = np.zeros((n_out_max, self.cylinders, K.N_OC))
-        out_path = np.zeros((n_out_max, lay.n_paths, K.N_OP))
-        cycles = np.zeros((n_cycles_max, self.cylinders, K.N_CY))
-        cycle_count = np.zeros(self.cylinders, dtype=np.int64)
-        acc = np.zeros(K.N_ACC)
-        status = np.zeros(4, dtype=np.int64)
-        fail = np.zeros(3)
-        run_par = np.zeros(K.N_RUN)
-        run_par[K.R_T_END] = manoeuvre.duration
-        run_par[K.R_T_RECORD] = 0.0
-        run_par[K.R_CFL] = cfl or num.cfl
-        run_par[K.R_DTH_MAX] = num.max_crank_step
-        run_par[K.R_DTH_OUT] = out_step
-        run_par[K.R_LIMITER] = lay.limiter
-        run_par[K.R_SETTLE] = manoeuvre.settle_inertia
-        run_par[K.R_MAX_STEPS] = float(min(max_steps, 2**62))
         st, sp, pt, pp = manoeuvre.arrays()
-        gas, rgas, tmid = lay.gas
+        kr = kernel_inputs(lay, state, t_end=manoeuvre.duration, t_record=0.0,
+                           cfl=cfl or num.cfl, max_crank_step=num.max_crank_step,
+                           output_step=out_step, settle_inertia=manoeuvre.settle_inertia,
+                           max_steps=max_steps, speed=(st, sp), pedal=(pt, pp),
+                           n_out=n_out_max, n_cycles=n_cycles_max)
         start = _time.perf_counter()
-        n_out = K.run_engine(
-            gas, rgas, tmid, lay.pipe_int, lay.pipe_real, state.U, state.W,
-            state.vol_state, lay.vol_real, state.vol_t,
-            state.cyl_state, state.cyl_aux, lay.cyl_offset, lay.eng, lay.iv_table, lay.ev_table,
-            lay.link_int, lay.link_real, state.tc_state, lay.tc_par,
-            *lay.compressor, *lay.turbine, lay.boost[0], lay.boost[1],
-            lay.throttle_cd[0], lay.throttle_cd[1], lay.pedal_map[0], lay.pedal_map[1],
-            st, sp, pt, pp, run_par, state.clock,
-            out, out_cyl, out_path, cycles, cycle_count, acc, status, fail)
+        n_out = K.run_engine(*kr.arguments(lay))
         wall = _time.perf_counter() - start
-        code = int(status[0])
+        rec = kr.record
+        code = int(rec.status[0])
         if code in STATUS_TEXT:
-            raise SimulationError(self._failure_message(code, int(status[1]), fail, state))
+            raise SimulationError(self._failure_message(code, int(rec.status[1]), rec.fail, state))
         if code == K.ST_OUTPUT:
             raise SimulationError("output buffer full (crank-angle grid larger than expected)")
-        return RawRun(out=out[:n_out], out_cyl=out_cyl[:n_out], out_path=out_path[:n_out],
-                      cycles=cycles, cycle_count=cycle_count, acc=acc, steps=int(status[2]),
+        return RawRun(out=rec.out[:n_out], out_cyl=rec.out_cyl[:n_out],
+                      out_path=rec.out_path[:n_out], cycles=rec.cycles,
+                      cycle_count=rec.cycle_count, acc=rec.acc, steps=int(rec.status[2]),
                       wall_time=wall, state=state)
 
     def _failure_message(self, code: int, index: int, fail: np.ndarray,

@@ -33,6 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from drivetrain.engine import _kernels as K
+from drivetrain.engine.constants import (
+    COLBURN_FACTOR,
+    REYNOLDS_LAMINAR,
+    SUTHERLAND_MU_REF,
+    SUTHERLAND_S,
+    SUTHERLAND_T_REF,
+)
 from drivetrain.engine.gas import GasModel
 
 LIMITERS = {"none": 0, "minmod": 1, "vanleer": 2}
@@ -186,13 +193,14 @@ def fanning_friction_factor(reynolds, relative_roughness=0.0) -> np.ndarray:
     """Fanning friction factor: laminar ``16/Re`` below Re = 2300, Haaland (1983) above."""
     re = np.maximum(np.asarray(reynolds, dtype=float), 1.0)
     x = 1.8 * np.log10(roughness_term(relative_roughness) + 6.9 / re)
-    return np.where(re < 2300.0, 16.0 / re, 0.25 / (x * x))
+    return np.where(re < REYNOLDS_LAMINAR, 16.0 / re, 0.25 / (x * x))
 
 
 def sutherland_viscosity(t) -> np.ndarray:
     """Dynamic viscosity of air [Pa s] (White 2006, Table 1-2)."""
     t = np.asarray(t, dtype=float)
-    return 1.716e-5 * (t / 273.15) ** 1.5 * (273.15 + 110.4) / (t + 110.4)
+    return (SUTHERLAND_MU_REF * (t / SUTHERLAND_T_REF) ** 1.5 * (SUTHERLAND_T_REF + SUTHERLAND_S)
+            / (t + SUTHERLAND_S))
 
 
 def update_reference(U: np.ndarray, W: np.ndarray, F: np.ndarray, dt: float, dx: float,
@@ -208,7 +216,7 @@ def update_reference(U: np.ndarray, W: np.ndarray, F: np.ndarray, dt: float, dx:
         src[:, 1] = -friction_mult * rho * 2.0 * f * u * au / diameter
         if heat_mult > 0.0:
             cp = W[:, 12]
-            h = heat_mult * 0.5 * f * rho * au * cp * 0.7 ** (-2.0 / 3.0)
+            h = heat_mult * 0.5 * f * rho * au * cp * COLBURN_FACTOR
             src[:, 2] = 4.0 * h * (wall_temperature - t) / diameter
     new = U - dt / dx * (F[1:] - F[:-1]) + dt * src
     return new, float(-np.sum(dt * src[:, 2] * dx))

@@ -18,7 +18,12 @@ from scipy.optimize import brentq
 from drivetrain.engine import _kernels as K
 from drivetrain.engine.assembly import EngineState
 from drivetrain.engine.combustion import Wiebe
-from drivetrain.engine.heat_transfer import motored_pressure, woschni_coefficient, woschni_velocity
+from drivetrain.engine.heat_transfer import (
+    motored_pressure,
+    woschni_coefficient,
+    woschni_constants,
+    woschni_velocity,
+)
 from drivetrain.engine.manoeuvres import Manoeuvre
 from drivetrain.engine.orifice import face_flow_bound, face_flow_reference
 from drivetrain.engine.pipes import (
@@ -307,11 +312,8 @@ class ReferenceEngine:
             q_comb = lam_c * gas.lower_heating_value * dmf
             m1 = m0 + dt * cyl_acc[k, 0] + dmf
             mb1 = mb0 + dt * cyl_acc[k, 1] + (1.0 + lam_c * gas.afr_stoich) * dmf
-            if lift[k, 0] > 0.0 or lift[k, 1] > 0.0:
-                c1, c2 = 6.18, 0.0
-            else:
-                c1 = 2.28
-                c2 = 3.24e-3 if psi_old < (par.exhaust_valves.opens - soc) % 720.0 else 0.0
+            c1, c2 = woschni_constants(lift[k, 0] > 0.0 or lift[k, 1] > 0.0, psi_old,
+                                       (par.exhaust_valves.opens - soc) % 720.0)
             p_mot = motored_pressure(aux[K.A_PIVC], aux[K.A_VIVC], v0c,
                                      wh.polytropic_exponent) if c2 > 0.0 else p0
             w = woschni_velocity(mean_speed, c1, c2, cr.displacement, aux[K.A_TIVC],
