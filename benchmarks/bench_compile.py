@@ -6,7 +6,9 @@ subprocess, in this order:
 
 1. a trivial ``njit`` function is compiled (numba's and LLVM's one-time initialisation, untimed);
 2. the baseline: the cold compile of a small reference kernel defined below (a first-order
-   finite-volume sweep with two helper functions, about 40 lines), the same in every run;
+   finite-volume sweep with two helper functions, about 40 lines), the same in every run: one
+   untimed copy first (numba loads its numpy typing templates on first use), then the median of
+   three fresh copies;
 3. the first call of :func:`drivetrain.engine._kernels.run_engine` (a one-step engine run: the
    compile of the whole call graph, what a first ``drivetrain study`` waits for);
 4. the first calls of the validation harnesses ``run_closed_cylinder`` and ``run_single_pipe``.
@@ -49,6 +51,7 @@ def _trivial(x):
 _trivial(1.0)
 
 
+REFERENCE = """
 @njit(inline="always")
 def _flux(u):
     return 0.5 * u * u
@@ -65,7 +68,7 @@ def _speed(u):
 
 @njit
 def _reference_kernel(u, dx, t_end, cfl):
-    """Burgers' equation, first-order Lax-Friedrichs flux, transmissive ends."""
+    # Burgers' equation, first-order Lax-Friedrichs flux, transmissive ends
     n = u.shape[0]
     f = np.zeros(n + 1)
     t = 0.0
@@ -86,12 +89,22 @@ def _reference_kernel(u, dx, t_end, cfl):
         t += dt
         steps += 1
     return steps, math.sqrt(np.sum(u * u))
+"""
 
 
-x = np.linspace(0.0, 1.0, 64)
-t0 = time.perf_counter()
-_reference_kernel(np.sin(2 * np.pi * x), 1.0 / 64, 0.1, 0.5)
-baseline_s = time.perf_counter() - t0
+def _compile_reference():
+    """Cold compile of a fresh copy of the reference kernel (its own dispatchers) [s]."""
+    scope = {"njit": njit, "np": np, "math": math}
+    exec(REFERENCE, scope)
+    x = np.linspace(0.0, 1.0, 64)
+    t0 = time.perf_counter()
+    scope["_reference_kernel"](np.sin(2 * np.pi * x), 1.0 / 64, 0.1, 0.5)
+    return time.perf_counter() - t0
+
+
+_compile_reference()  # numba's numpy typing templates load on first use: not part of the baseline
+baseline_runs = sorted(_compile_reference() for _ in range(3))
+baseline_s = baseline_runs[1]
 
 t0 = time.perf_counter()
 from drivetrain.engine import _kernels as K

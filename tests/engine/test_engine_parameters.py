@@ -8,7 +8,13 @@ import re
 
 import pytest
 
-from drivetrain.engine import builtin_engines, derive_three_cylinder, load_engine, load_parameters
+from drivetrain.engine import (
+    builtin_engines,
+    derive_three_cylinder,
+    load_engine,
+    load_parameters,
+    manoeuvres,
+)
 from drivetrain.engine.parameters import BUILTIN_FILES, DATA_DIR
 from drivetrain.errors import ParameterError
 
@@ -123,3 +129,17 @@ def test_user_file_loads_and_overrides(tmp_path):
     par = load_parameters(path)
     assert par.plenum_volume == pytest.approx(3.5e-3)
     assert par.source == str(path)
+
+
+@pytest.mark.parametrize("make", [manoeuvres.tip_in, manoeuvres.steady])
+def test_manoeuvre_speed_in_rad_s_or_with_units(make):
+    omega = 1750.0 * math.pi / 30.0  # rpm -> rad/s by definition
+    by_rpm = make(speed_rpm=1750.0)
+    assert by_rpm.speeds == (pytest.approx(omega, rel=1e-15),)
+    assert make(speed=omega).speeds == by_rpm.speeds
+    assert make(speed="1750 rpm").speeds[0] == pytest.approx(omega, rel=1e-14)
+    assert make(speed="183.2595714594046 rad/s").speeds[0] == pytest.approx(omega, rel=1e-14)
+    with pytest.raises(ParameterError, match="rad/s"):
+        make(speed="1750 N*m")
+    with pytest.raises(ParameterError, match="either"):
+        make(speed=omega, speed_rpm=1750.0)

@@ -20,15 +20,18 @@ wastegate (:func:`compressor_step`, :func:`turbine_power`, :func:`turbo_shaft_st
 :class:`Gas`, :class:`Network`, :class:`Cylinder`, :class:`Air`, :class:`Turbo`, :class:`Tables`,
 :class:`Run`, :class:`State`, :class:`Record` and :class:`Work`, built in ``assembly.py`` only.
 
-Two numba costs shape the code. (1) Every array handed to a function, or read out of a tuple,
-takes an atomic reference count (``NRT_incref``/``decref``) per call or access: the parameter
-records ``Cylinder``, ``Air`` and ``Turbo`` hold floats only (free to pass), and
-:func:`run_engine` takes the arrays out of the other records once and hands them on by name.
-(2) Inlining at numba IR level (``inline="always"``, needed for helpers that take arrays)
-costs compile time per inlined *copy*, and nested call sites multiply: the map lookups have one
-call site per level (the old compressor flow inlined 36 copies of the map functions, now 5), and
-helpers of scalars only are left to LLVM's inliner, which costs nothing at run time. Physical
-constants come from :mod:`.constants` (shared with the numpy references).
+Two numba costs shape the code. (1) Every array handed to a function, or read out of a tuple, takes
+a reference count (a call of ``NRT_incref``/``decref`` with an atomic add) per call or access. The
+parameter records ``Cylinder``, ``Air`` and ``Turbo`` hold floats only (free to pass);
+:func:`run_engine` takes the arrays out of the other records once, hands them on by name, and is
+compiled without numba's reference counting (``_nrt=False``: it allocates nothing, the caller owns
+every array for the duration of the call), which makes the split into inlined subsystem kernels
+free at run time (measured: the split with reference counting ran 24 % slower than the old
+monolithic loop, without it 9 % faster). (2) Inlining at numba IR level (``inline="always"``, as
+for the small helpers in the step) costs compile time per inlined *copy*, and nested call sites
+multiply: the map lookups have one call site per level (the old compressor flow inlined 36 copies
+of the map functions, now 5). Physical constants come from :mod:`.constants` (shared with the numpy
+references).
 
 Array conventions
 -----------------
@@ -178,7 +181,7 @@ def gas_temperature_from_h(hval, b, t_guess, gas, tmid):
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orifice_constants(gam):
     """``(pi*, choke factor, sqrt(2 g/(g-1)), 1/g)`` of the isentropic nozzle for ``gamma``."""
     lg = math.log(2.0 / (gam + 1.0))
@@ -187,7 +190,7 @@ def orifice_constants(gam):
     return crit, choke, math.sqrt(2.0 * gam / (gam - 1.0)), 1.0 / gam
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def orifice_flow_c(base, p_up, p_dn, crit, choke, kk, inv_gam):
     """Isentropic nozzle flow with precomputed constants, ``base = Cd A / sqrt(R T0)`` (see
     :func:`orifice_flow`)."""
@@ -221,7 +224,7 @@ def orifice_flow(cda, p_up, t_up, p_dn, gam, r):
     return orifice_flow_c(cda / math.sqrt(r * t_up), p_up, p_dn, crit, choke, kk, inv_gam)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def face_flow_bound(cda, area, rho, drive, resistance, dynamic_head):
     """Incompressible root, an upper bound of the compressible face flow (see orifice.py)."""
     if drive <= 0.0 or cda <= 0.0:
@@ -315,7 +318,7 @@ def face_flow(cda, area, compressible, p_star, z, rho_p, t0_p, gam_p, r_p,
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def limited_slope(dm, dp, limiter):
     """Slope limiter: 0 none (first order), 1 minmod, 2 van Leer (Toro 2009, §13.8 / §14.4)."""
     if limiter == 0:
@@ -734,7 +737,7 @@ def run_single_pipe(U, W, dx, diameter, wall_t, friction_mult, heat_mult, roughn
 # ------------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def crank_kinematics(theta, r, rod):
     """Slider crank without pin offset: ``s, s', s''`` (see crank_drive.py)."""
     st = math.sin(theta)
@@ -776,7 +779,7 @@ def table_interp(x, xs, ys):
     return ys[lo] + w * (ys[lo + 1] - ys[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wrap720(angle):
     """``angle`` modulo 720 deg for ``angle`` in ``[-720, 1440)`` (no fmod call)."""
     if angle < 0.0:
@@ -786,7 +789,7 @@ def wrap720(angle):
     return angle
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def valve_lift(phi, opens, closes, max_lift, exponent):
     """Lift [m] at cycle angle ``phi`` in ``[0, 720)`` deg (sin^k profile, see valves.py)."""
     duration = wrap720(closes - opens)
@@ -812,7 +815,7 @@ def valve_cda(lift, count, diameter, table, reverse):
     return count * cd * math.pi * diameter * diameter / 4.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def wiebe_fraction(psi, duration, a, m):
     """Normalised Wiebe burned fraction at ``psi`` deg after the start (see combustion.py)."""
     if psi <= 0.0:
@@ -823,7 +826,7 @@ def wiebe_fraction(psi, duration, a, m):
     return (1.0 - math.exp(-a * xi ** (m + 1.0))) / (1.0 - math.exp(-a))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def woschni_h(bore, p, t, mean_speed, c1, c2, vd, t_ref, p_ref, v_ref, p_mot):
     """Woschni heat transfer coefficient [W/(m^2 K)] (see heat_transfer.py)."""
     w = c1 * mean_speed + c2 * vd * t_ref / (p_ref * v_ref) * (p - p_mot)
@@ -898,7 +901,7 @@ def compressor_lookup(speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, surge_fal
     return (1.0 - w) * m0 + w * m1, (1.0 - w) * e0 + w * e1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def turbine_parabola(bsr, bsr_opt, eta_max):
     x = (bsr - bsr_opt) / bsr_opt
     return eta_max * (1.0 - x * x)
@@ -988,7 +991,7 @@ def profile_slope(ts, vs, t):
 
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def crossed(angle, phi_old, dphi):
     """True when ``angle`` lies in ``(phi_old, phi_old + dphi]`` modulo 720 deg (both angles in
     ``[0, 720)``)."""
@@ -1107,8 +1110,8 @@ Record = namedtuple("Record", ["out", "out_cyl", "out_path", "cycles", "cycle_co
 
 Work = namedtuple("Work", [
     "F", "WL", "WR", "link_q", "pipe_smax", "vol_acc", "vol_prop", "cyl_acc", "cyl_prop",
-    "cyl_mdot", "cyl_kin", "cyl_lift", "cyl_phi", "cyl_qw", "path_val", "cur", "prev", "cur_c",
-    "prev_c", "cur_p", "prev_p"])
+    "cyl_mdot", "cyl_kin", "cyl_lift", "cyl_phi", "cyl_qw", "path_val", "scroll", "cur", "prev",
+    "cur_c", "prev_c", "cur_p", "prev_p"])
 """Scratch arrays of one run (sizes: see :func:`.assembly.kernel_inputs`); ``vol_prop`` and
 ``cyl_prop`` hold ``p, gamma, R, Y, h`` (and ``V`` for cylinders) in the columns ``G_*``."""
 
@@ -1167,7 +1170,7 @@ ST_DONE, ST_MAX_STEPS, ST_PIPE, ST_VOLUME, ST_CYLINDER, ST_TURBO, ST_OUTPUT = 0,
 # -- cylinder ------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def woschni_constants(valve_open, psi, evo_after_soc):
     """Woschni ``(C1, C2)`` of a cylinder (heat_transfer.py): gas exchange while a valve is open,
     else the high-pressure ``C1`` with the combustion term ``C2`` from the start of combustion
@@ -1178,7 +1181,7 @@ def woschni_constants(valve_open, psi, evo_after_soc):
     return WOSCHNI_C1_HIGH_PRESSURE, (WOSCHNI_C2_COMBUSTION if psi < evo_after_soc else 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cylinder_heat_coefficient(p, t, mean_speed, c1, c2, p_ivc, v_ivc, t_ivc, volume, cyl):
     """Woschni coefficient [W/(m^2 K)] of one cylinder, motored pressure from the IVC state."""
     vd = cyl.piston_area * cyl.stroke
@@ -1190,7 +1193,7 @@ def cylinder_heat_coefficient(p, t, mean_speed, c1, c2, p_ivc, v_ivc, t_ivc, vol
                                      p_mot)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cylinder_wall_heat(h, t, s, cyl):
     """Wall heat flow [W] out of the gas: ``h sum_k A_k (T - T_k)`` (head, piston, liner)."""
     ap = cyl.piston_area
@@ -1302,19 +1305,21 @@ def run_closed_cylinder(m, b0, t0, theta0, theta1, omega, steps, cyl, gas, soc, 
 
 
 @njit(cache=True, inline="always")
-def gas_properties(states, temps, volumes, prop, acc, gcoef, rgas, tmid):
-    """``p, gamma, R, Y, h`` of 0D gas masses (volumes or cylinders) at the start of a step
-    into ``prop``; clears the flow accumulators ``acc``."""
+def gas_properties(states, temps, t_col, volumes, v_col, prop, acc, gcoef, rgas, tmid):
+    """``p, gamma, R, Y, h`` of 0D gas masses at the start of a step into ``prop``, with the
+    temperatures ``temps[:, t_col]`` and volumes ``volumes[:, v_col]`` (columns, not slices:
+    a slice is a new array with its reference count); clears the flow accumulators ``acc``."""
     for v in range(states.shape[0]):
         m = states[v, 0]
         b = min(max(states[v, 1] / m, 0.0), 1.0)
         r = gas_r(b, rgas)
-        cp, h = gas_cp_h(temps[v], b, gcoef, tmid)
+        t = temps[v, t_col]
+        cp, h = gas_cp_h(t, b, gcoef, tmid)
         prop[v, G_Y] = b
         prop[v, G_R] = r
         prop[v, G_GAMMA] = cp / (cp - r)
         prop[v, G_H] = h
-        prop[v, G_P] = m * r * temps[v] / volumes[v]
+        prop[v, G_P] = m * r * t / volumes[v, v_col]
         acc[v, 0] = 0.0
         acc[v, 1] = 0.0
         acc[v, 2] = 0.0
@@ -1447,7 +1452,7 @@ def cylinders_step(theta_new, omega, omega_new, dt, dphi, t_new, recording, cyl,
 # -- valves and ports ------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def valve_lifts(phi, cyl):
     """Intake and exhaust valve lift [m] at cycle angle ``phi`` [deg]."""
     return (valve_lift(phi, cyl.iv_opens, cyl.iv_closes, cyl.iv_lift, cyl.iv_exponent),
@@ -1497,27 +1502,16 @@ def volume_pressure(v, vol_state, vol_t, vol_real, rgas):
 
 
 @njit(cache=True, inline="always")
-def pipe_end_links(dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_t, vol_prop,
-                   vol_acc, cyl_aux, cyl_prop, cyl_acc, cyl_mdot, cyl_lift, tc_state, path_val, acc,
-                   valve_tables, turbine_map, gas):
+def pipe_end_links(dt, thr_cda, recording, cyl, air, net_i, pipe_int, pipe_real, link_real,
+                   vol_real, W, F, link_q, vol_t, vol_prop, vol_acc, cyl_aux, cyl_prop, cyl_acc,
+                   cyl_mdot, cyl_lift, tc_state, path_val, acc, iv_table, ev_table, scroll, gcoef,
+                   rgas, tmid):
     """Boundary fluxes of every pipe end (walls, junctions, throttle, valves, turbine scrolls,
     tail) with the implicit orifice flows of :func:`face_flow`; the flows accumulate into the
-    cylinders and volumes. ``valve_tables`` is ``(intake, exhaust)``, ``turbine_map`` the
-    arguments of :func:`turbine_lookup` after ``er`` (at most 30 arguments: CPython passes more
-    as ``*args``, which numba's inliner refuses). Returns ``(m_throttle, m_tail, P_turbine,
-    m_turbine, m_wastegate, sum eta m_turbine)``."""
-    net_i = net.link_int
-    pipe_int = net.pipe_int
-    pipe_real = net.pipe_real
-    link_real = net.link_real
-    vol_real = net.vol_real
-    iv_table, ev_table = valve_tables
-    t_speeds, t_er, t_area, t_bsr, t_eta, t_counts, t_refs = turbine_map
-    gcoef = gas.coef
-    rgas = gas.r
-    tmid = gas.tmid
-    n_paths = tc.n_paths
-    omega_tc = tc_state[TS_OMEGA]
+    cylinders and volumes. ``net_i`` is the link table, ``scroll`` the turbine scrolls of
+    :func:`turbine_scrolls`. At most 30 arguments: CPython passes more as ``*args``, which
+    numba's inliner refuses. Returns ``(m_throttle, m_tail, P_turbine, m_turbine, m_wastegate,
+    sum eta m_turbine)``."""
     cp_amb, h_amb = gas_cp_h(air.t_amb, 0.0, gcoef, tmid)
     m_throttle = 0.0
     m_tail = 0.0
@@ -1589,11 +1583,9 @@ def pipe_end_links(dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_
             elif kind == LINK_THROTTLE:
                 cda = thr_cda
             else:
-                a_map, eta_t = turbine_lookup(omega_tc / math.sqrt(t0), tc_state[TS_ER0 + path],
-                                              t_speeds, t_er, t_area, t_bsr, t_eta, t_counts,
-                                              t_refs)
-                a_t = a_map / n_paths
-                cda = a_t + tc_state[TS_WG] * tc.wg_area / n_paths
+                cda = scroll[path, 0]
+                a_t = scroll[path, 1]
+                eta_t = scroll[path, 2]
         q = face_flow(cda, area, compressible, p_star, z, rho, t0, gam, r, pv, tv, gv, rv,
                       alpha, link_q[lk])
         link_q[lk] = q
@@ -1649,6 +1641,30 @@ def pipe_end_links(dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_
 
 
 # -- turbocharger and wastegate --------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def turbine_scrolls(link_int, pipe_int, W, tc, tc_state, scroll, rgas, t_speeds, t_er, t_area,
+                    t_bsr, t_eta, t_counts, t_refs):
+    """Effective area ``A_t + w_g A_wg`` (turbine share of the map area plus the wastegate
+    share), turbine area and efficiency of each scroll into ``scroll``, at the reduced speed of
+    the upstream total temperature of the exhaust path's end cell and the last expansion ratio."""
+    n_paths = tc.n_paths
+    for lk in range(link_int.shape[0]):
+        if link_int[lk, 2] != LINK_TURBINE:
+            continue
+        p = link_int[lk, 0]
+        path = link_int[lk, 4]
+        i = pipe_int[p, 0] if link_int[lk, 1] == 0 else pipe_int[p, 0] + pipe_int[p, 1] - 1
+        u = W[i, 1]
+        gam = W[i, 5]
+        t0 = W[i, 4] + 0.5 * u * u / (gam * gas_r(W[i, 3], rgas) / (gam - 1.0))
+        a_map, eta_t = turbine_lookup(tc_state[TS_OMEGA] / math.sqrt(t0), tc_state[TS_ER0 + path],
+                                      t_speeds, t_er, t_area, t_bsr, t_eta, t_counts, t_refs)
+        a_t = a_map / n_paths
+        scroll[path, 0] = a_t + tc_state[TS_WG] * tc.wg_area / n_paths
+        scroll[path, 1] = a_t
+        scroll[path, 2] = eta_t
 
 
 @njit(cache=True, inline="always")
@@ -1944,7 +1960,7 @@ def record_outputs(theta, theta_next, n_out, dth_out, cur, prev, cur_c, prev_c, 
     return n_out, theta_next, False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     """Advance the whole engine (pipes, volumes, cylinders, turbocharger, controls) in time.
 
@@ -1957,9 +1973,9 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
 
     The arguments are the records above, built by :func:`drivetrain.engine.assembly.kernel_inputs`
     (``Cylinder``, ``Air`` and ``Turbo`` hold floats only). Their arrays are taken out once here
-    and handed to the subsystem kernels by name: a record of arrays passed to a function, or an
-    array read out of a record inside a loop, costs an atomic reference count per array and
-    access. Returns the number of output rows.
+    and handed to the subsystem kernels by name. Compiled with ``_nrt=False`` (no reference
+    counting; see the module docstring): nothing in this function or the kernels inlined into it
+    may allocate an array. Returns the number of output rows.
     """
     gcoef = gas.coef
     rgas = gas.r
@@ -1967,8 +1983,11 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     pipe_int = net.pipe_int
     pipe_real = net.pipe_real
     vol_real = net.vol_real
+    link_int = net.link_int
+    link_real = net.link_real
     offset = tb.offset
-    valve_tables = (tb.iv_table, tb.ev_table)
+    iv_table = tb.iv_table
+    ev_table = tb.ev_table
     thr_opening = tb.thr_opening
     thr_cd = tb.thr_cd
     pedal_points = tb.pedal_points
@@ -1981,7 +2000,13 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     c_eta = tb.c_eta
     c_counts = tb.c_counts
     c_refs = tb.c_refs
-    turbine_map = (tb.t_speeds, tb.t_er, tb.t_area, tb.t_bsr, tb.t_eta, tb.t_counts, tb.t_refs)
+    t_speeds = tb.t_speeds
+    t_er = tb.t_er
+    t_area = tb.t_area
+    t_bsr = tb.t_bsr
+    t_eta = tb.t_eta
+    t_counts = tb.t_counts
+    t_refs = tb.t_refs
     speed_t = run.speed_t
     speed = run.speed
     pedal_t = run.pedal_t
@@ -1990,6 +2015,7 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     W = st.W
     vol_state = st.vol_state
     vol_t = st.vol_t
+    vol_t2 = vol_t.reshape((vol_t.shape[0], 1))  # a 2-D view for gas_properties
     cyl_state = st.cyl_state
     cyl_aux = st.cyl_aux
     tc_state = st.tc_state
@@ -2017,6 +2043,7 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
     cyl_phi = wk.cyl_phi
     cyl_qw = wk.cyl_qw
     path_val = wk.path_val
+    scroll = wk.scroll
     cur = wk.cur
     prev = wk.prev
     cur_c = wk.cur_c
@@ -2063,10 +2090,10 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
             acc[ACC_M0] = m0
             acc[ACC_STARTED] = 1.0
         # ---- plenums, junctions and cylinders: 0D states at time n
-        gas_properties(vol_state, vol_t, vol_real[:, 0], vol_prop, vol_acc, gcoef, rgas, tmid)
+        gas_properties(vol_state, vol_t2, 0, vol_real, 0, vol_prop, vol_acc, gcoef, rgas, tmid)
         cylinder_volumes(cyl_kin, cyl_prop, cyl)
-        gas_properties(cyl_state, cyl_aux[:, A_T], cyl_prop[:, G_V], cyl_prop, cyl_acc, gcoef,
-                       rgas, tmid)
+        gas_properties(cyl_state, cyl_aux, A_T, cyl_prop, G_V, cyl_prop, cyl_acc, gcoef, rgas,
+                       tmid)
         # ---- time step and crank angle
         omega = profile_value(speed_t, speed, t)
         dt = run.cfl * dt_cfl
@@ -2084,10 +2111,12 @@ def run_engine(gas, net, cyl, air, tc, tb, run, st, rec, wk):
         pedal = profile_value(pedal_t, pedal_v, t)
         thr_cda = throttle_cda(tc_state[TS_THR], air, thr_opening, thr_cd)
         # ---- pipe ends: valves and ports, junctions, throttle, turbine, tail
+        turbine_scrolls(link_int, pipe_int, W, tc, tc_state, scroll, rgas, t_speeds, t_er, t_area,
+                        t_bsr, t_eta, t_counts, t_refs)
         m_throttle, m_tail, p_turb, m_turb, m_wg, eta_turb_w = pipe_end_links(
-            dt, thr_cda, recording, cyl, air, tc, net, W, F, link_q, vol_t, vol_prop, vol_acc,
-            cyl_aux, cyl_prop, cyl_acc, cyl_mdot, cyl_lift, tc_state, path_val, acc,
-            valve_tables, turbine_map, gas)
+            dt, thr_cda, recording, cyl, air, link_int, pipe_int, pipe_real, link_real, vol_real,
+            W, F, link_q, vol_t, vol_prop, vol_acc, cyl_aux, cyl_prop, cyl_acc, cyl_mdot,
+            cyl_lift, tc_state, path_val, acc, iv_table, ev_table, scroll, gcoef, rgas, tmid)
         # ---- compressor and intercooler
         m_c, pr_c, eta_c, p_comp = compressor_step(
             dt, recording, air, tc_state, vol_prop, vol_t, vol_real, vol_acc, acc, c_speeds, c_pr,

@@ -409,7 +409,8 @@ def kernel_inputs(layout: EngineLayout, state: EngineState, *, t_end: float, t_r
         vol_prop=np.zeros((n_vol, 6)), cyl_acc=np.zeros((n_cyl, 3)),
         cyl_prop=np.zeros((n_cyl, 6)), cyl_mdot=np.zeros((n_cyl, 2)),
         cyl_kin=np.zeros((n_cyl, 3)), cyl_lift=np.zeros((n_cyl, 2)), cyl_phi=np.zeros(n_cyl),
-        cyl_qw=np.zeros(n_cyl), path_val=np.zeros((n_paths, K.N_OP)), cur=np.zeros(K.N_OUT),
+        cyl_qw=np.zeros(n_cyl), path_val=np.zeros((n_paths, K.N_OP)),
+        scroll=np.zeros((n_paths, 3)), cur=np.zeros(K.N_OUT),
         prev=np.zeros(K.N_OUT), cur_c=np.zeros((n_cyl, K.N_OC)),
         prev_c=np.zeros((n_cyl, K.N_OC)), cur_p=np.zeros((n_paths, K.N_OP)),
         prev_p=np.zeros((n_paths, K.N_OP)))

@@ -10,7 +10,7 @@ whoever changes a value here must touch ``_kernels.py`` too, which invalidates i
 from __future__ import annotations
 
 # Woschni (1967), SAE 670931, SI form as given by Heywood (1988), "Internal Combustion Engine
-# Fundamentals", eq. (12.19)-(12.20): h = 3.26 B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8 [W/(m^2 K)].
+# Fundamentals", ch. 12: h = 3.26 B^-0.2 p[kPa]^0.8 T^-0.55 w^0.8 [W/(m^2 K)].
 WOSCHNI_SCALE = 3.26
 WOSCHNI_EXP_BORE = -0.2
 WOSCHNI_EXP_PRESSURE_VELOCITY = 0.8
@@ -24,7 +24,8 @@ WOSCHNI_C2_COMBUSTION = 3.24e-3
 
 PRANDTL_NUMBER = 0.7
 """Prandtl number of air and exhaust gas in the Reynolds-Colburn analogy of the pipe wall heat
-``St Pr^(2/3) = f/2`` (Incropera & DeWitt, "Fundamentals of Heat and Mass Transfer", eq. 6.70)."""
+``St Pr^(2/3) = f/2`` (Chilton-Colburn; Incropera & DeWitt, "Fundamentals of Heat and Mass
+Transfer", ch. 6)."""
 COLBURN_FACTOR = PRANDTL_NUMBER ** (-2.0 / 3.0)
 """``Pr^(-2/3)``."""
 

@@ -26,6 +26,23 @@ def _positive(name: str, value: float) -> float:
     return float(value)
 
 
+def engine_speed(speed: object = None, speed_rpm: float | None = None, *,
+                 default_rpm: float) -> float:
+    """Engine speed [rad/s] from ``speed`` (rad/s as a number, or a quantity with units as a
+    person types it: ``"2000 rpm"``, ``"209.4 rad/s"``) or the older ``speed_rpm`` [rpm];
+    ``default_rpm`` when neither is given."""
+    if speed is not None and speed_rpm is not None:
+        raise ParameterError("give either speed or speed_rpm, not both", key="speed",
+                             value=speed)
+    if speed is None:
+        return _positive("speed_rpm", default_rpm if speed_rpm is None else speed_rpm) * RPM
+    if isinstance(speed, (int, float)):
+        return _positive("speed", float(speed))
+    from drivetrain.units import parse_quantity
+
+    return parse_quantity(speed, "rad/s", key="speed", positive=True)
+
+
 def _pedal(name: str, value: float) -> float:
     if not (math.isfinite(value) and 0.0 <= value <= 1.0):
         raise ParameterError("must lie in [0, 1]", key=name, value=value, expected="0..1")
@@ -94,13 +111,16 @@ class Manoeuvre:
         return max(self.speeds)
 
 
-def tip_in(speed_rpm: float = 2000.0, pedal_from: float = 0.25, pedal_to: float = 1.0,
+def tip_in(speed_rpm: float | None = None, pedal_from: float = 0.25, pedal_to: float = 1.0,
            t_tip: float = 0.5, duration: float = 3.0, *, pedal_rise: float = 0.05,
-           settle_time: float | None = None) -> Manoeuvre:
+           settle_time: float | None = None, speed: object = None) -> Manoeuvre:
     """Tip-in at constant engine speed: pedal from a part-load position to ``pedal_to`` at
     ``t_tip`` within ``pedal_rise`` seconds (paper §2.3: measured with the pedal acted at 0.5 s).
+
+    The speed is ``speed`` [rad/s, or a quantity such as ``"2000 rpm"``] or ``speed_rpm`` [rpm]
+    (default 2000 rpm), see :func:`engine_speed`.
     """
-    omega = _positive("speed_rpm", speed_rpm) * RPM
+    omega = engine_speed(speed, speed_rpm, default_rpm=2000.0)
     _pedal("pedal_from", pedal_from)
     _pedal("pedal_to", pedal_to)
     if not (0.0 <= t_tip < duration):
@@ -108,23 +128,25 @@ def tip_in(speed_rpm: float = 2000.0, pedal_from: float = 0.25, pedal_to: float 
     # the start state (assembly.initial_state) is near the part-load operating point, so six
     # cycles of settling leave a drift of well below 1 % before the tip
     settle = settle_time if settle_time is not None else max(0.3, 6 * 4.0 * math.pi / omega)
-    return Manoeuvre(name=f"tip-in at {speed_rpm:g} rpm, pedal {pedal_from:g} -> {pedal_to:g} "
+    return Manoeuvre(name=f"tip-in at {omega / RPM:g} rpm, pedal {pedal_from:g} -> {pedal_to:g} "
                           f"at {t_tip:g} s",
                      speed_times=(0.0,), speeds=(omega,),
                      pedal_times=(t_tip, t_tip + max(pedal_rise, 1e-6)),
                      pedals=(pedal_from, pedal_to), duration=duration, settle_time=settle)
 
 
-def steady(speed_rpm: float = 1000.0, pedal: float = 1.0, cycles: int = 6, *,
-           settle_time: float | None = None) -> Manoeuvre:
+def steady(speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, *,
+           settle_time: float | None = None, speed: object = None) -> Manoeuvre:
     """Steady operation at constant speed and pedal for ``cycles`` recorded cycles (the record is
-    longer by 1e-6 so that the last crank-angle sample closes the last cycle)."""
-    omega = _positive("speed_rpm", speed_rpm) * RPM
+    longer by 1e-6 so that the last crank-angle sample closes the last cycle). The speed is
+    ``speed`` [rad/s, or a quantity such as ``"1000 rpm"``] or ``speed_rpm`` [rpm] (default
+    1000 rpm), see :func:`engine_speed`."""
+    omega = engine_speed(speed, speed_rpm, default_rpm=1000.0)
     if int(cycles) < 1:
         raise ParameterError("must be at least 1", key="cycles", value=cycles)
     period = 4.0 * math.pi / omega
     settle = settle_time if settle_time is not None else max(0.4, 10 * period)
-    return Manoeuvre(name=f"steady at {speed_rpm:g} rpm, pedal {pedal:g}",
+    return Manoeuvre(name=f"steady at {omega / RPM:g} rpm, pedal {pedal:g}",
                      speed_times=(0.0,), speeds=(omega,), pedal_times=(0.0,),
                      pedals=(_pedal("pedal", pedal),), duration=(1.0 + 1e-6) * int(cycles) * period,
                      settle_time=settle)

@@ -78,18 +78,22 @@ class Engine:
                 f"{p.exhaust_paths} exhaust path(s), {self.layout.n_cells} pipe cells>")
 
     # -- manoeuvres -----------------------------------------------------------------------------
-    def tip_in(self, speed_rpm: float = 2000.0, pedal_from: float = 0.25, pedal_to: float = 1.0,
-               t_tip: float = 0.5, duration: float = 3.0, **options) -> EngineResult:
-        """Tip-in at constant engine speed (see :func:`.manoeuvres.tip_in`)."""
+    def tip_in(self, speed_rpm: float | None = None, pedal_from: float = 0.25,
+               pedal_to: float = 1.0, t_tip: float = 0.5, duration: float = 3.0, *,
+               speed: object = None, **options) -> EngineResult:
+        """Tip-in at constant engine speed (see :func:`.manoeuvres.tip_in`): ``speed`` in rad/s
+        or with units (``"2000 rpm"``), or ``speed_rpm``."""
         settle = options.pop("settle_time", None)
         return self.simulate(M.tip_in(speed_rpm, pedal_from, pedal_to, t_tip, duration,
-                                      settle_time=settle), **options)
+                                      settle_time=settle, speed=speed), **options)
 
-    def steady(self, speed_rpm: float = 1000.0, pedal: float = 1.0, cycles: int = 6,
-               **options) -> EngineResult:
-        """Steady operation at constant speed and pedal (see :func:`.manoeuvres.steady`)."""
+    def steady(self, speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, *,
+               speed: object = None, **options) -> EngineResult:
+        """Steady operation at constant speed and pedal (see :func:`.manoeuvres.steady`):
+        ``speed`` in rad/s or with units (``"1000 rpm"``), or ``speed_rpm``."""
         settle = options.pop("settle_time", None)
-        return self.simulate(M.steady(speed_rpm, pedal, cycles, settle_time=settle), **options)
+        return self.simulate(M.steady(speed_rpm, pedal, cycles, settle_time=settle, speed=speed),
+                             **options)
 
     def simulate(self, manoeuvre: M.Manoeuvre, *, output_step_deg: float | None = None,
                  cfl: float | None = None) -> EngineResult:
