@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from drivetrain.engine import _kernels as K
@@ -85,11 +85,21 @@ def test_sensible_reference_and_continuity_at_mid_temperature():
 
 @settings(max_examples=60, deadline=None)
 @given(t=st.floats(250.0, 3500.0), b=st.floats(0.0, 1.0), guess=st.floats(300.0, 3000.0))
+@example(t=999.99985, b=0.0, guess=300.0)  # inside the jump of u at T_mid (found by hypothesis)
+@example(t=1000.0, b=1.0, guess=3000.0)
 def test_temperature_inversion_roundtrip_numpy_and_kernel(t, b, guess):
+    """T(u(T)) = T. The two NASA-7 fits meet at T_mid = 1000 K with a small jump of u (the
+    fits are independent least-squares fits); within jump/cv of T_mid no temperature solves
+    u(T) = u exactly, so there the round trip holds to that width and u to the jump."""
     u = float(GAS.u(t, b))
-    assert float(GAS.temperature_from_u(u, b, guess=guess)) == pytest.approx(t, rel=1e-9)
+    jump = abs(float(GAS.u(1000.0, b)) - float(GAS.u(1000.0 - 1e-9, b)))
+    width = 2.0 * jump / float(GAS.cv(1000.0, b)) + 1e-9 * t
+    tol = width if abs(t - 1000.0) < width else 1e-9 * t
     gas, rgas, tmid = GAS.kernel_arrays()
-    assert K.gas_temperature_from_e(u, b, guess, gas, rgas, tmid) == pytest.approx(t, rel=1e-9)
+    for found in (float(GAS.temperature_from_u(u, b, guess=guess)),
+                  K.gas_temperature_from_e(u, b, guess, gas, rgas, tmid)):
+        assert abs(found - t) <= tol
+        assert float(GAS.u(found, b)) == pytest.approx(u, rel=1e-9, abs=jump + 1e-9)
 
 
 @settings(max_examples=80, deadline=None)
