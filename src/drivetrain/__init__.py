@@ -15,4 +15,13 @@ from drivetrain.errors import DrivetrainError, ModificationError, ParameterError
 
 __version__ = "0.1.0"
 
-__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__"]
+__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__", "load_result"]
+
+
+def __getattr__(name: str) -> object:
+    # lazy: ``import drivetrain`` (and ``drivetrain --help``) stays light
+    if name == "load_result":
+        from drivetrain.results import load_result
+
+        return load_result
+    raise AttributeError(f"module 'drivetrain' has no attribute {name!r}")
