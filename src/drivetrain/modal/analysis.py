@@ -14,7 +14,7 @@ import numpy as np
 from drivetrain.modal.labels import mode_labels
 from drivetrain.modal.solve import check_precision, eigh_generalized
 from drivetrain.network import Network
-from drivetrain.results import DatasetResult
+from drivetrain.results import DatasetResult, split_state
 from drivetrain.sensitivity.coefficients import energy_fractions
 
 if TYPE_CHECKING:
@@ -62,8 +62,11 @@ class ModalResult(DatasetResult):
     ``shape_max`` (largest entry 1), ``modal_mass`` eq. (12) and ``modal_stiffness`` eq. (11) of the
     max-normalised shapes, ``phi`` eq. (20) (spring, mode), ``kappa`` eq. (21) (inertia, mode) and
     ``label``. The dataset and the labels are built on first use; the numbers behind the
-    accessors (:attr:`frequencies_hz`, :attr:`phi`, ...) are plain arrays.
+    accessors (:attr:`frequencies_hz`, :attr:`phi`, ...) are plain arrays. A saved result keeps
+    the network and the label groups as JSON attributes; :meth:`from_dataset` rebuilds it.
     """
+
+    _state_attrs = ("network", "_groups")
 
     def __init__(
         self,
@@ -89,6 +92,17 @@ class ModalResult(DatasetResult):
                              else rigid_shapes)
         self.frequencies_hz = np.sqrt(omega2) / (2.0 * math.pi)
         """Eigenfrequencies of the elastic modes [Hz], ascending."""
+
+    @classmethod
+    def from_dataset(cls, dataset: xr.Dataset) -> ModalResult:
+        """The modal result saved as ``dataset`` (the network and groups from its attributes)."""
+        data, state = split_state(dataset)
+        attrs = {k: v.item() if isinstance(v, np.generic) else v
+                 for k, v in data.attrs.items() if k != "rigid_body_modes"}
+        rigid = data["rigid_shape"].values if "rigid_shape" in data else None
+        return cls(state["network"], data["omega2"].values, data["shape"].values,
+                   data["phi"].values, data["kappa"].values, groups=state["groups"],
+                   attrs=attrs, rigid_shapes=rigid)
 
     @property
     def rigid_body_modes(self) -> int:
@@ -312,8 +326,11 @@ class ModalSweep(DatasetResult):
     Variables (coordinate ``variant`` first): ``frequency`` (variant, mode), ``shape``
     (variant, dof, mode), and with sensitivities ``phi`` (variant, spring, mode), ``kappa``
     (variant, inertia, mode). As in :class:`ModalResult`, only elastic modes are numbered; the
-    attribute ``rigid_body_modes`` counts the others (from the topology).
+    attribute ``rigid_body_modes`` counts the others (from the topology). A saved sweep keeps the
+    network as a JSON attribute.
     """
+
+    _state_attrs = ("network",)
 
     def __init__(self, dataset: xr.Dataset, network: Network) -> None:
         super().__init__(dataset)

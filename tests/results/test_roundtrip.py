@@ -1,0 +1,180 @@
+"""Every result type saves to netCDF and loads back with ``drivetrain.load_result`` to an equal
+object: same class, identical dataset and state, and a ``plot()`` drawing the same data.
+
+The comparison is made against the object as computed (not against the file), on the artists'
+arrays of both figures (not on pixels): a state that did not survive the file would change the
+data drawn or the dataset.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import drivetrain
+from drivetrain.modal import modal_analysis, modal_sweep
+from drivetrain.network import Differential, Gear, Inertia, Network, Spring
+from drivetrain.results import DatasetResult, decode_state, encode_state
+from foundation.helpers import paper_chain, serial_chain
+
+
+# -- helpers ---------------------------------------------------------------------------------------
+def figure_data(fig) -> list:
+    """What a figure draws, as arrays: per axes its lines, collections, patches, images, texts."""
+    out = []
+    for ax in fig.axes:
+        out.append(("labels", ax.get_xlabel(), ax.get_ylabel(), ax.get_title()))
+        out += [("line", np.asarray(line.get_xydata(), dtype=float)) for line in ax.get_lines()]
+        for coll in ax.collections:
+            out.append(("offsets", np.asarray(coll.get_offsets(), dtype=float)))
+            arr = coll.get_array()
+            if arr is not None:
+                out.append(("array", np.asarray(arr, dtype=float)))
+            out += [("path", np.asarray(p.vertices)) for p in coll.get_paths()]
+        out += [("patch", np.asarray(p.get_path().vertices) @ np.eye(2)
+                 if not hasattr(p, "get_bbox") else np.asarray(p.get_bbox().get_points()))
+                for p in ax.patches]
+        out += [("image", np.asarray(im.get_array(), dtype=float)) for im in ax.get_images()]
+        out += [("text", t.get_text()) for t in ax.texts]
+        legend = ax.get_legend()
+        if legend is not None:
+            out += [("legend", t.get_text()) for t in legend.get_texts()]
+    return out
+
+
+def assert_same_figure(fig_a, fig_b) -> None:
+    a, b = figure_data(fig_a), figure_data(fig_b)
+    assert len(a) == len(b) and len(a) > 1, "the figures draw different artists"
+    for x, y in zip(a, b, strict=True):
+        assert x[0] == y[0]
+        if isinstance(x[1], np.ndarray):
+            np.testing.assert_array_equal(x[1], y[1])
+        else:
+            assert x[1:] == y[1:]
+
+
+def round_trip(result: DatasetResult, tmp_path, plot=lambda r: r.plot()) -> DatasetResult:
+    """Save, load, and check class, data, state and plot; return the loaded object."""
+    import matplotlib.pyplot as plt
+
+    path = result.to_netcdf(tmp_path / f"{type(result).__name__}.nc")
+    loaded = drivetrain.load_result(path)
+    assert type(loaded) is type(result)
+    assert loaded.dataset.identical(result.dataset)
+    assert loaded.stored_dataset().identical(result.stored_dataset())
+    assert loaded == result
+    json.dumps(loaded.to_dict())  # JSON-ready
+    assert json.dumps(loaded.to_dict(), sort_keys=True) == json.dumps(result.to_dict(),
+                                                                      sort_keys=True)
+    if plot is not None:
+        fig_a, fig_b = plot(result), plot(loaded)
+        assert_same_figure(fig_a, fig_b)
+        plt.close(fig_a)
+        plt.close(fig_b)
+    return loaded
+
+
+# -- the codec and the base class ------------------------------------------------------------------
+state_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-2**62, 2**62) | st.text(max_size=8)
+    | st.floats(allow_nan=False),
+    lambda inner: st.lists(inner, max_size=3) | st.tuples(inner, inner)
+    | st.dictionaries(st.text(max_size=4) | st.integers(-5, 5), inner, max_size=3),
+    max_leaves=12)
+
+
+@given(value=state_values)
+@settings(max_examples=80, deadline=None)
+def test_state_codec_is_exact_and_deterministic(value):
+    text = encode_state(value)
+    back = decode_state(text)
+    assert back == value
+    assert type(back) is type(value)
+    assert encode_state(back) == text
+
+
+def test_state_codec_keeps_networks_arrays_and_non_finite_floats():
+    net = paper_chain(np.linspace(0.1, 0.8, 8), np.linspace(1e3, 8e3, 8), 3.5, 4.1)
+    back = decode_state(encode_state({"net": net, "a": np.arange(6.0).reshape(2, 3),
+                                      "x": (float("inf"), float("-inf"))}))
+    assert back["net"].elements == net.elements
+    np.testing.assert_array_equal(back["net"].stiffness_matrix(), net.stiffness_matrix())
+    assert back["a"].shape == (2, 3) and back["a"].dtype == np.float64
+    assert back["x"] == (float("inf"), float("-inf"))
+    nan = decode_state(encode_state(float("nan")))
+    assert isinstance(nan, float) and np.isnan(nan)
+
+
+def test_base_result_keeps_attributes_netcdf_cannot_hold(tmp_path):
+    import xarray as xr
+
+    ds = xr.Dataset({"a": ("x", np.array([1.5, -2.0]), {"units": "m", "flag": True}),
+                     "ok": ("x", np.array([True, False]))}, coords={"x": ["p", "§"]},
+                    attrs={"none": None, "pair": (1, 2.5), "by_gear": {3: "third"},
+                           "names": ["a", "b"], "yes": False})
+    loaded = round_trip(DatasetResult(ds), tmp_path, plot=None)
+    assert loaded.dataset.attrs["by_gear"] == {3: "third"}
+    assert loaded.dataset["a"].attrs["flag"] is True
+
+
+def test_load_result_names_the_file_when_it_is_no_result(tmp_path):
+    import xarray as xr
+
+    from drivetrain.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="no such file"):
+        drivetrain.load_result(tmp_path / "missing.nc")
+    path = tmp_path / "plain.nc"
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(path)
+    with pytest.raises(ParameterError, match="plain.nc.*result_class"):
+        drivetrain.load_result(path)
+    xr.Dataset(attrs={"result_class": "os:system"}).to_netcdf(tmp_path / "evil.nc")
+    with pytest.raises(ParameterError, match="not a drivetrain result class"):
+        drivetrain.load_result(tmp_path / "evil.nc")
+
+
+# -- modal -----------------------------------------------------------------------------------------
+def _geared_free_network() -> Network:
+    return Network([Inertia("engine", 0.2), Inertia("wheel_l", 1.3), Inertia("wheel_r", 1.1),
+                    Spring("shaft", "engine", "gb", 900.0, damping=0.5),
+                    Gear("g", "gb", "carrier", 3.2),
+                    Differential("diff", "carrier", "wheel_l", "wheel_r")])
+
+
+@given(j=st.lists(st.floats(1e-3, 5.0), min_size=1, max_size=6), data=st.data())
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_modal_result_round_trips(tmp_path, j, data):
+    c = data.draw(st.lists(st.floats(10.0, 1e6), min_size=len(j), max_size=len(j)))
+    result = modal_analysis(serial_chain(j, c), groups={"c1": "first spring"})
+    loaded = round_trip(result, tmp_path)
+    np.testing.assert_array_equal(loaded.frequencies_hz, result.frequencies_hz)
+    assert loaded.labels == result.labels
+
+
+def test_modal_result_of_a_vehicle_and_of_a_free_network_round_trip(tmp_path):
+    from drivetrain.vehicles import load_vehicle
+
+    vehicle = load_vehicle("reference-6cyl")
+    result = modal_analysis(vehicle, 2)
+    loaded = round_trip(result, tmp_path)
+    assert loaded.attrs == result.attrs and loaded.attrs["gear"] == 2
+    assert loaded.to_dict() == result.to_dict()
+    free = modal_analysis(_geared_free_network())
+    # one spring, three inertias: whole-body rotation and the wheels' counter-rotation are free
+    assert free.rigid_body_modes == 2
+    assert round_trip(free, tmp_path).rigid_body_modes == 2
+
+
+def test_modal_sweep_round_trips(tmp_path):
+    net = serial_chain([1.0, 2.0, 0.5], [100.0, 300.0, 50.0])
+    rng = np.random.default_rng(7)
+    sweep = modal_sweep(net, stiffness=net.stiffness * rng.uniform(0.5, 2.0, (6, 3)),
+                        backend="numpy")
+    loaded = round_trip(sweep, tmp_path)
+    assert loaded.network.elements == net.elements
+    round_trip(sweep.tracked(), tmp_path)
