@@ -12,6 +12,7 @@ import json
 
 import numpy as np
 import pytest
+from foundation.helpers import paper_chain, serial_chain
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -19,7 +20,6 @@ import drivetrain
 from drivetrain.modal import modal_analysis, modal_sweep
 from drivetrain.network import Differential, Gear, Inertia, Network, Spring
 from drivetrain.results import DatasetResult, decode_state, encode_state
-from foundation.helpers import paper_chain, serial_chain
 
 
 # -- helpers ---------------------------------------------------------------------------------------
@@ -178,3 +178,76 @@ def test_modal_sweep_round_trips(tmp_path):
     loaded = round_trip(sweep, tmp_path)
     assert loaded.network.elements == net.elements
     round_trip(sweep.tracked(), tmp_path)
+
+
+# -- sensitivities and methodology -----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def car():
+    from drivetrain.vehicles import load_vehicle
+
+    return load_vehicle("reference-6cyl")
+
+
+@pytest.fixture(scope="module")
+def sensitivities(car):
+    from drivetrain.methodology import use_case_sensitivities
+
+    return use_case_sensitivities(car)
+
+
+def test_use_case_sensitivities_round_trip(tmp_path, sensitivities):
+    loaded = round_trip(sensitivities, tmp_path, plot=lambda r: r.plot("inertia"))
+    assert loaded.vehicle == sensitivities.vehicle
+    assert loaded.use_cases == sensitivities.use_cases
+    assert loaded.modes.keys() == sensitivities.modes.keys()
+    for gear, modes in sensitivities.modes.items():
+        assert loaded.modes[gear] == modes
+
+
+def test_measure_ranking_keeps_its_levers_and_pairs(tmp_path, car, sensitivities):
+    from drivetrain.methodology import rank_measures
+
+    ranking = rank_measures(car, sensitivities=sensitivities)
+    assert ranking.pairs and any(ranking.levers.values())
+    loaded = round_trip(ranking, tmp_path)
+    assert loaded.levers == ranking.levers  # lived only in memory before issue 13
+    assert loaded.pairs == ranking.pairs
+    assert loaded.groups == ranking.groups
+    assert loaded.levers_table().equals(ranking.levers_table())
+    assert loaded.pairs_table().equals(ranking.pairs_table())
+    assert loaded.summary() == ranking.summary()
+
+
+def test_tradeoff_pareto_and_target_variation_round_trip(tmp_path, car):
+    from drivetrain.methodology import best_tradeoff, pareto_front, variation_for_targets
+
+    trade = best_tradeoff(car, ["c7+c8", "c2"], max_factor=2.0)
+    loaded = round_trip(trade, tmp_path)
+    assert loaded.expression() == trade.expression() and loaded.limits == trade.limits
+    front = pareto_front(car, ["c7+c8", "c2"], max_factor=3.0, points=7)
+    assert round_trip(front, tmp_path).groups == front.groups
+    fit = variation_for_targets(car, {"shuffle": 2.8, "cyclic_irregularity": 15.5},
+                                ["c7+c8", "c2"])
+    loaded = round_trip(fit, tmp_path)
+    assert loaded.vehicle == fit.vehicle and loaded.original == fit.original
+    assert loaded.group_factors == fit.group_factors and loaded.summary() == fit.summary()
+
+
+def test_fit_result_and_prediction_round_trip(tmp_path, car):
+    from drivetrain.sensitivity import compare_variation
+    from drivetrain.sensitivity.fitting import FrequencyTarget, required_variation
+
+    fit = required_variation(car, FrequencyTarget(gear=2, mode=1, frequency_hz=4.2), ["c7"])
+    loaded = round_trip(fit, tmp_path)
+    assert loaded.vehicle == fit.vehicle and loaded.scale == fit.scale
+    assert loaded.modification() == fit.modification()
+    mod = list(car.modifications)[0]
+    round_trip(compare_variation(car, car.modify(mod), 2), tmp_path)
+
+
+def test_campbell_round_trips(tmp_path, car):
+    from drivetrain.methodology import campbell
+
+    result = campbell(car, [1, 5], orders=[3.0, 1.5], from_rpm=0.0, points=31)
+    loaded = round_trip(result, tmp_path)
+    assert loaded.orders == result.orders

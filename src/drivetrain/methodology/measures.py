@@ -175,6 +175,8 @@ class MeasureRanking(DatasetResult):
         The candidate parameter groups.
     """
 
+    _state_attrs = ("levers", "pairs", "sensitivities", "groups")  # saved as JSON
+
     def __init__(self, dataset: xr.Dataset, levers: dict[str, list[Measure]],
                  pairs: list[Measure], sensitivities: UseCaseSensitivities,
                  groups: list[ParameterGroup]) -> None:

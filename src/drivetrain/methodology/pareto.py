@@ -91,6 +91,8 @@ class ParetoFront(DatasetResult):
     ``pareto`` (variant, bool); ``original`` [Hz] and ``sign`` (use_case).
     """
 
+    _state_attrs = ("groups",)  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, groups: list[ParameterGroup]) -> None:
         super().__init__(dataset)
         self.groups = groups

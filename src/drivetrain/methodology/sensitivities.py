@@ -50,6 +50,8 @@ class UseCaseSensitivities(DatasetResult):
         Gear -> modal analysis of the vehicle in that gear.
     """
 
+    _state_attrs = ("use_cases", "modes", "vehicle")  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, use_cases: list[ResolvedUseCase],
                  modes: dict[int, ModalResult], vehicle: Vehicle) -> None:
         super().__init__(dataset)

@@ -52,6 +52,8 @@ class TargetVariation(FitResult):
     held at a bound (:attr:`limits`).
     """
 
+    _state_attrs = ("vehicle", "original", "scale", "groups", "max_factor")  # saved as JSON
+
     def __init__(self, fit: FitResult, groups: list[ParameterGroup], max_factor: float) -> None:
         super().__init__(fit.dataset, fit.vehicle, fit.original, fit.scale)
         self.groups = groups
@@ -186,6 +188,8 @@ class TradeOff(DatasetResult):
     ``improvement`` (``sign ln(f / f0)``) per use case; attributes ``max_factor``,
     ``balanced_improvement`` (the smallest improvement), ``at_bound``.
     """
+
+    _state_attrs = ("vehicle", "groups")  # saved with the dataset, as JSON
 
     def __init__(self, dataset: xr.Dataset, vehicle: Vehicle,
                  groups: list[ParameterGroup]) -> None:

@@ -78,6 +78,8 @@ class FitResult(DatasetResult):
     ``first_order_factor``.
     """
 
+    _state_attrs = ("vehicle", "original", "scale")  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, vehicle: Vehicle, original: Vehicle,
                  scale: dict[str, float]) -> None:
         super().__init__(dataset)
