@@ -323,6 +323,11 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
             "__float__": repr(value)}
     if isinstance(value, np.generic):
         return _to_json(value.item())
+    if isinstance(value, complex):
+        return {"__complex__": [_to_json(value.real), _to_json(value.imag)]}
+    if isinstance(value, np.ndarray) and np.iscomplexobj(value):
+        return {"__complex_ndarray__": [_to_json(value.real), _to_json(value.imag)],
+                "dtype": value.dtype.str}
     if isinstance(value, np.ndarray):
         return {"__ndarray__": _to_json(value.tolist()), "dtype": value.dtype.str,
                 "shape": list(value.shape)}
@@ -369,6 +374,11 @@ def _from_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per tag
         return value
     if "__float__" in value:
         return float(value["__float__"])
+    if "__complex__" in value:
+        return complex(*(_from_json(v) for v in value["__complex__"]))
+    if "__complex_ndarray__" in value:
+        real, imag = (_from_json(v) for v in value["__complex_ndarray__"])
+        return (real + 1j * imag).astype(np.dtype(value["dtype"]))
     if "__tuple__" in value:
         return tuple(_from_json(v) for v in value["__tuple__"])
     if "__ndarray__" in value:

@@ -251,3 +251,45 @@ def test_campbell_round_trips(tmp_path, car):
     result = campbell(car, [1, 5], orders=[3.0, 1.5], from_rpm=0.0, points=31)
     loaded = round_trip(result, tmp_path)
     assert loaded.orders == result.orders
+
+
+# -- simulation and measurement comparison ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def tip_in(car):
+    from drivetrain.simulation import TipIn, simulate
+
+    return simulate(car, TipIn(gear=1, vehicle_speed=5.0, torque=150.0, duration=0.6))
+
+
+def test_simulation_result_round_trips_with_its_model(tmp_path, tip_in):
+    loaded = round_trip(tip_in, tmp_path)
+    assert loaded.model is not None
+    assert encode_state(loaded.model_args) == encode_state(tip_in.model_args)
+    y = np.concatenate([tip_in["twist"].values[-1], tip_in["speed"].values[-1],
+                        tip_in["vehicle_speed"].values[-1:]])
+    np.testing.assert_array_equal(loaded.model.energy(y[None, :]), tip_in.model.energy(y[None, :]))
+    for kind in ("torques", "speeds", "slip"):
+        round_trip(tip_in, tmp_path, plot=lambda r, k=kind: r.plot(k))
+
+
+def test_linearisation_and_mode_comparison_round_trip(tmp_path, car, tip_in):
+    from drivetrain.simulation.linearise import compare_with_simplified, linearise
+
+    y = np.concatenate([tip_in["twist"].values[-1], tip_in["speed"].values[-1],
+                        tip_in["vehicle_speed"].values[-1:]])
+    lin = linearise(tip_in.model, y)
+    loaded = round_trip(lin, tmp_path)
+    np.testing.assert_array_equal(loaded.jacobian, lin.jacobian)
+    assert loaded.vectors.dtype == lin.vectors.dtype
+    np.testing.assert_array_equal(loaded.vectors, lin.vectors)
+    round_trip(compare_with_simplified(car, [1]), tmp_path)
+
+
+def test_measurement_comparison_round_trips(tmp_path, tip_in):
+    from drivetrain.analysis.comparison import compare_to_measurement
+
+    t = tip_in.time
+    measured = tip_in["acceleration"].values * 1.05 + 0.01 * np.sin(40.0 * t)
+    comp = compare_to_measurement(tip_in, (t + 0.01, measured))
+    loaded = round_trip(comp, tmp_path)
+    assert loaded.to_dict() == comp.to_dict() and loaded.figures == comp.figures

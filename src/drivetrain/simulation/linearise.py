@@ -119,6 +119,8 @@ class Linearisation(DatasetResult):
     (dimension ``real_mode``) holds the non-oscillatory ones (tire slip, vehicle speed).
     """
 
+    _state_attrs = ("jacobian", "vectors")  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, jacobian: np.ndarray, vectors: np.ndarray) -> None:
         super().__init__(dataset)
         self.jacobian = jacobian
