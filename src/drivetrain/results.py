@@ -345,6 +345,9 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
         return {"__path__": str(value)}
     if isinstance(value, Network):
         return {"__network__": [_to_json(e) for e in value.elements]}
+    key = class_key(type(value))
+    if key in _OBJECT_ARGS:
+        return {"__object__": key, "args": _to_json(_OBJECT_ARGS[key](value))}
     if isinstance(value, DatasetResult):
         ds = value.stored_dataset()
         return {"__result__": class_key(type(value)),
@@ -354,6 +357,20 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
                   for f in dataclasses.fields(value) if f.init}
         return {"__dataclass__": class_key(type(value)), "fields": fields}
     raise TypeError(f"cannot store {type(value).__name__} in a result file")
+
+
+def _model_args(model: Any) -> dict[str, Any]:
+    return {"network": model.network, "torque_node": model.torque_node,
+            "wheel_nodes": model.wheel_nodes, "tire": model.tire, "vehicle": model.vehicle,
+            "wheel_radius": model.radius, "slip_speed_floor": model.floor, "attrs": model.attrs}
+
+
+_OBJECT_ARGS = {
+    # classes that are no dataclasses: the keyword arguments that rebuild an equal object
+    "drivetrain.simulation.model:DrivetrainModel": _model_args,
+    # the engine is rebuilt from its parameters (a non-default ``cell_length`` is not kept)
+    "drivetrain.engine.model:Engine": lambda engine: {"parameters": engine.parameters},
+}
 
 
 def _import(key: str) -> Any:
@@ -399,6 +416,8 @@ def _from_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per tag
 
         ds = xr.Dataset.from_dict(_from_json(value["dataset"]))
         return result_class(value["__result__"]).from_dataset(ds)
+    if "__object__" in value:
+        return _import(value["__object__"])(**_from_json(value["args"]))
     if "__dataclass__" in value:
         cls = _import(value["__dataclass__"])
         return cls(**{k: _from_json(v) for k, v in value["fields"].items()})

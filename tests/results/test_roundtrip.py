@@ -264,7 +264,7 @@ def tip_in(car):
 def test_simulation_result_round_trips_with_its_model(tmp_path, tip_in):
     loaded = round_trip(tip_in, tmp_path)
     assert loaded.model is not None
-    assert encode_state(loaded.model_args) == encode_state(tip_in.model_args)
+    assert encode_state(loaded.model) == encode_state(tip_in.model)
     y = np.concatenate([tip_in["twist"].values[-1], tip_in["speed"].values[-1],
                         tip_in["vehicle_speed"].values[-1:]])
     np.testing.assert_array_equal(loaded.model.energy(y[None, :]), tip_in.model.energy(y[None, :]))
@@ -293,3 +293,30 @@ def test_measurement_comparison_round_trips(tmp_path, tip_in):
     comp = compare_to_measurement(tip_in, (t + 0.01, measured))
     loaded = round_trip(comp, tmp_path)
     assert loaded.to_dict() == comp.to_dict() and loaded.figures == comp.figures
+
+
+# -- forced response -------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def response(car):
+    from drivetrain.response import forced_response
+
+    return forced_response(car, 5, orders=[1.5, 3.0], damping="elements", rpm="800:4000:200")
+
+
+def test_forced_response_round_trips_with_its_systems(tmp_path, response):
+    loaded = round_trip(response, tmp_path)
+    assert loaded.orders == response.orders
+    assert loaded.to_dict() == response.to_dict()
+    assert_same_figure(loaded.plot_map("c7"), response.plot_map("c7"))
+    # the linear systems came back: the sensitivities of the loaded result are the same numbers
+    a = response.sensitivities("c7", order=1.5, rpm=(1500.0, 3000.0))
+    b = loaded.sensitivities("c7", order=1.5, rpm=(1500.0, 3000.0))
+    assert b.dataset.identical(a.dataset)
+    round_trip(a, tmp_path)
+
+
+def test_amplitude_measure_ranking_round_trips(tmp_path, car):
+    from drivetrain.response.sensitivity import AmplitudeTarget, rank_by_amplitude
+
+    target = AmplitudeTarget(element="c7", order=3.0, gear=5, rpm=(1500.0, 3000.0), points=21)
+    round_trip(rank_by_amplitude(car, target), tmp_path)

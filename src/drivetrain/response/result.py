@@ -12,7 +12,7 @@ import xarray as xr
 from drivetrain.errors import ParameterError
 from drivetrain.response.damping import DampingModel
 from drivetrain.response.excitation import Excitation
-from drivetrain.results import DatasetResult
+from drivetrain.results import DatasetResult, split_state
 
 __all__ = ["ForcedResponse", "build_dataset"]
 
@@ -103,6 +103,15 @@ class ForcedResponse(DatasetResult):
     excitation frequency, ``natural_frequency``/``mode_label`` of the undamped modes (Campbell
     crossings) and, for the linearised boundary, ``vehicle_acceleration_amplitude``.
     """
+
+    _state_attrs = ("systems", "excitation", "orders")  # saved with the dataset, as JSON
+
+    @classmethod
+    def from_dataset(cls, dataset: xr.Dataset) -> ForcedResponse:
+        """The response saved as ``dataset``, with its linear systems and excitation."""
+        data, state = split_state(dataset)
+        return cls(data, systems=state.get("systems"), excitation=state.get("excitation"),
+                   orders=state.get("orders"))
 
     def __init__(self, dataset: xr.Dataset, *, systems: dict[int, Any] | None = None,
                  excitation: Excitation | None = None,

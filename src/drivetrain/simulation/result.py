@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from drivetrain.results import DatasetResult, split_state
+from drivetrain.results import DatasetResult
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.torque import TorqueInput
 
@@ -26,32 +26,14 @@ class SimulationResult(DatasetResult):
     (eq. (3)), ``tire_load``, ``front_axle_load`` and ``rear_axle_load`` (eq. (5)),
     ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``.
 
-    A saved result keeps the model as the arguments that rebuild it (:attr:`model_args`).
+    A saved result keeps the model (the arguments that rebuild it) as a JSON attribute.
     """
 
-    _state_attrs = ("model_args",)
+    _state_attrs = ("model",)
 
     def __init__(self, dataset: xr.Dataset, model: DrivetrainModel | None = None) -> None:
         super().__init__(dataset)
         self.model = model
-
-    @property
-    def model_args(self) -> dict[str, Any] | None:
-        """The arguments of :class:`DrivetrainModel` that rebuild :attr:`model` (``None``
-        without a model)."""
-        m = self.model
-        if m is None:
-            return None
-        return {"network": m.network, "torque_node": m.torque_node,
-                "wheel_nodes": m.wheel_nodes, "tire": m.tire, "vehicle": m.vehicle,
-                "wheel_radius": m.radius, "slip_speed_floor": m.floor, "attrs": m.attrs}
-
-    @classmethod
-    def from_dataset(cls, dataset: xr.Dataset) -> SimulationResult:
-        """The result saved as ``dataset``, with its model rebuilt."""
-        data, state = split_state(dataset)
-        args = state.get("model_args")
-        return cls(data, None if args is None else DrivetrainModel(**args))
 
     @classmethod
     def from_solution(cls, model: DrivetrainModel, t: np.ndarray, y: np.ndarray,
