@@ -101,28 +101,13 @@ def calibrate_command(
         if out is not None:
             _write(result, out)
     if as_json:
-        print_json(_as_dict(result))
+        print_json(result.to_dict())
     else:
         _print(result)
         if out is not None:
             console.print(f"written to [bold]{out}[/]")
     if not result.success:
         raise typer.Exit(code=1)  # the fit ran, but the targets were not reached
-
-
-def _as_dict(result: FitResult) -> dict:
-    d = result.dataset
-    return {
-        "success": result.success, "max_error_hz": result.max_error_hz,
-        "message": d.attrs["message"],
-        "targets": [{"name": str(n), "target_hz": float(t), "achieved_hz": float(a),
-                     "start_hz": float(s)} for n, t, a, s in
-                    zip(d["target_name"].values, d["target"].values, d["achieved"].values,
-                        d["start"].values, strict=True)],
-        "parameters": {str(p): {"old": float(o), "new": float(n), "factor": float(f)}
-                       for p, o, n, f in zip(d["parameter"].values, d["old"].values,
-                                             d["new"].values, d["factor"].values, strict=True)},
-    }
 
 
 def _print(result: FitResult) -> None:
@@ -160,7 +145,7 @@ def _write(result: FitResult, folder: Path) -> None:
 
     with atomic_output_dir(folder) as tmp:
         result.to_dataframe().to_csv(tmp / "fit.csv", lineterminator="\n")
-        (tmp / "fit.json").write_text(json.dumps(_as_dict(result), indent=2) + "\n")
+        (tmp / "fit.json").write_text(json.dumps(result.to_dict(), indent=2) + "\n")
         (tmp / "fitted-values.toml").write_text("\n".join(lines) + "\n")
         _write_figure(result, tmp)
 

@@ -94,25 +94,11 @@ def campbell_command(
         if out is not None:
             _write(result, out, fig_formats, max_frequency)
     if as_json:
-        print_json(_as_dict(result))
+        print_json(result.to_dict())
         return
     _print(result)
     if out is not None:
         console.print(f"written to [bold]{out}[/]")
-
-
-def _as_dict(result: CampbellResult) -> dict:
-    d = result.dataset
-    return {
-        "vehicle": d.attrs["vehicle"], "orders": list(result.orders), "gears": result.gears,
-        "variants": result.variants,
-        "speed_range_rpm": [float(result.speeds_rpm[0]), float(result.speeds_rpm[-1])],
-        "modes": {v: {str(g): [{"mode": m + 1, "label": str(d["label"].sel(
-            variant=v, gear=g).values[m]), "frequency_hz": float(
-            d["frequency"].sel(variant=v, gear=g).values[0, m])}
-            for m in range(d.sizes["mode"])] for g in result.gears} for v in result.variants},
-        "crossings": result.crossings().to_dict(orient="records"),
-    }
 
 
 def _print(result: CampbellResult) -> None:
@@ -156,4 +142,4 @@ def _write(result: CampbellResult, out: Path, formats: tuple[str, ...],
             + "\n</body>\n</html>\n", encoding="utf-8")
         result.crossings().to_csv(tmp / "crossings.csv", index=False, float_format="%.6g",
                                   lineterminator="\n")
-        (tmp / "campbell.json").write_text(json_text(_as_dict(result)), encoding="utf-8")
+        (tmp / "campbell.json").write_text(json_text(result.to_dict()), encoding="utf-8")

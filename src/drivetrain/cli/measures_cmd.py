@@ -31,7 +31,7 @@ from drivetrain.cli._methodology import (
 from drivetrain.errors import ParameterError
 
 if TYPE_CHECKING:
-    from drivetrain.methodology.measures import Measure, MeasureRanking
+    from drivetrain.methodology.measures import MeasureRanking
     from drivetrain.methodology.pareto import ParetoFront
     from drivetrain.methodology.tradeoff import TargetVariation, TradeOff
 
@@ -152,54 +152,15 @@ def measures(
         console.print(f"written to [bold]{out}[/]")
 
 
-def _measure_dict(ranking: MeasureRanking, m: Measure) -> dict[str, Any]:
-    return {
-        "measure": m.label, "expression": m.expression(), "score": m.score,
-        "directions": {g.label: d for g, d in zip(m.groups, m.directions, strict=True)},
-        "factors": {g.label: f for g, f in zip(m.groups, m.factors, strict=True)},
-        "original_hz": dict(zip(ranking.use_case_names, m.original_hz, strict=True)),
-        "first_order_hz": dict(zip(ranking.use_case_names, m.predicted_hz, strict=True)),
-        "exact_hz": dict(zip(ranking.use_case_names, m.exact_hz, strict=True)),
-        "all_wanted_exact": all(m.exact_wanted), "first_order_agrees": m.directions_agree,
-        "stored_as": m.stored_as,
-    }
-
-
 def _as_dict(ranking: MeasureRanking, fit: TargetVariation | None, trade: TradeOff | None,
              front: ParetoFront | None, top: int | None = None) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "use_cases": [{"name": c.name, "gear": c.gear, "mode": c.mode_number,
-                       "objective": c.objective, "frequency_hz": c.frequency_hz}
-                      for c in ranking.sensitivities.use_cases],
-        "levers": {case: [_measure_dict(ranking, m) for m in levers[:top]]
-                   for case, levers in ranking.levers.items()},
-        "pairs": [_measure_dict(ranking, m) for m in ranking.pairs[:top]],
-    }
+    out = ranking.to_dict(top)
     if fit is not None:
-        d = fit.dataset
-        out["how_much"] = {
-            "reached": fit.success, "expression": fit.modification(6),
-            "answer": fit.answer(6), "limited_by": fit.limit_text().removeprefix("limited by "),
-            "factors": {str(p): float(f) for p, f in zip(d["parameter"].values,
-                                                         d["factor"].values, strict=True)},
-            "first_order_factors": {str(p): float(f) for p, f in
-                                    zip(d["parameter"].values, d["first_order_factor"].values,
-                                        strict=True)},
-            "targets_hz": {str(n): float(t) for n, t in zip(d["target_name"].values,
-                                                            d["target"].values, strict=True)},
-            "achieved_hz": {str(n): float(a) for n, a in zip(d["target_name"].values,
-                                                             d["achieved"].values, strict=True)},
-        }
+        out["how_much"] = fit.to_dict()
     if trade is not None:
-        td = trade.dataset
-        out["best_tradeoff"] = {
-            "expression": trade.expression(6), "factors": trade.factors,
-            "achieved_hz": {str(n): float(a) for n, a in zip(td["use_case"].values,
-                                                             td["achieved"].values, strict=True)},
-            "smallest_improvement": td.attrs["balanced_improvement"],
-            "max_factor": td.attrs["max_factor"]}
+        out["best_tradeoff"] = trade.to_dict()
     if front is not None:
-        out["pareto_front"] = front.front().to_dict(orient="records")
+        out["pareto_front"] = front.to_dict()["front"]
     return out
 
 

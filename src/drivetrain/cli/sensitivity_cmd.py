@@ -70,29 +70,11 @@ def sensitivity(
         if out is not None:
             _write(sens, out, fig_formats)
     if as_json:
-        print_json(_as_dict(sens))
+        print_json(sens.to_dict())
         return
     _print(sens)
     if out is not None:
         console.print(f"written to [bold]{out}[/]")
-
-
-def _as_dict(sens: UseCaseSensitivities) -> dict:
-    d = sens.dataset
-    return {
-        "vehicle": sens.vehicle.name,
-        "modifications": list(sens.vehicle.applied),
-        "use_cases": [{"name": c.name, "gear": c.gear, "mode": c.mode_number,
-                       "label": c.label, "objective": c.objective,
-                       "frequency_hz": c.frequency_hz} for c in sens.use_cases],
-        "elements": [{"name": e, "kind": str(d["kind"].values[j]),
-                      "title": str(d["title"].values[j]),
-                      "coefficient": {c.name: float(d["coefficient"].values[i, j])
-                                      for i, c in enumerate(sens.use_cases)},
-                      "gain": {c.name: float(d["gain"].values[i, j])
-                               for i, c in enumerate(sens.use_cases)}}
-                     for j, e in enumerate(sens.elements)],
-    }
 
 
 def _print(sens: UseCaseSensitivities) -> None:
@@ -145,4 +127,4 @@ def _write(sens: UseCaseSensitivities, out: Path, formats: tuple[str, ...]) -> N
             + "\n</body>\n</html>\n", encoding="utf-8")
         sens.table().to_csv(tmp / "sensitivities.csv", index=False, float_format="%.6g",
                             lineterminator="\n")
-        (tmp / "sensitivities.json").write_text(json_text(_as_dict(sens)), encoding="utf-8")
+        (tmp / "sensitivities.json").write_text(json_text(sens.to_dict()), encoding="utf-8")

@@ -171,6 +171,21 @@ class CampbellResult(DatasetResult):
         lines.append(f"{len(crossings)} crossings")
         return lines
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: orders, gears, variants, speed range, modes and crossings
+        (``drivetrain campbell --json``)."""
+        d = self.dataset
+        return {
+            "vehicle": d.attrs["vehicle"], "orders": list(self.orders), "gears": self.gears,
+            "variants": self.variants,
+            "speed_range_rpm": [float(self.speeds_rpm[0]), float(self.speeds_rpm[-1])],
+            "modes": {v: {str(g): [{"mode": m + 1, "label": str(d["label"].sel(
+                variant=v, gear=g).values[m]), "frequency_hz": float(
+                d["frequency"].sel(variant=v, gear=g).values[0, m])}
+                for m in range(d.sizes["mode"])] for g in self.gears} for v in self.variants},
+            "crossings": self.crossings().to_dict(orient="records"),
+        }
+
     def plot(self, gears: Sequence[int] | None = None, **kwargs: Any) -> Any:
         """Figure 11 style diagram (:func:`drivetrain.plotting.campbell.campbell_figure`)."""
         from drivetrain.plotting.campbell import campbell_figure

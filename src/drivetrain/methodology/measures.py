@@ -231,6 +231,31 @@ class MeasureRanking(DatasetResult):
                          + (f"  (= {m.stored_as})" if m.stored_as else ""))
         return lines
 
+    def to_dict(self, top: int | None = None) -> dict[str, Any]:
+        """JSON-ready: the use cases, the best ``top`` (default: all) levers of each and pairs
+        (``drivetrain measures --json``)."""
+        return {
+            "use_cases": [{"name": c.name, "gear": c.gear, "mode": c.mode_number,
+                           "objective": c.objective, "frequency_hz": c.frequency_hz}
+                          for c in self.sensitivities.use_cases],
+            "levers": {case: [self._measure_dict(m) for m in levers[:top]]
+                       for case, levers in self.levers.items()},
+            "pairs": [self._measure_dict(m) for m in self.pairs[:top]],
+        }
+
+    def _measure_dict(self, m: Measure) -> dict[str, Any]:
+        names = self.use_case_names
+        return {
+            "measure": m.label, "expression": m.expression(), "score": m.score,
+            "directions": {g.label: d for g, d in zip(m.groups, m.directions, strict=True)},
+            "factors": {g.label: f for g, f in zip(m.groups, m.factors, strict=True)},
+            "original_hz": dict(zip(names, m.original_hz, strict=True)),
+            "first_order_hz": dict(zip(names, m.predicted_hz, strict=True)),
+            "exact_hz": dict(zip(names, m.exact_hz, strict=True)),
+            "all_wanted_exact": all(m.exact_wanted), "first_order_agrees": m.directions_agree,
+            "stored_as": m.stored_as,
+        }
+
     def plot(self, ax: Any = None) -> Any:
         """The conflict map of the candidate groups (see
         :func:`drivetrain.plotting.conflict.conflict_map`)."""

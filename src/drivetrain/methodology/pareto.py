@@ -142,6 +142,12 @@ class ParetoFront(DatasetResult):
                 f"x/{d.attrs['max_factor']:g}), {int(d['pareto'].sum())} on the front",
                 f"most balanced point of the front: {factors} -> {freqs}"]
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the groups and the Pareto-optimal variants (one record each, as
+        :meth:`front`)."""
+        return {"groups": [g.label for g in self.groups],
+                "front": self.front().to_dict(orient="records")}
+
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Frequencies of all variants, the front highlighted
         (:func:`drivetrain.plotting.pareto.pareto_figure`)."""

@@ -101,6 +101,25 @@ class UseCaseSensitivities(DatasetResult):
                          + ", ".join(f"{n} {v:.3f}" for n, v in top))
         return lines
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: vehicle, use cases and every element's coefficients and gains
+        (``drivetrain sensitivity --json``)."""
+        d = self.dataset
+        return {
+            "vehicle": self.vehicle.name,
+            "modifications": list(self.vehicle.applied),
+            "use_cases": [{"name": c.name, "gear": c.gear, "mode": c.mode_number,
+                           "label": c.label, "objective": c.objective,
+                           "frequency_hz": c.frequency_hz} for c in self.use_cases],
+            "elements": [{"name": e, "kind": str(d["kind"].values[j]),
+                          "title": str(d["title"].values[j]),
+                          "coefficient": {c.name: float(d["coefficient"].values[i, j])
+                                          for i, c in enumerate(self.use_cases)},
+                          "gain": {c.name: float(d["gain"].values[i, j])
+                                   for i, c in enumerate(self.use_cases)}}
+                         for j, e in enumerate(self.elements)],
+        }
+
     def plot(self, kind: str = "stiffness", ax: Any = None) -> Any:
         """Bar chart of one kind of coefficient, use cases side by side (Figures 7-10)."""
         from drivetrain.plotting.sensitivity import sensitivity_bars

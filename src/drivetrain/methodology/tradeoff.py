@@ -94,6 +94,24 @@ class TargetVariation(FitResult):
         return (f"no factor at a bound: {n_targets} targets conflict for {n_groups} "
                 f"parameter group{'s' if n_groups != 1 else ''}")
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: reached, expression, answer, limiting groups, factors (exact and first
+        order), target and achieved frequencies (``how_much`` of ``drivetrain measures --json``)."""
+        d = self.dataset
+        names, params = d["target_name"].values, d["parameter"].values
+        return {
+            "reached": self.success, "expression": self.modification(6),
+            "answer": self.answer(6), "limited_by": self.limit_text().removeprefix("limited by "),
+            "factors": {str(p): float(f) for p, f in zip(params, d["factor"].values,
+                                                         strict=True)},
+            "first_order_factors": {str(p): float(f) for p, f in
+                                    zip(params, d["first_order_factor"].values, strict=True)},
+            "targets_hz": {str(n): float(t) for n, t in zip(names, d["target"].values,
+                                                            strict=True)},
+            "achieved_hz": {str(n): float(a) for n, a in zip(names, d["achieved"].values,
+                                                             strict=True)},
+        }
+
     def answer(self, digits: int = 4) -> str:
         """The modification that reaches the targets, or why there is none.
 
@@ -235,6 +253,17 @@ class TradeOff(DatasetResult):
             lines.append(f"{name}: {float(d['original'][i]):.3f} -> "
                          f"{float(d['achieved'][i]):.3f} Hz")
         return lines
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: expression, factors, achieved frequencies, the smallest improvement and
+        the bound (``best_tradeoff`` of ``drivetrain measures --json``)."""
+        td = self.dataset
+        return {
+            "expression": self.expression(6), "factors": self.factors,
+            "achieved_hz": {str(n): float(a) for n, a in zip(td["use_case"].values,
+                                                             td["achieved"].values, strict=True)},
+            "smallest_improvement": float(td.attrs["balanced_improvement"]),
+            "max_factor": float(td.attrs["max_factor"])}
 
     def plot(self, ax: Any = None) -> Any:
         """Original and achieved frequency of every use case (legend under the figure)."""

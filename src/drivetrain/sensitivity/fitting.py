@@ -117,6 +117,22 @@ class FitResult(DatasetResult):
                          f"x{float(d['first_order_factor'][i]):.4f})")
         return lines
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: success, largest error, message, targets and parameters
+        (``drivetrain calibrate --json``)."""
+        d = self.dataset
+        return {
+            "success": self.success, "max_error_hz": self.max_error_hz,
+            "message": d.attrs["message"],
+            "targets": [{"name": str(n), "target_hz": float(t), "achieved_hz": float(a),
+                         "start_hz": float(s)} for n, t, a, s in
+                        zip(d["target_name"].values, d["target"].values, d["achieved"].values,
+                            d["start"].values, strict=True)],
+            "parameters": {str(p): {"old": float(o), "new": float(n), "factor": float(f)}
+                           for p, o, n, f in zip(d["parameter"].values, d["old"].values,
+                                                 d["new"].values, d["factor"].values, strict=True)},
+        }
+
     def plot(self, ax: Any = None) -> Any:
         """Targets against the start, first-order and exact frequencies."""
         from drivetrain.plotting.style import figure_axes
