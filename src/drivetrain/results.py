@@ -34,7 +34,7 @@ from drivetrain.errors import ParameterError
 if TYPE_CHECKING:  # xarray is heavy: imported by the analyses that build datasets
     import xarray as xr
 
-__all__ = ["DatasetResult", "decode_state", "encode_state", "load_result"]
+__all__ = ["DatasetResult", "decode_state", "encode_state", "json_ready", "load_result"]
 
 CLASS_ATTR = "result_class"
 """Dataset attribute naming the result class, ``module:QualName``."""
@@ -93,14 +93,14 @@ class DatasetResult:
 
         def column(var: Any) -> dict[str, Any]:
             out: dict[str, Any] = {"dims": [str(d) for d in var.dims],
-                                   "data": _plain(var.values.tolist())}
+                                   "data": json_ready(var.values.tolist())}
             if "units" in var.attrs:
                 out["units"] = str(var.attrs["units"])
             return out
 
         return {
             "result": type(self).__name__,
-            "attrs": {str(k): _plain(v) for k, v in ds.attrs.items()},
+            "attrs": {str(k): json_ready(v) for k, v in ds.attrs.items()},
             "coords": {str(k): column(v) for k, v in ds.coords.items()},
             "variables": {str(k): column(v) for k, v in ds.data_vars.items()},
         }
@@ -424,16 +424,16 @@ def _from_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per tag
     return {k: _from_json(v) for k, v in value.items()}
 
 
-def _plain(value: Any) -> Any:
+def json_ready(value: Any) -> Any:
     """JSON-ready Python values (numpy scalars to numbers, tuples to lists)."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
+        return json_ready(value.tolist())
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, dict | MappingProxyType):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): json_ready(v) for k, v in value.items()}
     if isinstance(value, PurePath):
         return str(value)
     return value

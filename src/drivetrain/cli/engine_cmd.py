@@ -48,17 +48,7 @@ def _write_outputs(result, out: Path, plots: tuple[str, ...], extra: dict) -> di
     from drivetrain.io import atomic_output_dir
 
     t, torque = result.torque_series()
-    summary = {
-        "engine": result.dataset.attrs["engine"],
-        "manoeuvre": result.dataset.attrs["manoeuvre"],
-        "samples": int(t.size),
-        "torque_min_N_m": float(torque.min()), "torque_max_N_m": float(torque.max()),
-        "torque_mean_N_m": float(torque.mean()),
-        "wall_time_s": float(result.dataset.attrs["wall_time_s"]),
-        "simulated_time_s": float(result.dataset.attrs["simulated_time_s"]),
-        "energy_balance_residual_J": float(result.energy_balance()["residual"]),
-        **extra,
-    }
+    summary = {**result.to_dict(), **extra}
     with atomic_output_dir(out) as tmp:
         result.to_netcdf(tmp / "engine.nc")
         np.savetxt(tmp / "torque.csv", np.column_stack([t, torque]), delimiter=",",

@@ -120,7 +120,7 @@ def tip_in(
         if out is not None:
             _write(out, result, metrics, plot)
     if as_json:
-        print_json({"attrs": dict(result.dataset.attrs), "shuffle": metrics})
+        print_json(result.to_dict())
         return
     console.print(result)
     table = Table(title="shuffle metrics")
@@ -333,7 +333,7 @@ def linearise_cmd(
         comp = compare_with_simplified(car, gear_list, engine_speed=om, torque=tq)
     frame = comp.table()
     if as_json:
-        print_json(frame.to_dict(orient="records"))
+        print_json(comp.to_dict()["modes"])
         return
     table = Table(title=f"{car.name}: simplified chain vs linearised full model at "
                         f"{engine_speed}")

@@ -96,11 +96,7 @@ def verify(
     metrics = shuffle.metrics()
     amplitudes = ci.amplitudes()
     if as_json:
-        print_json({"shuffle": metrics.to_dict(orient="records"),
-                    "coupling": {"passes": shuffle.dataset.attrs["coupling_passes"],
-                                 "residual": shuffle.dataset.attrs["coupling_residual"]},
-                    "cyclic_irregularity": {"shaft": ci.shaft,
-                                            "amplitude_Nm": amplitudes.to_dict(orient="index")}})
+        print_json({**shuffle.to_dict(), "cyclic_irregularity": ci.to_dict()})
         return
     table = Table(title=f"tip-in, gear {shuffle_gear}, {tip_in_rpm:g} rpm, engine {model.name}")
     for column in ("variant", "shuffle [Hz]", "first p2p / mean", "damping ratio",

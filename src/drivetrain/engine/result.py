@@ -167,6 +167,22 @@ class EngineResult(DatasetResult):
         """``(t, torque)`` arrays for the drivetrain simulation."""
         return self.time.copy(), self.torque.copy()
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: engine, manoeuvre, samples, torque range and mean [N*m], wall and
+        simulated time [s], energy balance residual [J] (``drivetrain engine ... --json``)."""
+        t, torque = self.time, self.torque
+        a = self.dataset.attrs
+        return {
+            "engine": str(a["engine"]), "manoeuvre": str(a["manoeuvre"]),
+            "samples": int(t.size),
+            "torque_min_N_m": float(torque.min()), "torque_max_N_m": float(torque.max()),
+            "torque_mean_N_m": float(torque.mean()),
+            "wall_time_s": float(a["wall_time_s"]),
+            "simulated_time_s": float(a["simulated_time_s"]),
+            "energy_balance_residual_J": float(self.energy_balance()["residual"]),
+        }
+
+
     # -- analyses -------------------------------------------------------------------------------
     def order_spectrum(self, cycles: int | None = None):
         """Order spectrum of the torque over the last whole cycles (see :mod:`.spectrum`)."""

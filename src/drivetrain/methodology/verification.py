@@ -119,6 +119,16 @@ class ShuffleVerification(DatasetResult):
                  "damping_ratio", "rise_time", "initial_jerk"]
         return self.dataset[names].to_dataframe().reset_index()
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the shuffle metrics per variant and the coupling's passes and residual
+        (``drivetrain verify --json``)."""
+        from drivetrain.results import json_ready
+
+        a = self.dataset.attrs
+        return json_ready({"shuffle": self.metrics().to_dict(orient="records"),
+                           "coupling": {"passes": a["coupling_passes"],
+                                        "residual": a["coupling_residual"]}})
+
     def summary(self) -> list[str]:
         d = self.dataset
         lines = [f"tip-in in gear {d.attrs['gear']} from {d.attrs['engine_speed_rpm']:.0f} rpm, "
@@ -151,6 +161,14 @@ class CyclicIrregularityVerification(DatasetResult):
     def amplitudes(self) -> Any:
         """Torque amplitudes [N*m] as a :class:`pandas.DataFrame` (rows: variants)."""
         return self.dataset["amplitude"].to_pandas()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the shaft and the torque amplitudes [N*m] of every variant and shaft
+        (``cyclic_irregularity`` of ``drivetrain verify --json``)."""
+        from drivetrain.results import json_ready
+
+        return json_ready({"shaft": self.shaft,
+                           "amplitude_Nm": self.amplitudes().to_dict(orient="index")})
 
     def summary(self) -> list[str]:
         d = self.dataset

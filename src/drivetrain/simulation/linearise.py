@@ -223,6 +223,12 @@ class ModeComparison(DatasetResult):
         """A :class:`pandas.DataFrame` with one row per gear and simplified mode."""
         return self.dataset.to_dataframe().reset_index()
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``modes``, one record per gear and simplified mode (as :meth:`table`)."""
+        from drivetrain.results import json_ready
+
+        return {"modes": json_ready(self.table().to_dict(orient="records"))}
+
     def summary(self) -> list[str]:
         lines = []
         ds = self.dataset

@@ -129,6 +129,18 @@ class SimulationResult(DatasetResult):
         late = data.where(data["time"] >= settle, drop=True)
         return 0.5 * (late.max("time") - late.min("time"))
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the attributes and the shuffle metrics (or a note why there are none)
+        (``drivetrain simulate tip-in --json``)."""
+        from drivetrain.errors import ParameterError
+        from drivetrain.results import json_ready
+
+        try:
+            shuffle = self.shuffle().to_dict()
+        except ParameterError as exc:
+            shuffle = {"note": str(exc)}
+        return json_ready({"attrs": dict(self.dataset.attrs), "shuffle": shuffle})
+
     def summary(self) -> list[str]:
         a = self.dataset.attrs
         lines = [", ".join(f"{k}={a[k]}" for k in ("vehicle", "gear", "manoeuvre", "solver")
