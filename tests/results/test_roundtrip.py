@@ -320,3 +320,50 @@ def test_amplitude_measure_ranking_round_trips(tmp_path, car):
 
     target = AmplitudeTarget(element="c7", order=3.0, gear=5, rpm=(1500.0, 3000.0), points=21)
     round_trip(rank_by_amplitude(car, target), tmp_path)
+
+
+# -- verification, time comparison, engine ---------------------------------------------------------
+def test_verification_results_round_trip(tmp_path, car):
+    from methodology.test_verification import FakeEngine
+
+    from drivetrain.methodology.verification import verify_cyclic_irregularity, verify_shuffle
+
+    variants = {"original": car, "mod1": car.modify("mod1")}
+    shuffle = verify_shuffle(car, FakeEngine(), variants=variants, duration=1.2)
+    loaded = round_trip(shuffle, tmp_path)
+    assert loaded.metrics().equals(shuffle.metrics())
+    ci = verify_cyclic_irregularity(car, FakeEngine(pulse=30.0), variants=variants,
+                                    duration=1.5, settle=1.0)
+    loaded = round_trip(ci, tmp_path)
+    assert loaded.amplitudes().equals(ci.amplitudes())
+
+
+def test_time_comparison_round_trips(tmp_path):
+    """Its dataset alone is its state (no plot): built here with the documented variables."""
+    import xarray as xr
+
+    from drivetrain.response.verification import TimeComparison
+
+    v = ["original", "mod1"]
+    ds = xr.Dataset({name: ("variant", np.array(values)) for name, values in {
+        "firing_order_nm": [120.0, 80.0], "all_orders_nm": [130.0, 85.0],
+        "time_simulation_nm": [128.0, 84.0], "error_firing": [-0.06, -0.05],
+        "error_all": [0.01, 0.012], "mode_hz": [47.0, 52.0], "ratio": [1.06, 0.96],
+        "zeta": [0.05, 0.06], "amplification": [5.1, 4.0]}.items()},
+        coords={"variant": v}, attrs={"shaft": "c7", "engine_speed_rpm": 1000.0, "gear": 5,
+                                      "firing_order": 1.5, "excitation_hz": 25.0})
+    comp = TimeComparison(ds)
+    loaded = round_trip(comp, tmp_path, plot=None)
+    assert loaded.summary() == comp.summary() and loaded.same_ranking() == comp.same_ranking()
+
+
+def test_engine_result_round_trips(tmp_path):
+    """Runs the engine model (its compiled kernel; cached after the first run)."""
+    from drivetrain.engine import three_cylinder
+
+    run = three_cylinder().tip_in(speed_rpm=2000, pedal_from=0.25, pedal_to=1.0, t_tip=0.1,
+                                  duration=0.4)
+    loaded = round_trip(run, tmp_path)
+    for kind in ("manifold", "pv", "spectrum"):
+        round_trip(run, tmp_path, plot=lambda r, k=kind: r.plot(k))
+    np.testing.assert_array_equal(loaded.torque_series()[1], run.torque_series()[1])
