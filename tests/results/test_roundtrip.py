@@ -367,3 +367,13 @@ def test_engine_result_round_trips(tmp_path):
     for kind in ("manifold", "pv", "spectrum"):
         round_trip(run, tmp_path, plot=lambda r, k=kind: r.plot(k))
     np.testing.assert_array_equal(loaded.torque_series()[1], run.torque_series()[1])
+
+
+def test_saving_twice_gives_the_same_bytes(tmp_path, car, sensitivities):
+    """Determinism: the file is a function of the result (no time stamps, ordered state)."""
+    from drivetrain.methodology import rank_measures
+
+    for result in (modal_analysis(car, 2), rank_measures(car, sensitivities=sensitivities)):
+        a = result.to_netcdf(tmp_path / "a.nc").read_bytes()
+        b = result.to_netcdf(tmp_path / "b.nc").read_bytes()
+        assert a == b
