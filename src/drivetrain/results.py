@@ -137,7 +137,18 @@ class DatasetResult:
 
     @classmethod
     def from_dataset(cls, dataset: xr.Dataset) -> DatasetResult:
-        """The result saved as ``dataset`` (as returned by :meth:`stored_dataset`)."""
+        """Rebuild a result from its saved dataset.
+
+        Parameters
+        ----------
+        dataset
+            As returned by :meth:`stored_dataset` (or read by :func:`load_result`).
+
+        Returns
+        -------
+        DatasetResult
+            An object of this class equal to the saved one.
+        """
         data, state = split_state(dataset)
         obj = cls.__new__(cls)
         obj.dataset = data
@@ -174,12 +185,41 @@ class DatasetResult:
 
 
 def class_key(cls: type) -> str:
-    """``module:QualName`` of a result class (the value of the ``result_class`` attribute)."""
+    """``module:QualName`` of a class (the value of the ``result_class`` attribute).
+
+    Parameters
+    ----------
+    cls
+        A result class (or any class the state codec names).
+
+    Returns
+    -------
+    str
+        E.g. ``"drivetrain.modal.analysis:ModalResult"``.
+    """
     return f"{cls.__module__}:{cls.__qualname__}"
 
 
 def result_class(key: str, source: str | Path | None = None) -> type[DatasetResult]:
-    """The result class named ``module:QualName``, importing its module (``drivetrain`` only)."""
+    """The result class named ``module:QualName``, importing its module.
+
+    Parameters
+    ----------
+    key
+        The value of the ``result_class`` attribute.
+    source
+        The file it came from (for the error message).
+
+    Returns
+    -------
+    type[DatasetResult]
+        The registered class.
+
+    Raises
+    ------
+    ParameterError
+        If ``key`` names no result class of ``drivetrain`` (other modules are never imported).
+    """
     if key in _REGISTRY:
         return _REGISTRY[key]
     module, _, name = key.partition(":")
@@ -237,7 +277,19 @@ def load_result(path: str | Path) -> DatasetResult:
 
 
 def split_state(dataset: xr.Dataset) -> tuple[xr.Dataset, dict[str, Any]]:
-    """``dataset`` without the class name and state attributes, and the decoded state."""
+    """Separate a saved dataset into its data and its state.
+
+    Parameters
+    ----------
+    dataset
+        A dataset as written by :meth:`DatasetResult.to_netcdf` (attributes decoded).
+
+    Returns
+    -------
+    tuple[xarray.Dataset, dict]
+        The dataset without the ``result_class`` and ``state_*`` attributes (a shallow copy),
+        and the decoded state by name (``state_network`` -> ``"network"``).
+    """
     data = dataset.copy(deep=False)
     state = {}
     attrs = {}
@@ -301,15 +353,44 @@ def _decode_attrs(ds: xr.Dataset) -> xr.Dataset:
 
 # -- deterministic JSON of Python state ------------------------------------------------------------
 def encode_state(value: Any) -> str:
-    """``value`` as a deterministic JSON string that :func:`decode_state` turns back into an
-    equal object: tuples, dataclasses, networks, numpy arrays, paths, read-only mappings,
-    dicts with non-string keys and nested results keep their types."""
+    """Encode Python state as deterministic JSON.
+
+    Parameters
+    ----------
+    value
+        None, bools, numbers (non-finite too), strings, lists, tuples, dicts (any hashable
+        encodable keys), read-only mappings, paths, numpy arrays (complex too) and scalars,
+        frozen dataclasses of :mod:`drivetrain`, networks, drivetrain models, engines and
+        nested results.
+
+    Returns
+    -------
+    str
+        JSON that :func:`decode_state` turns back into an equal object of the same types; the
+        same value always gives the same text (dict order is kept, floats are exact).
+
+    Raises
+    ------
+    TypeError
+        For a type it cannot store.
+    """
     return json.dumps(_to_json(value), ensure_ascii=False, allow_nan=True,
                       separators=(",", ":"))
 
 
 def decode_state(text: str) -> Any:
-    """The object encoded by :func:`encode_state`."""
+    """Decode the JSON of :func:`encode_state`.
+
+    Parameters
+    ----------
+    text
+        The JSON string.
+
+    Returns
+    -------
+    object
+        An object equal to the encoded one, of the same types.
+    """
     return _from_json(json.loads(text))
 
 
@@ -425,7 +506,19 @@ def _from_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per tag
 
 
 def json_ready(value: Any) -> Any:
-    """JSON-ready Python values (numpy scalars to numbers, tuples to lists)."""
+    """Make a value JSON-ready.
+
+    Parameters
+    ----------
+    value
+        Numbers, strings, numpy scalars and arrays, lists, tuples, dicts, paths.
+
+    Returns
+    -------
+    object
+        The same data with numpy scalars as Python numbers, arrays and tuples as lists, dict
+        keys as strings and paths as strings.
+    """
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
