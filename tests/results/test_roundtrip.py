@@ -377,3 +377,49 @@ def test_saving_twice_gives_the_same_bytes(tmp_path, car, sensitivities):
         a = result.to_netcdf(tmp_path / "a.nc").read_bytes()
         b = result.to_netcdf(tmp_path / "b.nc").read_bytes()
         assert a == b
+
+
+ROUND_TRIPPED = {
+    # every result type, each with its round-trip test above
+    "drivetrain.results:DatasetResult",
+    "drivetrain.modal.analysis:ModalResult", "drivetrain.modal.analysis:ModalSweep",
+    "drivetrain.methodology.sensitivities:UseCaseSensitivities",
+    "drivetrain.methodology.measures:MeasureRanking",
+    "drivetrain.methodology.tradeoff:TradeOff", "drivetrain.methodology.tradeoff:TargetVariation",
+    "drivetrain.methodology.pareto:ParetoFront",
+    "drivetrain.methodology.campbell:CampbellResult",
+    "drivetrain.methodology.verification:ShuffleVerification",
+    "drivetrain.methodology.verification:CyclicIrregularityVerification",
+    "drivetrain.sensitivity.fitting:FitResult", "drivetrain.sensitivity.prediction:Prediction",
+    "drivetrain.simulation.result:SimulationResult",
+    "drivetrain.simulation.linearise:Linearisation",
+    "drivetrain.simulation.linearise:ModeComparison",
+    "drivetrain.analysis.comparison:MeasurementComparison",
+    "drivetrain.response.result:ForcedResponse",
+    "drivetrain.response.sensitivity:AmplitudeSensitivity",
+    "drivetrain.response.sensitivity:AmplitudeMeasureRanking",
+    "drivetrain.response.verification:TimeComparison",
+    "drivetrain.engine.result:EngineResult",
+}
+
+
+def test_every_result_type_has_a_round_trip_test():
+    """A new result class must be added here together with its round-trip test."""
+    import importlib
+    import pkgutil
+
+    from drivetrain.results import _REGISTRY
+
+    for info in pkgutil.walk_packages(drivetrain.__path__, "drivetrain."):
+        if ".cli" not in info.name and not info.name.endswith("__main__"):
+            importlib.import_module(info.name)
+    assert set(_REGISTRY) == ROUND_TRIPPED
+
+
+def test_engines_are_stored_by_their_parameters():
+    from drivetrain.engine import three_cylinder
+
+    engine = three_cylinder()
+    back = decode_state(encode_state({"engine": engine}))["engine"]
+    assert type(back) is type(engine) and back.parameters == engine.parameters
+    assert back.layout.n_cells == engine.layout.n_cells
