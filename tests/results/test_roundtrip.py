@@ -423,3 +423,17 @@ def test_engines_are_stored_by_their_parameters():
     back = decode_state(encode_state({"engine": engine}))["engine"]
     assert type(back) is type(engine) and back.parameters == engine.parameters
     assert back.layout.n_cells == engine.layout.n_cells
+
+
+def test_cli_json_is_the_results_to_dict(car, sensitivities):
+    """``--json`` prints ``to_dict()`` of the result the library computes (no second dict)."""
+    from typer.testing import CliRunner
+
+    from drivetrain.cli import app
+    from drivetrain.modal import modal_analysis as modal
+
+    runner = CliRunner()
+    printed = json.loads(runner.invoke(app, ["sensitivity", "--json"]).stdout)
+    assert printed == json.loads(json.dumps(sensitivities.to_dict()))
+    printed = json.loads(runner.invoke(app, ["modal", "--gear", "2", "--json"]).stdout)
+    assert printed == json.loads(json.dumps(modal(car, 2).to_dict()))
