@@ -25,7 +25,11 @@ class SimulationResult(DatasetResult):
     ``wheel_slip`` (eq. (4)), ``tire_force``
     (eq. (3)), ``tire_load``, ``front_axle_load`` and ``rear_axle_load`` (eq. (5)),
     ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``.
+
+    A saved result keeps the model (the arguments that rebuild it) as a JSON attribute.
     """
+
+    _state_attrs = ("model",)
 
     def __init__(self, dataset: xr.Dataset, model: DrivetrainModel | None = None) -> None:
         super().__init__(dataset)
@@ -124,6 +128,18 @@ class SimulationResult(DatasetResult):
         data = self.dataset[variable].sel(**sel) if sel else self.dataset[variable]
         late = data.where(data["time"] >= settle, drop=True)
         return 0.5 * (late.max("time") - late.min("time"))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the attributes and the shuffle metrics (or a note why there are none)
+        (``drivetrain simulate tip-in --json``)."""
+        from drivetrain.errors import ParameterError
+        from drivetrain.results import json_ready
+
+        try:
+            shuffle = self.shuffle().to_dict()
+        except ParameterError as exc:
+            shuffle = {"note": str(exc)}
+        return json_ready({"attrs": dict(self.dataset.attrs), "shuffle": shuffle})
 
     def summary(self) -> list[str]:
         a = self.dataset.attrs
