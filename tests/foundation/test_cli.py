@@ -64,7 +64,8 @@ def test_study_writes_the_report(tmp_path):
     assert first.exit_code == 0, first.output
     files = sorted(p.name for p in (tmp_path / "a").iterdir())
     assert {"summary.md", "study.json", "frequencies.csv", "paper_comparison.csv"} <= set(files)
-    assert "[0/9] Eigenfrequencies" in first.output  # not a terminal: plain progress lines
+    # not a terminal: plain progress lines, one per section
+    assert re.search(r"^\[0/\d+\] Eigenfrequencies", first.output, flags=re.M), first.output
     payload = json.loads((tmp_path / "a" / "study.json").read_text())
     rows = payload["tables"]["paper_comparison"]
     assert len(rows) == 6 and all(abs(r["difference_hz"]) <= 0.05 for r in rows)
