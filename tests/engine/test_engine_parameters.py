@@ -116,7 +116,7 @@ def test_error_names_value_and_expected_unit(tmp_path):
 
 
 def test_missing_file_and_bad_toml(tmp_path):
-    with pytest.raises(ParameterError, match="no such engine file"):
+    with pytest.raises(ParameterError, match="no such file or built-in engine"):
         load_parameters(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("[geometry\n")
@@ -134,7 +134,8 @@ def test_user_file_loads_and_overrides(tmp_path):
 @pytest.mark.parametrize("make", [manoeuvres.tip_in, manoeuvres.steady])
 def test_manoeuvre_speed_in_rad_s_or_with_units(make):
     omega = 1750.0 * math.pi / 30.0  # rpm -> rad/s by definition
-    by_rpm = make(speed_rpm=1750.0)
+    with pytest.warns(DeprecationWarning, match="speed_rpm"):
+        by_rpm = make(speed_rpm=1750.0)
     assert by_rpm.speeds == (pytest.approx(omega, rel=1e-15),)
     assert make(speed=omega).speeds == by_rpm.speeds
     assert make(speed="1750 rpm").speeds[0] == pytest.approx(omega, rel=1e-14)
@@ -143,3 +144,5 @@ def test_manoeuvre_speed_in_rad_s_or_with_units(make):
         make(speed="1750 N*m")
     with pytest.raises(ParameterError, match="either"):
         make(speed=omega, speed_rpm=1750.0)
+    with pytest.raises(ParameterError, match="positive"):
+        make(speed=-omega)

@@ -5,7 +5,7 @@ The engine produces the crankshaft torque that drives the drivetrain (inertia ``
 intake manifold pressure of the paper's Figures 3, 4 and 12.
 
 >>> from drivetrain.engine import three_cylinder
->>> result = three_cylinder().steady(speed_rpm=1000, pedal=1.0, cycles=2)
+>>> result = three_cylinder().steady(speed="1000 rpm", pedal=1.0, cycles=2)
 >>> float(result.order_spectrum().dominant())        # the firing order of three cylinders
 1.5
 >>> result["torque"].attrs["units"]

@@ -11,6 +11,7 @@ from ``t = 0`` on the true inertia acts.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,15 +29,25 @@ def _positive(name: str, value: float) -> float:
 
 def engine_speed(speed: object = None, speed_rpm: float | None = None, *,
                  default_rpm: float) -> float:
-    """Engine speed [rad/s] from ``speed`` (rad/s as a number, or a quantity with units as a
-    person types it: ``"2000 rpm"``, ``"209.4 rad/s"``) or the older ``speed_rpm`` [rpm];
-    ``default_rpm`` when neither is given."""
+    """Engine speed [rad/s] from ``speed``: rad/s as a number, or a quantity with units as a
+    person types it (``"2000 rpm"``, ``"209.4 rad/s"``, a pint quantity); ``default_rpm`` when
+    it is not given.
+
+    ``speed_rpm`` [rpm] is the older spelling, still accepted with a :class:`DeprecationWarning`
+    (``speed_rpm=2000`` is ``speed="2000 rpm"``).
+    """
     if speed is not None and speed_rpm is not None:
         raise ParameterError("give either speed or speed_rpm, not both", key="speed",
                              value=speed)
+    if speed_rpm is not None:
+        import warnings
+
+        warnings.warn("speed_rpm is deprecated: give speed in rad/s or with units, e.g. "
+                      f"speed=\"{speed_rpm:g} rpm\"", DeprecationWarning, stacklevel=3)
+        return _positive("speed_rpm", speed_rpm) * RPM
     if speed is None:
-        return _positive("speed_rpm", default_rpm if speed_rpm is None else speed_rpm) * RPM
-    if isinstance(speed, (int, float)):
+        return default_rpm * RPM
+    if isinstance(speed, numbers.Real) and not isinstance(speed, bool):
         return _positive("speed", float(speed))
     from drivetrain.units import parse_quantity
 
@@ -117,8 +128,8 @@ def tip_in(speed_rpm: float | None = None, pedal_from: float = 0.25, pedal_to: f
     """Tip-in at constant engine speed: pedal from a part-load position to ``pedal_to`` at
     ``t_tip`` within ``pedal_rise`` seconds (paper §2.3: measured with the pedal acted at 0.5 s).
 
-    The speed is ``speed`` [rad/s, or a quantity such as ``"2000 rpm"``] or ``speed_rpm`` [rpm]
-    (default 2000 rpm), see :func:`engine_speed`.
+    The speed is ``speed`` [rad/s, or a quantity such as ``"2000 rpm"``], default 2000 rpm;
+    ``speed_rpm`` [rpm] is deprecated, see :func:`engine_speed`.
     """
     omega = engine_speed(speed, speed_rpm, default_rpm=2000.0)
     _pedal("pedal_from", pedal_from)
@@ -139,8 +150,8 @@ def steady(speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, 
            settle_time: float | None = None, speed: object = None) -> Manoeuvre:
     """Steady operation at constant speed and pedal for ``cycles`` recorded cycles (the record is
     longer by 1e-6 so that the last crank-angle sample closes the last cycle). The speed is
-    ``speed`` [rad/s, or a quantity such as ``"1000 rpm"``] or ``speed_rpm`` [rpm] (default
-    1000 rpm), see :func:`engine_speed`."""
+    ``speed`` [rad/s, or a quantity such as ``"1000 rpm"``], default 1000 rpm; ``speed_rpm``
+    [rpm] is deprecated, see :func:`engine_speed`."""
     omega = engine_speed(speed, speed_rpm, default_rpm=1000.0)
     if int(cycles) < 1:
         raise ParameterError("must be at least 1", key="cycles", value=cycles)
@@ -152,11 +163,25 @@ def steady(speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, 
                      settle_time=settle)
 
 
-def prescribed(times, speed_rad_s, pedal_times, pedals, duration: float, *,
+def speed_series(speed: object) -> tuple[float, ...]:
+    """A speed time series in rad/s: numbers [rad/s], a pint quantity array, or a sequence of
+    quantities with units (``["1500 rpm", "2500 rpm"]``)."""
+    if hasattr(speed, "units") and hasattr(speed, "magnitude"):  # a pint quantity (array)
+        from drivetrain.units import parse_quantity
+
+        unit = f"{speed.units}"
+        factor = parse_quantity(f"1 {unit}", "rad/s", key="speed")
+        return tuple(float(v) * factor for v in np.atleast_1d(speed.magnitude))
+    return tuple(engine_speed(v, default_rpm=0.0) if isinstance(v, str) else float(v)
+                 for v in speed)
+
+
+def prescribed(times, speed, pedal_times, pedals, duration: float, *,
                settle_time: float = 0.5, name: str = "prescribed speed") -> Manoeuvre:
-    """Engine speed from a time series (e.g. a drivetrain simulation) and a pedal table."""
+    """Engine speed from a time series (e.g. a drivetrain simulation) and a pedal table;
+    ``speed`` in rad/s, or with units (see :func:`speed_series`)."""
     return Manoeuvre(name=name, speed_times=tuple(float(v) for v in times),
-                     speeds=tuple(float(v) for v in speed_rad_s),
+                     speeds=speed_series(speed),
                      pedal_times=tuple(float(v) for v in pedal_times),
                      pedals=tuple(float(v) for v in pedals), duration=duration,
                      settle_time=settle_time)

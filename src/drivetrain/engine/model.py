@@ -4,7 +4,7 @@
 >>> engine = three_cylinder()
 >>> engine
 <Engine 'three-cylinder': 3 cylinders, 1.49 l, 1 exhaust path(s), 32 pipe cells>
->>> result = engine.tip_in(speed_rpm=2000, pedal_from=0.25, t_tip=0.2, duration=0.6)
+>>> result = engine.tip_in(speed="2000 rpm", pedal_from=0.25, t_tip=0.2, duration=0.6)
 >>> t, torque = result.torque_series()
 >>> bool(torque[t > 0.45].mean() > 1.5 * torque[t < 0.2].mean())   # the first, steep rise
 True
@@ -82,7 +82,7 @@ class Engine:
                pedal_to: float = 1.0, t_tip: float = 0.5, duration: float = 3.0, *,
                speed: object = None, **options) -> EngineResult:
         """Tip-in at constant engine speed (see :func:`.manoeuvres.tip_in`): ``speed`` in rad/s
-        or with units (``"2000 rpm"``), or ``speed_rpm``."""
+        or with units (``"2000 rpm"``); the positional ``speed_rpm`` is deprecated."""
         settle = options.pop("settle_time", None)
         return self.simulate(M.tip_in(speed_rpm, pedal_from, pedal_to, t_tip, duration,
                                       settle_time=settle, speed=speed), **options)
@@ -90,10 +90,18 @@ class Engine:
     def steady(self, speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, *,
                speed: object = None, **options) -> EngineResult:
         """Steady operation at constant speed and pedal (see :func:`.manoeuvres.steady`):
-        ``speed`` in rad/s or with units (``"1000 rpm"``), or ``speed_rpm``."""
+        ``speed`` in rad/s or with units (``"1000 rpm"``); the positional ``speed_rpm`` is
+        deprecated."""
         settle = options.pop("settle_time", None)
         return self.simulate(M.steady(speed_rpm, pedal, cycles, settle_time=settle, speed=speed),
                              **options)
+
+    def prescribed(self, times, speed, pedal_times, pedals, duration: float, *,
+                   settle_time: float = 0.5, **options) -> EngineResult:
+        """Engine speed from a time series (see :func:`.manoeuvres.prescribed`): ``speed`` in
+        rad/s, a pint quantity array or quantities with units."""
+        return self.simulate(M.prescribed(times, speed, pedal_times, pedals, duration,
+                                          settle_time=settle_time), **options)
 
     def simulate(self, manoeuvre: M.Manoeuvre, *, output_step_deg: float | None = None,
                  cfl: float | None = None) -> EngineResult:
