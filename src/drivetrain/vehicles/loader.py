@@ -12,14 +12,14 @@ import hashlib
 import os
 import pickle
 import sys
-import tomllib
 from collections.abc import Mapping
-from importlib import metadata, resources
+from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 from drivetrain.errors import ModificationError, ParameterError
+from drivetrain.io.toml_files import Registry, read_toml, translate
 from drivetrain.network import GROUND, Network, NetworkError
 from drivetrain.vehicles.limits import check_range
 from drivetrain.vehicles.vehicle import (
@@ -37,32 +37,12 @@ __all__ = ["available_vehicles", "load_vehicle", "vehicle_from_dict"]
 ENTRY_POINT_GROUP = "drivetrain.vehicles"
 
 
-_DATA_FILES: dict[str, Path] | None = None
-_BUILTIN_FILES: dict[str, Path] | None = None
+REGISTRY = Registry("vehicle", "drivetrain.vehicles", ENTRY_POINT_GROUP)
+"""The package's data files and the entry points (scanned once, only for a name that is not in
+the data folder: the scan costs ~40 ms)."""
 _PARSED: dict[tuple[str, int, int], Vehicle] = {}
 """Parsed built-in vehicles by (path, mtime_ns, size). A Vehicle is immutable (its mappings are
 read-only views), so the same instance is handed out again."""
-
-
-def _data_files() -> dict[str, Path]:
-    global _DATA_FILES
-    if _DATA_FILES is None:
-        data = resources.files("drivetrain.vehicles") / "data"
-        _DATA_FILES = {entry.name[: -len(".toml")]: Path(str(entry)) for entry in data.iterdir()
-                       if entry.name.endswith(".toml")}
-    return _DATA_FILES
-
-
-def _builtin_files() -> dict[str, Path]:
-    """The package's data files and the entry points (scanned once; ~40 ms, so a name of the
-    data folder is looked up without it)."""
-    global _BUILTIN_FILES
-    if _BUILTIN_FILES is None:
-        files = dict(_data_files())
-        for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-            files.setdefault(ep.name, Path(str(ep.load())))
-        _BUILTIN_FILES = files
-    return _BUILTIN_FILES
 
 
 def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
@@ -80,7 +60,8 @@ def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
         digest = hashlib.sha256()
         digest.update(str(path.resolve()).encode() + b"\0" + raw)
         for source in sorted([*package.glob("vehicles/*.py"), *package.glob("network/*.py"),
-                              package / "units.py", package / "errors.py"]):
+                              package / "units.py", package / "errors.py",
+                              package / "io" / "toml_files.py"]):
             digest.update(source.name.encode() + source.read_bytes())
         versions = [sys.version]
         for dist in ("pydantic", "pint"):
@@ -136,7 +117,7 @@ def _load_builtin(path: Path) -> Vehicle:
 
 def available_vehicles() -> list[str]:
     """Names of the built-in (and entry-point registered) vehicle parameter sets."""
-    return sorted(_builtin_files())
+    return sorted(REGISTRY.files())
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
@@ -148,12 +129,10 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         For a missing file, a TOML syntax error or any invalid entry; the message names the file,
         the key, the value, the expected unit and the reason.
     """
-    text_name = str(name_or_path)
-    builtin = _data_files()
-    if text_name not in builtin and not Path(text_name).exists():
-        builtin = _builtin_files()
-    if text_name in builtin:
-        path = builtin[text_name]
+    found = REGISTRY.resolve(name_or_path)
+    if isinstance(found, str):
+        path = REGISTRY.files()[found] if found not in REGISTRY.data_files() else \
+            REGISTRY.data_files()[found]
         try:
             stat = path.stat()
         except OSError:
@@ -165,63 +144,11 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         if key is not None:
             _PARSED[key] = vehicle
         return vehicle
-    path = Path(name_or_path)
-    if not path.exists():
-        hint = "" if text_name.endswith(".toml") else (
-            f"; built-in vehicles: {', '.join(sorted(builtin))}")
-        raise ParameterError(f"no such file or built-in vehicle{hint}", source=path)
-    return _load_file(path)
+    return _load_file(found)
 
 
 def _load_file(path: Path) -> Vehicle:
-    try:
-        raw = path.read_bytes()
-    except IsADirectoryError:
-        raise ParameterError("is a folder, not a vehicle file", source=path) from None
-    except OSError as exc:
-        raise ParameterError(f"cannot read the file: {exc.strerror}", source=path) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ParameterError(
-            f"not a UTF-8 text file (byte 0x{raw[exc.start]:02x} at offset {exc.start}): a "
-            "vehicle file is TOML text; is this a binary file or another encoding?",
-            source=path) from None
-    if "\x00" in text:
-        raise ParameterError("not a text file (it contains NUL bytes): a vehicle file is TOML "
-                             "text", source=path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"not valid TOML: {exc}", source=path) from None
-    return vehicle_from_dict(data, source=path)
-
-
-def _location(loc: tuple[Any, ...]) -> str:
-    # pydantic adds the branch of a union ("float", "list[float]", "ModificationEntry") to loc
-    parts = [str(p) for p in loc if not (isinstance(p, str) and ("[" in p or p[:1].isupper()))]
-    return ".".join(parts)
-
-
-def _translate(error: Any, source: Path | str | None) -> ParameterError:
-    # a misspelt key shows up as "unknown" and as "missing": report the unknown one first
-    errors = sorted(error.errors(), key=lambda e: e["type"] != "extra_forbidden")
-    first = errors[0]
-    key = _location(first["loc"])
-    more = error.error_count() - 1
-    suffix = f" [and {more} more error{'s' if more > 1 else ''}]" if more else ""
-    kind = first["type"]
-    if kind == "extra_forbidden":
-        return ParameterError(f"unknown key (check the spelling){suffix}", source=source, key=key,
-                              value=first.get("input"))
-    if kind == "missing":
-        return ParameterError(f"missing key{suffix}", source=source, key=key)
-    cause = (first.get("ctx") or {}).get("error")
-    if isinstance(cause, ParameterError):
-        return ParameterError(cause.reason + suffix, source=source, key=key, value=first["input"],
-                              expected=cause.expected)
-    message = first["msg"].removeprefix("Value error, ")
-    return ParameterError(message + suffix, source=source, key=key, value=first.get("input"))
+    return vehicle_from_dict(read_toml(path, "vehicle"), source=path)
 
 
 def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None) -> Vehicle:
@@ -233,7 +160,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
     try:
         spec = VehicleFile.model_validate(data)
     except ValidationError as exc:
-        raise _translate(exc, source) from None
+        raise translate(exc, source) from None
     path = Path(source) if source is not None else None
     limits = ({kind: value for kind, value in dict(spec.limits).items() if value is not None}
               if spec.limits is not None else {})
