@@ -314,3 +314,19 @@ def test_engine_methods_take_speed_in_rad_s_or_with_units(monkeypatch):
     assert [m.speeds[0] for m in seen] == pytest.approx([1500 * math.pi / 30] * 3, rel=1e-14)
     with pytest.raises(ParameterError, match="rad/s"):
         engine.steady(speed="1500 N*m")
+
+
+@pytest.mark.parametrize("typed, rpm", [("2000", 2000.0), ("2000 rpm", 2000.0),
+                                        ("2000rpm", 2000.0), ("209.4 rad/s", 209.4 * 30 / math.pi)])
+def test_cli_speed_bare_number_is_rpm(typed, rpm):
+    from drivetrain.cli.engine_cmd import _speed
+
+    assert _speed(typed, "--speed") == pytest.approx(rpm * 2 * math.pi / 60, rel=1e-14)
+
+
+def test_cli_speed_errors_name_the_flag():
+    from drivetrain.cli.engine_cmd import _speed
+
+    with pytest.raises(ParameterError) as info:
+        _speed("1000 kg", "--speed")
+    assert info.value.key == "--speed" and "wrong dimension" in info.value.reason

@@ -103,7 +103,7 @@ def test_cli_reports_user_errors(tmp_path):
     res = runner.invoke(app, ["engine", "tip-in", str(tmp_path / "missing.toml"), "--out",
                               str(tmp_path / "x")])
     assert res.exit_code == 2
-    assert "no such engine file" in res.output
+    assert "no such file or built-in engine" in res.output
     res = runner.invoke(app, ["engine", "steady", "--speed", "1000 kg", "--out",
                               str(tmp_path / "y")])
     assert res.exit_code == 2

@@ -87,8 +87,8 @@ class FakeEngine:
     def torque(self, t, omega, pedal):
         return self.before + pedal * (self.gain + self.slope * (omega - self.omega0))
 
-    def tip_in(self, speed_rpm, pedal_from, pedal_to, t_tip, duration):
-        self.omega0 = speed_rpm * math.pi / 30
+    def tip_in(self, *, speed, pedal_from, pedal_to, t_tip, duration):
+        self.omega0 = speed  # rad/s
         t = np.arange(0.0, duration + 5e-5, 1e-4)
         pedal = np.interp(t, (t_tip, t_tip + 0.05), (pedal_from, pedal_to))
         omega = np.full_like(t, self.omega0)
@@ -103,8 +103,8 @@ class FakeEngine:
         self.calls += 1
         return FakeRun(t, omega, self.torque(t, omega, pedal))
 
-    def steady(self, speed_rpm, pedal, cycles):
-        omega = speed_rpm * math.pi / 30
+    def steady(self, *, speed, pedal, cycles):
+        omega = speed  # rad/s
         period = 4 * math.pi / omega
         t = np.linspace(0.0, cycles * period, cycles * 720 + 1)
         theta = omega * t
@@ -183,7 +183,7 @@ def test_cyclic_irregularity_verification_with_the_engine_model():
 
 
 def test_one_cycle_of_a_steady_run():
-    run = FakeEngine().steady(1000.0, 1.0, 3)
+    run = FakeEngine().steady(speed=1000.0 * math.pi / 30, pedal=1.0, cycles=3)
     t, torque, period = one_cycle(run)
     assert period == pytest.approx(0.12, rel=1e-6)  # 4 pi / (1000 rpm)
     assert 0.0 <= t[0] < 0.12 / 720 and t[-1] < period

@@ -10,7 +10,6 @@ speed is in rpm.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated
 
@@ -38,8 +37,10 @@ def register(app: typer.Typer) -> None:
 SPEED_HELP = "Engine speed, e.g. '{0} rpm' or '{0}' (a bare number is rpm)."
 
 
-def _rpm(text: str, key: str) -> float:
-    return flag_quantity(text, "rad/s", key, bare="rpm", positive=True) * 30.0 / math.pi
+def _speed(text: str, key: str) -> float:
+    """The engine speed typed on the command line, in rad/s: a bare number is rpm (documented in
+    the help), ``"209 rad/s"`` or ``"2000 rpm"`` carry their unit."""
+    return flag_quantity(text, "rad/s", key, bare="rpm", positive=True)
 
 
 def _write_outputs(result, out: Path, plots: tuple[str, ...], extra: dict) -> dict:
@@ -110,7 +111,7 @@ def tip_in_cmd(
 
     with user_errors():
         eng = load_engine(engine)
-        result = eng.tip_in(speed_rpm=_rpm(speed, "--speed"), pedal_from=pedal_from,
+        result = eng.tip_in(speed=_speed(speed, "--speed"), pedal_from=pedal_from,
                             pedal_to=pedal_to, t_tip=t_tip, duration=duration)
         t = result.time
         final = result.torque[t >= t[-1] - 0.25 * duration].mean()
@@ -143,7 +144,7 @@ def steady_cmd(
 
     with user_errors():
         eng = load_engine(engine)
-        result = eng.steady(speed_rpm=_rpm(speed, "--speed"), pedal=pedal, cycles=cycles)
+        result = eng.steady(speed=_speed(speed, "--speed"), pedal=pedal, cycles=cycles)
         spec = result.order_spectrum()
         summary = _write_outputs(result, out, ("torque", "pressure", "pv", "spectrum"), {
             "spectrum": True, "dominant_order": spec.dominant(),

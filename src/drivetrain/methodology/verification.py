@@ -236,8 +236,8 @@ def verify_shuffle(
     if not omega0 > 0.0:
         raise ParameterError("must be positive", key="engine_speed_rpm", value=engine_speed_rpm,
                              expected="rpm > 0")
-    run = engine.tip_in(speed_rpm=engine_speed_rpm, pedal_from=pedal_from, pedal_to=pedal_to,
-                        t_tip=t_tip, duration=duration)
+    run = engine.tip_in(speed=omega0, pedal_from=pedal_from, pedal_to=pedal_to, t_tip=t_tip,
+                        duration=duration)
     pedal_times = (t_tip, t_tip + 0.05)
     pedals = (pedal_from, pedal_to)
     speed = None
@@ -333,11 +333,11 @@ def verify_cyclic_irregularity(
     """
     vehicle.check_gear(gear)
     cars = _variants(vehicle, variants)
-    run = engine.steady(speed_rpm=engine_speed_rpm, pedal=pedal, cycles=3)
+    omega = engine_speed_rpm * RPM
+    run = engine.steady(speed=omega, pedal=pedal, cycles=3)
     t, torque, period = one_cycle(run)
     excitation = TorqueInput.table(t, torque, period=period,
                                    source=f"engine '{engine.name}' at {engine_speed_rpm:g} rpm")
-    omega = engine_speed_rpm * RPM
     results = {name: simulate(car, SteadyPeriodic(gear=gear, engine_speed=omega,
                                                   torque=excitation, duration=duration,
                                                   settle=settle))
