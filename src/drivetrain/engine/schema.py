@@ -9,23 +9,26 @@ dotted key, the value, the expected unit and the reason.
 
 Physical ranges (beyond positive/non-negative where the quantity demands it):
 
-=================================  =============  ==================================================
-key                                range          why
-=================================  =============  ==================================================
-``geometry.compression_ratio``     1.5 .. 40      spark-ignition ~8-14, diesel ~14-23 (Heywood 1988)
-``geometry.connecting_rod``        > stroke / 2   the crank drive must close (rod > crank radius)
-``*_valves.profile_exponent``      0.5 .. 4       shape of the lift profile ``(1 - x^2)^k``
-``*_valves.cd_*``                  0 .. 1         a discharge coefficient
-``combustion.wiebe_m``             0 .. 10        Wiebe shape factor (Heywood 1988 §9.2.2: 1-3)
-``combustion.air_fuel_equivalence``  0.7 .. 2.5   rich to lean limits of the gas model
-``fuel.hydrogen_carbon_ratio``     0 .. 4         methane is 4, the most hydrogen a CxHy can carry
-``fuel.oxygen_carbon_ratio``       0 .. 1         alcohol blends (methanol is 1)
-``wall_heat_transfer.polytropic``  1 .. 1.67      between isothermal and a monatomic gas
-``intercooler.effectiveness``      0 .. 1         a heat-exchanger effectiveness
-``boost_control.feedforward``      0 .. 1         a wastegate position
-``boost_control.pedal_start``      0 .. 0.99      a pedal position below full load
-``numerics.cfl``                   0 .. 1         stability of the explicit finite volumes
-=================================  =============  ==================================================
+==========================================  ============  ===============================
+key                                         range         why
+==========================================  ============  ===============================
+``geometry.compression_ratio``              1.5 .. 40     SI engines ~8-14, diesel ~14-23
+``geometry.connecting_rod``                 > stroke / 2  the crank drive must close
+``*_valves.profile_exponent``               0.5 .. 4      shape of the lift profile
+``*_valves.cd_forward``, ``cd_reverse``     0 .. 1        a discharge coefficient
+``combustion.wiebe_m``                      0 .. 10       Wiebe shape, typically 2
+``combustion.air_fuel_equivalence``         0.7 .. 2.5    rich to lean limits
+``fuel.hydrogen_carbon_ratio``              0 .. 4        methane (4) is the most
+``fuel.oxygen_carbon_ratio``                0 .. 1        alcohols (methanol is 1)
+``wall_heat_transfer.polytropic_exponent``  1 .. 1.67     isothermal to monatomic
+``intercooler.effectiveness``               0 .. 1        an effectiveness
+``boost_control.feedforward``               0 .. 1        a wastegate position
+``boost_control.pedal_start``               0 .. 0.99     below full load
+``numerics.cfl``                            0 .. 1        explicit scheme stability
+==========================================  ============  ===============================
+
+Compression ratios and the Wiebe shape: Heywood 1988, *Internal Combustion Engine
+Fundamentals*, ch. 1 and 9.
 
 Consistency between sections (firing order and exhaust paths against the cylinder count) is
 checked after the schema, by the loader.
