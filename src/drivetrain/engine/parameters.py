@@ -286,7 +286,8 @@ def engine_from_dict(data: Mapping[str, Any], source: Path | str | None = None
                             limiter=num.limiter)
     pipes, vols = spec.pipes, spec.volumes
     return EngineParameters(
-        name=spec.meta.name, description=spec.meta.description, source=str(source),
+        name=spec.meta.name, description=spec.meta.description,
+        source="" if source is None else str(source),
         cylinders=geo.cylinders, firing_order=tuple(geo.firing_order), crank=crank,
         crankcase_pressure=geo.crankcase_pressure,
         intake_valves=_valves(spec.intake_valves), exhaust_valves=_valves(spec.exhaust_valves),
