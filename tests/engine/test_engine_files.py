@@ -278,8 +278,9 @@ def test_entry_point_engines_are_listed_and_loaded_by_name(tmp_path, monkeypatch
 
 @pytest.mark.parametrize("make", [manoeuvres.tip_in, manoeuvres.steady])
 def test_speed_rpm_still_works_with_a_deprecation_warning(make):
-    with pytest.warns(DeprecationWarning, match="speed_rpm"):
+    with pytest.warns(DeprecationWarning, match="speed_rpm") as record:
         old = make(speed_rpm=2000.0)
+    assert record[0].filename == __file__  # the warning points at the caller's line
     assert old.speeds == make(speed="2000 rpm").speeds
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -309,8 +310,11 @@ def test_engine_methods_take_speed_in_rad_s_or_with_units(monkeypatch):
     engine = load_engine("three-cylinder")
     engine.tip_in(speed="1500 rpm", duration=1.0)
     engine.steady(speed=1500 * math.pi / 30, cycles=2)
-    with pytest.warns(DeprecationWarning):
+    with pytest.warns(DeprecationWarning) as record:
         engine.tip_in(speed_rpm=1500, duration=1.0)
+    assert record[0].filename == __file__
+    with pytest.raises(ParameterError, match="either"):
+        engine.steady(1500, speed="1500 rpm")
     assert [m.speeds[0] for m in seen] == pytest.approx([1500 * math.pi / 30] * 3, rel=1e-14)
     with pytest.raises(ParameterError, match="rad/s"):
         engine.steady(speed="1500 N*m")

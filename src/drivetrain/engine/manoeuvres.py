@@ -27,6 +27,21 @@ def _positive(name: str, value: float) -> float:
     return float(value)
 
 
+def from_speed_rpm(speed: object, speed_rpm: float | None, *, stacklevel: int = 3) -> object:
+    """``speed``, or the deprecated ``speed_rpm`` [rpm] converted to rad/s with a
+    :class:`DeprecationWarning` pointing ``stacklevel`` frames up (the caller's line)."""
+    if speed_rpm is None:
+        return speed
+    if speed is not None:
+        raise ParameterError("give either speed or speed_rpm, not both", key="speed",
+                             value=speed)
+    import warnings
+
+    warnings.warn("speed_rpm is deprecated: give speed in rad/s or with units, e.g. "
+                  f"speed=\"{speed_rpm:g} rpm\"", DeprecationWarning, stacklevel=stacklevel)
+    return _positive("speed_rpm", speed_rpm) * RPM
+
+
 def engine_speed(speed: object = None, speed_rpm: float | None = None, *,
                  default_rpm: float) -> float:
     """Engine speed [rad/s] from ``speed``: rad/s as a number, or a quantity with units as a
@@ -36,15 +51,7 @@ def engine_speed(speed: object = None, speed_rpm: float | None = None, *,
     ``speed_rpm`` [rpm] is the older spelling, still accepted with a :class:`DeprecationWarning`
     (``speed_rpm=2000`` is ``speed="2000 rpm"``).
     """
-    if speed is not None and speed_rpm is not None:
-        raise ParameterError("give either speed or speed_rpm, not both", key="speed",
-                             value=speed)
-    if speed_rpm is not None:
-        import warnings
-
-        warnings.warn("speed_rpm is deprecated: give speed in rad/s or with units, e.g. "
-                      f"speed=\"{speed_rpm:g} rpm\"", DeprecationWarning, stacklevel=3)
-        return _positive("speed_rpm", speed_rpm) * RPM
+    speed = from_speed_rpm(speed, speed_rpm, stacklevel=4)
     if speed is None:
         return default_rpm * RPM
     if isinstance(speed, numbers.Real) and not isinstance(speed, bool):

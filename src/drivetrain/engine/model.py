@@ -83,8 +83,9 @@ class Engine:
                speed: object = None, **options) -> EngineResult:
         """Tip-in at constant engine speed (see :func:`.manoeuvres.tip_in`): ``speed`` in rad/s
         or with units (``"2000 rpm"``); the positional ``speed_rpm`` is deprecated."""
+        speed = M.from_speed_rpm(speed, speed_rpm)
         settle = options.pop("settle_time", None)
-        return self.simulate(M.tip_in(speed_rpm, pedal_from, pedal_to, t_tip, duration,
+        return self.simulate(M.tip_in(None, pedal_from, pedal_to, t_tip, duration,
                                       settle_time=settle, speed=speed), **options)
 
     def steady(self, speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, *,
@@ -92,8 +93,9 @@ class Engine:
         """Steady operation at constant speed and pedal (see :func:`.manoeuvres.steady`):
         ``speed`` in rad/s or with units (``"1000 rpm"``); the positional ``speed_rpm`` is
         deprecated."""
+        speed = M.from_speed_rpm(speed, speed_rpm)
         settle = options.pop("settle_time", None)
-        return self.simulate(M.steady(speed_rpm, pedal, cycles, settle_time=settle, speed=speed),
+        return self.simulate(M.steady(None, pedal, cycles, settle_time=settle, speed=speed),
                              **options)
 
     def prescribed(self, times, speed, pedal_times, pedals, duration: float, *,
