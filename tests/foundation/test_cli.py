@@ -1,6 +1,7 @@
 """The command-line interface: modal tables and JSON, study and calibrate, and clear errors."""
 
 import json
+import re
 from importlib import resources
 from pathlib import Path
 
