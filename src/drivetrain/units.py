@@ -31,10 +31,37 @@ def registry() -> Any:
         import pint
 
         try:
-            _REGISTRY = pint.UnitRegistry(cache_folder=":auto:")
+            reg = pint.UnitRegistry(cache_folder=":auto:")
         except Exception:  # an unwritable or broken cache must not stop the program
-            _REGISTRY = pint.UnitRegistry()
+            reg = pint.UnitRegistry()
+        if "rev" not in reg:
+            reg.define("rev = revolution")  # "rev/s", as people write it
+        _REGISTRY = reg
     return _REGISTRY
+
+
+_ANGLES = ("radian", "degree", "revolution", "turn", "cycle", "arcminute", "arcsecond", "rev")
+
+
+def _hertz_meets_angle(given: Any, target: Any) -> bool:
+    """True if one unit holds ``hertz`` and the other an angle unit.
+
+    pint (like SI) treats the radian as dimensionless and the hertz as 1/s, so it converts
+    "33 Hz" to 33 rad/s and "10 rad/s" to 10 Hz without complaint. For a rotation 1 Hz means
+    1 rev/s = 2 pi rad/s: the conversion is ambiguous and is refused instead of guessed.
+    """
+    def names(unit: Any) -> set[str]:
+        return {str(name) for name in getattr(unit, "_units", {})}
+
+    def hertz(units: set[str]) -> bool:
+        return any(name.endswith("hertz") for name in units)  # kHz is "kilohertz"
+
+    def angle(units: set[str]) -> bool:
+        # "milliradian", "revolutions_per_minute" (rpm) too
+        return any(angle_name in name for name in units for angle_name in _ANGLES)
+
+    a, b = names(given), names(target)
+    return (hertz(a) and angle(b)) or (hertz(b) and angle(a))
 
 
 def __getattr__(name: str) -> Any:
@@ -127,6 +154,11 @@ def parse_quantity(
     else:
         raise ParameterError(f"a {type(value).__name__} is not a quantity", source=source,
                              key=key, value=value, expected=expected)
+    if _hertz_meets_angle(quantity.units, target):
+        raise ParameterError(
+            f"'{quantity.units:~}' is ambiguous for '{unit}': 1 Hz is 1 rev/s = 2 pi rad/s "
+            "for a rotation but 1 rad/s to pint; write rev/s, rpm or rad/s (or Hz for a "
+            "frequency)", source=source, key=key, value=value, expected=expected)
     try:
         magnitude = float(quantity.to(target).magnitude)
     except pint.DimensionalityError:

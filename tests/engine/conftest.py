@@ -23,15 +23,15 @@ def three():
 
 @pytest.fixture(scope="session")
 def tip_in_six(six):
-    return six.tip_in(speed_rpm=2000, pedal_from=0.25, pedal_to=1.0, t_tip=0.5, duration=3.0)
+    return six.tip_in(speed="2000 rpm", pedal_from=0.25, pedal_to=1.0, t_tip=0.5, duration=3.0)
 
 
 @pytest.fixture(scope="session")
 def tip_in_three(three):
-    return three.tip_in(speed_rpm=2000, pedal_from=0.25, pedal_to=1.0, t_tip=0.5, duration=3.0)
+    return three.tip_in(speed="2000 rpm", pedal_from=0.25, pedal_to=1.0, t_tip=0.5, duration=3.0)
 
 
 @pytest.fixture(scope="session")
 def steady_six_part_load(six):
     """Six-cylinder at 2000 rpm, part load, after settling: a periodic operating state."""
-    return six.steady(speed_rpm=2000, pedal=0.25, cycles=4, settle_time=0.5)
+    return six.steady(speed="2000 rpm", pedal=0.25, cycles=4, settle_time=0.5)

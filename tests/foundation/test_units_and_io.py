@@ -17,6 +17,9 @@ from drivetrain.units import format_quantity, parse_quantity
     ("1200 kg*cm^2", "kg*m^2", 0.12),
     ("1000 rpm", "rad/s", 1000 * 2 * math.pi / 60),
     ("1.5 t", "kg", 1500.0),
+    ("1 rev/s", "rad/s", 2 * math.pi),
+    ("0.5 kHz", "Hz", 500.0),
+    ("3 1/s", "rad/s", 3.0),  # the radian is the coherent unit of angle
 ])
 def test_conversions(text, unit, expected):
     assert parse_quantity(text, unit) == pytest.approx(expected, rel=1e-12)
@@ -25,6 +28,17 @@ def test_conversions(text, unit, expected):
 @given(st.floats(1e-6, 1e9))
 def test_format_round_trips(value):
     assert parse_quantity(format_quantity(value, "N*m/rad", digits=17), "N*m/rad") == value
+
+
+@pytest.mark.parametrize("text, unit", [
+    ("33.3 Hz", "rad/s"), ("0.5 kHz", "rad/s"), ("10 rad/s", "Hz"), ("2 Hz", "rpm"),
+    ("600 rpm", "Hz"),
+])
+def test_hertz_for_a_rotation_is_refused_not_guessed(text, unit):
+    """pint converts 33.3 Hz to 33.3 rad/s (radian dimensionless, hertz 1/s); a rotation at
+    1 Hz turns at 2 pi rad/s, so the conversion is ambiguous and must be refused."""
+    with pytest.raises(ParameterError, match="ambiguous"):
+        parse_quantity(text, unit, key="speed")
 
 
 def test_errors_name_key_value_and_unit():

@@ -361,7 +361,7 @@ def test_engine_result_round_trips(tmp_path):
     """Runs the engine model (its compiled kernel; cached after the first run)."""
     from drivetrain.engine import three_cylinder
 
-    run = three_cylinder().tip_in(speed_rpm=2000, pedal_from=0.25, pedal_to=1.0, t_tip=0.1,
+    run = three_cylinder().tip_in(speed="2000 rpm", pedal_from=0.25, pedal_to=1.0, t_tip=0.1,
                                   duration=0.4)
     loaded = round_trip(run, tmp_path)
     for kind in ("manifold", "pv", "spectrum"):

@@ -84,7 +84,7 @@ def cached_engine_coefficients(engine: Any, orders: Sequence[float], grid_rpm: n
             return ds["real"].values + 1j * ds["imag"].values
     coef = np.empty((len(orders), len(grid_rpm)), dtype=complex)
     for j, rpm in enumerate(grid_rpm):
-        run = engine.steady(speed_rpm=float(rpm), pedal=float(pedal), cycles=int(cycles))
+        run = engine.steady(speed=f"{float(rpm)!r} rpm", pedal=float(pedal), cycles=int(cycles))
         coef[:, j] = order_coefficients(run.crank_angle, run.torque, orders)
     if use_cache:
         from drivetrain.results import DatasetResult

@@ -83,7 +83,7 @@ def compare_with_time_simulation(vehicle: Any, engine: Any, *,
     cars = dict(variants) if variants is not None else {
         "original": vehicle, **{m: vehicle.modify(m) for m in vehicle.modifications}}
     run = engine_result if engine_result is not None else engine.steady(
-        speed_rpm=engine_speed_rpm, pedal=pedal, cycles=3)
+        speed=f"{engine_speed_rpm} rpm", pedal=pedal, cycles=3)
     firing = engine.cylinders / 2.0
     order_list = list(orders) if orders is not None else [0.5 * i for i in range(1, 13)]
     if firing not in order_list:
