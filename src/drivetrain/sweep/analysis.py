@@ -1,0 +1,110 @@
+"""Statistics of sweep outputs: quantiles, share outside a band, Sobol indices (SALib, Saltelli's
+design with bootstrap confidence intervals), Morris elementary effects, and the local
+prediction of the first-order indices from the paper's sensitivity coefficients.
+
+Local prediction (paper eq. (19) linearised): ``d ln f = sum_k s_k d ln p_k`` with
+``s_k = phi_k / 2`` for a stiffness and ``-kappa_k / 2`` for an inertia (summed over the members
+of a tied group). For independent scatter ``sd(ln p_k) = sigma_k`` the variance of ``ln f`` is
+``sum_k (s_k sigma_k)^2`` and the first-order Sobol index of group ``k`` tends to
+``(s_k sigma_k)^2 / sum_j (s_j sigma_j)^2`` as ``sigma -> 0``. Where the global indices differ,
+the response is non-linear over the scatter (S1 below the prediction) or parameters interact
+(ST above S1).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "QUANTILES",
+    "local_first_order",
+    "local_slopes",
+    "morris_indices",
+    "quantiles",
+    "share_outside",
+    "sobol_indices",
+]
+
+QUANTILES: tuple[float, ...] = (0.05, 0.5, 0.95)
+
+
+def quantiles(values: np.ndarray, qs: Sequence[float] = QUANTILES) -> dict[str, float]:
+    """Quantiles of the finite values (failed samples left out), keyed ``"0.05"``..."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if not len(v):
+        return {f"{q:g}": math.nan for q in qs}
+    return {f"{q:g}": float(x) for q, x in zip(qs, np.quantile(v, list(qs)), strict=True)}
+
+
+def share_outside(values: np.ndarray, low: float, high: float) -> float:
+    """Share of the finite values outside ``[low, high]``."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(np.mean((v < low) | (v > high))) if len(v) else math.nan
+
+
+def sobol_indices(problem: dict, values: np.ndarray, *, conf_level: float = 0.95,
+                  resamples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+    """First-order and total Sobol indices (SALib ``sobol.analyze``, Saltelli 2010 / Jansen
+    estimators) with bootstrap confidence half-widths ``S1_conf``, ``ST_conf``.
+
+    ``values`` are the outputs of the Saltelli design in design order; failed samples (NaN) make
+    the indices NaN (the estimator needs every row of a block).
+    """
+    y = np.asarray(values, dtype=float)
+    names = problem["names"]
+    if not np.all(np.isfinite(y)):
+        return {n: dict.fromkeys(("S1", "ST", "S1_conf", "ST_conf"), math.nan) for n in names}
+    from SALib.analyze import sobol
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        si = sobol.analyze(problem, y, calc_second_order=False, num_resamples=resamples,
+                           conf_level=conf_level, seed=seed)
+    return {n: {"S1": float(si["S1"][k]), "ST": float(si["ST"][k]),
+                "S1_conf": float(si["S1_conf"][k]), "ST_conf": float(si["ST_conf"][k])}
+            for k, n in enumerate(names)}
+
+
+def morris_indices(problem: dict, u: np.ndarray, values: np.ndarray, *, levels: int,
+                   conf_level: float = 0.95, resamples: int = 200,
+                   seed: int = 0) -> dict[str, dict[str, float]]:
+    """Morris screening (SALib): ``mu_star`` (mean absolute elementary effect per unit of the
+    quantile scale), ``sigma`` (its spread: non-linearity or interaction), ``mu_star_conf``."""
+    y = np.asarray(values, dtype=float)
+    names = problem["names"]
+    if not np.all(np.isfinite(y)):
+        return {n: dict.fromkeys(("mu_star", "sigma", "mu_star_conf"), math.nan) for n in names}
+    from SALib.analyze import morris
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        si = morris.analyze(problem, u, y, num_resamples=resamples, conf_level=conf_level,
+                            num_levels=levels, seed=seed)
+    return {n: {"mu_star": float(si["mu_star"][k]), "sigma": float(si["sigma"][k]),
+                "mu_star_conf": float(si["mu_star_conf"][k])} for k, n in enumerate(names)}
+
+
+def local_slopes(modes: Any, groups: Sequence[Any], mode_index: int) -> np.ndarray:
+    """``s_k = d ln f / d ln p_k`` of each group from a :class:`~drivetrain.modal.ModalResult`:
+    ``phi / 2`` of its springs plus ``-kappa / 2`` of its inertias (paper eq. (19))."""
+    phi = dict(zip(modes.network.spring_names, modes.phi[:, mode_index], strict=True))
+    kappa = dict(zip(modes.network.inertia_names, modes.kappa[:, mode_index], strict=True))
+    out = np.zeros(len(groups))
+    for g, group in enumerate(groups):
+        for name in group.names:
+            out[g] += 0.5 * phi.get(name, 0.0) - 0.5 * kappa.get(name, 0.0)
+    return out
+
+
+def local_first_order(slopes: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
+    """``(s_k sigma_k)^2 / sum_j (s_j sigma_j)^2``: first-order indices of ``ln f`` predicted by
+    the linearisation for independent scatter ``sd(ln p_k) = sigma_k``."""
+    w = (np.asarray(slopes) * np.asarray(sigmas)) ** 2
+    return w / np.sum(w)

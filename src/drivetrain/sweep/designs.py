@@ -1,0 +1,113 @@
+"""Designs of experiments in the unit hypercube ``(0, 1)^D``, drawn block by block.
+
+``montecarlo`` and ``sobol`` are streamed: any block ``[start, stop)`` is computed on its own and
+equals the same rows of the whole design bit for bit (the PCG64 stream is advanced by
+``start * D`` draws; the scrambled Sobol sequence is fast-forwarded), so memory stays bounded for
+any number of samples. ``lhs`` (scipy.stats.qmc), ``saltelli`` (SALib: Saltelli's scheme with
+Jansen's estimators, first and total order), ``morris`` (SALib trajectories) and ``grid``
+(full factorial) are built whole on first use.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from functools import cached_property
+
+import numpy as np
+
+from drivetrain.errors import ParameterError
+
+__all__ = ["Design"]
+
+MAX_WHOLE = 20_000_000
+"""Largest number of rows of a design that is built whole (LHS, Saltelli, Morris, grid)."""
+
+
+class Design:
+    """Rows of ``u`` in ``(0, 1)^D`` for ``method`` with ``samples`` (see :class:`DesignSpec`).
+
+    Parameters
+    ----------
+    method, samples, seed
+        As in the sweep file.
+    dims
+        Number of parameter groups ``D``.
+    levels
+        Morris: levels of the grid; grid: number of levels per group.
+    """
+
+    def __init__(self, method: str, samples: int, seed: int, dims: int,
+                 levels: int | list[int] = 4) -> None:
+        self.method = method
+        self.samples = int(samples)
+        self.seed = int(seed)
+        self.dims = int(dims)
+        self.levels = levels
+        if method == "grid":
+            if not isinstance(levels, list) or len(levels) != dims:
+                raise ParameterError("every parameter of a grid needs levels", key="parameters")
+            self.n_total = math.prod(levels)
+        elif method == "saltelli":
+            self.n_total = self.samples * (dims + 2)
+        elif method == "morris":
+            self.n_total = self.samples * (dims + 1)
+        elif method in ("montecarlo", "sobol", "lhs"):
+            self.n_total = self.samples
+        else:
+            raise ParameterError("unknown design", key="design.method", value=method)
+        if method in ("lhs", "saltelli", "morris", "grid") and self.n_total > MAX_WHOLE:
+            raise ParameterError(f"{self.n_total} samples: too many for a design built whole "
+                                 f"(at most {MAX_WHOLE}); use montecarlo or sobol",
+                                 key="design.samples", value=samples)
+
+    def problem(self, names: list[str]) -> dict:
+        """The SALib problem: the unit hypercube (Morris: the centres of ``levels`` bins)."""
+        if self.method == "morris":
+            half = 0.5 / int(self.levels)  # levels (k + 1/2) / L: finite inverse CDFs
+            bounds = [[half, 1.0 - half]] * self.dims
+        else:
+            bounds = [[0.0, 1.0]] * self.dims
+        return {"num_vars": self.dims, "names": list(names), "bounds": bounds}
+
+    @cached_property
+    def _whole(self) -> np.ndarray:
+        if self.method == "lhs":
+            from scipy.stats import qmc
+
+            return qmc.LatinHypercube(self.dims, seed=np.random.default_rng(self.seed)).random(
+                self.samples)
+        if self.method == "saltelli":
+            from SALib.sample import sobol as salib_sobol
+
+            with warnings.catch_warnings():  # SALib warns on N that is not a power of 2
+                warnings.simplefilter("ignore")
+                return salib_sobol.sample(self.problem([f"x{i}" for i in range(self.dims)]),
+                                          self.samples, calc_second_order=False, seed=self.seed)
+        if self.method == "morris":
+            from SALib.sample import morris as salib_morris
+
+            return salib_morris.sample(self.problem([f"x{i}" for i in range(self.dims)]),
+                                       self.samples, num_levels=int(self.levels), seed=self.seed)
+        assert isinstance(self.levels, list)
+        axes = [(np.arange(n) + 0.5) / n for n in self.levels]
+        grid = np.meshgrid(*axes, indexing="ij")
+        return np.stack([g.ravel() for g in grid], axis=-1)
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """Rows ``start:stop`` of the design, shape ``(stop - start, D)``."""
+        start, stop = int(start), min(int(stop), self.n_total)
+        n = max(stop - start, 0)
+        if self.method == "montecarlo":
+            bits = np.random.PCG64(self.seed)
+            bits.advance(start * self.dims)  # one 64-bit draw per double
+            return np.random.Generator(bits).random((n, self.dims))
+        if self.method == "sobol":
+            from scipy.stats import qmc
+
+            engine = qmc.Sobol(self.dims, scramble=True, seed=np.random.default_rng(self.seed))
+            engine.fast_forward(start)
+            with warnings.catch_warnings():  # balance warning for n not a power of 2
+                warnings.simplefilter("ignore")
+                return engine.random(n)
+        return self._whole[start:stop]

@@ -1,0 +1,251 @@
+"""Evaluations of a block of samples: modal frequencies (compiled batch kernel), tip-in metrics
+and forced-response amplitudes (one model per sample).
+
+A :class:`Problem` is the spec bound to its vehicle; it is rebuilt from the spec in every worker
+process (:func:`problem_for`, cached per spec digest), so a task carries only the spec and the
+block of ``u``. :meth:`Problem.evaluate_block` is the one function every executor runs: the same
+code, the same numbers, locally or on a cluster.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from drivetrain.errors import ParameterError
+from drivetrain.sweep.designs import Design
+from drivetrain.sweep.parameters import Scatter, bind_parameters
+from drivetrain.sweep.spec import (
+    ModalEvaluation,
+    ResponseEvaluation,
+    SweepSpec,
+    TipInEvaluation,
+    load_spec,
+)
+
+__all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for"]
+
+
+@dataclass(frozen=True)
+class Output:
+    """One output variable per sample: ``name`` [``units``], from evaluation ``source``."""
+
+    name: str
+    units: str
+    source: int
+    long_name: str = ""
+    band: tuple[float, float] | None = None
+
+
+@dataclass
+class BlockResult:
+    """Values of a block: ``values[name]`` shape ``(n,)`` (NaN where failed) and ``errors`` (one
+    message or ``""`` per sample)."""
+
+    start: int
+    x: np.ndarray
+    values: dict[str, np.ndarray]
+    errors: list[str]
+
+
+def _use_case_text(text: str) -> str:
+    """``"shuffle=1:1"`` (no objective: irrelevant to scatter) -> ``"shuffle=1:1:raise"``."""
+    if "=" in text and text.split("=", 1)[1].count(":") == 1:
+        return text + ":raise"
+    return text
+
+
+class Problem:
+    """A sweep spec bound to its vehicle: groups, design, evaluations and outputs."""
+
+    def __init__(self, spec: SweepSpec) -> None:
+        from drivetrain.vehicles import load_vehicle
+
+        self.spec = spec
+        vehicle = load_vehicle(spec.vehicle)
+        self.vehicle = vehicle.modify(spec.modify) if spec.modify else vehicle
+        self.scatters: list[Scatter] = bind_parameters(spec, self.vehicle)
+        d = spec.design
+        levels: int | list[int] = (
+            [len(s.levels) for s in self.scatters] if d.method == "grid" else d.levels)
+        self.design = Design(d.method, d.samples, spec.seed, len(self.scatters), levels)
+        self.outputs: list[Output] = []
+        self._modal: list[tuple[int, Any]] = []  # (evaluation index, resolved use case)
+        for k, ev in enumerate(spec.evaluate):
+            if isinstance(ev, ModalEvaluation):
+                self._bind_modal(k, ev)
+            elif isinstance(ev, TipInEvaluation):
+                for m in ev.metrics:
+                    self.outputs.append(Output(f"{ev.name}_{m}", _METRIC_UNITS.get(m, "1"), k,
+                                               f"tip-in shuffle {m}"))
+            else:
+                self.outputs.append(Output(ev.name, "N*m", k,
+                                           f"largest torque amplitude of {ev.element}, order "
+                                           f"{ev.order:g}, over {ev.rpm} rpm"))
+        names = [o.name for o in self.outputs]
+        if len(set(names)) != len(names):
+            raise ParameterError("two outputs of the same name", key="evaluate", value=names)
+
+    @property
+    def labels(self) -> list[str]:
+        return [s.label for s in self.scatters]
+
+    @property
+    def chunk(self) -> int:
+        """Samples per task: large for the compiled modal kernel, a few for simulations."""
+        if self.spec.design.chunk:
+            return self.spec.design.chunk
+        return 65_536 if all(isinstance(e, ModalEvaluation) for e in self.spec.evaluate) else 16
+
+    def _bind_modal(self, k: int, ev: ModalEvaluation) -> None:
+        from drivetrain.methodology.use_cases import resolve_use_cases, select_use_cases
+
+        texts = [ev.use_case] if isinstance(ev.use_case, str) else list(ev.use_case)
+        cases = resolve_use_cases(
+            self.vehicle, select_use_cases(self.vehicle, [_use_case_text(t) for t in texts]))
+        for case in cases:
+            self._modal.append((k, case))
+            self.outputs.append(Output(case.name, "Hz", k,
+                                       f"gear {case.gear}, mode {case.mode_number} "
+                                       f"({case.label})", ev.band_hz))
+
+    @cached_property
+    def chains(self) -> Any:
+        from drivetrain.methodology.chains import GearChains
+
+        return GearChains(self.vehicle, {c.gear for _, c in self._modal})
+
+    # -- evaluation -------------------------------------------------------------------------
+    def log_factors(self, u: np.ndarray) -> np.ndarray:
+        """``x = ln(p / p0)`` per group, shape ``(n, D)``; NaN where not positive."""
+        x = np.empty_like(u)
+        for g, scatter in enumerate(self.scatters):
+            x[:, g] = scatter.log_factor(u[:, g])
+        return x
+
+    def evaluate_block(self, start: int, stop: int,
+                       hook: Callable[[int], None] | None = None) -> BlockResult:
+        """Evaluate design rows ``start:stop`` (the task of every executor)."""
+        if hook is not None:
+            hook(start)
+        x = self.log_factors(self.design.block(start, stop))
+        n = len(x)
+        values = {o.name: np.full(n, np.nan) for o in self.outputs}
+        errors = [""] * n
+        bad = ~np.all(np.isfinite(x), axis=1)
+        for i in np.flatnonzero(bad):
+            errors[i] = "a sampled value is not positive (normal distribution tail)"
+        ok = np.flatnonzero(~bad)
+        if self._modal and len(ok):
+            self._modal_block(x, ok, values, errors)
+        for k, ev in enumerate(self.spec.evaluate):
+            if isinstance(ev, TipInEvaluation | ResponseEvaluation):
+                for i in ok:
+                    if errors[i]:
+                        continue
+                    try:
+                        for name, v in self._simulate(ev, x[i]).items():
+                            values[name][i] = v
+                    except Exception as exc:  # a diverging sample is recorded, not fatal
+                        errors[i] = f"{type(exc).__name__}: {exc}"[:500]
+                        for o in self.outputs:
+                            if o.source == k:
+                                values[o.name][i] = np.nan
+        return BlockResult(int(start), x, values, errors)
+
+    def _modal_block(self, x: np.ndarray, ok: np.ndarray, values: dict[str, np.ndarray],
+                     errors: list[str]) -> None:
+        from drivetrain.methodology.groups import ParameterGroup
+
+        groups: list[ParameterGroup] = [s.group for s in self.scatters]
+        for gear, network in sorted(self.chains.networks.items()):
+            cases = [c for _, c in self._modal if c.gear == gear]
+            c, j = self.chains.values(gear, groups, x[ok])
+            try:
+                freq = _frequencies(network, c, j)
+                for case in cases:
+                    values[case.name][ok] = freq[:, case.index]
+            except Exception:  # find the failing samples one by one, keep the others
+                for row, i in enumerate(ok):
+                    try:
+                        freq = _frequencies(network, c[row:row + 1], j[row:row + 1])
+                    except Exception as exc:
+                        errors[i] = f"{type(exc).__name__}: {exc}"[:500]
+                        continue
+                    for case in cases:
+                        values[case.name][i] = freq[0, case.index]
+
+    def _scaled(self, x: np.ndarray) -> Any:
+        from drivetrain.methodology.groups import scaled_vehicle
+
+        return scaled_vehicle(self.vehicle, {s.group: math.exp(float(v))
+                                             for s, v in zip(self.scatters, x, strict=True)})
+
+    def _simulate(self, ev: TipInEvaluation | ResponseEvaluation, x: np.ndarray
+                  ) -> dict[str, float]:
+        car = self._scaled(x)
+        if isinstance(ev, TipInEvaluation):
+            from drivetrain.simulation import TipIn, simulate
+            from drivetrain.units import parse_quantity
+
+            speeds: dict[str, float] = {}
+            if ev.vehicle_speed is not None:
+                speeds["vehicle_speed"] = parse_quantity(ev.vehicle_speed, "m/s",
+                                                         key="evaluate.vehicle_speed")
+            if ev.engine_speed is not None:
+                speeds["engine_speed"] = parse_quantity(ev.engine_speed, "rad/s",
+                                                        key="evaluate.engine_speed")
+            if not speeds:
+                speeds["vehicle_speed"] = 20.0 / 3.6  # 20 km/h: a first-gear tip-in
+            torque = parse_quantity(ev.torque, "N*m", key="evaluate.torque")
+            result = simulate(car, TipIn(gear=ev.gear, torque=torque, t_tip=ev.t_tip,
+                                         rise_time=ev.rise_time, duration=ev.duration,
+                                         sample_rate=ev.sample_rate, **speeds))
+            metrics = result.shuffle().to_dict()
+            out = {f"{ev.name}_{m}": float(metrics[m]) for m in ev.metrics}
+        else:
+            from drivetrain.response import forced_response
+
+            result = forced_response(car, [ev.gear], orders=[ev.order], excitation=ev.excitation,
+                                     damping=ev.damping, rpm=ev.rpm, refine=False)
+            amp = result.dataset["torque_amplitude"].sel(spring=ev.element).values
+            out = {ev.name: float(np.max(amp))}
+        bad = [k for k, v in out.items() if not math.isfinite(v)]
+        if bad:
+            raise ArithmeticError(f"output {bad[0]} is not finite")
+        return out
+
+
+_METRIC_UNITS = {"frequency": "Hz", "frequency_fit": "Hz", "peak_to_peak": "m/s^2",
+                 "first_peak": "m/s^2", "damping_ratio": "1", "log_decrement": "1",
+                 "rise_time": "s", "initial_jerk": "m/s^3", "relative_peak_to_peak": "1"}
+
+
+def _frequencies(network: Any, c: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Eigenfrequencies [Hz] of the variants, compiled kernel (:func:`modal_sweep`)."""
+    from drivetrain.modal import modal_sweep
+
+    return modal_sweep(network, c, j, sensitivities=False).dataset["frequency"].values
+
+
+_PROBLEMS: dict[str, Problem] = {}
+
+
+def problem_for(spec: SweepSpec | dict[str, Any]) -> Problem:
+    """The bound problem of ``spec``, built once per process (workers cache it)."""
+    spec = load_spec(spec)
+    key = spec.digest()
+    if key not in _PROBLEMS:
+        _PROBLEMS.clear()
+        _PROBLEMS[key] = Problem(spec)
+    return _PROBLEMS[key]
+
+
+def evaluate_task(spec_json: dict[str, Any], start: int, stop: int) -> BlockResult:
+    """Picklable task of the process pool and of Dask: spec as JSON data, block bounds."""
+    return problem_for(spec_json).evaluate_block(start, stop)

@@ -1,0 +1,107 @@
+"""Executors of the blocks of a sweep: in this process, a local process pool, or Dask.
+
+Every executor runs :func:`drivetrain.sweep.evaluate.evaluate_task` on ``(spec, start, stop)``;
+each block's numbers depend only on the spec and its bounds, so the results are identical with
+any executor and any number of workers. Blocks are yielded as they finish (the pool: in
+submission order); at most ``2 * workers`` are in flight, so memory stays bounded.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from drivetrain.sweep.evaluate import BlockResult, Problem, evaluate_task
+from drivetrain.sweep.spec import ModalEvaluation
+
+__all__ = ["run_blocks"]
+
+Block = tuple[int, int, int]  # (index, start, stop)
+
+
+def _serial(problem: Problem, blocks: Sequence[Block]) -> Iterator[tuple[int, BlockResult]]:
+    for index, start, stop in blocks:
+        yield index, problem.evaluate_block(start, stop)
+
+
+def _pool(spec_json: dict, blocks: Sequence[Block], workers: int
+          ) -> Iterator[tuple[int, BlockResult]]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn: no forked numba/threads state; workers import the installed package
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending: list[tuple[int, Any]] = []
+        queue = list(blocks)
+        try:
+            while queue or pending:
+                while queue and len(pending) < 2 * workers:
+                    index, start, stop = queue.pop(0)
+                    pending.append((index, pool.submit(evaluate_task, spec_json, start, stop)))
+                index, future = pending.pop(0)
+                yield index, future.result()
+        finally:
+            for _, future in pending:
+                future.cancel()
+
+
+def _dask(client: Any, spec_json: dict, blocks: Sequence[Block]
+          ) -> Iterator[tuple[int, BlockResult]]:
+    from distributed import as_completed
+
+    spec_future = client.scatter(spec_json, broadcast=True)
+    n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
+    limit = 4 * n_workers
+    queue = list(blocks)
+    index_of: dict[Any, int] = {}
+    done = as_completed()
+    try:
+        while queue and len(index_of) < limit:
+            index, start, stop = queue.pop(0)
+            f = client.submit(evaluate_task, spec_future, start, stop, pure=False)
+            index_of[f.key] = index
+            done.add(f)
+        for future in done:
+            result = future.result()
+            yield index_of.pop(future.key), result
+            if queue:
+                index, start, stop = queue.pop(0)
+                f = client.submit(evaluate_task, spec_future, start, stop, pure=False)
+                index_of[f.key] = index
+                done.add(f)
+    finally:
+        for f in list(done.futures):
+            f.cancel()
+
+
+def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
+               workers: int | None = None) -> Iterator[tuple[int, BlockResult]]:
+    """Evaluate ``blocks``; yields ``(block index, result)``.
+
+    ``client``: a :class:`distributed.Client` (or a scheduler address ``"tcp://host:8786"``).
+    Otherwise ``workers`` processes (``None``: this process for modal-only sweeps, which run in
+    the compiled kernel, else every core); ``1``: this process.
+    """
+    spec_json = problem.spec.model_dump(mode="json")
+    if client is not None:
+        own = isinstance(client, str)
+        if own:
+            from distributed import Client
+
+            client = Client(client, timeout="20s")
+        try:
+            yield from _dask(client, spec_json, blocks)
+        finally:
+            if own:
+                client.close()
+        return
+    if workers is None:
+        modal_only = all(isinstance(e, ModalEvaluation) for e in problem.spec.evaluate)
+        workers = 1 if modal_only else (os.cpu_count() or 1)
+    workers = min(int(workers), max(len(blocks), 1))
+    if workers <= 1:
+        yield from _serial(problem, blocks)
+    else:
+        yield from _pool(spec_json, blocks, workers)

@@ -1,0 +1,189 @@
+"""The sweep file: base vehicle, scattered parameters, design and evaluations (pydantic).
+
+A sweep file is TOML (or the same structure as a Python mapping)::
+
+    vehicle = "reference-6cyl"
+    seed = 1
+    [design]
+    method = "saltelli"          # montecarlo, lhs, sobol, saltelli, morris, grid
+    samples = 4096
+    [parameters]
+    c4 = { dist = "lognormal", rel_sd = 0.05 }
+    c7 = { dist = "lognormal", rel_sd = 0.05, tie = ["c8"] }
+    [[evaluate]]
+    kind = "modal"
+    use_case = "shuffle=1:1"
+
+Every parameter is varied by a factor on its nominal value; tied members (``tie``) get the same
+factor. Distributions (of the parameter ``p`` with nominal ``p0``):
+
+``lognormal``  ``ln p ~ N(ln p0, rel_sd^2)`` (``rel_sd`` is the standard deviation of ``ln p``);
+``normal``     ``p ~ N(p0, (rel_sd p0)^2)`` or ``sd`` absolute (a quantity with unit); samples
+               with ``p <= 0`` are recorded as failed;
+``uniform``    ``p ~ U(low, high)``; ``loguniform``: ``ln p ~ U(ln low, ln high)``. ``low`` and
+               ``high`` are factors on ``p0`` (numbers) or absolute quantities (``"12 kN*m/rad"``);
+``levels``     (grid design) factors or quantities.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from drivetrain.errors import ParameterError
+
+__all__ = [
+    "DesignSpec",
+    "ModalEvaluation",
+    "ParameterSpec",
+    "ResponseEvaluation",
+    "SweepSpec",
+    "TipInEvaluation",
+    "load_spec",
+]
+
+Number = float | int
+QuantityOrFactor = float | int | str
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ParameterSpec(_Strict):
+    """One scattered parameter (and the members tied to it)."""
+
+    dist: Literal["normal", "uniform", "lognormal", "loguniform"] | None = None
+    rel_sd: float | None = Field(default=None, gt=0)
+    sd: QuantityOrFactor | None = None
+    low: QuantityOrFactor | None = None
+    high: QuantityOrFactor | None = None
+    levels: list[QuantityOrFactor] | None = None
+    tie: list[str] = Field(default_factory=list)
+
+
+class DesignSpec(_Strict):
+    """The design of experiments.
+
+    ``samples``: Monte Carlo, LHS and Sobol: number of samples; Saltelli: base samples ``N``
+    (``N (D + 2)`` evaluations, first and total order); Morris: trajectories ``r``
+    (``r (D + 1)`` evaluations). Ignored by ``grid`` (the product of the levels).
+    """
+
+    method: Literal["montecarlo", "lhs", "sobol", "saltelli", "morris", "grid"] = "montecarlo"
+    samples: int = Field(default=1024, ge=1)
+    chunk: int | None = Field(default=None, ge=1)
+    levels: int = Field(default=4, ge=2)  # Morris grid levels
+    conf_level: float = Field(default=0.95, gt=0, lt=1)
+    resamples: int = Field(default=200, ge=10)  # bootstrap resamples of the indices
+
+
+class ModalEvaluation(_Strict):
+    """Eigenfrequency of use cases ``name=gear:mode`` (as in ``drivetrain sensitivity``; an
+    objective ``:raise``/``:lower`` may follow) or stored use-case names."""
+
+    kind: Literal["modal"]
+    use_case: str | list[str]
+    band_hz: tuple[float, float] | None = None
+
+
+class TipInEvaluation(_Strict):
+    """Tip-in time simulation (:class:`drivetrain.simulation.TipIn`); outputs the shuffle
+    metrics of the longitudinal acceleration."""
+
+    kind: Literal["tip-in"]
+    name: str = "tipin"
+    gear: int = 1
+    vehicle_speed: str | None = None
+    engine_speed: str | None = None
+    torque: str = "150 N*m"
+    t_tip: float = 0.5
+    rise_time: float = 0.02
+    duration: float = 3.0
+    sample_rate: float = 1000.0
+    metrics: list[str] = Field(default_factory=lambda: ["frequency", "peak_to_peak",
+                                                        "damping_ratio"])
+
+
+class ResponseEvaluation(_Strict):
+    """Largest forced-response torque amplitude of one spring for one order over an engine
+    speed band (:func:`drivetrain.response.forced_response`)."""
+
+    kind: Literal["response"]
+    name: str = "response"
+    gear: int = 5
+    order: float = 3.0
+    element: str = "c2"
+    rpm: str = "800:4000:20"
+    excitation: str = "100 N*m"
+    damping: str = "elements"
+
+
+Evaluation = Annotated[ModalEvaluation | TipInEvaluation | ResponseEvaluation,
+                       Field(discriminator="kind")]
+
+
+class SweepSpec(_Strict):
+    """A whole sweep: what is varied, how it is sampled and what is evaluated."""
+
+    vehicle: str = "reference-6cyl"
+    modify: str | None = None
+    seed: int = 0
+    design: DesignSpec = Field(default_factory=DesignSpec)
+    parameters: dict[str, ParameterSpec]
+    evaluate: list[Evaluation]
+
+    @field_validator("parameters")
+    @classmethod
+    def _some(cls, value: dict[str, ParameterSpec]) -> dict[str, ParameterSpec]:
+        if not value:
+            raise ValueError("no parameters to vary")
+        return value
+
+    @field_validator("evaluate")
+    @classmethod
+    def _any(cls, value: list[Any]) -> list[Any]:
+        if not value:
+            raise ValueError("no evaluation given")
+        return value
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON form (a store refuses to resume another spec)."""
+        text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def load_spec(source: str | Path | dict[str, Any] | SweepSpec) -> SweepSpec:
+    """Read a sweep file (TOML path), a mapping or a spec; errors name file, key and value."""
+    if isinstance(source, SweepSpec):
+        return source
+    origin: str | None = None
+    if isinstance(source, dict):
+        data = source
+    else:
+        path = Path(source)
+        origin = str(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise ParameterError("no such sweep file", key="spec", value=str(path)) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError(f"not valid TOML: {exc}", source=origin) from None
+    try:
+        return SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(p) for p in err["loc"])
+        raise ParameterError(err["msg"], source=origin, key=key,
+                             value=err.get("input") if not isinstance(err.get("input"), dict)
+                             else None) from None
+
+
+def positive_finite(value: float) -> bool:
+    return math.isfinite(value) and value > 0

@@ -1,0 +1,116 @@
+"""Where evaluated blocks go: memory, or a Zarr store written block by block.
+
+The Zarr store holds one Zarr chunk per evaluated block (``sample`` is chunked by the sweep's
+block size), a ``done`` flag per block set after its data, the failed samples' messages and the
+spec (with its digest). An interrupted sweep is resumed by opening the store again: only blocks
+whose flag is unset are evaluated. The layout is an xarray Dataset (``dimension_names``), so
+``xarray.open_zarr(path)`` reads it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drivetrain.errors import ParameterError
+from drivetrain.sweep.evaluate import BlockResult, Problem
+
+__all__ = ["MemorySink", "ZarrSink"]
+
+
+class MemorySink:
+    """All samples in memory (the default of :func:`drivetrain.sweep.run` without a store)."""
+
+    def __init__(self, problem: Problem, n_blocks: int) -> None:
+        n = problem.design.n_total
+        self.problem = problem
+        self.x = np.full((n, len(problem.scatters)), np.nan)
+        self.values = {o.name: np.full(n, np.nan) for o in problem.outputs}
+        self.errors: dict[int, str] = {}
+        self.done = np.zeros(n_blocks, dtype=bool)
+
+    def write(self, index: int, block: BlockResult) -> None:
+        s, e = block.start, block.start + len(block.x)
+        self.x[s:e] = block.x
+        for name, v in block.values.items():
+            self.values[name][s:e] = v
+        self.errors.update({s + i: m for i, m in enumerate(block.errors) if m})
+        self.done[index] = True
+
+    def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray], dict[int, str]]:
+        return self.x, self.values, self.errors
+
+
+class ZarrSink:
+    """A Zarr store at ``path``, created new or (``resume``) reopened for the same spec."""
+
+    def __init__(self, path: str | Path, problem: Problem, n_blocks: int, chunk: int, *,
+                 resume: bool = False) -> None:
+        import zarr
+
+        self.path = Path(path)
+        self.problem = problem
+        digest = problem.spec.digest()
+        n, d = problem.design.n_total, len(problem.scatters)
+        if resume and self.path.exists():
+            self.group = zarr.open_group(str(self.path), mode="r+")
+            if self.group.attrs.get("spec_digest") != digest:
+                raise ParameterError("the store holds another sweep (its spec differs); start "
+                                     "afresh without --resume or into another folder",
+                                     key="resume", value=str(self.path))
+            self.done = np.asarray(self.group["done"][:], dtype=bool)
+            return
+        if self.path.exists():
+            raise ParameterError("the store exists already: resume it or choose another place",
+                                 key="store", value=str(self.path))
+        g = zarr.open_group(str(self.path), mode="w-")
+        g.attrs.update({"spec": problem.spec.model_dump(mode="json"), "spec_digest": digest,
+                        "n_samples": n, "chunk": chunk, "errors": {}})
+        g.create_array("log_factor", shape=(n, d), chunks=(chunk, d), dtype="f8",
+                       fill_value=np.nan, dimension_names=["sample", "parameter"])
+        for o in problem.outputs:
+            a = g.create_array(o.name, shape=(n,), chunks=(chunk,), dtype="f8",
+                               fill_value=np.nan, dimension_names=["sample"])
+            a.attrs.update({"units": o.units, "long_name": o.long_name})
+        g.create_array("failed", shape=(n,), chunks=(chunk,), dtype="bool", fill_value=False,
+                       dimension_names=["sample"])
+        g.create_array("done", shape=(n_blocks,), chunks=(n_blocks,), dtype="bool",
+                       fill_value=False, dimension_names=["block"])
+        labels = g.create_array("parameter", shape=(d,), dtype=str,
+                                dimension_names=["parameter"])
+        labels[:] = np.array(problem.labels)
+        self.group = g
+        self.done = np.zeros(n_blocks, dtype=bool)
+
+    def write(self, index: int, block: BlockResult) -> None:
+        """Write one block (one Zarr chunk per array), then flag it done."""
+        g = self.group
+        s, e = block.start, block.start + len(block.x)
+        g["log_factor"][s:e] = block.x
+        for name, v in block.values.items():
+            g[name][s:e] = v
+        failed = np.array([bool(m) for m in block.errors])
+        g["failed"][s:e] = failed
+        if failed.any():
+            errors = dict(g.attrs.get("errors", {}))
+            errors.update({str(s + i): m for i, m in enumerate(block.errors) if m})
+            g.attrs["errors"] = errors
+        self.done[index] = True
+        g["done"][:] = self.done  # last: a block is done only when its data is written
+
+    def arrays(self) -> tuple[Any, dict[str, Any], dict[int, str]]:
+        g = self.group
+        errors = {int(k): str(v) for k, v in dict(g.attrs.get("errors", {})).items()}
+        return (g["log_factor"][:], {o.name: g[o.name][:] for o in self.problem.outputs},
+                errors)
+
+
+def read_errors(path: str | Path) -> dict[int, str]:
+    """Messages of the failed samples of a store, by sample index."""
+    import zarr
+
+    g = zarr.open_group(str(path), mode="r")
+    return {int(k): str(v) for k, v in json.loads(json.dumps(dict(g.attrs["errors"]))).items()}
