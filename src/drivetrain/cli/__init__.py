@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.engine_cmd",
     "drivetrain.cli.verify_cmd",
     "drivetrain.cli.response_cmd",
+    "drivetrain.cli.sweep_cmd",
 )
 
 app = typer.Typer(
