@@ -98,6 +98,8 @@ class Design:
         """Rows ``start:stop`` of the design, shape ``(stop - start, D)``."""
         start, stop = int(start), min(int(stop), self.n_total)
         n = max(stop - start, 0)
+        if n == 0:
+            return np.empty((0, self.dims))
         if self.method == "montecarlo":
             bits = np.random.PCG64(self.seed)
             bits.advance(start * self.dims)  # one 64-bit draw per double
@@ -106,7 +108,8 @@ class Design:
             from scipy.stats import qmc
 
             engine = qmc.Sobol(self.dims, scramble=True, seed=np.random.default_rng(self.seed))
-            engine.fast_forward(start)
+            if start:
+                engine.fast_forward(start)
             with warnings.catch_warnings():  # balance warning for n not a power of 2
                 warnings.simplefilter("ignore")
                 return engine.random(n)
