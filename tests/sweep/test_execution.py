@@ -28,7 +28,8 @@ def _same(a, b) -> None:
     assert np.array_equal(a.dataset["log_factor"].values, b.dataset["log_factor"].values)
     for name in a.output_names:
         assert np.array_equal(a.values(name), b.values(name), equal_nan=True), name
-    assert list(a.dataset["error"].values) == list(b.dataset["error"].values)
+    assert np.array_equal(a.dataset["failed"].values, b.dataset["failed"].values)
+    assert a.errors == b.errors
 
 
 def test_local_pool_equals_this_process():

@@ -119,3 +119,28 @@ def test_morris_ranks_like_the_local_coefficients():
     order_got = sorted(predicted, key=lambda k: mu[labels.get(k, k)]["mu_star"])
     assert order_got == order_pred
     assert np.isfinite([v["mu_star_conf"] for v in mu.values()]).all()
+
+
+def test_per_sample_slopes_equal_finite_differences():
+    """``sensitivities = true``: the slope of each sample equals a central finite difference of
+    ln f in ln p of the group (tied members together), re-solved with modal_analysis."""
+    spec = modal_spec(samples=6, chunk=None)
+    spec["evaluate"][0]["sensitivities"] = True
+    result = run(spec)
+    vehicle = load_vehicle("reference-6cyl")
+    labels = result.problem.labels
+    factor = result.dataset["factor"].values
+    h = 1e-5
+    for i in (0, 5):
+        base = {group_of(vehicle, tuple(lab.split("+"))): float(factor[i, g])
+                for g, lab in enumerate(labels)}
+        for g, group in enumerate(base):
+            ln_f = []
+            for sign in (1, -1):
+                scaled = dict(base)
+                scaled[group] = base[group] * math.exp(sign * h)
+                ln_f.append(math.log(modal_analysis(scaled_vehicle(vehicle, scaled),
+                                                    1).frequencies_hz[0]))
+            fd = (ln_f[0] - ln_f[1]) / (2 * h)
+            got = result.values(f"shuffle_slope_{labels[g]}")[i]
+            assert got == pytest.approx(fd, abs=1e-6), (labels[g], got, fd)

@@ -100,10 +100,9 @@ def test_normal_tail_below_zero_is_a_failed_sample_not_a_crash():
     from drivetrain.sweep import run
 
     result = run(modal_spec(samples=2000, parameters={"c4": {"dist": "normal", "rel_sd": 0.5}}))
-    errors = result.dataset["error"].values
-    failed = errors != ""
+    failed = result.dataset["failed"].values
     expected = stats.norm.cdf(-2.0) * 2000  # P(1 + 0.5 z <= 0) = Phi(-2)
     assert abs(failed.sum() - expected) < 5 * math.sqrt(expected)
     assert np.all(np.isnan(result.values("shuffle")[failed]))
     assert np.all(np.isfinite(result.values("shuffle")[~failed]))
-    assert "not positive" in errors[failed][0]
+    assert "not positive" in result.errors[int(np.flatnonzero(failed)[0])]

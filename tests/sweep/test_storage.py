@@ -73,11 +73,11 @@ def test_failed_sample_is_recorded_and_the_sweep_continues(tmp_path, monkeypatch
     nominal = clean.problem.vehicle.get("c4")
     original = evaluate_module._frequencies
 
-    def fragile(network, c, j):
+    def fragile(network, c, j, maps=None):
         index = list(network.spring_names).index("c4")
         if np.any(c[:, index] > 1.15 * nominal):
             raise ArithmeticError("the eigen-solution did not converge (forced)")
-        return original(network, c, j)
+        return original(network, c, j, maps)
 
     monkeypatch.setattr(evaluate_module, "_frequencies", fragile)
     store = tmp_path / "s.zarr"
@@ -85,9 +85,10 @@ def test_failed_sample_is_recorded_and_the_sweep_continues(tmp_path, monkeypatch
     c4 = result.dataset["factor"].sel(parameter="c4").values
     should_fail = c4 > 1.15
     assert should_fail.any() and not should_fail.all()
-    failed = result.dataset["error"].values != ""
+    failed = result.dataset["failed"].values
     assert np.array_equal(failed, should_fail)
-    assert "did not converge (forced)" in result.dataset["error"].values[failed][0]
+    first = int(np.flatnonzero(failed)[0])
+    assert "did not converge (forced)" in result.errors[first]
     assert np.isnan(result.values("shuffle")[failed]).all()
     ok = ~failed
     assert np.array_equal(result.values("shuffle")[ok], clean.values("shuffle")[ok])

@@ -76,6 +76,7 @@ class Problem:
         self.design = Design(d.method, d.samples, spec.seed, len(self.scatters), levels)
         self.outputs: list[Output] = []
         self._modal: list[tuple[int, Any]] = []  # (evaluation index, resolved use case)
+        self._slopes = False
         for k, ev in enumerate(spec.evaluate):
             if isinstance(ev, ModalEvaluation):
                 self._bind_modal(k, ev)
@@ -113,6 +114,12 @@ class Problem:
             self.outputs.append(Output(case.name, "Hz", k,
                                        f"gear {case.gear}, mode {case.mode_number} "
                                        f"({case.label})", ev.band_hz))
+            if ev.sensitivities:
+                self._slopes = True
+                for s in self.scatters:
+                    self.outputs.append(Output(
+                        f"{case.name}_slope_{s.label}", "1", k,
+                        f"d ln f / d ln p of {s.label}: phi/2 - kappa/2, eq. (19)"))
 
     @cached_property
     def chains(self) -> Any:
@@ -166,19 +173,26 @@ class Problem:
         for gear, network in sorted(self.chains.networks.items()):
             cases = [c for _, c in self._modal if c.gear == gear]
             c, j = self.chains.values(gear, groups, x[ok])
+            maps = self.chains.membership(gear, groups) if self._slopes else None
             try:
-                freq = _frequencies(network, c, j)
-                for case in cases:
-                    values[case.name][ok] = freq[:, case.index]
+                self._store_modal(cases, ok, _frequencies(network, c, j, maps), values)
             except Exception:  # find the failing samples one by one, keep the others
                 for row, i in enumerate(ok):
                     try:
-                        freq = _frequencies(network, c[row:row + 1], j[row:row + 1])
+                        solved = _frequencies(network, c[row:row + 1], j[row:row + 1], maps)
                     except Exception as exc:
                         errors[i] = f"{type(exc).__name__}: {exc}"[:500]
                         continue
-                    for case in cases:
-                        values[case.name][i] = freq[0, case.index]
+                    self._store_modal(cases, np.array([i]), solved, values)
+
+    def _store_modal(self, cases: list[Any], rows: np.ndarray,
+                     solved: tuple[np.ndarray, np.ndarray | None], values: dict) -> None:
+        freq, slopes = solved
+        for case in cases:
+            values[case.name][rows] = freq[:, case.index]
+            if slopes is not None:
+                for g, s in enumerate(self.scatters):
+                    values[f"{case.name}_slope_{s.label}"][rows] = slopes[:, g, case.index]
 
     def _scaled(self, x: np.ndarray) -> Any:
         from drivetrain.methodology.groups import scaled_vehicle
@@ -226,11 +240,23 @@ _METRIC_UNITS = {"frequency": "Hz", "frequency_fit": "Hz", "peak_to_peak": "m/s^
                  "rise_time": "s", "initial_jerk": "m/s^3", "relative_peak_to_peak": "1"}
 
 
-def _frequencies(network: Any, c: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Eigenfrequencies [Hz] of the variants, compiled kernel (:func:`modal_sweep`)."""
+def _frequencies(network: Any, c: np.ndarray, j: np.ndarray,
+                 maps: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Eigenfrequencies [Hz] of the variants (compiled kernel, :func:`modal_sweep`) and, with
+    the group maps ``(G, springs), (G, inertias)``, the slopes ``d ln f / d ln p_g``
+    ``= sum phi / 2 - sum kappa / 2`` over each group's members (paper eq. (19)),
+    shape ``(N, G, modes)``."""
     from drivetrain.modal import modal_sweep
 
-    return modal_sweep(network, c, j, sensitivities=False).dataset["frequency"].values
+    sweep = modal_sweep(network, c, j, sensitivities=maps is not None).dataset
+    freq = sweep["frequency"].values
+    if maps is None:
+        return freq, None
+    s_map, j_map = maps
+    slopes = 0.5 * (np.einsum("gs,nsm->ngm", s_map, sweep["phi"].values)
+                    - np.einsum("gi,nim->ngm", j_map, sweep["kappa"].values))
+    return freq, slopes
 
 
 _PROBLEMS: dict[str, Problem] = {}

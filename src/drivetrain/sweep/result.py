@@ -25,18 +25,28 @@ if TYPE_CHECKING:
 __all__ = ["SweepResult"]
 
 
+def _attrs(problem: Problem, n_failed: int) -> dict[str, Any]:
+    spec = problem.spec
+    return {"vehicle": problem.vehicle.name, "design": spec.design.method,
+            "samples": int(spec.design.samples), "seed": int(spec.seed), "n_failed": n_failed}
+
+
 class SweepResult(DatasetResult):
     """Samples and outputs of a sweep.
 
     Dataset (coordinate ``sample`` in design order, ``parameter`` the groups' labels):
     ``log_factor`` ``ln(p / p0)`` and ``factor`` (sample, parameter), one variable per output
-    (sample; NaN where the sample failed), ``error`` (sample; the message, ``""`` if it
-    succeeded). Attributes: ``vehicle``, ``design``, ``seed``, ``n_failed``.
+    (sample; NaN where the sample failed), ``failed`` (sample, bool). :attr:`errors` holds the
+    failed samples' messages. Attributes: ``vehicle``, ``design``, ``seed``, ``n_failed``.
+    A result read from a Zarr store is lazy (dask arrays): an output is loaded when used.
     """
 
-    def __init__(self, dataset: xr.Dataset, problem: Problem) -> None:
+    def __init__(self, dataset: xr.Dataset, problem: Problem,
+                 errors: dict[int, str] | None = None) -> None:
         super().__init__(dataset)
         self.problem = problem
+        self.errors: dict[int, str] = dict(errors or {})
+        """Message of each failed sample, by sample index."""
 
     @classmethod
     def from_arrays(cls, problem: Problem, x: np.ndarray, values: dict[str, np.ndarray],
@@ -44,26 +54,33 @@ class SweepResult(DatasetResult):
         import xarray as xr
 
         n = len(x)
-        error = np.full(n, "", dtype=object)
-        for i, m in errors.items():
-            error[i] = m
+        failed = np.zeros(n, dtype=bool)
+        failed[list(errors)] = True
         data: dict[str, Any] = {
             "log_factor": (("sample", "parameter"), np.asarray(x),
                            {"units": "1", "long_name": "ln(p / p0)"}),
             "factor": (("sample", "parameter"), np.exp(np.asarray(x)),
                        {"units": "1", "long_name": "p / p0"}),
-            "error": ("sample", error, {"long_name": "why the sample failed"}),
+            "failed": ("sample", failed, {"long_name": "the sample failed (see .errors)"}),
         }
         for o in problem.outputs:
             data[o.name] = ("sample", np.asarray(values[o.name]),
                             {"units": o.units, "long_name": o.long_name})
-        spec = problem.spec
-        attrs = {"vehicle": problem.vehicle.name, "design": spec.design.method,
-                 "samples": int(spec.design.samples), "seed": int(spec.seed),
-                 "n_failed": len(errors)}
         ds = xr.Dataset(data, coords={"sample": np.arange(n), "parameter": problem.labels},
-                        attrs=attrs)
-        return cls(ds, problem)
+                        attrs=_attrs(problem, len(errors)))
+        return cls(ds, problem, errors)
+
+    @classmethod
+    def from_store(cls, problem: Problem, path: Any, errors: dict[int, str]) -> SweepResult:
+        """The samples of a Zarr store, lazily (memory bounded for any number of samples)."""
+        import xarray as xr
+
+        stored = xr.open_zarr(path, consolidated=False)
+        ds = stored.drop_vars(["done"]).assign(factor=np.exp(stored["log_factor"]))
+        ds = ds.assign_coords(sample=np.arange(ds.sizes["sample"]),
+                              parameter=[str(p) for p in stored["parameter"].values])
+        ds.attrs = _attrs(problem, len(errors))
+        return cls(ds, problem, errors)
 
     # -- statistics -------------------------------------------------------------------------
     @property
@@ -71,7 +88,8 @@ class SweepResult(DatasetResult):
         return [o.name for o in self.problem.outputs]
 
     def values(self, name: str) -> np.ndarray:
-        return self.dataset[name].values
+        """The values of an output (loaded), NaN where the sample failed."""
+        return np.asarray(self.dataset[name].values)
 
     def quantiles(self, name: str, qs: tuple[float, ...] = (0.05, 0.5, 0.95)) -> dict[str, float]:
         return quantiles(self.values(name), qs)

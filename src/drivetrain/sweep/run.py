@@ -68,5 +68,7 @@ def run(
         done_samples += len(block.x)
         if on_block is not None:
             on_block(int(sink.done.sum()), len(blocks), done_samples)
+    if isinstance(sink, ZarrSink):
+        return SweepResult.from_store(problem, sink.path, sink.errors())
     x, values, errors = sink.arrays()
     return SweepResult.from_arrays(problem, x, values, errors)

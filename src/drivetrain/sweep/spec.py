@@ -86,11 +86,14 @@ class DesignSpec(_Strict):
 
 class ModalEvaluation(_Strict):
     """Eigenfrequency of use cases ``name=gear:mode`` (as in ``drivetrain sensitivity``; an
-    objective ``:raise``/``:lower`` may follow) or stored use-case names."""
+    objective ``:raise``/``:lower`` may follow) or stored use-case names. ``sensitivities``
+    adds per sample the local slopes ``d ln f / d ln p`` of every group (paper eq. (19)); a
+    ``band_hz`` gives the share of samples outside it."""
 
     kind: Literal["modal"]
     use_case: str | list[str]
     band_hz: tuple[float, float] | None = None
+    sensitivities: bool = False
 
 
 class TipInEvaluation(_Strict):

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -101,11 +100,9 @@ class ZarrSink:
         self.done[index] = True
         g["done"][:] = self.done  # last: a block is done only when its data is written
 
-    def arrays(self) -> tuple[Any, dict[str, Any], dict[int, str]]:
-        g = self.group
-        errors = {int(k): str(v) for k, v in dict(g.attrs.get("errors", {})).items()}
-        return (g["log_factor"][:], {o.name: g[o.name][:] for o in self.problem.outputs},
-                errors)
+    def errors(self) -> dict[int, str]:
+        """Messages of the failed samples, by sample index."""
+        return {int(k): str(v) for k, v in dict(self.group.attrs.get("errors", {})).items()}
 
 
 def read_errors(path: str | Path) -> dict[int, str]:
