@@ -186,13 +186,17 @@ class Problem:
                     self._store_modal(cases, np.array([i]), solved, values)
 
     def _store_modal(self, cases: list[Any], rows: np.ndarray,
-                     solved: tuple[np.ndarray, np.ndarray | None], values: dict) -> None:
-        freq, slopes = solved
+                     solved: tuple[np.ndarray, Any], values: dict) -> None:
+        freq, sens = solved
         for case in cases:
             values[case.name][rows] = freq[:, case.index]
-            if slopes is not None:
+            if sens is not None:
+                phi, kappa, (s_map, j_map) = sens
+                # d ln f / d ln p_g = sum phi / 2 - sum kappa / 2 over the members, eq. (19)
+                slopes = 0.5 * (phi[:, :, case.index] @ s_map.T
+                                - kappa[:, :, case.index] @ j_map.T)
                 for g, s in enumerate(self.scatters):
-                    values[f"{case.name}_slope_{s.label}"][rows] = slopes[:, g, case.index]
+                    values[f"{case.name}_slope_{s.label}"][rows] = slopes[:, g]
 
     def _scaled(self, x: np.ndarray) -> Any:
         from drivetrain.methodology.groups import scaled_vehicle
@@ -241,22 +245,16 @@ _METRIC_UNITS = {"frequency": "Hz", "frequency_fit": "Hz", "peak_to_peak": "m/s^
 
 
 def _frequencies(network: Any, c: np.ndarray, j: np.ndarray,
-                 maps: tuple[np.ndarray, np.ndarray] | None = None
-                 ) -> tuple[np.ndarray, np.ndarray | None]:
+                 maps: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, Any]:
     """Eigenfrequencies [Hz] of the variants (compiled kernel, :func:`modal_sweep`) and, with
-    the group maps ``(G, springs), (G, inertias)``, the slopes ``d ln f / d ln p_g``
-    ``= sum phi / 2 - sum kappa / 2`` over each group's members (paper eq. (19)),
-    shape ``(N, G, modes)``."""
+    the group maps ``(G, springs), (G, inertias)``, ``(phi, kappa, maps)``."""
     from drivetrain.modal import modal_sweep
 
     sweep = modal_sweep(network, c, j, sensitivities=maps is not None).dataset
     freq = sweep["frequency"].values
     if maps is None:
         return freq, None
-    s_map, j_map = maps
-    slopes = 0.5 * (np.einsum("gs,nsm->ngm", s_map, sweep["phi"].values)
-                    - np.einsum("gi,nim->ngm", j_map, sweep["kappa"].values))
-    return freq, slopes
+    return freq, (sweep["phi"].values, sweep["kappa"].values, maps)
 
 
 _PROBLEMS: dict[str, Problem] = {}

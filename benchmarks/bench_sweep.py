@@ -1,0 +1,109 @@
+"""Benchmark: a modal sweep with sensitivities through ``drivetrain.sweep.run`` against the
+compiled kernel :func:`drivetrain.modal.modal_sweep` called directly on the same samples.
+
+Both sides solve the same variants (the sweep's Monte Carlo design of four log-normally
+scattered groups of the reference vehicle, 1st gear; frequencies, phi and kappa), in the same
+blocks of 65,536 (one call on all 10^6 variants would hold ~1.5 GB of shapes and
+sensitivities). The baseline's stiffness and inertia arrays are built before its timing; the
+sweep times everything it does: sampling, inverse CDFs, assembly of the variants, the kernel, the
+slopes and storing. Prints samples per second, the ratio sweep / baseline (target >= 0.8), the
+Zarr-store variant, and the peak memory of a store-backed sweep at two sizes (bounded: it must not
+grow with the number of samples). Usage::
+
+    python benchmarks/bench_sweep.py [N] [REPEATS]   # one core: sets the thread variables to 1
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from drivetrain.modal import modal_sweep  # noqa: E402
+from drivetrain.sweep import run  # noqa: E402
+from drivetrain.sweep.evaluate import problem_for  # noqa: E402
+
+CHUNK = 65_536
+
+
+def spec(n: int) -> dict:
+    return {"vehicle": "reference-6cyl", "seed": 1,
+            "design": {"method": "montecarlo", "samples": n, "chunk": CHUNK},
+            "parameters": {"c4": {"dist": "lognormal", "rel_sd": 0.15},
+                           "c7": {"dist": "lognormal", "rel_sd": 0.10, "tie": ["c8"]},
+                           "j2": {"dist": "lognormal", "rel_sd": 0.05},
+                           "j3": {"dist": "lognormal", "rel_sd": 0.05}},
+            "evaluate": [{"kind": "modal", "use_case": "shuffle=1:1", "sensitivities": True}]}
+
+
+def baseline(n: int) -> float:
+    """Seconds of modal_sweep on the sweep's variants, in the same blocks."""
+    problem = problem_for(spec(n))
+    network = problem.chains.networks[1]
+    groups = [s.group for s in problem.scatters]
+    blocks = []
+    for start in range(0, n, CHUNK):
+        x = problem.log_factors(problem.design.block(start, start + CHUNK))
+        blocks.append(problem.chains.values(1, groups, x))
+    t0 = time.perf_counter()
+    for c, j in blocks:
+        modal_sweep(network, c, j, sensitivities=True)
+    return time.perf_counter() - t0
+
+
+def through_sweep(n: int, store: Path | None = None) -> float:
+    t0 = time.perf_counter()
+    run(spec(n), store=store)
+    return time.perf_counter() - t0
+
+
+def peak_memory_mb(n: int) -> float:
+    """Peak resident memory [MB] of a fresh process running a store-backed sweep of n."""
+    here = str(Path(__file__).parent)
+    code = "\n".join([
+        "import pathlib, resource, sys, tempfile",
+        f"sys.path.insert(0, {here!r})",
+        "from bench_sweep import spec",
+        "from drivetrain.sweep import run",
+        "with tempfile.TemporaryDirectory() as d:",
+        f"    r = run(spec({n}), store=pathlib.Path(d) / 's.zarr')",
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)",
+    ])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main(n: int = 1_000_000, repeats: int = 3) -> None:
+    through_sweep(CHUNK)  # load the kernel from the numba cache, bind the vehicle
+    base, sweep, stored = [], [], []
+    for _ in range(repeats):
+        base.append(baseline(n))
+        sweep.append(through_sweep(n))
+        with tempfile.TemporaryDirectory() as tmp:
+            stored.append(through_sweep(n, Path(tmp) / "s.zarr"))
+    b, s, z = (statistics.median(v) for v in (base, sweep, stored))
+    print(f"{n:,} samples, blocks of {CHUNK:,}, median of {repeats}; load {os.getloadavg()}")
+    print(f"  modal_sweep directly : {n / b:12,.0f} samples/s ({b:.2f} s)")
+    print(f"  drivetrain.sweep.run : {n / s:12,.0f} samples/s ({s:.2f} s)  "
+          f"ratio {b / s:.3f} (target >= 0.8)")
+    print(f"  run(store=Zarr)      : {n / z:12,.0f} samples/s ({z:.2f} s)  ratio {b / z:.3f}")
+    small, large = max(n // 4, CHUNK), n
+    m_small, m_large = peak_memory_mb(small), peak_memory_mb(large)
+    print(f"  peak memory, Zarr-backed: {small:,} samples {m_small:.0f} MB, {large:,} samples "
+          f"{m_large:.0f} MB (x{large / small:.0f} samples -> x{m_large / m_small:.2f} memory)")
+    np.testing.assert_array_less(0.0, b)
+
+
+if __name__ == "__main__":
+    main(*(int(a) for a in sys.argv[1:3]))
