@@ -8,9 +8,11 @@ sensitivities). The baseline's stiffness and inertia arrays are built before its
 sweep times everything it does: sampling, inverse CDFs, assembly of the variants, the kernel, the
 slopes and storing. Prints samples per second, the ratio sweep / baseline (target >= 0.8), the
 Zarr-store variant, and the peak memory of a store-backed sweep at two sizes (bounded: it must not
-grow with the number of samples). Usage::
+grow with the number of samples). With ``TIPIN`` > 0 also: that many tip-in time simulations on
+one and on two local worker processes (parallel efficiency = t1 / (2 t2), including the pool's
+start-up, which is printed separately). Usage::
 
-    python benchmarks/bench_sweep.py [N] [REPEATS]   # one core: sets the thread variables to 1
+    python benchmarks/bench_sweep.py [N] [REPEATS] [TIPIN]   # thread variables set to 1
 """
 
 from __future__ import annotations
@@ -84,7 +86,40 @@ def peak_memory_mb(n: int) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def main(n: int = 1_000_000, repeats: int = 3) -> None:
+def tipin_spec(n: int) -> dict:
+    return {"vehicle": "reference-6cyl", "seed": 3,
+            "design": {"method": "sobol", "samples": n},
+            "parameters": {"c4": {"dist": "lognormal", "rel_sd": 0.15},
+                           "c7": {"dist": "lognormal", "rel_sd": 0.10, "tie": ["c8"]}},
+            "evaluate": [{"kind": "tip-in", "duration": 3.0}]}
+
+
+def tipin(n: int, repeats: int) -> None:
+    from drivetrain.sweep.execute import run_blocks
+
+    run(tipin_spec(4), workers=1)  # numba cache loaded in this process
+    problem = problem_for(tipin_spec(n))
+    t0 = time.perf_counter()
+    list(run_blocks(problem, [(0, 0, 1), (1, 1, 2)], workers=2))  # spawn + import + 1 sample
+    startup = time.perf_counter() - t0
+    one, two = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run(tipin_spec(n), workers=1)
+        one.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run(tipin_spec(n), workers=2)
+        two.append(time.perf_counter() - t0)
+    t1, t2 = statistics.median(one), statistics.median(two)
+    print(f"{n} tip-in simulations (3 s each), median of {repeats}; load {os.getloadavg()}")
+    print(f"  1 worker (this process): {t1:.2f} s, {n / t1:.1f} simulations/s")
+    print(f"  2 worker processes     : {t2:.2f} s, parallel efficiency {t1 / (2 * t2):.3f} "
+          f"(target >= 0.9); pool start-up with one sample each {startup:.2f} s")
+
+
+def main(n: int = 1_000_000, repeats: int = 3, n_tipin: int = 0) -> None:
+    if n_tipin:
+        tipin(n_tipin, repeats)
     through_sweep(CHUNK)  # load the kernel from the numba cache, bind the vehicle
     base, sweep, stored = [], [], []
     for _ in range(repeats):
@@ -106,4 +141,4 @@ def main(n: int = 1_000_000, repeats: int = 3) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:3]))
+    main(*(int(a) for a in sys.argv[1:4]))

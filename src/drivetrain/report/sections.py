@@ -517,6 +517,7 @@ def default_sections() -> list[StudySection]:
     """The sections of the methodology (§4.1-4.4) and of its verification by time simulation
     (§4.5), in report order."""
     from drivetrain.report.response import ForcedResponseSection
+    from drivetrain.report.scatter import ProductionScatterSection
     from drivetrain.report.verification import (
         CyclicIrregularitySection,
         ShuffleVerificationSection,
@@ -525,4 +526,4 @@ def default_sections() -> list[StudySection]:
     return [EigenfrequencySection(), SensitivitySection(), ModificationsSection(),
             MeasuresSection(), HowMuchSection(), CampbellSection(),
             ShuffleVerificationSection(), CyclicIrregularitySection(),
-            ForcedResponseSection(), PaperComparisonSection()]
+            ForcedResponseSection(), ProductionScatterSection(), PaperComparisonSection()]

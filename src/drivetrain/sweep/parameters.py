@@ -67,7 +67,8 @@ class Scatter:
 def _value(vehicle: Vehicle, name: str) -> float:
     value = vehicle.get(name)
     if isinstance(value, tuple):
-        raise ParameterError("per-gear values cannot be scattered yet", key=f"parameters.{name}")
+        raise ParameterError("a per-gear value takes factors, not an absolute quantity",
+                             key=f"parameters.{name}")
     return float(value)
 
 
@@ -131,6 +132,5 @@ def bind_parameters(spec: SweepSpec, vehicle: Vehicle) -> list[Scatter]:
                 raise ParameterError("named twice (directly or tied)", key=f"parameters.{name}",
                                      value=member)
             seen.add(member)
-            _value(vehicle, member)
         out.append(scatter)
     return out
