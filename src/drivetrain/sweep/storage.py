@@ -69,10 +69,11 @@ class ZarrSink:
         g.attrs.update({"spec": problem.spec.model_dump(mode="json"), "spec_digest": digest,
                         "n_samples": n, "chunk": chunk, "errors": {}})
         g.create_array("log_factor", shape=(n, d), chunks=(chunk, d), dtype="f8",
-                       fill_value=np.nan, dimension_names=["sample", "parameter"])
+                       fill_value=np.nan, dimension_names=["sample", "parameter"],
+                       compressors=None)
         for o in problem.outputs:
             a = g.create_array(o.name, shape=(n,), chunks=(chunk,), dtype="f8",
-                               fill_value=np.nan, dimension_names=["sample"])
+                               fill_value=np.nan, dimension_names=["sample"], compressors=None)
             a.attrs.update({"units": o.units, "long_name": o.long_name})
         g.create_array("failed", shape=(n,), chunks=(chunk,), dtype="bool", fill_value=False,
                        dimension_names=["sample"])
