@@ -90,7 +90,15 @@ def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
         if own:
             from distributed import Client
 
-            client = Client(client, timeout="20s")
+            from drivetrain.errors import ParameterError
+
+            address = client
+            try:
+                client = Client(address, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ParameterError(f"cannot reach the Dask scheduler: {exc}",
+                                     key="scheduler", value=address,
+                                     expected="an address such as tcp://host:8786") from None
         try:
             yield from _dask(client, spec_json, blocks)
         finally:
