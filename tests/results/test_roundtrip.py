@@ -400,7 +400,25 @@ ROUND_TRIPPED = {
     "drivetrain.response.sensitivity:AmplitudeMeasureRanking",
     "drivetrain.response.verification:TimeComparison",
     "drivetrain.engine.result:EngineResult",
+    "drivetrain.sweep.result:SweepResult",
 }
+
+
+def test_sweep_result_round_trips_with_its_spec_and_errors(tmp_path):
+    from drivetrain.sweep import run
+
+    spec = {"vehicle": "reference-6cyl", "seed": 3,
+            "design": {"method": "sobol", "samples": 64},
+            "parameters": {"c4": {"dist": "lognormal", "rel_sd": 0.1},
+                           "c7": {"dist": "lognormal", "rel_sd": 0.1, "tie": ["c8"]}},
+            "evaluate": [{"kind": "modal", "use_case": "shuffle=1:1"}]}
+    result = run(spec)
+    result.errors[5] = "a recorded failure"  # failures travel with the result
+    loaded = round_trip(result, tmp_path)
+    assert loaded.errors == {5: "a recorded failure"}
+    assert loaded.problem.labels == result.problem.labels
+    assert loaded.quantiles("shuffle") == result.quantiles("shuffle")
+    round_trip(result, tmp_path, plot=lambda r: r.plot(kind="scatter"))
 
 
 def test_every_result_type_has_a_round_trip_test():

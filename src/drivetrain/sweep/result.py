@@ -41,12 +41,34 @@ class SweepResult(DatasetResult):
     A result read from a Zarr store is lazy (dask arrays): an output is loaded when used.
     """
 
+    _state_attrs = ("spec", "errors")  # saved as JSON; the problem is rebuilt from the spec
+
     def __init__(self, dataset: xr.Dataset, problem: Problem,
                  errors: dict[int, str] | None = None) -> None:
         super().__init__(dataset)
         self.problem = problem
         self.errors: dict[int, str] = dict(errors or {})
         """Message of each failed sample, by sample index."""
+
+    @property
+    def spec(self) -> dict[str, Any]:
+        """The sweep spec as plain data (its canonical JSON form)."""
+        return self.problem.spec.model_dump(mode="json")
+
+    @classmethod
+    def from_dataset(cls, dataset: xr.Dataset) -> SweepResult:
+        """Rebuild a saved sweep: its data, its spec (and so its problem) and its errors."""
+        from drivetrain.results import split_state
+        from drivetrain.sweep.evaluate import Problem
+        from drivetrain.sweep.spec import load_spec
+
+        data, state = split_state(dataset)
+        if "spec" not in state or "errors" not in state:
+            from drivetrain.errors import ParameterError
+
+            raise ParameterError("the saved SweepResult lacks its state", key="state_spec",
+                                 expected="a JSON attribute")
+        return cls(data, Problem(load_spec(state["spec"])), state["errors"])
 
     @classmethod
     def from_arrays(cls, problem: Problem, x: np.ndarray, values: dict[str, np.ndarray],

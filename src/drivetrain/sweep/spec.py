@@ -30,7 +30,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -172,12 +171,11 @@ def load_spec(source: str | Path | dict[str, Any] | SweepSpec) -> SweepSpec:
     else:
         path = Path(source)
         origin = str(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise ParameterError("no such sweep file", key="spec", value=str(path)) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"not valid TOML: {exc}", source=origin) from None
+        if not path.exists():
+            raise ParameterError("no such sweep file", key="spec", value=str(path))
+        from drivetrain.io.toml_files import read_toml
+
+        data = read_toml(path, "sweep")  # binary, non-UTF-8 and bad TOML: one line
     try:
         return SweepSpec.model_validate(data)
     except ValidationError as exc:
