@@ -193,7 +193,8 @@ def test_git_checkouts_and_their_parents_are_refused(tmp_path, monkeypatch):
     package = Path(drivetrain.__file__).resolve()
     top = next((f for f in package.parents if (f / ".git").exists()), None)
     assert top is not None, "the tests run from a git checkout"
-    with pytest.raises(ParameterError, match="parent of the git checkout"):
+    monkeypatch.chdir("/")  # so that the checkout's parent is no parent of the current folder
+    with pytest.raises(ParameterError, match="parent of the git checkout|root"):
         check_output_dir(top.parent, force=True)
 
 
@@ -251,7 +252,7 @@ def test_the_next_run_cleans_up_after_a_sigkill(tmp_path):
 COMMANDS_WITH_OUT = [
     ["study"], ["verify"], ["campbell"], ["sensitivity"], ["measures"], ["calibrate"],
     ["simulate", "tip-in"], ["simulate", "steady"], ["engine", "tip-in"], ["engine", "steady"],
-    ["response"],
+    ["response"], ["sweep"],
 ]
 
 

@@ -147,9 +147,9 @@ class _FakeEngine:
         self.name = "fake"
         self.calls = 0
 
-    def steady(self, speed_rpm, pedal, cycles):
+    def steady(self, speed, pedal, cycles):
         self.calls += 1
-        return _Run(speed_rpm, self.parameters.scale * pedal)
+        return _Run(speed * 30.0 / np.pi, self.parameters.scale * pedal)  # speed in rad/s
 
 
 def test_engine_spectrum_is_cached(tmp_path, monkeypatch):

@@ -50,10 +50,11 @@ def sweep(
 
     Prints mean and 5/50/95 % quantiles of every output, the share outside its band, and with
     the saltelli design first-order and total Sobol indices (bootstrap confidence), with the
-    morris design the elementary effects. Example:
+    morris design the elementary effects. Example (the spec is examples/sweeps/ of the
+    repository):
 
     \b
-    drivetrain sweep examples/sweeps/shuffle_scatter.toml --json
+    drivetrain sweep shuffle_scatter.toml --json
     """
     from drivetrain.errors import ParameterError
     from drivetrain.sweep import load_spec

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -84,7 +85,8 @@ def cached_engine_coefficients(engine: Any, orders: Sequence[float], grid_rpm: n
             return ds["real"].values + 1j * ds["imag"].values
     coef = np.empty((len(orders), len(grid_rpm)), dtype=complex)
     for j, rpm in enumerate(grid_rpm):
-        run = engine.steady(speed=f"{float(rpm)!r} rpm", pedal=float(pedal), cycles=int(cycles))
+        run = engine.steady(speed=float(rpm) * math.pi / 30.0, pedal=float(pedal),  # rad/s
+                            cycles=int(cycles))
         coef[:, j] = order_coefficients(run.crank_angle, run.torque, orders)
     if use_cache:
         from drivetrain.results import DatasetResult
