@@ -10,14 +10,11 @@ KINDS = ("torque", "manifold", "turbo", "pressure", "pv", "spectrum")
 
 
 def _axes(ax, figsize=(7.0, 4.0)):
-    import matplotlib
-
     if ax is not None:
         return ax.figure, ax
     from matplotlib.figure import Figure
 
-    matplotlib.rcParams.setdefault("figure.dpi", 100)
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figsize, dpi=100)  # per figure: global rcParams stay untouched
     return fig, fig.add_subplot(1, 1, 1)
 
 

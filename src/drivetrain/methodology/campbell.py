@@ -29,6 +29,7 @@ import xarray as xr
 from drivetrain.errors import ParameterError
 from drivetrain.methodology.variants import variants as make_variants
 from drivetrain.modal import modal_analysis, modal_sweep
+from drivetrain.naming import order_name
 from drivetrain.network import Network
 from drivetrain.results import DatasetResult
 from drivetrain.vehicles import Vehicle
@@ -68,16 +69,6 @@ class ConstantChain:
         network = self.network(vehicle, gear)
         n = len(speeds)
         return (np.tile(network.stiffness, (n, 1)), np.tile(network.inertia, (n, 1)))
-
-
-def order_name(order: float) -> str:
-    """``3.0`` -> ``"3rd"``, ``1.5`` -> ``"1.5th"``, ``1`` -> ``"1st"``."""
-    if float(order).is_integer():
-        k = int(order)
-        suffix = {1: "st", 2: "nd", 3: "rd"}.get(k % 10 if k % 100 not in (11, 12, 13) else 0,
-                                                  "th")
-        return f"{k}{suffix}"
-    return f"{order:g}th"
 
 
 def engine_orders(vehicle: Vehicle, extra: Iterable[float] = (), *,

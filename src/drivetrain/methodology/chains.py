@@ -19,8 +19,8 @@ import numpy as np
 
 from drivetrain.methodology.groups import ParameterGroup
 from drivetrain.modal import eigh_generalized, modal_sweep
+from drivetrain.modal.energy import energy_fractions
 from drivetrain.network import Network
-from drivetrain.sensitivity.coefficients import energy_fractions
 from drivetrain.vehicles import Vehicle
 
 __all__ = ["ChainSolution", "GearChains"]

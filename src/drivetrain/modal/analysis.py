@@ -11,11 +11,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drivetrain.modal.energy import energy_fractions
 from drivetrain.modal.labels import mode_labels
 from drivetrain.modal.solve import check_precision, eigh_generalized
 from drivetrain.network import Network
 from drivetrain.results import DatasetResult
-from drivetrain.sensitivity.coefficients import energy_fractions
 
 if TYPE_CHECKING:
     import xarray as xr

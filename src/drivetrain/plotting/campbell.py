@@ -44,7 +44,7 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
         beside the panels one legend of the orders, the variants (line styles) and the
         resonance marker.
     """
-    from drivetrain.methodology.campbell import order_name
+    from drivetrain.naming import order_name
 
     gears = list(result.gears if gears is None else gears)
     variants = list(result.variants if variants is None else variants)

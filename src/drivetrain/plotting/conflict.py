@@ -25,25 +25,44 @@ if TYPE_CHECKING:
 __all__ = ["conflict_map", "conflict_points"]
 
 
-def conflict_points(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup] | None = None,
+def conflict_points(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup],
                     use_cases: tuple[str, str] | None = None) -> list[dict[str, Any]]:
-    """The points of the map: label, kind, title and the two gains, per parameter group."""
-    from drivetrain.methodology.groups import make_groups
+    """The points of the map: label, kind, title and the two gains, per parameter group.
 
+    Parameters
+    ----------
+    sens
+        Sensitivities of at least two use cases.
+    groups
+        The parameter groups to draw, computed by the caller (e.g.
+        ``drivetrain.methodology.groups.make_groups(vehicle, sens.elements)`` or a measure
+        ranking's ``groups``); plotting draws data, it never computes it.
+    use_cases
+        The two use cases on the axes (default the first two).
+    """
     names = [c.name for c in sens.use_cases]
     if len(names) < 2:
         raise ValueError("the conflict map needs two use cases")
     first, second = use_cases or (names[0], names[1])
-    if groups is None:
-        groups = make_groups(sens.vehicle, sens.elements, ties="none")
     return [{"label": g.label, "kind": g.kind, "title": g.title,
              "x": sens.gain(first, g.names), "y": sens.gain(second, g.names),
              "use_cases": (first, second)} for g in groups]
 
 
-def conflict_map(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup] | None = None, *,
+def conflict_map(sens: UseCaseSensitivities, groups: Sequence[ParameterGroup], *,
                  use_cases: tuple[str, str] | None = None, ax: Any = None) -> Any:
     """Scatter of the parameter gains for two use cases (default the first two).
+
+    Parameters
+    ----------
+    sens
+        Sensitivities of at least two use cases.
+    groups
+        The parameter groups, one point each (see :func:`conflict_points`).
+    use_cases
+        The two use cases on the axes (default the first two).
+    ax
+        A matplotlib axes to draw into (default a new figure).
 
     Returns
     -------

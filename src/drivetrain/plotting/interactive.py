@@ -53,7 +53,7 @@ def sensitivity_bars_interactive(sens: UseCaseSensitivities, kind: str = "stiffn
 
 
 def conflict_map_interactive(sens: UseCaseSensitivities,
-                             groups: Sequence[ParameterGroup] | None = None) -> Any:
+                             groups: Sequence[ParameterGroup]) -> Any:
     """The conflict map with hover: parameter, title and both gains."""
     import plotly.graph_objects as go
 
@@ -90,7 +90,7 @@ def campbell_interactive(result: CampbellResult, gear: int,
     speed, frequency, mode label."""
     import plotly.graph_objects as go
 
-    from drivetrain.methodology.campbell import order_name
+    from drivetrain.naming import order_name
 
     speeds = result.speeds_rpm
     d = result.dataset

@@ -1,9 +1,9 @@
 """Eigenfrequency sensitivities (paper eq. (15)-(21)), first-order prediction, the exact
 "how much" variation and calibration (model updating).
 
-The names are loaded lazily (PEP 562) because :mod:`drivetrain.modal` uses the coefficients of
-:mod:`drivetrain.sensitivity.coefficients` while the rest of this package builds on the modal
-analysis.
+The names are loaded lazily (PEP 562) so that importing the package stays light. This package
+builds on :mod:`drivetrain.modal`; the energy fractions themselves live in
+:mod:`drivetrain.modal.energy`.
 """
 
 from __future__ import annotations
