@@ -11,8 +11,7 @@ network that is the single source of truth for the mechanics (``drivetrain.netwo
 analysis (``drivetrain.modal``), eigenfrequency sensitivities (``drivetrain.sensitivity``).
 """
 
+from drivetrain._version import __version__
 from drivetrain.errors import DrivetrainError, ModificationError, ParameterError
-
-__version__ = "0.1.0"
 
 __all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__"]
