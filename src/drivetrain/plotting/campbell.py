@@ -33,6 +33,8 @@ def campbell_figure(result: CampbellResult, gears: Sequence[int] | None = None, 
         Upper frequency limit [Hz]; default the highest excitation frequency in the speed range
         (modes above it are drawn as well, outside the visible range, and named in the legend:
         no mode is dropped).
+    max_speed
+        Upper engine-speed limit of the axes [rpm]; default the end of the result's speed grid.
     mark_crossings
         Mark the resonance speeds (crossings of orders and modes).
 

@@ -29,7 +29,15 @@ _LAYOUT = {"template": "plotly_white", "font": {"family": "DejaVu Sans, Arial, s
 
 def sensitivity_bars_interactive(sens: UseCaseSensitivities, kind: str = "stiffness") -> Any:
     """Grouped bars of ``phi`` or ``kappa`` per element (Figures 7-10), hover: element, title,
-    coefficient, gain and d ln f / d ln p."""
+    coefficient, gain and d ln f / d ln p.
+
+    Parameters
+    ----------
+    sens
+        Sensitivities of the use cases.
+    kind
+        ``"stiffness"`` (``phi``, eq. (20)) or ``"inertia"`` (``kappa``, eq. (21)).
+    """
     import plotly.graph_objects as go
 
     from drivetrain.plotting.sensitivity import KIND_TITLES, use_case_legend
@@ -54,7 +62,16 @@ def sensitivity_bars_interactive(sens: UseCaseSensitivities, kind: str = "stiffn
 
 def conflict_map_interactive(sens: UseCaseSensitivities,
                              groups: Sequence[ParameterGroup]) -> Any:
-    """The conflict map with hover: parameter, title and both gains."""
+    """The conflict map with hover: parameter, title and both gains.
+
+    Parameters
+    ----------
+    sens
+        Sensitivities of at least two use cases.
+    groups
+        The parameter groups, one point each, computed by the caller (see
+        :func:`drivetrain.plotting.conflict.conflict_points`).
+    """
     import plotly.graph_objects as go
 
     from drivetrain.plotting.conflict import conflict_points
@@ -87,7 +104,17 @@ def conflict_map_interactive(sens: UseCaseSensitivities,
 def campbell_interactive(result: CampbellResult, gear: int,
                          max_frequency: float | None = None) -> Any:
     """Campbell diagram of one gear: every mode of every variant and the order lines; hover:
-    speed, frequency, mode label."""
+    speed, frequency, mode label.
+
+    Parameters
+    ----------
+    result
+        The Campbell diagram's data.
+    gear
+        The gear to draw.
+    max_frequency
+        Upper frequency limit of the axes [Hz]; default the highest excitation frequency.
+    """
     import plotly.graph_objects as go
 
     from drivetrain.naming import order_name
@@ -127,7 +154,13 @@ def campbell_interactive(result: CampbellResult, gear: int,
 
 
 def pareto_interactive(front: ParetoFront) -> Any:
-    """All grid variants and the Pareto front; hover: the factors and both frequencies."""
+    """All grid variants and the Pareto front; hover: the factors and both frequencies.
+
+    Parameters
+    ----------
+    front
+        The Pareto front and its grid (the first two use cases are drawn).
+    """
     import plotly.graph_objects as go
 
     d = front.dataset

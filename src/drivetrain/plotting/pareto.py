@@ -25,10 +25,12 @@ def pareto_figure(front: ParetoFront, *, marks: Mapping[str, tuple[float, float]
         :class:`~drivetrain.methodology.pareto.ParetoFront` (two use cases are drawn: the
         first two).
     marks
-        Named points ``(f1, f2)`` to mark, e.g. stored modifications (for reference: they may
+        Named points ``(f1, f2)`` [Hz] to mark, e.g. stored modifications (for reference: they may
         vary other parameters than the front's) or a trade-off.
     targets
-        Target frequencies ``(f1, f2)``, drawn as a cross.
+        Target frequencies ``(f1, f2)`` [Hz], drawn as a cross.
+    ax
+        A matplotlib axes to draw into (default a new figure).
 
     Returns
     -------

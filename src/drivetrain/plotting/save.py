@@ -36,7 +36,22 @@ _METADATA: dict[str, dict[str, Any]] = {
 
 
 def figure_bytes(fig: Any, fmt: str, *, dpi: float = 200.0) -> bytes:
-    """The figure rendered as ``fmt`` (``"png"``, ``"svg"`` or ``"pdf"``), deterministically."""
+    """The figure rendered as ``fmt`` (``"png"``, ``"svg"`` or ``"pdf"``), deterministically.
+
+    Parameters
+    ----------
+    fig
+        A matplotlib figure.
+    fmt
+        ``"png"``, ``"svg"`` or ``"pdf"``.
+    dpi
+        Resolution of raster output [dots per inch].
+
+    Returns
+    -------
+    bytes
+        The file's content; the same figure gives the same bytes on every run.
+    """
     import matplotlib
 
     if fmt not in _METADATA:
@@ -54,6 +69,17 @@ def save_figure(fig: Any, stem: str | Path, formats: Iterable[str] = FORMATS, *,
 
     The layout is computed by the first rendering and then kept (the figure's layout engine
     is switched off), so that every format shows the same layout and it is computed once.
+
+    Parameters
+    ----------
+    fig
+        A matplotlib figure.
+    stem
+        Path without the suffix; one file per format is written beside it.
+    formats
+        Any of ``"png"``, ``"svg"``, ``"pdf"`` (default all three).
+    dpi
+        Resolution of raster output [dots per inch].
     """
     stem = Path(stem)
     out = {}
@@ -73,11 +99,33 @@ def freeze_layout(fig: Any) -> None:
 def plotly_html(fig: Any, div_id: str, *, include_plotlyjs: bool = True,
                 full_html: bool = True) -> str:
     """HTML of a plotly figure with a fixed ``div_id``; with ``include_plotlyjs`` the plotly
-    library is inlined (the page opens offline, no CDN)."""
+    library is inlined (the page opens offline, no CDN).
+
+    Parameters
+    ----------
+    fig
+        A plotly figure.
+    div_id
+        The id of the figure's ``<div>`` (fixed, so that the HTML is deterministic).
+    include_plotlyjs
+        Inline the plotly library (once per page is enough).
+    full_html
+        A whole page (``True``) or only the ``<div>`` to embed in a page.
+    """
     return fig.to_html(include_plotlyjs=bool(include_plotlyjs), full_html=full_html,
                        div_id=div_id, config={"displaylogo": False, "responsive": True})
 
 
 def save_plotly_html(fig: Any, path: str | Path, div_id: str) -> Path:
-    """Write a self-contained interactive HTML page (plotly inlined) atomically."""
+    """Write a self-contained interactive HTML page (plotly inlined) atomically.
+
+    Parameters
+    ----------
+    fig
+        A plotly figure.
+    path
+        The HTML file to write.
+    div_id
+        The id of the figure's ``<div>``.
+    """
     return atomic_write_text(path, plotly_html(fig, div_id))
