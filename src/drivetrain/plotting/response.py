@@ -72,7 +72,7 @@ def response_map(result: Any, spring: str, gear: int | None = None, ax: Any = No
             f = float(o) * rpm / 60.0
             pts = np.column_stack([rpm, f])
             segs = np.stack([pts[:-1], pts[1:]], axis=1)
-            line = LineCollection(segs, cmap="viridis", norm=norm, linewidths=6)
+            line = LineCollection(list(segs), cmap="viridis", norm=norm, linewidths=6)
             line.set_array(0.5 * (amp_all[j, 1:] + amp_all[j, :-1]))
             ax.add_collection(line)
             ax.annotate(f"{float(o):g}", (rpm[-1], f[-1]), fontsize="x-small")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from drivetrain.io import atomic_write_bytes, atomic_write_text
 from drivetrain.plotting.style import RC
@@ -57,7 +57,7 @@ def figure_bytes(fig: Any, fmt: str, *, dpi: float = 200.0) -> bytes:
     if fmt not in _METADATA:
         raise ValueError(f"unknown figure format {fmt!r}; use one of {', '.join(FORMATS)}")
     buffer = io.BytesIO()
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(cast(Any, RC)):  # stubs type the keys as Literal names
         fig.savefig(buffer, format=fmt, dpi=dpi, metadata=_METADATA[fmt])
     return buffer.getvalue()
 

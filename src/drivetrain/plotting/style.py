@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, cast
 
 __all__ = [
     "COLORS",
@@ -74,7 +74,7 @@ def style() -> Iterator[None]:
     """The package's matplotlib style, for the time of the block."""
     import matplotlib
 
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(cast(Any, RC)):  # stubs type the keys as Literal names
         yield
 
 
