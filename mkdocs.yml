@@ -28,6 +28,7 @@ markdown_extensions:
 
 hooks:
   - docs/hooks/examples.py
+  - docs/hooks/validation_figures.py
 
 plugins:
   - search
