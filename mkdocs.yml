@@ -4,9 +4,13 @@ repo_name: drivetrain
 docs_dir: docs
 strict: true
 # no site_url / repo_url: the site is built and served locally, it links nothing outside
+copyright: drivetrain developers, MIT licence
+extra:
+  generator: false       # no "Made with Material for MkDocs" link in the footer
 
 theme:
   name: material
+  font: false            # system fonts: the site loads nothing from outside
   features:
     - navigation.sections
     - navigation.top
@@ -29,6 +33,7 @@ markdown_extensions:
 hooks:
   - docs/hooks/examples.py
   - docs/hooks/validation_figures.py
+  - docs/hooks/mathml.py
 
 plugins:
   - search

@@ -39,6 +39,12 @@ def test_site_builds_strict(tmp_path):
     # the API reference really is generated from the docstrings
     api = (site / "api/modal/index.html").read_text(encoding="utf-8")
     assert "modal_analysis" in api and "Parameters" in api
+    # formulas are MathML (no script from outside the repository), none left as raw LaTeX
+    theory = (site / "theory/method/index.html").read_text(encoding="utf-8")
+    assert theory.count("<math") >= 7 and "\\[" not in theory
+    for page in site.rglob("*.html"):  # the built site loads and links nothing outside
+        outside = re.findall(r'(?:href|src)="(https?://[^"]*)"', page.read_text("utf-8"))
+        assert not outside, f"{page.relative_to(site)}: {outside[:3]}"
 
 
 @pytest.mark.slow
