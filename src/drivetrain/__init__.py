@@ -14,4 +14,13 @@ analysis (``drivetrain.modal``), eigenfrequency sensitivities (``drivetrain.sens
 from drivetrain._version import __version__
 from drivetrain.errors import DrivetrainError, ModificationError, ParameterError
 
-__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__"]
+__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__", "load_result"]
+
+
+def __getattr__(name: str) -> object:
+    # lazy: ``import drivetrain`` (and ``drivetrain --help``) stays light
+    if name == "load_result":
+        from drivetrain.results import load_result
+
+        return load_result
+    raise AttributeError(f"module 'drivetrain' has no attribute {name!r}")

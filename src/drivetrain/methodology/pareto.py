@@ -91,6 +91,8 @@ class ParetoFront(DatasetResult):
     ``pareto`` (variant, bool); ``original`` [Hz] and ``sign`` (use_case).
     """
 
+    _state_attrs = ("groups",)  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, groups: list[ParameterGroup]) -> None:
         super().__init__(dataset)
         self.groups = groups
@@ -139,6 +141,12 @@ class ParetoFront(DatasetResult):
         return [f"{d.sizes['variant']} variants ({d.attrs['points']} per group within "
                 f"x/{d.attrs['max_factor']:g}), {int(d['pareto'].sum())} on the front",
                 f"most balanced point of the front: {factors} -> {freqs}"]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the groups and the Pareto-optimal variants (one record each, as
+        :meth:`front`)."""
+        return {"groups": [g.label for g in self.groups],
+                "front": self.front().to_dict(orient="records")}
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
         """Frequencies of all variants, the front highlighted

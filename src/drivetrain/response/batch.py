@@ -68,7 +68,7 @@ def batch_response(system: Any, gear: int | None = None, *,
         every variant from its own undamped modes, with the ratio of each mode (by ascending
         frequency) as in the base chain.
     """
-    from drivetrain.modal.solve import RIGID_BODY_TOLERANCE, eigh_generalized
+    from drivetrain.modal.solve import eigh_generalized
     from drivetrain.response.api import _grid
     from drivetrain.response.system import chain_system
 
@@ -104,7 +104,7 @@ def batch_response(system: Any, gear: int | None = None, *,
         from drivetrain.response._kernels import harmonic_batch_modal
 
         omega2, shapes, _, _, ok = modal_batch_diagonal(net.twist_map, net.inertia_map**2, c, j,
-                                                        RIGID_BODY_TOLERANCE, False)
+                                                        net.rigid_body_modes, False)
         if not np.all(ok):
             raise ArithmeticError("an eigen-solution did not converge")
         amp = harmonic_batch_modal(omega2, shapes, zetas, base.force, twist,
@@ -114,7 +114,7 @@ def batch_response(system: Any, gear: int | None = None, *,
     stiff = net.stiffness_matrix(c)
     damp = net.damping_matrix(d_el)
     if model.modal:
-        omega2, shapes = eigh_generalized(stiff, mass)
+        omega2, shapes = eigh_generalized(stiff, mass, net.rigid_body_modes)
         mv = mass @ shapes
         h = 2.0 * zetas * np.sqrt(np.maximum(omega2, 0.0))
         damp = damp + np.einsum("vim,vm,vjm->vij", mv, h, mv)

@@ -119,6 +119,8 @@ class Linearisation(DatasetResult):
     (dimension ``real_mode``) holds the non-oscillatory ones (tire slip, vehicle speed).
     """
 
+    _state_attrs = ("jacobian", "vectors")  # saved with the dataset, as JSON
+
     def __init__(self, dataset: xr.Dataset, jacobian: np.ndarray, vectors: np.ndarray) -> None:
         super().__init__(dataset)
         self.jacobian = jacobian
@@ -220,6 +222,12 @@ class ModeComparison(DatasetResult):
     def table(self) -> Any:
         """A :class:`pandas.DataFrame` with one row per gear and simplified mode."""
         return self.dataset.to_dataframe().reset_index()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``modes``, one record per gear and simplified mode (as :meth:`table`)."""
+        from drivetrain.results import json_ready
+
+        return {"modes": json_ready(self.table().to_dict(orient="records"))}
 
     def summary(self) -> list[str]:
         lines = []
