@@ -172,7 +172,25 @@ class MagicFormula:
 def regularised_slip(
     omega: np.ndarray | float, speed: np.ndarray | float, radius: float, floor: float
 ) -> np.ndarray:
-    """Paper eq. (4) with the denominator bounded below: ``(r w - v) / max(|r w|, v_s)``."""
+    """Paper eq. (4) with the denominator bounded below: ``(r w - v) / max(|r w|, v_s)``.
+
+    Parameters
+    ----------
+    omega
+        Wheel speed [rad/s].
+    speed
+        Vehicle speed [m/s].
+    radius
+        Rolling radius [m].
+    floor
+        Slip-speed floor ``v_s`` [m/s]: the denominator never falls below it, so the slip stays
+        finite at standstill.
+
+    Returns
+    -------
+    numpy.ndarray
+        Longitudinal slip [1].
+    """
     rw = radius * np.asarray(omega, dtype=float)
     return (rw - np.asarray(speed, dtype=float)) / np.maximum(np.abs(rw), floor)
 
@@ -180,7 +198,19 @@ def regularised_slip(
 def slip_derivatives(
     omega: np.ndarray | float, speed: np.ndarray | float, radius: float, floor: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``ds/domega`` [s/rad] and ``ds/dv`` [s/m] of :func:`regularised_slip`."""
+    """``ds/domega`` [s/rad] and ``ds/dv`` [s/m] of :func:`regularised_slip`.
+
+    Parameters
+    ----------
+    omega
+        Wheel speed [rad/s].
+    speed
+        Vehicle speed [m/s].
+    radius
+        Rolling radius [m].
+    floor
+        Slip-speed floor ``v_s`` [m/s].
+    """
     rw = radius * np.asarray(omega, dtype=float)
     v = np.asarray(speed, dtype=float)
     above = np.abs(rw) > floor

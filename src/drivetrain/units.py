@@ -150,6 +150,16 @@ def parse_quantity(
 
 
 def format_quantity(magnitude: float, unit: str, *, digits: int = 6) -> str:
-    """Format an SI magnitude as ``"<value> <unit>"`` that :func:`parse_quantity` reads back."""
+    """Format an SI magnitude as ``"<value> <unit>"`` that :func:`parse_quantity` reads back.
+
+    Parameters
+    ----------
+    magnitude
+        The value in ``unit``.
+    unit
+        A unit pint knows (``"N*m/rad"``); empty for a pure number.
+    digits
+        Significant digits.
+    """
     text = f"{magnitude:.{digits}g}"
     return f"{text} {unit}" if unit else text

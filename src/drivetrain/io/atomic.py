@@ -60,6 +60,13 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
     The file gets the permissions of a normally created file (``0o666`` less the umask), not
     the owner-only mode of :func:`tempfile.mkstemp`.
+
+    Parameters
+    ----------
+    path
+        The file to write (its folder must exist).
+    data
+        The whole content.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -80,7 +87,17 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
 
 def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> Path:
-    """Write ``text`` to ``path`` atomically (UTF-8, ``\\n`` line ends) and return the path."""
+    """Write ``text`` to ``path`` atomically (UTF-8, ``\\n`` line ends) and return the path.
+
+    Parameters
+    ----------
+    path
+        The file to write (its folder must exist).
+    text
+        The whole content.
+    encoding
+        Text encoding.
+    """
     return atomic_write_bytes(path, text.encode(encoding))
 
 

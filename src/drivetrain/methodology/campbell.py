@@ -75,7 +75,17 @@ def engine_orders(vehicle: Vehicle, extra: Iterable[float] = (), *,
                   firing: bool = True) -> tuple[float, ...]:
     """The engine's own orders - the firing order (``z/2`` for a four-stroke, ``z`` for a
     two-stroke engine) and the vehicle file's ``[engine] extra_orders`` - unless ``firing`` is
-    False, followed by ``extra``, without duplicates."""
+    False, followed by ``extra``, without duplicates.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle whose ``[engine]`` table gives cylinders, strokes and extra orders.
+    extra
+        More engine orders [1/rev].
+    firing
+        Include the engine's own orders.
+    """
     own = (vehicle.engine.firing_order, *vehicle.engine.extra_orders) if firing else ()
     orders: list[float] = []
     for order in (*own, *extra):

@@ -53,7 +53,15 @@ __all__ = [
 def gain_matrix(sensitivities: UseCaseSensitivities,
                 groups: Sequence[ParameterGroup]) -> np.ndarray:
     """``G[u, g]``: gain of use case ``u`` per unit log-increase of group ``g`` (members summed,
-    since a common factor changes each member's log by the same amount)."""
+    since a common factor changes each member's log by the same amount).
+
+    Parameters
+    ----------
+    sensitivities
+        The use cases' sensitivities.
+    groups
+        The parameter groups (columns).
+    """
     return np.array([[sensitivities.gain(case.name, group.names) for group in groups]
                      for case in sensitivities.use_cases])
 

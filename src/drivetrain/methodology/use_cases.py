@@ -84,7 +84,13 @@ class ResolvedUseCase:
 
 def default_use_cases(vehicle: Vehicle) -> dict[str, UseCase]:
     """The vehicle file's use cases, or the paper's two: shuffle (1st gear, mode 1, raise) and
-    cyclic irregularity (5th gear, mode 2, lower; only if the vehicle has a 5th gear)."""
+    cyclic irregularity (5th gear, mode 2, lower; only if the vehicle has a 5th gear).
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle whose ``[use_cases]`` are read.
+    """
     if vehicle.use_cases:
         return dict(vehicle.use_cases)
     cases = {"shuffle": UseCase("shuffle", 1, 1, "raise", "shuffle, 1st gear")}
@@ -100,6 +106,11 @@ def parse_use_case(text: str) -> UseCase:
     The mode is a 1-based number or (part of) a mode label such as ``"DMF"``; the objective is
     ``raise`` or ``lower``. Whether the gear and mode exist is checked by
     :func:`resolve_use_cases`, against a vehicle.
+
+    Parameters
+    ----------
+    text
+        ``"name=gear:mode:objective"``.
 
     Examples
     --------

@@ -25,6 +25,13 @@ def parse_named_modification(vehicle: Vehicle, text: str) -> tuple[str, str]:
     """``(name, expression)`` of a stored modification name, ``"name: expression"`` or a bare
     expression (named after itself). The expression is checked by applying it.
 
+    Parameters
+    ----------
+    vehicle
+        The vehicle whose stored modifications are looked up.
+    text
+        A stored name, ``"name: expression"`` or an expression.
+
     Raises
     ------
     ModificationError

@@ -22,8 +22,12 @@ __all__ = ["mac_matrix", "track_modes"]
 def mac_matrix(a: np.ndarray, b: np.ndarray, mass: np.ndarray | None = None) -> np.ndarray:
     """MAC between the columns of ``a`` (n, p) and ``b`` (n, q), shape ``(p, q)``.
 
-    ``mass`` is the inertia matrix ``(n, n)`` or its diagonal ``(n,)``; ``None`` gives the plain
-    MAC.
+    Parameters
+    ----------
+    a, b
+        Mode shapes as columns, shapes ``(n, p)`` and ``(n, q)``.
+    mass
+        The inertia matrix ``(n, n)`` or its diagonal ``(n,)``; ``None`` gives the plain MAC.
     """
     if mass is None:
         weighted = b

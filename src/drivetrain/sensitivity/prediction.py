@@ -74,7 +74,13 @@ def relative_changes(original: Network, modified: Network) -> tuple[dict[str, fl
                                                                     dict[str, float]]:
     """``delta c / c`` and ``delta j / j`` of every element that differs between two networks of
     the same topology. Raises ValueError if the topology or a gear ratio differs (eq. (19) covers
-    stiffnesses and inertias only)."""
+    stiffnesses and inertias only).
+
+    Parameters
+    ----------
+    original, modified
+        Two networks of the same topology and gear ratios.
+    """
     if (original.spring_names != modified.spring_names
             or original.inertia_names != modified.inertia_names
             or original.dofs != modified.dofs):

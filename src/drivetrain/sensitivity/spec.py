@@ -42,7 +42,13 @@ def _builtin(name: str) -> Path | None:
 
 
 def load_calibration_spec(name_or_path: str | Path) -> CalibrationSpec:
-    """Read a calibration spec (built-in name or TOML path) and validate it."""
+    """Read a calibration spec (built-in name or TOML path) and validate it.
+
+    Parameters
+    ----------
+    name_or_path
+        A built-in spec name (e.g. ``"reference-6cyl"``) or the path of a spec TOML file.
+    """
     path = _builtin(str(name_or_path)) or Path(name_or_path)
     if not path.is_file():
         raise ParameterError("no such calibration spec (file or built-in name)", source=path)
@@ -113,7 +119,13 @@ def load_calibration_spec(name_or_path: str | Path) -> CalibrationSpec:
 
 
 def run_calibration(spec: CalibrationSpec | str | Path) -> FitResult:
-    """Run a calibration spec (object, built-in name or path) and return the fit."""
+    """Run a calibration spec (object, built-in name or path) and return the fit.
+
+    Parameters
+    ----------
+    spec
+        A :class:`CalibrationSpec`, or a built-in name or path for :func:`load_calibration_spec`.
+    """
     if not isinstance(spec, CalibrationSpec):
         spec = load_calibration_spec(spec)
     return calibrate(spec.prior, spec.targets, spec.groups, bounds=spec.bounds,

@@ -142,6 +142,11 @@ def available_vehicles() -> list[str]:
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
     """Load a vehicle by built-in name (e.g. ``"reference-6cyl"``) or from a TOML file.
 
+    Parameters
+    ----------
+    name_or_path
+        A built-in name (:func:`available_vehicles`) or the path of a vehicle TOML file.
+
     Raises
     ------
     ParameterError
@@ -225,7 +230,15 @@ def _translate(error: Any, source: Path | str | None) -> ParameterError:
 
 
 def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None) -> Vehicle:
-    """Validate a parsed vehicle file and build the :class:`Vehicle`."""
+    """Validate a parsed vehicle file and build the :class:`Vehicle`.
+
+    Parameters
+    ----------
+    data
+        The parsed TOML (values with units as strings, as in a vehicle file).
+    source
+        The file the data came from, named in error messages.
+    """
     from pydantic import ValidationError
 
     from drivetrain.vehicles.schema import VehicleFile

@@ -60,6 +60,11 @@ class Assignment:
 def parse_modification(expression: str) -> list[Assignment]:
     """Parse a modification expression into assignments (syntax only, no names resolved).
 
+    Parameters
+    ----------
+    expression
+        Comma-separated assignments, e.g. ``"c2*=0.5, c7*=2, c8=c7"``.
+
     Raises
     ------
     ModificationError
@@ -210,6 +215,13 @@ def _evaluate(vehicle: Vehicle, assignment: Assignment, target_unit: str) -> tup
 
 def apply_modification(vehicle: Vehicle, expression: str) -> Vehicle:
     """Apply ``expression`` to ``vehicle`` left to right and return the modified vehicle.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle to start from (not changed).
+    expression
+        Comma-separated assignments, e.g. ``"c2*=0.5, c7*=2, c8=c7"`` (paper eq. (22)).
 
     Raises
     ------
