@@ -24,7 +24,19 @@ GROUND = "ground"
 
 @dataclass(frozen=True)
 class Inertia:
-    """A rotational inertia ``inertia`` [kg*m^2] on ``node`` (default: the element's name)."""
+    """A rotational inertia ``inertia`` [kg*m^2] on ``node`` (default: the element's name).
+
+    Parameters
+    ----------
+    name
+        Element name (``"j3"``), used by modifications and in results.
+    inertia
+        Moment of inertia [kg*m^2], referred to the speed of its node.
+    node
+        The node it sits on (default ``name``).
+    title
+        Description for tables and legends.
+    """
 
     name: str
     inertia: float
@@ -43,6 +55,19 @@ class Spring:
     Its twist is ``phi_a - phi_b`` and it transmits the torque
     ``tau = stiffness * twist + damping * d(twist)/dt``, acting with ``-tau`` on ``a`` and
     ``+tau`` on ``b``.
+
+    Parameters
+    ----------
+    name
+        Element name (``"c2"``).
+    a, b
+        The two nodes it joins.
+    stiffness
+        Torsional stiffness [N*m/rad].
+    damping
+        Viscous damping [N*m*s/rad].
+    title
+        Description for tables and legends.
     """
 
     name: str
@@ -58,6 +83,17 @@ class Gear:
     """An ideal, massless, rigid gear stage: ``phi_input = ratio * phi_output``.
 
     By virtual work the torques are ``tau_output = ratio * tau_input`` (lossless).
+
+    Parameters
+    ----------
+    name
+        Element name (``"u3"``).
+    input, output
+        The nodes on the input and output side.
+    ratio
+        Gear ratio [1], ``phi_input / phi_output``.
+    title
+        Description for tables and legends.
     """
 
     name: str
@@ -74,6 +110,17 @@ class Differential:
     By virtual work, each output carries half the carrier torque. (The printed paper eq. (6),
     ``T_in = T_out/2``, has the factor on the wrong side: with eq. (7) and conservation of power
     ``T_in * w_in = T_l * w_l + T_r * w_r`` the outputs carry ``T_out = T_in / 2``.)
+
+    Parameters
+    ----------
+    name
+        Element name.
+    carrier
+        The carrier (input) node.
+    left, right
+        The two output nodes.
+    title
+        Description for tables and legends.
     """
 
     name: str
@@ -85,7 +132,13 @@ class Differential:
 
 @dataclass(frozen=True)
 class Ground:
-    """Fix ``node`` to the inertial frame."""
+    """Fix ``node`` to the inertial frame.
+
+    Parameters
+    ----------
+    node
+        The node to fix.
+    """
 
     node: str
 
