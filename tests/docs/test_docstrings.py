@@ -91,10 +91,6 @@ ALLOWED: dict[str, str] = {
     "drivetrain.simulation.SteadyPeriodic": _UNDOCUMENTED_FIELDS,
     "drivetrain.simulation.SteadyState": _UNDOCUMENTED_FIELDS,
     "drivetrain.simulation.TorqueInput": _UNDOCUMENTED_FIELDS,
-    "drivetrain.vehicles.Chassis": _UNDOCUMENTED_FIELDS,
-    "drivetrain.vehicles.EngineData": _UNDOCUMENTED_FIELDS,
-    "drivetrain.vehicles.Tire": _UNDOCUMENTED_FIELDS,
-    "drivetrain.vehicles.UseCase": _UNDOCUMENTED_FIELDS,
     "drivetrain.vehicles.Vehicle": _UNDOCUMENTED_FIELDS,
 }
 

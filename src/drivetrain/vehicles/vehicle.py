@@ -63,7 +63,23 @@ class ParameterInfo:
 @dataclass(frozen=True)
 class EngineData:
     """Engine data of the drivetrain analysis: cylinders (firing order ``z/2`` for a
-    four-stroke), speed range and the node on which the engine torque acts."""
+    four-stroke), speed range and the node on which the engine torque acts.
+
+    Parameters
+    ----------
+    cylinders
+        Number of cylinders ``z``.
+    strokes
+        2 or 4.
+    idle_speed, max_speed
+        Engine speed range [rad/s].
+    torque_node
+        The node on which the engine torque acts.
+    title
+        Description.
+    extra_orders
+        Further engine orders [1/rev] of interest (Campbell diagram), besides the firing order.
+    """
 
     cylinders: int
     strokes: int
@@ -92,7 +108,21 @@ class EngineData:
 
 @dataclass(frozen=True)
 class UseCase:
-    """An operating case of the methodology: a gear, a mode and the wanted direction."""
+    """An operating case of the methodology: a gear, a mode and the wanted direction.
+
+    Parameters
+    ----------
+    name
+        Name of the use case (``"shuffle"``).
+    gear
+        Gear number, 1 first.
+    mode
+        Mode number (1 = lowest elastic mode) or a label that only one mode carries.
+    objective
+        ``"raise"`` or ``"lower"`` the mode's frequency.
+    title
+        Description for tables and legends.
+    """
 
     name: str
     gear: int
@@ -103,7 +133,31 @@ class UseCase:
 
 @dataclass(frozen=True)
 class Chassis:
-    """Longitudinal vehicle data (paper Figure 2, eq. (5)), SI units."""
+    """Longitudinal vehicle data (paper Figure 2, eq. (5)), SI units.
+
+    Parameters
+    ----------
+    mass
+        Vehicle mass [kg].
+    cg_height
+        Height of the centre of gravity ``h`` [m].
+    cg_to_front_axle, cg_to_rear_axle
+        Distances ``l_f``, ``l_r`` of the centre of gravity to the axles [m].
+    wheel_radius
+        Rolling radius [m].
+    drag_area
+        Drag coefficient times frontal area ``c_d A`` [m^2].
+    air_density
+        [kg/m^3].
+    rolling_resistance
+        Rolling-resistance coefficient [1].
+    gravity
+        Gravitational acceleration [m/s^2].
+    front_wheel_inertia
+        Spin inertia of one non-driven wheel (rim and tire) [kg*m^2].
+    driven_axle
+        ``"rear"`` or ``"front"``.
+    """
 
     mass: float
     cg_height: float
@@ -124,7 +178,15 @@ class Chassis:
 
 @dataclass(frozen=True)
 class Tire:
-    """Pacejka & Bakker magic-formula coefficients (see :class:`~.schema.TireSection`)."""
+    """Pacejka & Bakker magic-formula coefficients (see :class:`~.schema.TireSection`).
+
+    Parameters
+    ----------
+    b
+        The 13 coefficients ``b0 .. b12`` (tire load in kN, slip in percent, force in N).
+    slip_speed_floor
+        Slip-speed floor of the regularised slip [m/s] (paper eq. (4)).
+    """
 
     b: tuple[float, ...]
     slip_speed_floor: float
