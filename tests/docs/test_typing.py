@@ -31,7 +31,7 @@ def test_version_is_single_sourced():
     assert __version__.count(".") == 2
 
 
-@pytest.mark.slow  # about 20-30 s cold on two cores; mypy's cache makes reruns fast
+@pytest.mark.slow  # 14-28 s cold on two cores (measured), 0.4 s with mypy's cache
 def test_mypy_is_clean():
     pytest.importorskip("mypy")
     done = subprocess.run([sys.executable, "-m", "mypy", "--no-error-summary"], cwd=ROOT,
