@@ -1,6 +1,7 @@
 """The command-line interface: modal tables and JSON, study and calibrate, and clear errors."""
 
 import json
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -64,7 +65,8 @@ def test_study_writes_the_report(tmp_path):
     assert first.exit_code == 0, first.output
     files = sorted(p.name for p in (tmp_path / "a").iterdir())
     assert {"summary.md", "study.json", "frequencies.csv", "paper_comparison.csv"} <= set(files)
-    assert "[0/9] Eigenfrequencies" in first.output  # not a terminal: plain progress lines
+    # not a terminal: plain progress lines, one per section
+    assert re.search(r"^\[0/\d+\] Eigenfrequencies", first.output, flags=re.M), first.output
     payload = json.loads((tmp_path / "a" / "study.json").read_text())
     rows = payload["tables"]["paper_comparison"]
     assert len(rows) == 6 and all(abs(r["difference_hz"]) <= 0.05 for r in rows)
