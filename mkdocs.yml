@@ -70,6 +70,7 @@ nav:
       - Time simulation and measurements: guide/simulation.md
       - Engine model: guide/engine.md
       - Study report: guide/report.md
+      - Sweeps and production scatter: guide/sweeps.md
   - Theory:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md
@@ -98,6 +99,7 @@ nav:
       - simulation, tires, chassis: api/simulation.md
       - analysis and io: api/analysis-io.md
       - engine: api/engine.md
+      - sweep: api/sweep.md
       - plotting: api/plotting.md
       - report: api/report.md
   - Development:

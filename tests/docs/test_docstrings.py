@@ -28,7 +28,7 @@ PACKAGES = ["drivetrain", "drivetrain.analysis", "drivetrain.chassis", "drivetra
             "drivetrain.io", "drivetrain.methodology", "drivetrain.modal", "drivetrain.naming",
             "drivetrain.network", "drivetrain.plotting", "drivetrain.report",
             "drivetrain.response", "drivetrain.sensitivity", "drivetrain.simulation",
-            "drivetrain.tires", "drivetrain.units", "drivetrain.vehicles"]
+            "drivetrain.sweep", "drivetrain.tires", "drivetrain.units", "drivetrain.vehicles"]
 UNIT = re.compile(r"\[[^\]\s][^\]]*\]")
 DIMENSIONAL = re.compile(
     r"rpm|hz|speed|frequenc|time|duration|torque|mass|stiffness|inertia|damping|length|radius|"
@@ -91,6 +91,8 @@ ALLOWED: dict[str, str] = {
     "drivetrain.simulation.SteadyPeriodic": _UNDOCUMENTED_FIELDS,
     "drivetrain.simulation.SteadyState": _UNDOCUMENTED_FIELDS,
     "drivetrain.simulation.TorqueInput": _UNDOCUMENTED_FIELDS,
+    "drivetrain.sweep.SweepResult": _UNDOCUMENTED_FIELDS,
+    "drivetrain.sweep.SweepSpec": _UNDOCUMENTED_FIELDS,
     "drivetrain.vehicles.Vehicle": _UNDOCUMENTED_FIELDS,
 }
 

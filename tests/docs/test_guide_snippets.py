@@ -4,6 +4,7 @@ page, in order, in one namespace (as a reader types them), in a scratch folder."
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import pytest
@@ -26,8 +27,14 @@ def test_snippets_run(page, tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     blocks = BLOCK.findall(page.read_text(encoding="utf-8"))
     namespace: dict = {}
-    for number, block in enumerate(blocks, start=1):
-        exec(compile(block, f"{page.name}, python block {number}", "exec"), namespace)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DeprecationWarning)
+        for number, block in enumerate(blocks, start=1):
+            exec(compile(block, f"{page.name}, python block {number}", "exec"), namespace)
+    # the documentation shows the current API: no call in a snippet is deprecated
+    stale = [f"{w.filename}:{w.lineno}: {w.message}" for w in caught
+             if issubclass(w.category, DeprecationWarning) and w.filename.startswith(page.name)]
+    assert not stale, stale
 
 
 def test_every_guide_page_has_a_snippet():

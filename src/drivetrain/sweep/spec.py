@@ -163,7 +163,13 @@ class SweepSpec(_Strict):
 
 
 def load_spec(source: str | Path | dict[str, Any] | SweepSpec) -> SweepSpec:
-    """Read a sweep file (TOML path), a mapping or a spec; errors name file, key and value."""
+    """Read a sweep file (TOML path), a mapping or a spec; errors name file, key and value.
+
+    Parameters
+    ----------
+    source
+        The path of a sweep TOML file, the same content as a mapping, or a spec (returned as is).
+    """
     if isinstance(source, SweepSpec):
         return source
     origin: str | None = None
