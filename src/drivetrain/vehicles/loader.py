@@ -123,6 +123,11 @@ def available_vehicles() -> list[str]:
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
     """Load a vehicle by built-in name (e.g. ``"reference-6cyl"``) or from a TOML file.
 
+    Parameters
+    ----------
+    name_or_path
+        A built-in name (:func:`available_vehicles`) or the path of a vehicle TOML file.
+
     Raises
     ------
     ParameterError
@@ -152,7 +157,15 @@ def _load_file(path: Path) -> Vehicle:
 
 
 def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None) -> Vehicle:
-    """Validate a parsed vehicle file and build the :class:`Vehicle`."""
+    """Validate a parsed vehicle file and build the :class:`Vehicle`.
+
+    Parameters
+    ----------
+    data
+        The parsed TOML (values with units as strings, as in a vehicle file).
+    source
+        The file the data came from, named in error messages.
+    """
     from pydantic import ValidationError
 
     from drivetrain.vehicles.schema import VehicleFile
