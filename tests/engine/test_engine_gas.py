@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from drivetrain.engine import _kernels as K
 from drivetrain.engine.gas import GasModel, species_mixture, stoichiometric_products
 
-# /work/shared/research/engine-tire-gasdynamics.md §2, "Gas properties" (Cantera 3.2.0, gri30.yaml,
+# Computed with Cantera 3.2.0 (gri30.yaml,
 # frozen composition): T, air cp, air gamma, burned (CO2:H2O:N2 = 8:9:47) cp, burned gamma.
 CANTERA_TABLE = [
     (300.0, 1003.5, 1.4007, 1074.2, 1.3709),

@@ -1,7 +1,6 @@
 """Values the paper publishes, for comparison in reports and tests.
 
-Source: "Eigenfrequency based sensitivity analysis of vehicle drivetrain oscillations", §3-§4.5
-(``shared/paper.md``).
+Source: "Eigenfrequency based sensitivity analysis of vehicle drivetrain oscillations", §3-§4.5.
 """
 
 from __future__ import annotations

@@ -197,8 +197,9 @@ class TireSection(_Strict):
         E   = b6 * Fz**2 + b7 * Fz + b8
         Sh  = b9 * Fz + b10,   Sv = b11 * Fz + b12
 
-    Defaults: the passenger-car set quoted in ``shared/research/engine-tire-gasdynamics.md`` §4
-    (Bakker/Nyborg/Pacejka 1987 style, labelled "Michelin MXV8").
+    Defaults: a Bakker/Nyborg/Pacejka (1987) style passenger-car set, labelled "Michelin MXV8"
+    in the public script ``pacajeka_init.m`` of n-jokic/Vehicle_MPC_control (F_z in kN, slip in
+    %).
     """
 
     model: Literal["pacejka-bakker"] = "pacejka-bakker"
