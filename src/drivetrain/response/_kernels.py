@@ -55,80 +55,121 @@ def _solve_pivoted(a: np.ndarray, b: np.ndarray) -> None:
         b[i] = s / a[i, i]
 
 
-@njit(cache=True)
-def _solve_banded_symmetric(z: np.ndarray, b: np.ndarray, bw: int, work: np.ndarray) -> bool:
-    """Banded ``L D L^T`` of complex-symmetric ``z`` (lower band of width ``bw``), in place.
+BLOCK = 128
+"""Speeds factorised together by :func:`_band_block`: the innermost loops run over this many
+independent systems (SIMD across speeds, no dependency chain through the pivots); the
+work arrays, ``2 (n (bw + 1) + n) BLOCK`` floats, stay in the L1 cache for the reference."""
 
-    Returns False (and leaves ``b`` untouched) if a pivot is small relative to the diagonal.
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, bw: int,
+                nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray, bi: np.ndarray,
+                pr: np.ndarray, pi: np.ndarray, fr: np.ndarray, fi: np.ndarray,
+                tol: np.ndarray, ok: np.ndarray) -> None:
+    """Banded ``L D L^T`` solves of ``nb`` complex-symmetric systems at once, in place.
+
+    ``Z_s = C - w_s^2 M + i w_s D`` from band storage (``cb[i, t] = C[i, i - t]``,
+    ``t = 0..bw``, likewise ``mb``, ``db``); right-hand sides ``br + i bi`` (shape
+    ``(n, BLOCK)``, the speed index last) are overwritten by the solutions. Real and imaginary
+    parts are separate float arrays and every innermost loop runs over the speeds, so the loops
+    vectorise and the pivot divisions of different speeds overlap. ``pr + i pi`` receive the
+    reciprocal pivots; ``fr``, ``fi``, ``tol`` are work arrays of length ``BLOCK``. ``ok[s]`` is
+    False where a pivot fell below ``1e-13`` of the largest diagonal entry (squared moduli
+    compared); that solution is invalid and must be redone with pivoting
+    (:func:`_pivoted_at`). Cost per system: ``n (bw + 1) (bw + 2) / 2`` complex multiply-adds
+    (``~4 n`` for a tridiagonal ``Z``).
     """
-    n = b.size
-    scale = 0.0
+    n = cb.shape[0]
     for i in range(n):
-        if abs(z[i, i]) > scale:
-            scale = abs(z[i, i])
+        for t in range(min(i, bw) + 1):
+            c0 = cb[i, t]
+            m0 = mb[i, t]
+            d0 = db[i, t]
+            for s in range(nb):
+                zr[i, t, s] = c0 - w[s] * w[s] * m0
+                zi[i, t, s] = w[s] * d0
+    for s in range(nb):
+        ok[s] = True
+        tol[s] = 0.0
     for i in range(n):
-        work[i] = b[i]
+        for s in range(nb):
+            tol[s] = max(tol[s], zr[i, 0, s] * zr[i, 0, s] + zi[i, 0, s] * zi[i, 0, s])
+    for s in range(nb):
+        tol[s] *= 1e-26
     for k in range(n):
-        d = z[k, k]
-        if abs(d) <= 1e-13 * scale:
-            return False
-        inv = 1.0 / d
+        for s in range(nb):
+            dr = zr[k, 0, s]
+            di = zi[k, 0, s]
+            a2 = dr * dr + di * di
+            if a2 <= tol[s]:
+                ok[s] = False
+                a2 = 1.0
+            inv = 1.0 / a2  # 1 / d = conj(d) / |d|^2
+            pr[k, s] = dr * inv
+            pi[k, s] = -di * inv
         hi = min(n, k + bw + 1)
         for i in range(k + 1, hi):
-            f = z[i, k] * inv
-            if f != 0.0:
-                for j in range(k + 1, i + 1):
-                    z[i, j] -= f * z[j, k]  # column k still unscaled here
-                work[i] -= f * work[k]
-        for i in range(k + 1, hi):
-            z[i, k] *= inv
-    for k in range(n - 1, -1, -1):
-        s = work[k] / z[k, k]
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            s -= z[i, k] * work[i]
-        work[k] = s
-    for i in range(n):
-        b[i] = work[i]
-    return True
-
-
-@njit(cache=True, inline="always")
-def _solve_band(zb: np.ndarray, work: np.ndarray, bw: int, pivots: np.ndarray) -> bool:
-    """``L D L^T`` solve of a complex-symmetric band matrix in band storage
-    (``zb[i, t] = Z[i, i - t]``, ``t = 0..bw``), right-hand side in ``work``, in place.
-    Returns False if a pivot is small relative to the largest diagonal entry (squared moduli
-    are compared: no square roots in the loop). ``pivots`` holds the reciprocal pivots."""
-    n = work.size
-    scale2 = 0.0
-    for i in range(n):
-        a2 = zb[i, 0].real ** 2 + zb[i, 0].imag ** 2
-        if a2 > scale2:
-            scale2 = a2
-    for k in range(n):
-        d = zb[k, 0]
-        if d.real ** 2 + d.imag ** 2 <= 1e-26 * scale2:
-            return False
-        inv = 1.0 / d
-        pivots[k] = inv
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            f = zb[i, i - k] * inv
+            # f = Z[i, k] / d; column k stays unscaled until every row is updated
+            for s in range(nb):
+                ar = zr[i, i - k, s]
+                ai = zi[i, i - k, s]
+                fr[s] = ar * pr[k, s] - ai * pi[k, s]
+                fi[s] = ar * pi[k, s] + ai * pr[k, s]
             for j in range(k + 1, i + 1):
-                zb[i, i - j] -= f * zb[j, j - k]  # column k still unscaled here
-            work[i] -= f * work[k]
+                for s in range(nb):
+                    gr = zr[j, j - k, s]
+                    gi = zi[j, j - k, s]
+                    zr[i, i - j, s] -= fr[s] * gr - fi[s] * gi
+                    zi[i, i - j, s] -= fr[s] * gi + fi[s] * gr
+            for s in range(nb):
+                xr = br[k, s]
+                xi = bi[k, s]
+                br[i, s] -= fr[s] * xr - fi[s] * xi
+                bi[i, s] -= fr[s] * xi + fi[s] * xr
         for i in range(k + 1, hi):
-            zb[i, i - k] *= inv
+            for s in range(nb):
+                ar = zr[i, i - k, s]
+                ai = zi[i, i - k, s]
+                zr[i, i - k, s] = ar * pr[k, s] - ai * pi[k, s]
+                zi[i, i - k, s] = ar * pi[k, s] + ai * pr[k, s]
     for k in range(n - 1, -1, -1):
-        x = work[k] * pivots[k]
         hi = min(n, k + bw + 1)
+        for s in range(nb):
+            xr = br[k, s] * pr[k, s] - bi[k, s] * pi[k, s]
+            xi = br[k, s] * pi[k, s] + bi[k, s] * pr[k, s]
+            br[k, s] = xr
+            bi[k, s] = xi
         for i in range(k + 1, hi):
-            x -= zb[i, i - k] * work[i]
-        work[k] = x
-    return True
+            for s in range(nb):
+                lr = zr[i, i - k, s]
+                li = zi[i, i - k, s]
+                br[k, s] -= lr * br[i, s] - li * bi[i, s]
+                bi[k, s] -= lr * bi[i, s] + li * br[i, s]
 
 
 @njit(cache=True)
+def _pivoted_at(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                force: np.ndarray, w: float, f: complex, z: np.ndarray, b: np.ndarray) -> None:
+    """Dense ``Z q = k_e f`` at one frequency with partial pivoting; ``q`` left in ``b``."""
+    n = b.size
+    w2 = w * w
+    for i in range(n):
+        for j in range(n):
+            z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
+        b[i] = force[i] * f
+    _solve_pivoted(z, b)
+
+
+@njit(cache=True)
+def _to_band(a: np.ndarray, bw: int, out: np.ndarray) -> None:
+    """``out[i, t] = a[i, i - t]`` for ``t = 0..min(i, bw)`` (lower band storage)."""
+    n = a.shape[0]
+    for i in range(n):
+        for t in range(min(i, bw) + 1):
+            out[i, t] = a[i, i - t]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
                    omega: np.ndarray, torque: np.ndarray, bandwidth: int) -> np.ndarray:
@@ -137,7 +178,7 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     Parameters
     ----------
     mass, stiffness, damping
-        ``M``, ``C``, ``D`` of every variant, shape ``(V, n, n)``.
+        ``M``, ``C``, ``D`` of every variant, shape ``(V, n, n)``, symmetric.
     force
         ``k_e``, shape ``(n,)``.
     twist
@@ -147,7 +188,8 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     omega, torque
         Frequencies [rad/s] and excitation phasors [N*m], shape ``(S,)``.
     bandwidth
-        Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix).
+        Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix: then the band solve is a dense
+        ``L D L^T``).
 
     Returns
     -------
@@ -163,37 +205,62 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     mb = np.zeros((n, bw + 1))
     cb = np.zeros((n, bw + 1))
     db = np.zeros((n, bw + 1))
-    zb = np.empty((n, bw + 1), dtype=np.complex128)
+    zr = np.empty((n, bw + 1, BLOCK))
+    zi = np.empty((n, bw + 1, BLOCK))
+    br = np.empty((n, BLOCK))
+    bi = np.empty((n, BLOCK))
+    pr = np.empty((n, BLOCK))
+    pi = np.empty((n, BLOCK))
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    fr = np.empty(BLOCK)
+    fi = np.empty(BLOCK)
+    gr = np.empty(BLOCK)
+    gi = np.empty(BLOCK)
+    tol = np.empty(BLOCK)
+    tr = np.empty(m)
+    ti = np.empty(m)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    pivots = np.empty(n, dtype=np.complex128)
     for v in range(n_var):
-        for i in range(n):
-            for t in range(min(i, bw) + 1):
-                mb[i, t] = mass[v, i, i - t]
-                cb[i, t] = stiffness[v, i, i - t]
-                db[i, t] = damping[v, i, i - t]
-        for s in range(n_s):
-            w = omega[s]
-            w2 = w * w
+        _to_band(mass[v], bw, mb)
+        _to_band(stiffness[v], bw, cb)
+        _to_band(damping[v], bw, db)
+        for s0 in range(0, n_s, BLOCK):
+            nb = min(BLOCK, n_s - s0)
+            w = omega[s0:s0 + nb]
+            for s in range(nb):
+                fr[s] = torque[s0 + s].real
+                fi[s] = torque[s0 + s].imag
             for i in range(n):
-                for t in range(min(i, bw) + 1):
-                    zb[i, t] = complex(cb[i, t] - w2 * mb[i, t], w * db[i, t])
-                b[i] = force[i] * torque[s]
-            if not _solve_band(zb, b, bw, pivots):
+                fe = force[i]
+                for s in range(nb):
+                    br[i, s] = fe * fr[s]
+                    bi[i, s] = fe * fi[s]
+            _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+            for s in range(nb):
+                if not ok[s]:
+                    _pivoted_at(mass[v], stiffness[v], damping[v], force, w[s],
+                                torque[s0 + s], z, b)
+                    for i in range(n):
+                        br[i, s] = b[i].real
+                        bi[i, s] = b[i].imag
+            for s in range(nb):
+                ws = w[s]
+                for k in range(m):
+                    tr[k] = 0.0
+                    ti[k] = 0.0
                 for i in range(n):
-                    for j in range(n):
-                        z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
-                                          w * damping[v, i, j])
-                    b[i] = force[i] * torque[s]
-                _solve_pivoted(z, b)
-            for k in range(m):
-                t = 0.0 + 0.0j
-                for i in range(n):
-                    if twist[k, i] != 0.0:
-                        t += twist[k, i] * b[i]
-                tt = complex(c[v, k], w * d[v, k]) * t
-                out[v, s, k] = np.sqrt(tt.real * tt.real + tt.imag * tt.imag)
+                    qr = br[i, s]
+                    qi = bi[i, s]
+                    for k in range(m):
+                        g = twist[k, i]
+                        tr[k] += g * qr
+                        ti[k] += g * qi
+                for k in range(m):
+                    # T = (c + i w d) g^T q
+                    xr = c[v, k] * tr[k] - ws * d[v, k] * ti[k]
+                    xi = c[v, k] * ti[k] + ws * d[v, k] * tr[k]
+                    out[v, s0 + s, k] = np.sqrt(xr * xr + xi * xi)
     return out
 
 
@@ -249,7 +316,7 @@ def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarr
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, omega: np.ndarray, torque: np.ndarray,
                    bandwidth: int) -> np.ndarray:
@@ -257,25 +324,48 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     solve of :func:`harmonic_batch` without the output map)."""
     n = mass.shape[0]
     n_s = omega.size
+    bw = bandwidth
     out = np.empty((n_s, n), dtype=np.complex128)
+    mb = np.zeros((n, bw + 1))
+    cb = np.zeros((n, bw + 1))
+    db = np.zeros((n, bw + 1))
+    _to_band(mass, bw, mb)
+    _to_band(stiffness, bw, cb)
+    _to_band(damping, bw, db)
+    zr = np.empty((n, bw + 1, BLOCK))
+    zi = np.empty((n, bw + 1, BLOCK))
+    br = np.empty((n, BLOCK))
+    bi = np.empty((n, BLOCK))
+    pr = np.empty((n, BLOCK))
+    pi = np.empty((n, BLOCK))
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    fr = np.empty(BLOCK)
+    fi = np.empty(BLOCK)
+    gr = np.empty(BLOCK)
+    gi = np.empty(BLOCK)
+    tol = np.empty(BLOCK)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    work = np.empty(n, dtype=np.complex128)
-    for s in range(n_s):
-        w = omega[s]
-        w2 = w * w
+    for s0 in range(0, n_s, BLOCK):
+        nb = min(BLOCK, n_s - s0)
+        w = omega[s0:s0 + nb]
+        for s in range(nb):
+            fr[s] = torque[s0 + s].real
+            fi[s] = torque[s0 + s].imag
         for i in range(n):
-            for j in range(n):
-                z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
-            b[i] = force[i] * torque[s]
-        if not _solve_banded_symmetric(z, b, bandwidth, work):
-            for i in range(n):
-                for j in range(n):
-                    z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
-                b[i] = force[i] * torque[s]
-            _solve_pivoted(z, b)
-        for i in range(n):
-            out[s, i] = b[i]
+            fe = force[i]
+            for s in range(nb):
+                br[i, s] = fe * fr[s]
+                bi[i, s] = fe * fi[s]
+        _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+        for s in range(nb):
+            if ok[s]:
+                for i in range(n):
+                    out[s0 + s, i] = complex(br[i, s], bi[i, s])
+            else:
+                _pivoted_at(mass, stiffness, damping, force, w[s], torque[s0 + s], z, b)
+                for i in range(n):
+                    out[s0 + s, i] = b[i]
     return out
 
 
