@@ -79,72 +79,89 @@ def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, b
     (:func:`_pivoted_at`). Cost per system: ``n (bw + 1) (bw + 2) / 2`` complex multiply-adds
     (``~4 n`` for a tridiagonal ``Z``).
     """
+    # 1-D row views are taken outside the loops over speeds: there every index is the loop
+    # variable itself (no negative-index wraparound test), so the loops vectorise
     n = cb.shape[0]
     for i in range(n):
         for t in range(min(i, bw) + 1):
             c0 = cb[i, t]
             m0 = mb[i, t]
             d0 = db[i, t]
+            ar = zr[i, t]
+            ai = zi[i, t]
             for s in range(nb):
-                zr[i, t, s] = c0 - w[s] * w[s] * m0
-                zi[i, t, s] = w[s] * d0
+                ar[s] = c0 - w[s] * w[s] * m0
+                ai[s] = w[s] * d0
     for s in range(nb):
         ok[s] = True
         tol[s] = 0.0
     for i in range(n):
+        ar = zr[i, 0]
+        ai = zi[i, 0]
         for s in range(nb):
-            tol[s] = max(tol[s], zr[i, 0, s] * zr[i, 0, s] + zi[i, 0, s] * zi[i, 0, s])
+            tol[s] = max(tol[s], ar[s] * ar[s] + ai[s] * ai[s])
     for s in range(nb):
         tol[s] *= 1e-26
     for k in range(n):
+        dr = zr[k, 0]
+        di = zi[k, 0]
+        ur = pr[k]
+        ui = pi[k]
         for s in range(nb):
-            dr = zr[k, 0, s]
-            di = zi[k, 0, s]
-            a2 = dr * dr + di * di
-            if a2 <= tol[s]:
-                ok[s] = False
-                a2 = 1.0
-            inv = 1.0 / a2  # 1 / d = conj(d) / |d|^2
-            pr[k, s] = dr * inv
-            pi[k, s] = -di * inv
+            a2 = dr[s] * dr[s] + di[s] * di[s]
+            small = a2 <= tol[s]
+            ok[s] = ok[s] and not small
+            inv = 1.0 / (1.0 if small else a2)  # 1 / d = conj(d) / |d|^2
+            ur[s] = dr[s] * inv
+            ui[s] = -di[s] * inv
+        xr = br[k]
+        xi = bi[k]
         hi = min(n, k + bw + 1)
         for i in range(k + 1, hi):
             # f = Z[i, k] / d; column k stays unscaled until every row is updated
+            ar = zr[i, i - k]
+            ai = zi[i, i - k]
             for s in range(nb):
-                ar = zr[i, i - k, s]
-                ai = zi[i, i - k, s]
-                fr[s] = ar * pr[k, s] - ai * pi[k, s]
-                fi[s] = ar * pi[k, s] + ai * pr[k, s]
+                fr[s] = ar[s] * ur[s] - ai[s] * ui[s]
+                fi[s] = ar[s] * ui[s] + ai[s] * ur[s]
             for j in range(k + 1, i + 1):
+                gr = zr[j, j - k]
+                gi = zi[j, j - k]
+                yr = zr[i, i - j]
+                yi = zi[i, i - j]
                 for s in range(nb):
-                    gr = zr[j, j - k, s]
-                    gi = zi[j, j - k, s]
-                    zr[i, i - j, s] -= fr[s] * gr - fi[s] * gi
-                    zi[i, i - j, s] -= fr[s] * gi + fi[s] * gr
+                    yr[s] -= fr[s] * gr[s] - fi[s] * gi[s]
+                    yi[s] -= fr[s] * gi[s] + fi[s] * gr[s]
+            yr = br[i]
+            yi = bi[i]
             for s in range(nb):
-                xr = br[k, s]
-                xi = bi[k, s]
-                br[i, s] -= fr[s] * xr - fi[s] * xi
-                bi[i, s] -= fr[s] * xi + fi[s] * xr
+                yr[s] -= fr[s] * xr[s] - fi[s] * xi[s]
+                yi[s] -= fr[s] * xi[s] + fi[s] * xr[s]
         for i in range(k + 1, hi):
+            ar = zr[i, i - k]
+            ai = zi[i, i - k]
             for s in range(nb):
-                ar = zr[i, i - k, s]
-                ai = zi[i, i - k, s]
-                zr[i, i - k, s] = ar * pr[k, s] - ai * pi[k, s]
-                zi[i, i - k, s] = ar * pi[k, s] + ai * pr[k, s]
+                t = ar[s] * ur[s] - ai[s] * ui[s]
+                ai[s] = ar[s] * ui[s] + ai[s] * ur[s]
+                ar[s] = t
     for k in range(n - 1, -1, -1):
-        hi = min(n, k + bw + 1)
+        ur = pr[k]
+        ui = pi[k]
+        xr = br[k]
+        xi = bi[k]
         for s in range(nb):
-            xr = br[k, s] * pr[k, s] - bi[k, s] * pi[k, s]
-            xi = br[k, s] * pi[k, s] + bi[k, s] * pr[k, s]
-            br[k, s] = xr
-            bi[k, s] = xi
+            t = xr[s] * ur[s] - xi[s] * ui[s]
+            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
+            xr[s] = t
+        hi = min(n, k + bw + 1)
         for i in range(k + 1, hi):
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
             for s in range(nb):
-                lr = zr[i, i - k, s]
-                li = zi[i, i - k, s]
-                br[k, s] -= lr * br[i, s] - li * bi[i, s]
-                bi[k, s] -= lr * bi[i, s] + li * br[i, s]
+                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
+                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
 
 
 @njit(cache=True)
@@ -217,8 +234,8 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     gr = np.empty(BLOCK)
     gi = np.empty(BLOCK)
     tol = np.empty(BLOCK)
-    tr = np.empty(m)
-    ti = np.empty(m)
+    tr = np.empty(BLOCK)
+    ti = np.empty(BLOCK)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
     for v in range(n_var):
@@ -244,23 +261,27 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                     for i in range(n):
                         br[i, s] = b[i].real
                         bi[i, s] = b[i].imag
-            for s in range(nb):
-                ws = w[s]
-                for k in range(m):
-                    tr[k] = 0.0
-                    ti[k] = 0.0
+            for k in range(m):
+                for s in range(nb):
+                    tr[s] = 0.0
+                    ti[s] = 0.0
                 for i in range(n):
-                    qr = br[i, s]
-                    qi = bi[i, s]
-                    for k in range(m):
-                        g = twist[k, i]
-                        tr[k] += g * qr
-                        ti[k] += g * qi
-                for k in range(m):
+                    g = twist[k, i]
+                    if g != 0.0:
+                        yr = br[i]
+                        yi = bi[i]
+                        for s in range(nb):
+                            tr[s] += g * yr[s]
+                            ti[s] += g * yi[s]
+                ck = c[v, k]
+                dk = d[v, k]
+                for s in range(nb):
                     # T = (c + i w d) g^T q
-                    xr = c[v, k] * tr[k] - ws * d[v, k] * ti[k]
-                    xi = c[v, k] * ti[k] + ws * d[v, k] * tr[k]
-                    out[v, s0 + s, k] = np.sqrt(xr * xr + xi * xi)
+                    xr = ck * tr[s] - w[s] * dk * ti[s]
+                    xi = ck * ti[s] + w[s] * dk * tr[s]
+                    tr[s] = np.sqrt(xr * xr + xi * xi)
+                for s in range(nb):
+                    out[v, s0 + s, k] = tr[s]
     return out
 
 
@@ -369,70 +390,148 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     return out
 
 
+_COS_TAYLOR = np.array([1.0 / ((2 * n) * (2 * n - 1)) for n in range(8, 0, -1)])
+_SIN_TAYLOR = np.array([1.0 / ((2 * n + 1) * (2 * n)) for n in range(8, 0, -1)])
+
+
 @njit(cache=True, inline="always")
-def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, mult: np.ndarray,
-            base: float, th: float) -> tuple[float, float, float]:
-    """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``; the orders are
-    ``k = mult * base`` with ``mult`` ascending integers, so ``e^{i k th}`` are powers of one
-    ``e^{i base th}`` (one sine and cosine per call)."""
-    z = complex(np.cos(base * th), np.sin(base * th))
-    power = 1.0 + 0.0j
+def _rotation(x: float) -> tuple[float, float]:
+    """``cos x`` and ``sin x`` for ``|x| <= 1`` by their Taylor series to ``x^17`` (nested
+    Horner form ``1 - x^2/(2 1) (1 - x^2/(4 3) (...))``; the first omitted term ``x^18 / 18!
+    <= 1.6e-16``): no library call and no division in the Newton loop."""
+    x2 = x * x
+    c = 1.0
+    sn = 1.0
+    for n in range(8):
+        c = 1.0 - c * x2 * _COS_TAYLOR[n]
+        sn = 1.0 - sn * x2 * _SIN_TAYLOR[n]
+    return c, x * sn
+
+
+@njit(cache=True, inline="always")
+def _signal_block(re: np.ndarray, im: np.ndarray, nb: int, k: np.ndarray,
+                  mult: np.ndarray, zr: np.ndarray, zi: np.ndarray, pr: np.ndarray,
+                  pi: np.ndarray, s0: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> None:
+    """``s``, ``s'`` and ``s''`` of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for the
+    columns ``p0..p0+nb-1`` of ``re``, ``im`` (shape ``(K, P)``), each at its own crank angle,
+    given as ``e^{i base theta} = zr + i zi``. The orders are ``k_i = mult_i base`` with
+    ``mult`` ascending integers, so ``e^{i k_i theta}`` are powers ``pr + i pi`` of that one
+    rotation (no sine or cosine); the row index is innermost (vectorised)."""
+    for q in range(nb):
+        pr[q] = 1.0
+        pi[q] = 0.0
+        s0[q] = 0.0
+        s1[q] = 0.0
+        s2[q] = 0.0
     current = 0
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
     for i in range(k.size):
         while current < mult[i]:
-            power *= z
+            for q in range(nb):
+                t = pr[q] * zr[q] - pi[q] * zi[q]
+                pi[q] = pr[q] * zi[q] + pi[q] * zr[q]
+                pr[q] = t
             current += 1
-        x = complex(re[p, i], im[p, i]) * power
-        s0 += x.real
-        s1 -= k[i] * x.imag
-        s2 -= k[i] * k[i] * x.real
-    return s0, s1, s2
+        ki = k[i]
+        for q in range(nb):
+            xr = re[i, q] * pr[q] - im[i, q] * pi[q]  # Re(X e^{i k theta})
+            xi = re[i, q] * pi[q] + im[i, q] * pr[q]
+            s0[q] += xr
+            s1[q] -= ki * xi
+            s2[q] -= ki * ki * xr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.ndarray,
-                        base: float, cos_t: np.ndarray, sin_t: np.ndarray, theta: np.ndarray,
-                        spacing: float, newton: int) -> np.ndarray:
-    """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` for every row of ``X``
-    (``re``, ``im``: shape ``(P, K)``): sampled at ``theta`` (tables ``cos(k theta)``,
-    ``sin(k theta)`` of shape ``(K, N)``), the extreme samples polished by Newton steps on
-    ``s' = 0`` no longer than ``spacing`` (reference: :func:`drivetrain.response.harmonic.
-    peak_to_peak` with ``backend="numpy"``)."""
-    n_p = re.shape[0]
-    n_k, n = cos_t.shape
+                        base: float, cos_t: np.ndarray, sin_t: np.ndarray, cos_b: np.ndarray,
+                        sin_b: np.ndarray, spacing: float, newton: int) -> np.ndarray:
+    """Peak-to-peak of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for every column of ``X``
+    (``re``, ``im``: shape ``(K, P)``, the orders ``k`` ascending, ``k_i = mult_i base``).
+
+    ``s`` is sampled at ``theta_j = j spacing``, ``j = 0..N-1`` (tables ``cos_t[i, j] =
+    cos(k_i theta_j)``, ``sin_t`` likewise, shape ``(K, N)``; ``cos_b``, ``sin_b``: the base
+    rotation ``e^{i base theta_j}``, shape ``(N,)``), all columns at once with the column index
+    innermost (vectorised). The largest and smallest samples are then polished by
+    ``newton`` Newton steps on ``s'(theta) = 0`` (a block of columns at a time), the rotation by
+    the accumulated offset
+    ``delta`` from the sample taken from :func:`_rotation`; a step that would carry ``|delta|``
+    beyond one ``spacing`` leaves the basin of the sample and ends the polish. A polished value
+    replaces a sample only if it is more extreme. Reference:
+    :func:`drivetrain.response.harmonic.peak_to_peak` with ``backend="numpy"``.
+    """
+    n_k, n_p = re.shape
+    n = cos_t.shape[1]
     out = np.empty(n_p)
-    for p in range(n_p):
-        hi = -np.inf
-        lo = np.inf
-        ihi = 0
-        ilo = 0
+    blk = 256
+    acc = np.empty(blk)
+    rb = np.empty((n_k, blk))
+    ib = np.empty((n_k, blk))
+    hi = np.empty(blk)
+    lo = np.empty(blk)
+    ihi = np.empty(blk, dtype=np.int64)
+    ilo = np.empty(blk, dtype=np.int64)
+    cr = np.empty(blk)
+    ci = np.empty(blk)
+    delta = np.empty(blk)
+    active = np.empty(blk, dtype=np.bool_)
+    zr = np.empty(blk)
+    zi = np.empty(blk)
+    pr = np.empty(blk)
+    pi = np.empty(blk)
+    s0 = np.empty(blk)
+    s1 = np.empty(blk)
+    s2 = np.empty(blk)
+    for p0 in range(0, n_p, blk):
+        nb = min(blk, n_p - p0)
+        for i in range(n_k):  # the block's columns, contiguous
+            for q in range(nb):
+                rb[i, q] = re[i, p0 + q]
+                ib[i, q] = im[i, p0 + q]
+        for q in range(nb):
+            hi[q] = -np.inf
+            lo[q] = np.inf
+            ihi[q] = 0
+            ilo[q] = 0
         for j in range(n):
-            v = 0.0
+            for q in range(nb):
+                acc[q] = 0.0
             for i in range(n_k):
-                v += re[p, i] * cos_t[i, j] - im[p, i] * sin_t[i, j]
-            if v > hi:
-                hi = v
-                ihi = j
-            if v < lo:
-                lo = v
-                ilo = j
-        for start, sign in ((ihi, 1.0), (ilo, -1.0)):
-            th = theta[start]
-            for _ in range(newton):
-                s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
-                if s2 == 0.0:
+                cj = cos_t[i, j]
+                sj = sin_t[i, j]
+                for q in range(nb):
+                    acc[q] += rb[i, q] * cj - ib[i, q] * sj
+            for q in range(nb):  # branch-free, so that it vectorises
+                v = acc[q]
+                up = v > hi[q]
+                down = v < lo[q]
+                hi[q] = v if up else hi[q]
+                ihi[q] = j if up else ihi[q]
+                lo[q] = v if down else lo[q]
+                ilo[q] = j if down else ilo[q]
+        for which in range(2):
+            for q in range(nb):
+                start = ihi[q] if which == 0 else ilo[q]
+                cr[q] = cos_b[start]
+                ci[q] = sin_b[start]
+                delta[q] = 0.0
+                active[q] = True
+            for it in range(newton + 1):
+                for q in range(nb):
+                    rc, rs = _rotation(base * delta[q])
+                    zr[q] = cr[q] * rc - ci[q] * rs
+                    zi[q] = cr[q] * rs + ci[q] * rc
+                _signal_block(rb, ib, nb, k, mult, zr, zi, pr, pi, s0, s1, s2)
+                if it == newton:
                     break
-                step = s1 / s2
-                if abs(step) >= spacing:
-                    break
-                th -= step
-            s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
-            if sign > 0.0 and s0 > hi:
-                hi = s0
-            if sign < 0.0 and s0 < lo:
-                lo = s0
-        out[p] = hi - lo
+                for q in range(nb):
+                    step = s1[q] / s2[q] if s2[q] != 0.0 else 0.0
+                    go = active[q] and s2[q] != 0.0 and abs(delta[q] - step) < spacing
+                    delta[q] = delta[q] - step if go else delta[q]
+                    active[q] = go
+            for q in range(nb):
+                if which == 0:
+                    hi[q] = max(hi[q], s0[q])
+                else:
+                    lo[q] = min(lo[q], s0[q])
+        for q in range(nb):
+            out[p0 + q] = hi[q] - lo[q]
     return out

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from drivetrain.errors import ParameterError
 from drivetrain.response.excitation import Excitation
 
 __all__ = ["evaluate", "peak_to_peak", "refine_peaks", "rpm_to_omega"]
@@ -187,8 +188,6 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     period = _period(orders)
     n = max(16, int(math.ceil(per_period * float(k.max()) * period / (2.0 * math.pi))))
     theta = np.arange(n) * (period / n)
-    flat = phasors.reshape(phasors.shape[0], -1).T  # (P, K)
-    re, im = np.ascontiguousarray(flat.real), np.ascontiguousarray(flat.imag)
     if backend == "numba":
         from drivetrain.response._kernels import peak_to_peak_kernel
 
@@ -196,11 +195,18 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
         mult = np.array([round(Fraction(float(o)).limit_denominator(1000) / base)
                          for o in orders], dtype=np.int64)
         order = np.argsort(mult, kind="stable")
+        cols = phasors.reshape(phasors.shape[0], -1)[order]  # (K, P), orders ascending
         arg = np.outer(k[order], theta)
-        return peak_to_peak_kernel(np.ascontiguousarray(re[:, order]),
-                                   np.ascontiguousarray(im[:, order]), k[order], mult[order],
-                                   float(base), np.cos(arg), np.sin(arg), theta, period / n,
-                                   newton).reshape(phasors.shape[1:])
+        return peak_to_peak_kernel(np.ascontiguousarray(cols.real),
+                                   np.ascontiguousarray(cols.imag), k[order], mult[order],
+                                   float(base), np.cos(arg), np.sin(arg),
+                                   np.cos(float(base) * theta), np.sin(float(base) * theta),
+                                   period / n, newton).reshape(phasors.shape[1:])
+    if backend != "numpy":
+        raise ParameterError("unknown backend", key="backend", value=backend,
+                             expected="'numba' or 'numpy'")
+    flat = phasors.reshape(phasors.shape[0], -1).T  # (P, K)
+    re, im = np.ascontiguousarray(flat.real), np.ascontiguousarray(flat.imag)
     sig = re @ np.cos(np.outer(k, theta)) - im @ np.sin(np.outer(k, theta))  # (P, N), BLAS
     out = []
     for pick in (np.argmax(sig, axis=1), np.argmin(sig, axis=1)):
