@@ -447,39 +447,49 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     """Peak-to-peak of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for every column of ``X``
     (``re``, ``im``: shape ``(K, P)``, the orders ``k`` ascending, ``k_i = mult_i base``).
 
-    ``s`` is sampled at ``theta_j = j spacing``, ``j = 0..N-1`` (tables ``cos_t[i, j] =
-    cos(k_i theta_j)``, ``sin_t`` likewise, shape ``(K, N)``; ``cos_b``, ``sin_b``: the base
-    rotation ``e^{i base theta_j}``, shape ``(N,)``), all columns at once with the column index
-    innermost (vectorised). The largest and smallest samples are then polished by
-    ``newton`` Newton steps on ``s'(theta) = 0`` (a block of columns at a time), the rotation by
-    the accumulated offset
-    ``delta`` from the sample taken from :func:`_rotation`; a step that would carry ``|delta|``
-    beyond one ``spacing`` leaves the basin of the sample and ends the polish. A polished value
-    replaces a sample only if it is more extreme. Reference:
-    :func:`drivetrain.response.harmonic.peak_to_peak` with ``backend="numpy"``.
+    1. ``s`` is sampled at ``theta_j = j h``, ``h = spacing``, ``j = 0..N-1`` (one common
+       period; tables ``cos_t[i, j] = cos(k_i theta_j)``, ``sin_t`` likewise, shape ``(K, N)``),
+       a block of columns at a time with the column index innermost (vectorised).
+    2. Candidates: every local maximum of the periodic samples within ``h^2/8 sum k_i^2 |X_i|``
+       of the largest sample (a bound of ``max s - max_j s(theta_j)``, since the true maximum
+       is at most ``h/2`` from a sample and ``|s''| <= sum k_i^2 |X_i|``), and the local minima
+       likewise: two peaks of almost equal height are both polished, not only the higher
+       sample.
+    3. Each candidate is polished by ``newton`` Newton steps on ``s'(theta) = 0``, vectorised
+       over the candidates, the rotation ``e^{i base (theta_j + delta)}`` from the table
+       ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation` (no sine or cosine); a step
+       that would carry ``|delta|`` beyond ``h`` has left the basin and ends the polish. A
+       polished value replaces the extreme sample only if it is more extreme.
+
+    Reference: :func:`drivetrain.response.harmonic.peak_to_peak` with ``backend="numpy"``.
     """
     n_k, n_p = re.shape
     n = cos_t.shape[1]
     out = np.empty(n_p)
     blk = 256
+    cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
     acc = np.empty(blk)
     rb = np.empty((n_k, blk))
     ib = np.empty((n_k, blk))
+    samples = np.empty((n, blk))
     hi = np.empty(blk)
     lo = np.empty(blk)
-    ihi = np.empty(blk, dtype=np.int64)
-    ilo = np.empty(blk, dtype=np.int64)
-    cr = np.empty(blk)
-    ci = np.empty(blk)
-    delta = np.empty(blk)
-    active = np.empty(blk, dtype=np.bool_)
-    zr = np.empty(blk)
-    zi = np.empty(blk)
-    pr = np.empty(blk)
-    pi = np.empty(blk)
-    s0 = np.empty(blk)
-    s1 = np.empty(blk)
-    s2 = np.empty(blk)
+    bound = np.empty(blk)
+    row = np.empty(cap, dtype=np.int64)
+    start = np.empty(cap, dtype=np.int64)
+    sign = np.empty(cap, dtype=np.bool_)
+    cre = np.empty((n_k, cap))
+    cim = np.empty((n_k, cap))
+    delta = np.empty(cap)
+    active = np.empty(cap, dtype=np.bool_)
+    zr = np.empty(cap)
+    zi = np.empty(cap)
+    pr = np.empty(cap)
+    pi = np.empty(cap)
+    s0 = np.empty(cap)
+    s1 = np.empty(cap)
+    s2 = np.empty(cap)
+    h2 = spacing * spacing / 8.0
     for p0 in range(0, n_p, blk):
         nb = min(blk, n_p - p0)
         for i in range(n_k):  # the block's columns, contiguous
@@ -489,9 +499,13 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
         for q in range(nb):
             hi[q] = -np.inf
             lo[q] = np.inf
-            ihi[q] = 0
-            ilo[q] = 0
+            bound[q] = 0.0
+        for i in range(n_k):
+            ki2 = k[i] * k[i] * h2
+            for q in range(nb):
+                bound[q] += ki2 * np.sqrt(rb[i, q] * rb[i, q] + ib[i, q] * ib[i, q])
         for j in range(n):
+            sj_ = samples[j]
             for q in range(nb):
                 acc[q] = 0.0
             for i in range(n_k):
@@ -499,39 +513,55 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 sj = sin_t[i, j]
                 for q in range(nb):
                     acc[q] += rb[i, q] * cj - ib[i, q] * sj
-            for q in range(nb):  # branch-free, so that it vectorises
+            for q in range(nb):
                 v = acc[q]
-                up = v > hi[q]
-                down = v < lo[q]
-                hi[q] = v if up else hi[q]
-                ihi[q] = j if up else ihi[q]
-                lo[q] = v if down else lo[q]
-                ilo[q] = j if down else ilo[q]
-        for which in range(2):
+                sj_[q] = v
+                hi[q] = v if v > hi[q] else hi[q]  # a select, not max(): it vectorises
+                lo[q] = v if v < lo[q] else lo[q]
+        m = 0
+        for j in range(n):
+            now = samples[j]
+            before = samples[j - 1 if j > 0 else n - 1]
+            after = samples[j + 1 if j < n - 1 else 0]
             for q in range(nb):
-                start = ihi[q] if which == 0 else ilo[q]
-                cr[q] = cos_b[start]
-                ci[q] = sin_b[start]
-                delta[q] = 0.0
-                active[q] = True
-            for it in range(newton + 1):
-                for q in range(nb):
-                    rc, rs = _rotation(base * delta[q])
-                    zr[q] = cr[q] * rc - ci[q] * rs
-                    zi[q] = cr[q] * rs + ci[q] * rc
-                _signal_block(rb, ib, nb, k, mult, zr, zi, pr, pi, s0, s1, s2)
-                if it == newton:
-                    break
-                for q in range(nb):
-                    step = s1[q] / s2[q] if s2[q] != 0.0 else 0.0
-                    go = active[q] and s2[q] != 0.0 and abs(delta[q] - step) < spacing
-                    delta[q] = delta[q] - step if go else delta[q]
-                    active[q] = go
-            for q in range(nb):
-                if which == 0:
-                    hi[q] = max(hi[q], s0[q])
-                else:
-                    lo[q] = min(lo[q], s0[q])
+                v = now[q]
+                # non-short-circuit tests (a branch on each would be mispredicted half the
+                # time); the one branch left is rarely taken
+                top = (v >= before[q]) & (v > after[q]) & (v >= hi[q] - bound[q])
+                bottom = (v <= before[q]) & (v < after[q]) & (v <= lo[q] + bound[q])
+                if top | bottom:
+                    row[m] = q
+                    start[m] = j
+                    sign[m] = top
+                    m += 1
+        for i in range(n_k):
+            for c in range(m):
+                cre[i, c] = rb[i, row[c]]
+                cim[i, c] = ib[i, row[c]]
+        for c in range(m):
+            delta[c] = 0.0
+            active[c] = True
+        for it in range(newton + 1):
+            for c in range(m):
+                rc, rs = _rotation(base * delta[c])
+                br_ = cos_b[start[c]]
+                bi_ = sin_b[start[c]]
+                zr[c] = br_ * rc - bi_ * rs
+                zi[c] = br_ * rs + bi_ * rc
+            _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
+            if it == newton:
+                break
+            for c in range(m):
+                step = s1[c] / s2[c] if s2[c] != 0.0 else 0.0
+                go = active[c] and s2[c] != 0.0 and abs(delta[c] - step) < spacing
+                delta[c] = delta[c] - step if go else delta[c]
+                active[c] = go
+        for c in range(m):
+            q = row[c]
+            if sign[c]:
+                hi[q] = max(hi[q], s0[c])
+            else:
+                lo[q] = min(lo[q], s0[c])
         for q in range(nb):
             out[p0 + q] = hi[q] - lo[q]
     return out

@@ -166,10 +166,13 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
     (compiled kernel; the numpy reference with ``backend="numpy"``).
 
-    The signal is sampled at ``per_period`` points per period of the highest order; the largest
-    and smallest samples are then polished by ``newton`` Newton steps on ``s'(theta) = 0``
-    (``s' = sum Re(i k X_k e^{i k theta})``, ``s'' = -sum Re(k^2 X_k e^{i k theta})``), so the
-    extremes are exact, not sampled.
+    The signal is sampled at ``per_period`` points per period of the highest order (spacing
+    ``h``). Every local maximum of the samples within ``h^2/8 sum k^2 |X_k|`` of the largest
+    (the bound of ``max s - max_j s(theta_j)``: the maximum lies within ``h/2`` of a sample and
+    ``|s''| <= sum k^2 |X_k|``), and every such local minimum, is polished by ``newton`` Newton
+    steps on ``s'(theta) = 0`` (``s' = sum Re(i k X_k e^{i k theta})``,
+    ``s'' = -sum Re(k^2 X_k e^{i k theta})``): the extremes are exact, not sampled, even where
+    two peaks of the signal are almost equally high.
 
     Parameters
     ----------
@@ -208,17 +211,27 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     flat = phasors.reshape(phasors.shape[0], -1).T  # (P, K)
     re, im = np.ascontiguousarray(flat.real), np.ascontiguousarray(flat.imag)
     sig = re @ np.cos(np.outer(k, theta)) - im @ np.sin(np.outer(k, theta))  # (P, N), BLAS
-    out = []
-    for pick in (np.argmax(sig, axis=1), np.argmin(sig, axis=1)):
-        th = theta[pick]
-        for _ in range(newton):
-            e = np.exp(1j * np.outer(th, k))  # (P, K)
-            d1 = np.real(np.sum(1j * k * flat * e, axis=1))
-            d2 = -np.real(np.sum(k**2 * flat * e, axis=1))
-            step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
-            # a Newton step longer than one sample spacing left the basin: keep the sample
-            th = th - np.where(np.abs(step) < period / n, step, 0.0)
-        out.append(np.real(np.sum(flat * np.exp(1j * np.outer(th, k)), axis=1)))
-    hi = np.maximum(out[0], sig.max(axis=1))
-    lo = np.minimum(out[1], sig.min(axis=1))
+    h = period / n
+    bound = h**2 / 8.0 * (np.abs(flat) @ k**2)  # max s - max_j s(theta_j) <= h^2/8 max|s''|
+    before, after = np.roll(sig, 1, axis=1), np.roll(sig, -1, axis=1)
+    hi, lo = sig.max(axis=1), sig.min(axis=1)
+    top = (sig >= before) & (sig > after) & (sig >= (hi - bound)[:, None])
+    bottom = (sig <= before) & (sig < after) & (sig <= (lo + bound)[:, None])
+    rows, cols = np.nonzero(top | bottom)
+    is_top = top[rows, cols]
+    x = flat[rows]
+    th = theta[cols]
+    delta = np.zeros(rows.size)
+    active = np.ones(rows.size, dtype=bool)
+    for _ in range(newton):
+        e = np.exp(1j * np.outer(th + delta, k))  # (C, K)
+        d1 = np.real(np.sum(1j * k * x * e, axis=1))
+        d2 = -np.real(np.sum(k**2 * x * e, axis=1))
+        step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
+        # a step carrying the offset beyond one sample spacing has left the basin: stop there
+        active &= (d2 != 0.0) & (np.abs(delta - step) < h)
+        delta = np.where(active, delta - step, delta)
+    value = np.real(np.sum(x * np.exp(1j * np.outer(th + delta, k)), axis=1))
+    np.maximum.at(hi, rows[is_top], value[is_top])
+    np.minimum.at(lo, rows[~is_top], value[~is_top])
     return (hi - lo).reshape(phasors.shape[1:])
