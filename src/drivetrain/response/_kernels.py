@@ -450,11 +450,12 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     1. ``s`` is sampled at ``theta_j = j h``, ``h = spacing``, ``j = 0..N-1`` (one common
        period; tables ``cos_t[i, j] = cos(k_i theta_j)``, ``sin_t`` likewise, shape ``(K, N)``),
        a block of columns at a time with the column index innermost (vectorised).
-    2. Candidates: every local maximum of the periodic samples within ``h^2/8 sum k_i^2 |X_i|``
-       of the largest sample (a bound of ``max s - max_j s(theta_j)``, since the true maximum
-       is at most ``h/2`` from a sample and ``|s''| <= sum k_i^2 |X_i|``), and the local minima
-       likewise: two peaks of almost equal height are both polished, not only the higher
-       sample.
+    2. Candidates: the largest sample, and every other local maximum of the periodic samples
+       within ``h^2/8 sum k_i^2 |X_i|`` of it (a bound of ``max s - max_j s(theta_j)``, since
+       the true maximum is at most ``h/2`` from a sample and ``|s''| <= sum k_i^2 |X_i|``),
+       the minima likewise: two peaks of almost equal height are both polished, not only the
+       higher sample. Columns are scanned for other extremes only where a sample within the
+       bound lies more than one spacing from the extreme sample.
     3. Each candidate is polished by ``newton`` Newton steps on ``s'(theta) = 0``, vectorised
        over the candidates, the rotation ``e^{i base (theta_j + delta)}`` from the table
        ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation` (no sine or cosine); a step
@@ -475,6 +476,10 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     hi = np.empty(blk)
     lo = np.empty(blk)
     bound = np.empty(blk)
+    ihi = np.empty(blk, dtype=np.int64)
+    ilo = np.empty(blk, dtype=np.int64)
+    far_hi = np.empty(blk, dtype=np.bool_)
+    far_lo = np.empty(blk, dtype=np.bool_)
     row = np.empty(cap, dtype=np.int64)
     start = np.empty(cap, dtype=np.int64)
     sign = np.empty(cap, dtype=np.bool_)
@@ -499,6 +504,8 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
         for q in range(nb):
             hi[q] = -np.inf
             lo[q] = np.inf
+            ihi[q] = 0
+            ilo[q] = 0
             bound[q] = 0.0
         for i in range(n_k):
             ki2 = k[i] * k[i] * h2
@@ -513,27 +520,50 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 sj = sin_t[i, j]
                 for q in range(nb):
                     acc[q] += rb[i, q] * cj - ib[i, q] * sj
-            for q in range(nb):
+            for q in range(nb):  # selects, not max() or branches: it vectorises
                 v = acc[q]
                 sj_[q] = v
-                hi[q] = v if v > hi[q] else hi[q]  # a select, not max(): it vectorises
-                lo[q] = v if v < lo[q] else lo[q]
-        m = 0
+                up = v > hi[q]
+                down = v < lo[q]
+                hi[q] = v if up else hi[q]
+                ihi[q] = j if up else ihi[q]
+                lo[q] = v if down else lo[q]
+                ilo[q] = j if down else ilo[q]
+        # a second basin is possible only where a sample within the bound lies more than one
+        # spacing from the extreme sample (vectorised test); only such columns are scanned
+        for q in range(nb):
+            far_hi[q] = False
+            far_lo[q] = False
         for j in range(n):
             now = samples[j]
-            before = samples[j - 1 if j > 0 else n - 1]
-            after = samples[j + 1 if j < n - 1 else 0]
             for q in range(nb):
-                v = now[q]
-                # non-short-circuit tests (a branch on each would be mispredicted half the
-                # time); the one branch left is rarely taken
-                top = (v >= before[q]) & (v > after[q]) & (v >= hi[q] - bound[q])
-                bottom = (v <= before[q]) & (v < after[q]) & (v <= lo[q] + bound[q])
-                if top | bottom:
-                    row[m] = q
-                    start[m] = j
-                    sign[m] = top
-                    m += 1
+                dh = abs(j - ihi[q])
+                dl = abs(j - ilo[q])
+                far_hi[q] |= (min(dh, n - dh) > 1) & (now[q] >= hi[q] - bound[q])
+                far_lo[q] |= (min(dl, n - dl) > 1) & (now[q] <= lo[q] + bound[q])
+        m = 0
+        for q in range(nb):
+            for top in (True, False):
+                j0 = ihi[q] if top else ilo[q]
+                row[m] = q
+                start[m] = j0
+                sign[m] = top
+                m += 1
+                if not (far_hi[q] if top else far_lo[q]):
+                    continue
+                for j in range(n):  # every other local extreme of the samples in the bound
+                    v = samples[j, q]
+                    before = samples[j - 1 if j > 0 else n - 1, q]
+                    after = samples[j + 1 if j < n - 1 else 0, q]
+                    if top:
+                        hit = v >= before and v > after and v >= hi[q] - bound[q]
+                    else:
+                        hit = v <= before and v < after and v <= lo[q] + bound[q]
+                    if hit and j != j0:
+                        row[m] = q
+                        start[m] = j
+                        sign[m] = top
+                        m += 1
         for i in range(n_k):
             for c in range(m):
                 cre[i, c] = rb[i, row[c]]
