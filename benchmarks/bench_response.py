@@ -11,7 +11,9 @@ Two measurements, each against a plain numpy baseline in the same run on one cor
    reference that calls ``np.linalg.solve`` once per variant on the stacked 500 speeds, and
    (on a subset) a loop of ``np.linalg.solve`` per solve.
 
-Prints times, variant responses per second and ratios (median of ``repeats`` runs). Usage::
+Prints times, variant responses per second and ratios (median of ``repeats`` runs), and for the
+fast paths the process time too (the machine may be shared: wall time then includes waiting
+for a core, process time is the one-core cost). Usage::
 
     python benchmarks/bench_response.py [N_VARIANTS]
 """
@@ -33,13 +35,20 @@ from drivetrain.response import chain_system, forced_response  # noqa: E402
 from drivetrain.response.batch import batch_response  # noqa: E402
 from drivetrain.vehicles import load_vehicle  # noqa: E402
 
+CPU: list[float] = []  # process-time medians of the fast paths, in the order measured
 
-def _median(fun, repeats: int) -> float:
-    times = []
+
+def _median(fun, repeats: int, cpu: bool = False) -> float:
+    """Median wall time [s] of ``repeats`` calls; with ``cpu`` the median process time is
+    appended to :data:`CPU` (on a shared machine the process time is the one-core cost)."""
+    times, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fun()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    if cpu:
+        CPU.append(statistics.median(cpus))
     return statistics.median(times)
 
 
@@ -49,9 +58,9 @@ def full_order_response(car, repeats: int) -> None:
     gears = list(range(1, 7))
     forced_response(car, gears, orders=orders, rpm=rpm, refine=False)  # warm
     t_fast = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm,
-                                             refine=False), repeats)
+                                             refine=False), repeats, cpu=True)
     t_plain = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm,
-                                              refine=False, superpose=False), repeats)
+                                              refine=False, superpose=False), repeats, cpu=True)
     t_refined = _median(lambda: forced_response(car, gears, orders=orders, rpm=rpm), 1)
     systems = [chain_system(car, g) for g in gears]
     w = (np.asarray(orders)[:, None] * rpm[None, :] * np.pi / 30).ravel()
@@ -64,8 +73,9 @@ def full_order_response(car, repeats: int) -> None:
 
     t_loop = _median(loop, repeats)
     print(f"full order response (8 DOF, 3 orders x 500 speeds x 6 gears, all outputs): "
-          f"{1e3 * t_fast:.1f} ms warm, {1e3 * t_plain:.1f} ms without the superposed "
-          f"peak-to-peak (refined peaks: {1e3 * t_refined:.0f} ms); "
+          f"{1e3 * t_fast:.1f} ms warm (process time {1e3 * CPU[-2]:.1f} ms), "
+          f"{1e3 * t_plain:.1f} ms without the superposed peak-to-peak (process time "
+          f"{1e3 * CPU[-1]:.1f} ms; refined peaks: {1e3 * t_refined:.0f} ms); "
           f"np.linalg.solve loop (solves only): {1e3 * t_loop:.1f} ms; "
           f"ratio {t_loop / t_fast:.1f}x ({t_loop / t_plain:.1f}x)")
 
@@ -82,7 +92,7 @@ def variants(car, n: int, repeats: int) -> None:
         kw = dict(stiffness=c, inertia=j, orders=[1.5], rpm=rpm, damping=damping,
                   springs=["c7"])
         batch_response(car, 5, **{**kw, "stiffness": c[:4], "inertia": j[:4]})  # compile
-        t_fast = _median(lambda kw=kw: batch_response(car, 5, **kw), repeats)
+        t_fast = _median(lambda kw=kw: batch_response(car, 5, **kw), repeats, cpu=True)
         m = max(n // 20, 50)
         sub = {**kw, "stiffness": c[:m], "inertia": j[:m]}
         t_ref = _median(lambda sub=sub: batch_response(car, 5, backend="numpy", **sub),
@@ -100,7 +110,8 @@ def variants(car, n: int, repeats: int) -> None:
         t_loop = _median(loop, 1) * n / 5
         rate = n / t_fast
         print(f"variants, damping {damping!r}: {n} x 500 speeds in {t_fast:.3f} s = "
-              f"{rate:,.0f} variant responses/s; numpy stacked solve {n / t_ref:,.0f}/s "
+              f"{rate:,.0f} variant responses/s (per process second {n / CPU[-1]:,.0f}/s); "
+              f"numpy stacked solve {n / t_ref:,.0f}/s "
               f"(ratio {t_ref / t_fast:.1f}x); np.linalg.solve loop {n / t_loop:,.0f}/s "
               f"(ratio {t_loop / t_fast:.0f}x)")
 
