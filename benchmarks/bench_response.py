@@ -5,6 +5,7 @@ Two measurements, each against a plain numpy baseline in the same run on one cor
 1. **Full order response**: 3 orders x 500 speeds x 6 gears (9,000 harmonic solves plus every
    output) by :func:`drivetrain.response.forced_response` (``refine=False``; with refinement for
    information), against a Python loop of ``np.linalg.solve`` per solve.
+   Median of 15 calls.
 2. **Variant batch**: 1 order x 500 speeds per variant, the sideshaft torque (``c7``), by
    :func:`drivetrain.response.batch.batch_response` with the compiled kernels (modal damping:
    modal superposition; element dampers: banded complex-symmetric solve), against the numpy
@@ -53,6 +54,7 @@ def _median(fun, repeats: int, cpu: bool = False) -> float:
 
 
 def full_order_response(car, repeats: int) -> None:
+    repeats = max(repeats, 15)  # a call takes tens of ms: the median of few is noise
     orders = [1.5, 3.0, 4.5]
     rpm = np.linspace(600, 7000, 500)
     gears = list(range(1, 7))
@@ -71,7 +73,7 @@ def full_order_response(car, repeats: int) -> None:
                 z = s.stiffness - wi**2 * s.mass + 1j * wi * s.damping_matrix
                 np.linalg.solve(z, 100.0 * s.force)
 
-    t_loop = _median(loop, repeats)
+    t_loop = _median(loop, 3)
     print(f"full order response (8 DOF, 3 orders x 500 speeds x 6 gears, all outputs): "
           f"{1e3 * t_fast:.1f} ms warm (process time {1e3 * CPU[-2]:.1f} ms), "
           f"{1e3 * t_plain:.1f} ms without the superposed peak-to-peak (process time "
