@@ -1,13 +1,17 @@
 """Compiled kernels of the forced response over many variants (numpy reference:
 :mod:`drivetrain.response.batch`).
 
-``harmonic_batch`` solves ``(C - Omega^2 M + i Omega D) q = k_e F`` for every variant and speed
-with a banded complex-symmetric ``L D L^T`` factorisation (no pivoting; ``Z`` is complex
-symmetric and, with the chain's tree topology, banded: the reference has bandwidth 2), falling
-back to Gaussian elimination with partial pivoting when a pivot is small. ``harmonic_batch_modal``
-sums the modal receptances of classically (modally) damped variants,
+``harmonic_batch`` and ``harmonic_solve`` solve ``(C - Omega^2 M + i Omega D) q = k_e F`` for
+every variant and speed with a banded complex-symmetric ``L D L^T`` factorisation (no pivoting;
+``Z`` is complex symmetric and, with the chain's tree topology, banded: the reference has
+bandwidth 2, the differential joining two sideshafts to one node; a dense ``Z``, e.g. with modal
+damping, is the band ``n - 1``). :func:`_band_block` factorises ``BLOCK`` speeds at once, real and
+imaginary parts in separate float arrays and the speed index innermost, so the loops vectorise;
+a speed whose pivot is small is redone by Gaussian elimination with partial pivoting.
+``harmonic_batch_modal`` sums the modal receptances of classically (modally) damped variants,
 ``q = sum_i v_i v_i^T k_e F / (omega_i^2 - Omega^2 + 2 i zeta_i omega_i Omega)``.
-Both return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the requested springs.
+Both batch kernels return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the
+requested springs. ``peak_to_peak_kernel``: the extremes of superposed orders.
 """
 
 from __future__ import annotations
@@ -551,15 +555,14 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 m += 1
                 if not (far_hi[q] if top else far_lo[q]):
                     continue
+                sg = 1.0 if top else -1.0  # minima of s are maxima of -s
+                level = sg * (hi[q] if top else lo[q]) - bound[q]
                 for j in range(n):  # every other local extreme of the samples in the bound
-                    v = samples[j, q]
-                    before = samples[j - 1 if j > 0 else n - 1, q]
-                    after = samples[j + 1 if j < n - 1 else 0, q]
-                    if top:
-                        hit = v >= before and v > after and v >= hi[q] - bound[q]
-                    else:
-                        hit = v <= before and v < after and v <= lo[q] + bound[q]
-                    if hit and j != j0:
+                    v = sg * samples[j, q]
+                    before = sg * samples[j - 1 if j > 0 else n - 1, q]
+                    after = sg * samples[j + 1 if j < n - 1 else 0, q]
+                    # non-short-circuit: the one branch left is rarely taken
+                    if (v >= before) & (v > after) & (v >= level) & (j != j0):
                         row[m] = q
                         start[m] = j
                         sign[m] = top

@@ -161,8 +161,8 @@ def _period(orders: Sequence[float]) -> float:
     return 2.0 * math.pi / float(_base_order(orders))
 
 
-def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 24,
-                 newton: int = 2, backend: str = "numba") -> np.ndarray:
+def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 16,
+                 newton: int = 3, backend: str = "numba") -> np.ndarray:
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
     (compiled kernel; the numpy reference with ``backend="numpy"``).
 
