@@ -1,13 +1,17 @@
 """Compiled kernels of the forced response over many variants (numpy reference:
 :mod:`drivetrain.response.batch`).
 
-``harmonic_batch`` solves ``(C - Omega^2 M + i Omega D) q = k_e F`` for every variant and speed
-with a banded complex-symmetric ``L D L^T`` factorisation (no pivoting; ``Z`` is complex
-symmetric and, with the chain's tree topology, banded: the reference has bandwidth 2), falling
-back to Gaussian elimination with partial pivoting when a pivot is small. ``harmonic_batch_modal``
-sums the modal receptances of classically (modally) damped variants,
+``harmonic_batch`` and ``harmonic_solve`` solve ``(C - Omega^2 M + i Omega D) q = k_e F`` for
+every variant and speed with a banded complex-symmetric ``L D L^T`` factorisation (no pivoting;
+``Z`` is complex symmetric and, with the chain's tree topology, banded: the reference has
+bandwidth 2, the differential joining two sideshafts to one node; a dense ``Z``, e.g. with modal
+damping, is the band ``n - 1``). :func:`_band_block` factorises ``BLOCK`` speeds at once, real and
+imaginary parts in separate float arrays and the speed index innermost, so the loops vectorise;
+a speed whose pivot is small is redone by Gaussian elimination with partial pivoting.
+``harmonic_batch_modal`` sums the modal receptances of classically (modally) damped variants,
 ``q = sum_i v_i v_i^T k_e F / (omega_i^2 - Omega^2 + 2 i zeta_i omega_i Omega)``.
-Both return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the requested springs.
+Both batch kernels return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the
+requested springs. ``peak_to_peak_kernel``: the extremes of superposed orders.
 """
 
 from __future__ import annotations
@@ -55,80 +59,138 @@ def _solve_pivoted(a: np.ndarray, b: np.ndarray) -> None:
         b[i] = s / a[i, i]
 
 
-@njit(cache=True)
-def _solve_banded_symmetric(z: np.ndarray, b: np.ndarray, bw: int, work: np.ndarray) -> bool:
-    """Banded ``L D L^T`` of complex-symmetric ``z`` (lower band of width ``bw``), in place.
+BLOCK = 128
+"""Speeds factorised together by :func:`_band_block`: the innermost loops run over this many
+independent systems (SIMD across speeds, no dependency chain through the pivots); the
+work arrays, ``2 (n (bw + 1) + n) BLOCK`` floats, stay in the L1 cache for the reference."""
 
-    Returns False (and leaves ``b`` untouched) if a pivot is small relative to the diagonal.
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, bw: int,
+                nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray, bi: np.ndarray,
+                pr: np.ndarray, pi: np.ndarray, fr: np.ndarray, fi: np.ndarray,
+                tol: np.ndarray, ok: np.ndarray) -> None:
+    """Banded ``L D L^T`` solves of ``nb`` complex-symmetric systems at once, in place.
+
+    ``Z_s = C - w_s^2 M + i w_s D`` from band storage (``cb[i, t] = C[i, i - t]``,
+    ``t = 0..bw``, likewise ``mb``, ``db``); right-hand sides ``br + i bi`` (shape
+    ``(n, BLOCK)``, the speed index last) are overwritten by the solutions. Real and imaginary
+    parts are separate float arrays and every innermost loop runs over the speeds, so the loops
+    vectorise and the pivot divisions of different speeds overlap. ``pr + i pi`` receive the
+    reciprocal pivots; ``fr``, ``fi``, ``tol`` are work arrays of length ``BLOCK``. ``ok[s]`` is
+    False where a pivot fell below ``1e-13`` of the largest diagonal entry (squared moduli
+    compared); that solution is invalid and must be redone with pivoting
+    (:func:`_pivoted_at`). Cost per system: ``n (bw + 1) (bw + 2) / 2`` complex multiply-adds
+    (``~4 n`` for a tridiagonal ``Z``).
     """
-    n = b.size
-    scale = 0.0
+    # 1-D row views are taken outside the loops over speeds: there every index is the loop
+    # variable itself (no negative-index wraparound test), so the loops vectorise
+    n = cb.shape[0]
     for i in range(n):
-        if abs(z[i, i]) > scale:
-            scale = abs(z[i, i])
+        for t in range(min(i, bw) + 1):
+            c0 = cb[i, t]
+            m0 = mb[i, t]
+            d0 = db[i, t]
+            ar = zr[i, t]
+            ai = zi[i, t]
+            for s in range(nb):
+                ar[s] = c0 - w[s] * w[s] * m0
+                ai[s] = w[s] * d0
+    for s in range(nb):
+        ok[s] = True
+        tol[s] = 0.0
     for i in range(n):
-        work[i] = b[i]
+        ar = zr[i, 0]
+        ai = zi[i, 0]
+        for s in range(nb):
+            tol[s] = max(tol[s], ar[s] * ar[s] + ai[s] * ai[s])
+    for s in range(nb):
+        tol[s] *= 1e-26
     for k in range(n):
-        d = z[k, k]
-        if abs(d) <= 1e-13 * scale:
-            return False
-        inv = 1.0 / d
+        dr = zr[k, 0]
+        di = zi[k, 0]
+        ur = pr[k]
+        ui = pi[k]
+        for s in range(nb):
+            a2 = dr[s] * dr[s] + di[s] * di[s]
+            small = a2 <= tol[s]
+            ok[s] = ok[s] and not small
+            inv = 1.0 / (1.0 if small else a2)  # 1 / d = conj(d) / |d|^2
+            ur[s] = dr[s] * inv
+            ui[s] = -di[s] * inv
+        xr = br[k]
+        xi = bi[k]
         hi = min(n, k + bw + 1)
         for i in range(k + 1, hi):
-            f = z[i, k] * inv
-            if f != 0.0:
-                for j in range(k + 1, i + 1):
-                    z[i, j] -= f * z[j, k]  # column k still unscaled here
-                work[i] -= f * work[k]
-        for i in range(k + 1, hi):
-            z[i, k] *= inv
-    for k in range(n - 1, -1, -1):
-        s = work[k] / z[k, k]
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            s -= z[i, k] * work[i]
-        work[k] = s
-    for i in range(n):
-        b[i] = work[i]
-    return True
-
-
-@njit(cache=True, inline="always")
-def _solve_band(zb: np.ndarray, work: np.ndarray, bw: int, pivots: np.ndarray) -> bool:
-    """``L D L^T`` solve of a complex-symmetric band matrix in band storage
-    (``zb[i, t] = Z[i, i - t]``, ``t = 0..bw``), right-hand side in ``work``, in place.
-    Returns False if a pivot is small relative to the largest diagonal entry (squared moduli
-    are compared: no square roots in the loop). ``pivots`` holds the reciprocal pivots."""
-    n = work.size
-    scale2 = 0.0
-    for i in range(n):
-        a2 = zb[i, 0].real ** 2 + zb[i, 0].imag ** 2
-        if a2 > scale2:
-            scale2 = a2
-    for k in range(n):
-        d = zb[k, 0]
-        if d.real ** 2 + d.imag ** 2 <= 1e-26 * scale2:
-            return False
-        inv = 1.0 / d
-        pivots[k] = inv
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            f = zb[i, i - k] * inv
+            # f = Z[i, k] / d; column k stays unscaled until every row is updated
+            ar = zr[i, i - k]
+            ai = zi[i, i - k]
+            for s in range(nb):
+                fr[s] = ar[s] * ur[s] - ai[s] * ui[s]
+                fi[s] = ar[s] * ui[s] + ai[s] * ur[s]
             for j in range(k + 1, i + 1):
-                zb[i, i - j] -= f * zb[j, j - k]  # column k still unscaled here
-            work[i] -= f * work[k]
+                gr = zr[j, j - k]
+                gi = zi[j, j - k]
+                yr = zr[i, i - j]
+                yi = zi[i, i - j]
+                for s in range(nb):
+                    yr[s] -= fr[s] * gr[s] - fi[s] * gi[s]
+                    yi[s] -= fr[s] * gi[s] + fi[s] * gr[s]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                yr[s] -= fr[s] * xr[s] - fi[s] * xi[s]
+                yi[s] -= fr[s] * xi[s] + fi[s] * xr[s]
         for i in range(k + 1, hi):
-            zb[i, i - k] *= inv
+            ar = zr[i, i - k]
+            ai = zi[i, i - k]
+            for s in range(nb):
+                t = ar[s] * ur[s] - ai[s] * ui[s]
+                ai[s] = ar[s] * ui[s] + ai[s] * ur[s]
+                ar[s] = t
     for k in range(n - 1, -1, -1):
-        x = work[k] * pivots[k]
+        ur = pr[k]
+        ui = pi[k]
+        xr = br[k]
+        xi = bi[k]
+        for s in range(nb):
+            t = xr[s] * ur[s] - xi[s] * ui[s]
+            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
+            xr[s] = t
         hi = min(n, k + bw + 1)
         for i in range(k + 1, hi):
-            x -= zb[i, i - k] * work[i]
-        work[k] = x
-    return True
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
+                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
 
 
 @njit(cache=True)
+def _pivoted_at(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                force: np.ndarray, w: float, f: complex, z: np.ndarray, b: np.ndarray) -> None:
+    """Dense ``Z q = k_e f`` at one frequency with partial pivoting; ``q`` left in ``b``."""
+    n = b.size
+    w2 = w * w
+    for i in range(n):
+        for j in range(n):
+            z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
+        b[i] = force[i] * f
+    _solve_pivoted(z, b)
+
+
+@njit(cache=True)
+def _to_band(a: np.ndarray, bw: int, out: np.ndarray) -> None:
+    """``out[i, t] = a[i, i - t]`` for ``t = 0..min(i, bw)`` (lower band storage)."""
+    n = a.shape[0]
+    for i in range(n):
+        for t in range(min(i, bw) + 1):
+            out[i, t] = a[i, i - t]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
                    omega: np.ndarray, torque: np.ndarray, bandwidth: int) -> np.ndarray:
@@ -137,7 +199,7 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     Parameters
     ----------
     mass, stiffness, damping
-        ``M``, ``C``, ``D`` of every variant, shape ``(V, n, n)``.
+        ``M``, ``C``, ``D`` of every variant, shape ``(V, n, n)``, symmetric.
     force
         ``k_e``, shape ``(n,)``.
     twist
@@ -147,7 +209,8 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     omega, torque
         Frequencies [rad/s] and excitation phasors [N*m], shape ``(S,)``.
     bandwidth
-        Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix).
+        Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix: then the band solve is a dense
+        ``L D L^T``).
 
     Returns
     -------
@@ -163,37 +226,66 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     mb = np.zeros((n, bw + 1))
     cb = np.zeros((n, bw + 1))
     db = np.zeros((n, bw + 1))
-    zb = np.empty((n, bw + 1), dtype=np.complex128)
+    zr = np.empty((n, bw + 1, BLOCK))
+    zi = np.empty((n, bw + 1, BLOCK))
+    br = np.empty((n, BLOCK))
+    bi = np.empty((n, BLOCK))
+    pr = np.empty((n, BLOCK))
+    pi = np.empty((n, BLOCK))
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    fr = np.empty(BLOCK)
+    fi = np.empty(BLOCK)
+    gr = np.empty(BLOCK)
+    gi = np.empty(BLOCK)
+    tol = np.empty(BLOCK)
+    tr = np.empty(BLOCK)
+    ti = np.empty(BLOCK)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    pivots = np.empty(n, dtype=np.complex128)
     for v in range(n_var):
-        for i in range(n):
-            for t in range(min(i, bw) + 1):
-                mb[i, t] = mass[v, i, i - t]
-                cb[i, t] = stiffness[v, i, i - t]
-                db[i, t] = damping[v, i, i - t]
-        for s in range(n_s):
-            w = omega[s]
-            w2 = w * w
+        _to_band(mass[v], bw, mb)
+        _to_band(stiffness[v], bw, cb)
+        _to_band(damping[v], bw, db)
+        for s0 in range(0, n_s, BLOCK):
+            nb = min(BLOCK, n_s - s0)
+            w = omega[s0:s0 + nb]
+            for s in range(nb):
+                fr[s] = torque[s0 + s].real
+                fi[s] = torque[s0 + s].imag
             for i in range(n):
-                for t in range(min(i, bw) + 1):
-                    zb[i, t] = complex(cb[i, t] - w2 * mb[i, t], w * db[i, t])
-                b[i] = force[i] * torque[s]
-            if not _solve_band(zb, b, bw, pivots):
-                for i in range(n):
-                    for j in range(n):
-                        z[i, j] = complex(stiffness[v, i, j] - w2 * mass[v, i, j],
-                                          w * damping[v, i, j])
-                    b[i] = force[i] * torque[s]
-                _solve_pivoted(z, b)
+                fe = force[i]
+                for s in range(nb):
+                    br[i, s] = fe * fr[s]
+                    bi[i, s] = fe * fi[s]
+            _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+            for s in range(nb):
+                if not ok[s]:
+                    _pivoted_at(mass[v], stiffness[v], damping[v], force, w[s],
+                                torque[s0 + s], z, b)
+                    for i in range(n):
+                        br[i, s] = b[i].real
+                        bi[i, s] = b[i].imag
             for k in range(m):
-                t = 0.0 + 0.0j
+                for s in range(nb):
+                    tr[s] = 0.0
+                    ti[s] = 0.0
                 for i in range(n):
-                    if twist[k, i] != 0.0:
-                        t += twist[k, i] * b[i]
-                tt = complex(c[v, k], w * d[v, k]) * t
-                out[v, s, k] = np.sqrt(tt.real * tt.real + tt.imag * tt.imag)
+                    g = twist[k, i]
+                    if g != 0.0:
+                        yr = br[i]
+                        yi = bi[i]
+                        for s in range(nb):
+                            tr[s] += g * yr[s]
+                            ti[s] += g * yi[s]
+                ck = c[v, k]
+                dk = d[v, k]
+                for s in range(nb):
+                    # T = (c + i w d) g^T q
+                    xr = ck * tr[s] - w[s] * dk * ti[s]
+                    xi = ck * ti[s] + w[s] * dk * tr[s]
+                    tr[s] = np.sqrt(xr * xr + xi * xi)
+                for s in range(nb):
+                    out[v, s0 + s, k] = tr[s]
     return out
 
 
@@ -249,7 +341,7 @@ def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarr
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, omega: np.ndarray, torque: np.ndarray,
                    bandwidth: int) -> np.ndarray:
@@ -257,92 +349,252 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     solve of :func:`harmonic_batch` without the output map)."""
     n = mass.shape[0]
     n_s = omega.size
+    bw = bandwidth
     out = np.empty((n_s, n), dtype=np.complex128)
+    mb = np.zeros((n, bw + 1))
+    cb = np.zeros((n, bw + 1))
+    db = np.zeros((n, bw + 1))
+    _to_band(mass, bw, mb)
+    _to_band(stiffness, bw, cb)
+    _to_band(damping, bw, db)
+    zr = np.empty((n, bw + 1, BLOCK))
+    zi = np.empty((n, bw + 1, BLOCK))
+    br = np.empty((n, BLOCK))
+    bi = np.empty((n, BLOCK))
+    pr = np.empty((n, BLOCK))
+    pi = np.empty((n, BLOCK))
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    fr = np.empty(BLOCK)
+    fi = np.empty(BLOCK)
+    gr = np.empty(BLOCK)
+    gi = np.empty(BLOCK)
+    tol = np.empty(BLOCK)
     z = np.empty((n, n), dtype=np.complex128)
     b = np.empty(n, dtype=np.complex128)
-    work = np.empty(n, dtype=np.complex128)
-    for s in range(n_s):
-        w = omega[s]
-        w2 = w * w
+    for s0 in range(0, n_s, BLOCK):
+        nb = min(BLOCK, n_s - s0)
+        w = omega[s0:s0 + nb]
+        for s in range(nb):
+            fr[s] = torque[s0 + s].real
+            fi[s] = torque[s0 + s].imag
         for i in range(n):
-            for j in range(n):
-                z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
-            b[i] = force[i] * torque[s]
-        if not _solve_banded_symmetric(z, b, bandwidth, work):
-            for i in range(n):
-                for j in range(n):
-                    z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j], w * damping[i, j])
-                b[i] = force[i] * torque[s]
-            _solve_pivoted(z, b)
-        for i in range(n):
-            out[s, i] = b[i]
+            fe = force[i]
+            for s in range(nb):
+                br[i, s] = fe * fr[s]
+                bi[i, s] = fe * fi[s]
+        _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+        for s in range(nb):
+            if ok[s]:
+                for i in range(n):
+                    out[s0 + s, i] = complex(br[i, s], bi[i, s])
+            else:
+                _pivoted_at(mass, stiffness, damping, force, w[s], torque[s0 + s], z, b)
+                for i in range(n):
+                    out[s0 + s, i] = b[i]
     return out
 
 
+_COS_TAYLOR = np.array([1.0 / ((2 * n) * (2 * n - 1)) for n in range(8, 0, -1)])
+_SIN_TAYLOR = np.array([1.0 / ((2 * n + 1) * (2 * n)) for n in range(8, 0, -1)])
+
+
 @njit(cache=True, inline="always")
-def _signal(re: np.ndarray, im: np.ndarray, p: int, k: np.ndarray, mult: np.ndarray,
-            base: float, th: float) -> tuple[float, float, float]:
-    """``s``, ``s'`` and ``s''`` of ``sum Re(X e^{i k th})`` for row ``p``; the orders are
-    ``k = mult * base`` with ``mult`` ascending integers, so ``e^{i k th}`` are powers of one
-    ``e^{i base th}`` (one sine and cosine per call)."""
-    z = complex(np.cos(base * th), np.sin(base * th))
-    power = 1.0 + 0.0j
+def _rotation(x: float) -> tuple[float, float]:
+    """``cos x`` and ``sin x`` for ``|x| <= 1`` by their Taylor series to ``x^17`` (nested
+    Horner form ``1 - x^2/(2 1) (1 - x^2/(4 3) (...))``; the first omitted term ``x^18 / 18!
+    <= 1.6e-16``): no library call and no division in the Newton loop."""
+    x2 = x * x
+    c = 1.0
+    sn = 1.0
+    for n in range(8):
+        c = 1.0 - c * x2 * _COS_TAYLOR[n]
+        sn = 1.0 - sn * x2 * _SIN_TAYLOR[n]
+    return c, x * sn
+
+
+@njit(cache=True, inline="always")
+def _signal_block(re: np.ndarray, im: np.ndarray, nb: int, k: np.ndarray,
+                  mult: np.ndarray, zr: np.ndarray, zi: np.ndarray, pr: np.ndarray,
+                  pi: np.ndarray, s0: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> None:
+    """``s``, ``s'`` and ``s''`` of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for the
+    columns ``p0..p0+nb-1`` of ``re``, ``im`` (shape ``(K, P)``), each at its own crank angle,
+    given as ``e^{i base theta} = zr + i zi``. The orders are ``k_i = mult_i base`` with
+    ``mult`` ascending integers, so ``e^{i k_i theta}`` are powers ``pr + i pi`` of that one
+    rotation (no sine or cosine); the row index is innermost (vectorised)."""
+    for q in range(nb):
+        pr[q] = 1.0
+        pi[q] = 0.0
+        s0[q] = 0.0
+        s1[q] = 0.0
+        s2[q] = 0.0
     current = 0
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
     for i in range(k.size):
         while current < mult[i]:
-            power *= z
+            for q in range(nb):
+                t = pr[q] * zr[q] - pi[q] * zi[q]
+                pi[q] = pr[q] * zi[q] + pi[q] * zr[q]
+                pr[q] = t
             current += 1
-        x = complex(re[p, i], im[p, i]) * power
-        s0 += x.real
-        s1 -= k[i] * x.imag
-        s2 -= k[i] * k[i] * x.real
-    return s0, s1, s2
+        ki = k[i]
+        for q in range(nb):
+            xr = re[i, q] * pr[q] - im[i, q] * pi[q]  # Re(X e^{i k theta})
+            xi = re[i, q] * pi[q] + im[i, q] * pr[q]
+            s0[q] += xr
+            s1[q] -= ki * xi
+            s2[q] -= ki * ki * xr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.ndarray,
-                        base: float, cos_t: np.ndarray, sin_t: np.ndarray, theta: np.ndarray,
-                        spacing: float, newton: int) -> np.ndarray:
-    """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` for every row of ``X``
-    (``re``, ``im``: shape ``(P, K)``): sampled at ``theta`` (tables ``cos(k theta)``,
-    ``sin(k theta)`` of shape ``(K, N)``), the extreme samples polished by Newton steps on
-    ``s' = 0`` no longer than ``spacing`` (reference: :func:`drivetrain.response.harmonic.
-    peak_to_peak` with ``backend="numpy"``)."""
-    n_p = re.shape[0]
-    n_k, n = cos_t.shape
+                        base: float, cos_t: np.ndarray, sin_t: np.ndarray, cos_b: np.ndarray,
+                        sin_b: np.ndarray, spacing: float, newton: int) -> np.ndarray:
+    """Peak-to-peak of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for every column of ``X``
+    (``re``, ``im``: shape ``(K, P)``, the orders ``k`` ascending, ``k_i = mult_i base``).
+
+    1. ``s`` is sampled at ``theta_j = j h``, ``h = spacing``, ``j = 0..N-1`` (one common
+       period; tables ``cos_t[i, j] = cos(k_i theta_j)``, ``sin_t`` likewise, shape ``(K, N)``),
+       a block of columns at a time with the column index innermost (vectorised).
+    2. Candidates: the largest sample, and every other local maximum of the periodic samples
+       within ``h^2/8 sum k_i^2 |X_i|`` of it (a bound of ``max s - max_j s(theta_j)``, since
+       the true maximum is at most ``h/2`` from a sample and ``|s''| <= sum k_i^2 |X_i|``),
+       the minima likewise: two peaks of almost equal height are both polished, not only the
+       higher sample. Columns are scanned for other extremes only where a sample within the
+       bound lies more than one spacing from the extreme sample.
+    3. Each candidate is polished by ``newton`` Newton steps on ``s'(theta) = 0``, vectorised
+       over the candidates, the rotation ``e^{i base (theta_j + delta)}`` from the table
+       ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation` (no sine or cosine); a step
+       that would carry ``|delta|`` beyond ``h`` has left the basin and ends the polish. A
+       polished value replaces the extreme sample only if it is more extreme.
+
+    Reference: :func:`drivetrain.response.harmonic.peak_to_peak` with ``backend="numpy"``.
+    """
+    n_k, n_p = re.shape
+    n = cos_t.shape[1]
     out = np.empty(n_p)
-    for p in range(n_p):
-        hi = -np.inf
-        lo = np.inf
-        ihi = 0
-        ilo = 0
+    blk = 256
+    cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
+    acc = np.empty(blk)
+    rb = np.empty((n_k, blk))
+    ib = np.empty((n_k, blk))
+    samples = np.empty((n, blk))
+    hi = np.empty(blk)
+    lo = np.empty(blk)
+    bound = np.empty(blk)
+    ihi = np.empty(blk, dtype=np.int64)
+    ilo = np.empty(blk, dtype=np.int64)
+    far_hi = np.empty(blk, dtype=np.bool_)
+    far_lo = np.empty(blk, dtype=np.bool_)
+    row = np.empty(cap, dtype=np.int64)
+    start = np.empty(cap, dtype=np.int64)
+    sign = np.empty(cap, dtype=np.bool_)
+    cre = np.empty((n_k, cap))
+    cim = np.empty((n_k, cap))
+    delta = np.empty(cap)
+    active = np.empty(cap, dtype=np.bool_)
+    zr = np.empty(cap)
+    zi = np.empty(cap)
+    pr = np.empty(cap)
+    pi = np.empty(cap)
+    s0 = np.empty(cap)
+    s1 = np.empty(cap)
+    s2 = np.empty(cap)
+    h2 = spacing * spacing / 8.0
+    for p0 in range(0, n_p, blk):
+        nb = min(blk, n_p - p0)
+        for i in range(n_k):  # the block's columns, contiguous
+            for q in range(nb):
+                rb[i, q] = re[i, p0 + q]
+                ib[i, q] = im[i, p0 + q]
+        for q in range(nb):
+            hi[q] = -np.inf
+            lo[q] = np.inf
+            ihi[q] = 0
+            ilo[q] = 0
+            bound[q] = 0.0
+        for i in range(n_k):
+            ki2 = k[i] * k[i] * h2
+            for q in range(nb):
+                bound[q] += ki2 * np.sqrt(rb[i, q] * rb[i, q] + ib[i, q] * ib[i, q])
         for j in range(n):
-            v = 0.0
+            sj_ = samples[j]
+            for q in range(nb):
+                acc[q] = 0.0
             for i in range(n_k):
-                v += re[p, i] * cos_t[i, j] - im[p, i] * sin_t[i, j]
-            if v > hi:
-                hi = v
-                ihi = j
-            if v < lo:
-                lo = v
-                ilo = j
-        for start, sign in ((ihi, 1.0), (ilo, -1.0)):
-            th = theta[start]
-            for _ in range(newton):
-                s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
-                if s2 == 0.0:
-                    break
-                step = s1 / s2
-                if abs(step) >= spacing:
-                    break
-                th -= step
-            s0, s1, s2 = _signal(re, im, p, k, mult, base, th)
-            if sign > 0.0 and s0 > hi:
-                hi = s0
-            if sign < 0.0 and s0 < lo:
-                lo = s0
-        out[p] = hi - lo
+                cj = cos_t[i, j]
+                sj = sin_t[i, j]
+                for q in range(nb):
+                    acc[q] += rb[i, q] * cj - ib[i, q] * sj
+            for q in range(nb):  # selects, not max() or branches: it vectorises
+                v = acc[q]
+                sj_[q] = v
+                up = v > hi[q]
+                down = v < lo[q]
+                hi[q] = v if up else hi[q]
+                ihi[q] = j if up else ihi[q]
+                lo[q] = v if down else lo[q]
+                ilo[q] = j if down else ilo[q]
+        # a second basin is possible only where a sample within the bound lies more than one
+        # spacing from the extreme sample (vectorised test); only such columns are scanned
+        for q in range(nb):
+            far_hi[q] = False
+            far_lo[q] = False
+        for j in range(n):
+            now = samples[j]
+            for q in range(nb):
+                dh = abs(j - ihi[q])
+                dl = abs(j - ilo[q])
+                far_hi[q] |= (min(dh, n - dh) > 1) & (now[q] >= hi[q] - bound[q])
+                far_lo[q] |= (min(dl, n - dl) > 1) & (now[q] <= lo[q] + bound[q])
+        m = 0
+        for q in range(nb):
+            for top in (True, False):
+                j0 = ihi[q] if top else ilo[q]
+                row[m] = q
+                start[m] = j0
+                sign[m] = top
+                m += 1
+                if not (far_hi[q] if top else far_lo[q]):
+                    continue
+                sg = 1.0 if top else -1.0  # minima of s are maxima of -s
+                level = sg * (hi[q] if top else lo[q]) - bound[q]
+                for j in range(n):  # every other local extreme of the samples in the bound
+                    v = sg * samples[j, q]
+                    before = sg * samples[j - 1 if j > 0 else n - 1, q]
+                    after = sg * samples[j + 1 if j < n - 1 else 0, q]
+                    # non-short-circuit: the one branch left is rarely taken
+                    if (v >= before) & (v > after) & (v >= level) & (j != j0):
+                        row[m] = q
+                        start[m] = j
+                        sign[m] = top
+                        m += 1
+        for i in range(n_k):
+            for c in range(m):
+                cre[i, c] = rb[i, row[c]]
+                cim[i, c] = ib[i, row[c]]
+        for c in range(m):
+            delta[c] = 0.0
+            active[c] = True
+        for it in range(newton + 1):
+            for c in range(m):
+                rc, rs = _rotation(base * delta[c])
+                br_ = cos_b[start[c]]
+                bi_ = sin_b[start[c]]
+                zr[c] = br_ * rc - bi_ * rs
+                zi[c] = br_ * rs + bi_ * rc
+            _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
+            if it == newton:
+                break
+            for c in range(m):
+                step = s1[c] / s2[c] if s2[c] != 0.0 else 0.0
+                go = active[c] and s2[c] != 0.0 and abs(delta[c] - step) < spacing
+                delta[c] = delta[c] - step if go else delta[c]
+                active[c] = go
+        for c in range(m):
+            q = row[c]
+            if sign[c]:
+                hi[q] = max(hi[q], s0[c])
+            else:
+                lo[q] = min(lo[q], s0[c])
+        for q in range(nb):
+            out[p0 + q] = hi[q] - lo[q]
     return out
