@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from drivetrain.errors import ParameterError
 from drivetrain.simulation.initial import SteadyState, steady_state
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.torque import TorqueInput
+
+if TYPE_CHECKING:
+    from drivetrain.simulation.protocols import System
 
 __all__ = ["Prepared", "SteadyPeriodic", "TipIn"]
 
@@ -40,7 +43,7 @@ class Prepared:
     attrs: dict[str, Any] = field(default_factory=dict)
 
 
-def _model_for(system: Any, gear: int, grade: float) -> DrivetrainModel:
+def _model_for(system: System, gear: int, grade: float) -> DrivetrainModel:
     if isinstance(system, DrivetrainModel):
         return system if grade == 0.0 or system.vehicle is None else system.with_grade(grade)
     return DrivetrainModel.from_vehicle(system, gear, grade=grade)
@@ -90,7 +93,7 @@ class TipIn:
     sample_rate: float = 1000.0
     grade: float = 0.0
 
-    def prepare(self, system: Any) -> Prepared:
+    def prepare(self, system: System) -> Prepared:
         model = _model_for(system, self.gear, self.grade)
         trace = self.torque if isinstance(self.torque, TorqueInput) else None
         base = self.base_torque
@@ -152,7 +155,7 @@ class SteadyPeriodic:
     settle: float = 1.0
     sample_rate: float = 5000.0
 
-    def prepare(self, system: Any) -> Prepared:
+    def prepare(self, system: System) -> Prepared:
         if not self.torque.is_table or not self.torque.period > 0.0:
             raise ParameterError("needs a periodic torque table (TorqueInput with a period)",
                                  key="torque", value=self.torque)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from drivetrain.chassis import LongitudinalVehicle
 from drivetrain.errors import ParameterError
 from drivetrain.network import Network
 from drivetrain.tires import MagicFormula
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles import Vehicle
 
 __all__ = ["DrivetrainModel"]
 
@@ -131,7 +134,7 @@ class DrivetrainModel:
 
     # -- construction from a vehicle ------------------------------------------------------------
     @classmethod
-    def from_vehicle(cls, vehicle: Any, gear: int, *, grade: float = 0.0, rims: str = "free",
+    def from_vehicle(cls, vehicle: Vehicle, gear: int, *, grade: float = 0.0, rims: str = "free",
                      damping: bool = True) -> DrivetrainModel:
         """The full model of a :class:`~drivetrain.vehicles.Vehicle` in ``gear``.
 

@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from drivetrain.simulation.result import SimulationResult
 from drivetrain.simulation.solvers import CompiledSolver
 
+if TYPE_CHECKING:
+    from drivetrain.simulation.protocols import Manoeuvre, Solver, System
+
 __all__ = ["simulate"]
 
 
-def simulate(system: Any, manoeuvre: Any, solver: Any = None) -> SimulationResult:
+def simulate(system: System, manoeuvre: Manoeuvre, solver: Solver | None = None
+             ) -> SimulationResult:
     """Run ``manoeuvre`` on a vehicle (or a ready :class:`DrivetrainModel`).
 
     Parameters
