@@ -1,5 +1,6 @@
-"""Evaluations of a block of samples: modal frequencies (compiled batch kernel), tip-in metrics
-and forced-response amplitudes (one model per sample).
+"""Evaluations of a block of samples: modal frequencies (compiled batch kernel), tip-in metrics,
+forced-response amplitudes and steady-periodic cyclic-irregularity amplitudes (one model per
+sample).
 
 A :class:`Problem` is the spec bound to its vehicle; it is rebuilt from the spec in every worker
 process (:func:`problem_for`, cached per spec digest), so a task carries only the spec and the
@@ -23,9 +24,11 @@ from drivetrain.sweep.parameters import Scatter, bind_parameters
 from drivetrain.sweep.spec import (
     ModalEvaluation,
     ResponseEvaluation,
+    SteadyEvaluation,
     SweepSpec,
     TipInEvaluation,
     load_spec,
+    positive_finite,
 )
 
 __all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for"]
@@ -77,6 +80,8 @@ class Problem:
         self.outputs: list[Output] = []
         self._modal: list[tuple[int, Any]] = []  # (evaluation index, resolved use case)
         self._slopes = False
+        self._steady: dict[int, tuple[float, float | None, float]] = {}  # omega, amp, mean
+        self._drives: dict[int, Any] = {}  # evaluation index -> periodic TorqueInput
         for k, ev in enumerate(spec.evaluate):
             if isinstance(ev, ModalEvaluation):
                 self._bind_modal(k, ev)
@@ -84,6 +89,8 @@ class Problem:
                 for m in ev.metrics:
                     self.outputs.append(Output(f"{ev.name}_{m}", _METRIC_UNITS.get(m, "1"), k,
                                                f"tip-in shuffle {m}"))
+            elif isinstance(ev, SteadyEvaluation):
+                self._bind_steady(k, ev)
             else:
                 self.outputs.append(Output(ev.name, "N*m", k,
                                            f"largest torque amplitude of {ev.element}, order "
@@ -121,6 +128,72 @@ class Problem:
                         f"{case.name}_slope_{s.label}", "1", k,
                         f"d ln f / d ln p of {s.label}: phi/2 - kappa/2, eq. (19)"))
 
+    def _bind_steady(self, k: int, ev: SteadyEvaluation) -> None:
+        """Check the steady evaluation ``k`` against the vehicle; units to SI."""
+        from drivetrain.units import parse_quantity
+
+        key = f"evaluate.{k}"
+        self.vehicle.check_gear(ev.gear)
+        springs = list(self.vehicle.topology.springs)
+        if ev.element not in springs:
+            raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
+                                 key=f"{key}.element", value=ev.element)
+        if ev.engine is not None and (ev.order is not None or ev.amplitude is not None):
+            raise ParameterError("give either engine or order and amplitude, not both",
+                                 key=f"{key}.engine", value=ev.engine)
+        if ev.engine is None and (ev.order is None or ev.amplitude is None):
+            missing = "order" if ev.order is None else "amplitude"
+            raise ParameterError("a sinusoidal drive needs order and amplitude (or give engine)",
+                                 key=f"{key}.{missing}", value=None)
+        if not ev.settle < ev.duration:
+            raise ParameterError("must be shorter than duration", key=f"{key}.settle",
+                                 value=ev.settle, expected=f"< {ev.duration} s")
+        omega = parse_quantity(ev.speed, "rad/s", key=f"{key}.speed")
+        if not positive_finite(omega):
+            raise ParameterError("must be positive", key=f"{key}.speed", value=ev.speed,
+                                 expected="an engine speed such as '1000 rpm'")
+        mean = parse_quantity(ev.mean_torque, "N*m", key=f"{key}.mean_torque")
+        amp = None
+        if ev.amplitude is not None:
+            amp = parse_quantity(ev.amplitude, "N*m", key=f"{key}.amplitude")
+        else:
+            from drivetrain.engine import load_engine
+
+            try:
+                load_engine(str(ev.engine))
+            except ParameterError as exc:
+                raise ParameterError(str(exc), key=f"{key}.engine", value=ev.engine) from None
+        self._steady[k] = (omega, amp, mean)
+        drive = (f"order {ev.order:g}, {ev.amplitude}" if ev.engine is None
+                 else f"engine '{ev.engine}', pedal {ev.pedal:g}")
+        self.outputs.append(Output(ev.name, "N*m", k,
+                                   f"steady-periodic torque amplitude of {ev.element} at "
+                                   f"{ev.speed}, gear {ev.gear} ({drive})"))
+
+    def steady_drive(self, k: int) -> tuple[float, Any]:
+        """``(engine speed [rad/s], periodic TorqueInput)`` of steady evaluation ``k``, built
+        once per process: ``T = mean + amplitude cos(order Omega t)``, or the last working cycle
+        of the engine model at the steady speed (as :func:`verify_cyclic_irregularity`)."""
+        omega, amp, mean = self._steady[k]
+        if k not in self._drives:
+            from drivetrain.simulation import TorqueInput
+
+            ev = self.spec.evaluate[k]
+            assert isinstance(ev, SteadyEvaluation)
+            if ev.engine is None:
+                assert ev.order is not None and amp is not None
+                self._drives[k] = TorqueInput.harmonic(mean, omega, {ev.order: amp})
+            else:
+                from drivetrain.engine import load_engine
+                from drivetrain.methodology.verification import one_cycle
+
+                run = load_engine(ev.engine).steady(speed=omega, pedal=ev.pedal, cycles=3)
+                t, torque, period = one_cycle(run)
+                self._drives[k] = TorqueInput.table(
+                    t, torque, period=period,
+                    source=f"engine '{ev.engine}' at {ev.speed}, pedal {ev.pedal:g}")
+        return omega, self._drives[k]
+
     @cached_property
     def chains(self) -> Any:
         from drivetrain.methodology.chains import GearChains
@@ -151,12 +224,12 @@ class Problem:
         if self._modal and len(ok):
             self._modal_block(x, ok, values, errors)
         for k, ev in enumerate(self.spec.evaluate):
-            if isinstance(ev, TipInEvaluation | ResponseEvaluation):
+            if isinstance(ev, TipInEvaluation | ResponseEvaluation | SteadyEvaluation):
                 for i in ok:
                     if errors[i]:
                         continue
                     try:
-                        for name, v in self._simulate(ev, x[i]).items():
+                        for name, v in self._simulate(ev, x[i], k).items():
                             values[name][i] = v
                     except Exception as exc:  # a diverging sample is recorded, not fatal
                         errors[i] = f"{type(exc).__name__}: {exc}"[:500]
@@ -204,10 +277,18 @@ class Problem:
         return scaled_vehicle(self.vehicle, {s.group: math.exp(float(v))
                                              for s, v in zip(self.scatters, x, strict=True)})
 
-    def _simulate(self, ev: TipInEvaluation | ResponseEvaluation, x: np.ndarray
-                  ) -> dict[str, float]:
+    def _simulate(self, ev: TipInEvaluation | ResponseEvaluation | SteadyEvaluation,
+                  x: np.ndarray, k: int) -> dict[str, float]:
         car = self._scaled(x)
-        if isinstance(ev, TipInEvaluation):
+        if isinstance(ev, SteadyEvaluation):
+            from drivetrain.simulation import SteadyPeriodic, simulate
+
+            omega, drive = self.steady_drive(k)
+            result = simulate(car, SteadyPeriodic(gear=ev.gear, engine_speed=omega, torque=drive,
+                                                  duration=ev.duration, settle=ev.settle,
+                                                  sample_rate=ev.sample_rate))
+            out = {ev.name: float(result.amplitude().sel(spring=ev.element))}
+        elif isinstance(ev, TipInEvaluation):
             from drivetrain.simulation import TipIn, simulate
             from drivetrain.units import parse_quantity
 

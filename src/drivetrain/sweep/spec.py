@@ -33,7 +33,13 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
 
 from drivetrain.errors import ParameterError
 
@@ -42,6 +48,7 @@ __all__ = [
     "ModalEvaluation",
     "ParameterSpec",
     "ResponseEvaluation",
+    "SteadyEvaluation",
     "SweepSpec",
     "TipInEvaluation",
     "load_spec",
@@ -127,7 +134,41 @@ class ResponseEvaluation(_Strict):
     damping: str = "elements"
 
 
-Evaluation = Annotated[ModalEvaluation | TipInEvaluation | ResponseEvaluation,
+class SteadyEvaluation(_Strict):
+    """Steady-periodic cyclic irregularity (:class:`drivetrain.simulation.SteadyPeriodic`, paper
+    §4.5, Figure 14): half the peak-to-peak torque of spring ``element`` after ``settle`` [s],
+    at ``gear`` and engine ``speed``.
+
+    The drive is either a sinusoidal engine order, ``T = mean_torque + amplitude cos(order
+    Omega t)`` (give ``order`` and ``amplitude``), or the crank-angle resolved torque of one
+    working cycle of the thermodynamic engine ``engine`` at ``pedal`` (run once per worker: the
+    engine runs at the prescribed steady speed, independent of the drivetrain variant).
+    """
+
+    kind: Literal["steady"]
+    name: str = "steady"
+    gear: int = Field(default=5, ge=1)
+    speed: str = "1000 rpm"
+    element: str = "c7"
+    order: float | None = Field(default=None, gt=0)
+    amplitude: str | None = None
+    mean_torque: str = "100 N*m"
+    engine: str | None = None
+    pedal: float = Field(default=1.0, ge=0, le=1)
+    duration: float = Field(default=2.0, gt=0)
+    settle: float = Field(default=1.0, ge=0)
+    sample_rate: float = Field(default=5000.0, gt=0)
+
+    @field_validator("order")
+    @classmethod
+    def _repeats(cls, value: float | None) -> float | None:
+        if value is not None and abs(2 * value - round(2 * value)) > 1e-9:
+            raise ValueError("order must be a multiple of 0.5 (it repeats over the four-stroke "
+                             "cycle of two revolutions)")
+        return value
+
+
+Evaluation = Annotated[ModalEvaluation | TipInEvaluation | ResponseEvaluation | SteadyEvaluation,
                        Field(discriminator="kind")]
 
 
