@@ -133,7 +133,11 @@ class Problem:
         from drivetrain.units import parse_quantity
 
         key = f"evaluate.{k}"
-        self.vehicle.check_gear(ev.gear)
+        try:
+            self.vehicle.check_gear(ev.gear)
+        except ParameterError as exc:
+            raise ParameterError(exc.reason, key=f"{key}.gear", value=ev.gear,
+                                 expected=exc.expected) from None
         springs = list(self.vehicle.topology.springs)
         if ev.element not in springs:
             raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
@@ -162,7 +166,8 @@ class Problem:
             try:
                 load_engine(str(ev.engine))
             except ParameterError as exc:
-                raise ParameterError(str(exc), key=f"{key}.engine", value=ev.engine) from None
+                raise ParameterError(exc.reason, key=f"{key}.engine", value=ev.engine,
+                                     expected=exc.expected) from None
         self._steady[k] = (omega, amp, mean)
         drive = (f"order {ev.order:g}, {ev.amplitude}" if ev.engine is None
                  else f"engine '{ev.engine}', pedal {ev.pedal:g}")
