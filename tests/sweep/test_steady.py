@@ -111,3 +111,14 @@ def test_bad_steady_input_names_the_key(change, key):
         Problem(load_spec(_spec(ev)))
     text = str(err.value)
     assert f"'{key}" in text and "\n" not in text
+
+
+def test_engine_drive_in_a_pool_equals_this_process():
+    # every worker runs the engine model itself: the drive, and so every sample, must not
+    # depend on the process (spawned workers, the engine's compiled kernel loaded from cache)
+    ev = {"kind": "steady", "engine": "three-cylinder", "pedal": 0.5, "duration": 1.0,
+          "settle": 0.5, "sample_rate": 2000.0}
+    spec = _spec(ev, samples=4)
+    serial, pooled = run(spec, workers=1), run(spec, workers=2)
+    assert not serial.errors
+    assert np.array_equal(serial.values("steady"), pooled.values("steady"))
