@@ -10,9 +10,13 @@ slopes and storing. Prints samples per second, the ratio sweep / baseline (targe
 Zarr-store variant, and the peak memory of a store-backed sweep at two sizes (bounded: it must not
 grow with the number of samples). With ``TIPIN`` > 0 also: that many tip-in time simulations on
 one and on two local worker processes (parallel efficiency = t1 / (2 t2), including the pool's
-start-up, which is printed separately). Usage::
+start-up, which is printed separately). ``startup`` measures the start-up of a fresh 2-worker
+spawn pool (until both workers returned one tip-in sample) against its baseline, one fresh
+interpreter doing one worker's work in series (import, bind, one sample), with the phases of that
+work. Usage::
 
     python benchmarks/bench_sweep.py [N] [REPEATS] [TIPIN]   # thread variables set to 1
+    python benchmarks/bench_sweep.py startup [REPEATS]
 """
 
 from __future__ import annotations
@@ -31,9 +35,10 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from drivetrain.modal import modal_sweep  # noqa: E402
-from drivetrain.sweep import run  # noqa: E402
-from drivetrain.sweep.evaluate import problem_for  # noqa: E402
+if __name__ == "__main__":  # not in the spawned workers, which re-import this file
+    from drivetrain.modal import modal_sweep
+    from drivetrain.sweep import run
+    from drivetrain.sweep.evaluate import problem_for
 
 CHUNK = 65_536
 
@@ -117,6 +122,44 @@ def tipin(n: int, repeats: int) -> None:
           f"(target >= 0.9); pool start-up with one sample each {startup:.2f} s")
 
 
+_WORKER = """
+import time
+t0 = time.perf_counter()
+from drivetrain.sweep.evaluate import problem_for
+t1 = time.perf_counter()
+p = problem_for({spec!r})
+t2 = time.perf_counter()
+u = p.design.block(0, 1)
+t3 = time.perf_counter()
+p.evaluate_block(0, 1, u=u)
+t4 = time.perf_counter()
+print(t4 - t0, t1 - t0, t2 - t1, t3 - t2, t4 - t3)
+"""
+
+
+def startup(repeats: int) -> None:
+    """Median start-up of a fresh 2-worker pool against one fresh worker's work in series."""
+    from drivetrain.sweep.execute import run_blocks
+
+    problem = problem_for(tipin_spec(64))
+    list(run_blocks(problem, [(0, 0, 1)], workers=1))  # this process: numba cache, vehicle
+    pool, fresh = [], []
+    for _ in range(repeats):
+        out = subprocess.run([sys.executable, "-c", _WORKER.format(spec=tipin_spec(64))],
+                             capture_output=True, text=True, check=True)
+        fresh.append([float(v) for v in out.stdout.split()])
+        t0 = time.perf_counter()
+        list(run_blocks(problem, [(0, 0, 1), (1, 1, 2)], workers=2))
+        pool.append(time.perf_counter() - t0)
+    phases = np.median(np.array(fresh), axis=0)
+    p = statistics.median(pool)
+    print(f"pool start-up, median of {repeats}; load {os.getloadavg()}")
+    print(f"  one fresh worker in series: {phases[0]:.2f} s = import {phases[1]:.2f} + bind "
+          f"{phases[2]:.2f} + design rows {phases[3]:.2f} + first sample {phases[4]:.2f}")
+    print(f"  2-worker spawn pool, one sample each: {p:.2f} s (target < 2 s), "
+          f"ratio to one fresh worker {p / phases[0]:.2f}")
+
+
 def main(n: int = 1_000_000, repeats: int = 3, n_tipin: int = 0) -> None:
     if n_tipin:
         tipin(n_tipin, repeats)
@@ -141,4 +184,7 @@ def main(n: int = 1_000_000, repeats: int = 3, n_tipin: int = 0) -> None:
 
 
 if __name__ == "__main__":
-    main(*(int(a) for a in sys.argv[1:4]))
+    if sys.argv[1:2] == ["startup"]:
+        startup(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
+    else:
+        main(*(int(a) for a in sys.argv[1:4]))

@@ -22,6 +22,7 @@ from drivetrain.errors import ParameterError
 from drivetrain.sweep.designs import Design
 from drivetrain.sweep.parameters import Scatter, bind_parameters
 from drivetrain.sweep.spec import (
+    QUANTITIES,
     ModalEvaluation,
     ResponseEvaluation,
     SteadyEvaluation,
@@ -29,6 +30,7 @@ from drivetrain.sweep.spec import (
     TipInEvaluation,
     load_spec,
     positive_finite,
+    quantity,
 )
 
 __all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for"]
@@ -86,6 +88,7 @@ class Problem:
             if isinstance(ev, ModalEvaluation):
                 self._bind_modal(k, ev)
             elif isinstance(ev, TipInEvaluation):
+                self._tipin_quantities(ev, k)  # units checked (and remembered) at once
                 for m in ev.metrics:
                     self.outputs.append(Output(f"{ev.name}_{m}", _METRIC_UNITS.get(m, "1"), k,
                                                f"tip-in shuffle {m}"))
@@ -130,8 +133,6 @@ class Problem:
 
     def _bind_steady(self, k: int, ev: SteadyEvaluation) -> None:
         """Check the steady evaluation ``k`` against the vehicle; units to SI."""
-        from drivetrain.units import parse_quantity
-
         key = f"evaluate.{k}"
         try:
             self.vehicle.check_gear(ev.gear)
@@ -152,14 +153,14 @@ class Problem:
         if not ev.settle < ev.duration:
             raise ParameterError("must be shorter than duration", key=f"{key}.settle",
                                  value=ev.settle, expected=f"< {ev.duration} s")
-        omega = parse_quantity(ev.speed, "rad/s", key=f"{key}.speed")
+        omega = quantity(ev.speed, "rad/s", f"{key}.speed")
         if not positive_finite(omega):
             raise ParameterError("must be positive", key=f"{key}.speed", value=ev.speed,
                                  expected="an engine speed such as '1000 rpm'")
-        mean = parse_quantity(ev.mean_torque, "N*m", key=f"{key}.mean_torque")
+        mean = quantity(ev.mean_torque, "N*m", f"{key}.mean_torque")
         amp = None
         if ev.amplitude is not None:
-            amp = parse_quantity(ev.amplitude, "N*m", key=f"{key}.amplitude")
+            amp = quantity(ev.amplitude, "N*m", f"{key}.amplitude")
         else:
             from drivetrain.engine import load_engine
 
@@ -174,6 +175,18 @@ class Problem:
         self.outputs.append(Output(ev.name, "N*m", k,
                                    f"steady-periodic torque amplitude of {ev.element} at "
                                    f"{ev.speed}, gear {ev.gear} ({drive})"))
+
+    def _tipin_quantities(self, ev: TipInEvaluation, k: int) -> tuple[dict[str, float], float]:
+        """The speeds and the torque of tip-in evaluation ``k`` in SI units."""
+        key = f"evaluate.{k}"
+        speeds: dict[str, float] = {}
+        if ev.vehicle_speed is not None:
+            speeds["vehicle_speed"] = quantity(ev.vehicle_speed, "m/s", f"{key}.vehicle_speed")
+        if ev.engine_speed is not None:
+            speeds["engine_speed"] = quantity(ev.engine_speed, "rad/s", f"{key}.engine_speed")
+        if not speeds:
+            speeds["vehicle_speed"] = 20.0 / 3.6  # 20 km/h: a first-gear tip-in
+        return speeds, quantity(ev.torque, "N*m", f"{key}.torque")
 
     def steady_drive(self, k: int) -> tuple[float, Any]:
         """``(engine speed [rad/s], periodic TorqueInput)`` of steady evaluation ``k``, built
@@ -214,11 +227,14 @@ class Problem:
         return x
 
     def evaluate_block(self, start: int, stop: int,
-                       hook: Callable[[int], None] | None = None) -> BlockResult:
-        """Evaluate design rows ``start:stop`` (the task of every executor)."""
+                       hook: Callable[[int], None] | None = None,
+                       u: np.ndarray | None = None) -> BlockResult:
+        """Evaluate design rows ``start:stop`` (the task of every executor); ``u``: those rows
+        of the design if the caller drew them already (the local pool does, so that a worker
+        never imports the samplers)."""
         if hook is not None:
             hook(start)
-        x = self.log_factors(self.design.block(start, stop))
+        x = self.log_factors(self.design.block(start, stop) if u is None else u)
         n = len(x)
         values = {o.name: np.full(n, np.nan) for o in self.outputs}
         errors = [""] * n
@@ -295,18 +311,8 @@ class Problem:
             out = {ev.name: float(result.amplitude().sel(spring=ev.element))}
         elif isinstance(ev, TipInEvaluation):
             from drivetrain.simulation import TipIn, simulate
-            from drivetrain.units import parse_quantity
 
-            speeds: dict[str, float] = {}
-            if ev.vehicle_speed is not None:
-                speeds["vehicle_speed"] = parse_quantity(ev.vehicle_speed, "m/s",
-                                                         key="evaluate.vehicle_speed")
-            if ev.engine_speed is not None:
-                speeds["engine_speed"] = parse_quantity(ev.engine_speed, "rad/s",
-                                                        key="evaluate.engine_speed")
-            if not speeds:
-                speeds["vehicle_speed"] = 20.0 / 3.6  # 20 km/h: a first-gear tip-in
-            torque = parse_quantity(ev.torque, "N*m", key="evaluate.torque")
+            speeds, torque = self._tipin_quantities(ev, k)
             result = simulate(car, TipIn(gear=ev.gear, torque=torque, t_tip=ev.t_tip,
                                          rise_time=ev.rise_time, duration=ev.duration,
                                          sample_rate=ev.sample_rate, **speeds))
@@ -356,6 +362,16 @@ def problem_for(spec: SweepSpec | dict[str, Any]) -> Problem:
     return _PROBLEMS[key]
 
 
-def evaluate_task(spec_json: dict[str, Any], start: int, stop: int) -> BlockResult:
-    """Picklable task of the process pool and of Dask: spec as JSON data, block bounds."""
-    return problem_for(spec_json).evaluate_block(start, stop)
+def evaluate_task(spec_json: dict[str, Any], start: int, stop: int,
+                  u: np.ndarray | None = None) -> BlockResult:
+    """Picklable task of the process pool and of Dask: spec as JSON data, block bounds (and
+    optionally the block's design rows ``u``, bit for bit those the worker would draw)."""
+    return problem_for(spec_json).evaluate_block(start, stop, u=u)
+
+
+def warm_worker(spec_json: dict[str, Any],
+                quantities: dict[tuple[str, str], float] | None = None) -> None:
+    """Pool initializer: take the parent's SI values of the spec's quantities (no unit registry
+    to load), import the evaluation and bind the spec while the parent draws the design."""
+    QUANTITIES.update(quantities or {})
+    problem_for(spec_json)

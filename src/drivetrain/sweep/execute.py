@@ -12,8 +12,8 @@ import os
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from drivetrain.sweep.evaluate import BlockResult, Problem, evaluate_task
-from drivetrain.sweep.spec import ModalEvaluation
+from drivetrain.sweep.evaluate import BlockResult, Problem, evaluate_task, warm_worker
+from drivetrain.sweep.spec import QUANTITIES, ModalEvaluation
 
 __all__ = ["run_blocks"]
 
@@ -25,21 +25,32 @@ def _serial(problem: Problem, blocks: Sequence[Block]) -> Iterator[tuple[int, Bl
         yield index, problem.evaluate_block(start, stop)
 
 
-def _pool(spec_json: dict, blocks: Sequence[Block], workers: int
+def _ready() -> None:
+    """A no-op task: submitting one per worker starts the workers at once."""
+
+
+def _pool(problem: Problem, spec_json: dict, blocks: Sequence[Block], workers: int
           ) -> Iterator[tuple[int, BlockResult]]:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    # spawn: no forked numba/threads state; workers import the installed package
+    # spawn: no forked numba/threads state; workers import the installed package. They start
+    # (imports, binding the spec: warm_worker) while this process draws the design rows, which
+    # it sends with each task, so that workers never import the samplers (scipy.stats, SALib).
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=warm_worker,
+                             initargs=(spec_json, dict(QUANTITIES))) as pool:
+        for _ in range(workers):
+            pool.submit(_ready)
         pending: list[tuple[int, Any]] = []
         queue = list(blocks)
         try:
             while queue or pending:
                 while queue and len(pending) < 2 * workers:
                     index, start, stop = queue.pop(0)
-                    pending.append((index, pool.submit(evaluate_task, spec_json, start, stop)))
+                    u = problem.design.block(start, stop)
+                    pending.append((index, pool.submit(evaluate_task, spec_json, start, stop,
+                                                       u)))
                 index, future = pending.pop(0)
                 yield index, future.result()
         finally:
@@ -112,4 +123,4 @@ def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
     if workers <= 1:
         yield from _serial(problem, blocks)
     else:
-        yield from _pool(spec_json, blocks, workers)
+        yield from _pool(problem, spec_json, blocks, workers)

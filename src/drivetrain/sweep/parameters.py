@@ -15,7 +15,7 @@ import numpy as np
 
 from drivetrain.errors import ParameterError
 from drivetrain.methodology.groups import ParameterGroup, group_of
-from drivetrain.sweep.spec import ParameterSpec, SweepSpec
+from drivetrain.sweep.spec import ParameterSpec, SweepSpec, quantity
 from drivetrain.vehicles import Vehicle
 
 __all__ = ["Scatter", "bind_parameters"]
@@ -74,13 +74,11 @@ def _value(vehicle: Vehicle, name: str) -> float:
 
 def _factor(vehicle: Vehicle, name: str, value: object, key: str) -> float:
     """A factor (plain number) or an absolute quantity with unit, as a factor on the nominal."""
-    from drivetrain.units import parse_quantity
-
     if isinstance(value, int | float) and not isinstance(value, bool):
         factor = float(value)
     else:
         unit = vehicle.info[name].unit
-        factor = parse_quantity(value, unit, key=key) / _value(vehicle, name)
+        factor = quantity(value, unit, key) / _value(vehicle, name)
     if not (math.isfinite(factor) and factor > 0):
         raise ParameterError("must be positive (a factor on the nominal value or a quantity)",
                              key=key, value=value)

@@ -233,5 +233,22 @@ def load_spec(source: str | Path | dict[str, Any] | SweepSpec) -> SweepSpec:
                              else None) from None
 
 
+QUANTITIES: dict[tuple[str, str], float] = {}
+"""The SI values of the quantity strings read in this process, by ``(text, unit)``; a local
+pool's workers start with the parent's, so that they need not load the unit registry."""
+
+
+def quantity(value: object, unit: str, key: str) -> float:
+    """:func:`drivetrain.units.parse_quantity` of ``value`` in ``unit``, remembered."""
+    if isinstance(value, str) and (value, unit) in QUANTITIES:
+        return QUANTITIES[(value, unit)]
+    from drivetrain.units import parse_quantity
+
+    result = parse_quantity(value, unit, key=key)
+    if isinstance(value, str):
+        QUANTITIES[(value, unit)] = result
+    return result
+
+
 def positive_finite(value: float) -> bool:
     return math.isfinite(value) and value > 0
