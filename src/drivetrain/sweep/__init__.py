@@ -2,7 +2,8 @@
 
 A sweep file names the vehicle, the scattered parameters (distributions, tied groups), the design
 (Monte Carlo, Latin hypercube, Sobol, Saltelli, Morris, grid) and the evaluations (modal use
-cases through the compiled batch kernel, tip-in and forced-response per sample). :func:`run`
+cases through the compiled batch kernel; tip-in, forced-response and steady-periodic
+cyclic-irregularity amplitudes per sample). :func:`run`
 evaluates it in blocks, in this process, a local process pool or on a Dask cluster, into memory or
 a resumable Zarr store; :class:`SweepResult` gives quantiles, shares outside a band, Sobol and
 Morris indices and plots.
