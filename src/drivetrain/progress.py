@@ -63,6 +63,8 @@ def _is_cached(dispatcher: Any) -> bool:
     if getattr(dispatcher, "signatures", None):
         return True  # compiled or loaded in this process
     cache = getattr(dispatcher, "_cache", None)
+    if cache is None:
+        return True  # as the lenient branch below: no cache object, nothing to say
     try:
         return bool(cache._cache_file._load_index())  # numba internals: be lenient
     except Exception:  # noqa: BLE001 - unknown layout of a numba version: say nothing

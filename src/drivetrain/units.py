@@ -30,6 +30,7 @@ def registry() -> Any:
     if _REGISTRY is None:
         import pint
 
+        reg: pint.UnitRegistry
         try:
             reg = pint.UnitRegistry(cache_folder=":auto:")
         except Exception:  # an unwritable or broken cache must not stop the program

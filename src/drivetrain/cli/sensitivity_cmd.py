@@ -111,7 +111,7 @@ def _write(sens: UseCaseSensitivities, out: Path, formats: tuple[str, ...]) -> N
 
     groups = make_groups(sens.vehicle, sens.elements)
     with atomic_output_dir(out) as tmp:
-        pages = []
+        pages: list[str] = []
         for kind in ("inertia", "stiffness"):
             write_figure(sensitivity_bars(sens, kind), tmp, f"sensitivity-{kind}", formats)
             pages.append(plotly_html(sensitivity_bars_interactive(sens, kind),

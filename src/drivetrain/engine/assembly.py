@@ -338,8 +338,8 @@ def initial_state(layout: EngineLayout, *, pedal: float, theta: float = 0.0,
     residual = 0.1
     t_cyl = 330.0
     for k in range(par.cylinders):
-        v = float(cr.volume(theta - layout.cyl_offset[k]))
-        state.cyl_state[k] = _volume_state(gas, v, p_plenum, t_cyl, residual)
+        v_cyl = float(cr.volume(theta - layout.cyl_offset[k]))
+        state.cyl_state[k] = _volume_state(gas, v_cyl, p_plenum, t_cyl, residual)
         aux = state.cyl_aux[k]
         aux[K.A_T] = t_cyl
         air = state.cyl_state[k, 0] * (1.0 - residual)

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -180,7 +182,8 @@ def speed_series(speed: object) -> tuple[float, ...]:
         factor = parse_quantity(f"1 {unit}", "rad/s", key="speed")
         return tuple(float(v) * factor for v in np.atleast_1d(speed.magnitude))
     return tuple(engine_speed(v, default_rpm=0.0) if isinstance(v, str) else float(v)
-                 for v in speed)
+                 # not a quantity: the documented remaining case, a sequence
+                 for v in cast("Iterable[Any]", speed))
 
 
 def prescribed(times, speed, pedal_times, pedals, duration: float, *,

@@ -23,7 +23,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from drivetrain.engine.combustion import Wiebe
 from drivetrain.engine.crank_drive import CrankDrive
@@ -207,7 +207,15 @@ def _check_cylinders(spec: Any, data: Mapping[str, Any], path: Path | None) -> N
                              expected=f"non-empty lists naming each cylinder 1..{n} once")
 
 
-def _turbo_map(kind: type, base: Path | None, name: str, key: str, path: Path | None) -> Any:
+class _CsvMap(Protocol):
+    """A map class read from a CSV file (``CompressorMap``, ``TurbineMap``)."""
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Any: ...
+
+
+def _turbo_map(kind: type[_CsvMap], base: Path | None, name: str, key: str,
+               path: Path | None) -> Any:
     where = (base / name) if base is not None else Path(name)
     if not where.is_file():
         raise ParameterError("no such map file (a path relative to the engine file)",

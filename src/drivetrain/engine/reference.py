@@ -99,11 +99,13 @@ class ReferenceEngine:
         cr = par.crank
         t, theta = float(st.clock[0]), float(st.clock[1])
         # 0D states at time n
-        vol = [self._gas_props(*st.vol_state[v, :2], st.vol_t[v], lay.vol_real[v, 0])
+        vol = [self._gas_props(st.vol_state[v, 0], st.vol_state[v, 1], st.vol_t[v],
+                               lay.vol_real[v, 0])
                for v in range(st.vol_state.shape[0])]
         vol_acc = np.zeros((len(vol), 3))
         cyl_v = np.array([float(cr.volume(theta - lay.cyl_offset[k])) for k in range(n_cyl)])
-        cyl = [self._gas_props(*st.cyl_state[k, :2], st.cyl_aux[k, K.A_T], cyl_v[k])
+        cyl = [self._gas_props(st.cyl_state[k, 0], st.cyl_state[k, 1], st.cyl_aux[k, K.A_T],
+                               cyl_v[k])
                for k in range(n_cyl)]
         cyl_acc = np.zeros((n_cyl, 3))
         # time step

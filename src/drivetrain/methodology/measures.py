@@ -423,7 +423,7 @@ def rank_measures(
             net = float(direction * gains[:, g].sum())
             lever_candidates.append(((g,), np.array([direction * size]), net))
             lever_case.append(case.name)
-    pair_candidates = []
+    pair_candidates: list[tuple[tuple[int, ...], np.ndarray, float]] = []
     for a, b in itertools.combinations(range(len(groups)), 2):
         score, step = balanced_step(gains[:, [a, b]])
         if score <= min_score:

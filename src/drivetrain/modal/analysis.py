@@ -5,7 +5,7 @@ sensitivity coefficients and mode labels (paper eq. (8), (11)-(13), (20), (21)).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
@@ -351,7 +351,7 @@ class ModalSweep(DatasetResult):
         shapes = self.dataset["shape"].values
         mass = self.dataset["mass"].values
         order, quality = track_modes(shapes, mass)
-        data = {}
+        data: dict[Hashable, Any] = {}
         for name, var in self.dataset.data_vars.items():
             if "mode" in var.dims:  # mode is always the last axis
                 index = order.reshape(order.shape[0], *([1] * (var.ndim - 2)), order.shape[1])

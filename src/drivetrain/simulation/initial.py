@@ -79,7 +79,9 @@ def _preloads(model: DrivetrainModel, torque: float, forces: np.ndarray) -> np.n
 
 def _road_state(model: DrivetrainModel, v: float) -> tuple[float, float, float, float]:
     """Force per tire, load, slip and rim speed for steady driving at ``v`` on ``model``'s road."""
-    veh = model.vehicle
+    veh, tire = model.vehicle, model.tire
+    # only called for models with wheel nodes: DrivetrainModel.__init__ requires both then
+    assert veh is not None and tire is not None
     n_w = len(model.wheel_nodes)
     total = float(veh.road_load(v))
     a_load, b_load = veh.load_coefficients(v)
@@ -89,7 +91,7 @@ def _road_state(model: DrivetrainModel, v: float) -> tuple[float, float, float, 
                              key="torque", value=total)
     per = total / n_w
     try:
-        s = model.tire.slip_at_force(per, load / veh.n_driven)
+        s = tire.slip_at_force(per, load / veh.n_driven)
     except ValueError as exc:
         raise ParameterError(str(exc), key="torque") from None
     r = model.radius
@@ -135,6 +137,7 @@ def steady_state(
                              key="vehicle_speed", value=(vehicle_speed, engine_speed))
     given = vehicle_speed if vehicle_speed is not None else engine_speed
     key = "vehicle_speed" if vehicle_speed is not None else "engine_speed"
+    assert given is not None  # exactly one of the two speeds is given (checked above)
     if not (math.isfinite(given) and given > 0.0):
         raise ParameterError(
             "must be positive: at standstill the wheel slip of eq. (4) is undefined and there is "
@@ -152,6 +155,7 @@ def steady_state(
 
         def excess(theta: float) -> float:
             trial = model.with_grade(theta)
+            assert trial.vehicle is not None  # with_grade raises for a model without a vehicle
             return float(trial.vehicle.road_load(v)) - need
 
         lo, hi = -0.5 * math.pi + 1e-6, 0.5 * math.pi - 1e-6
@@ -167,7 +171,7 @@ def steady_state(
         road = solve_grade(v)
         per, load, s, om = _road_state(road, v)
     else:
-        target = float(engine_speed) / rho
+        target = float(given) / rho  # given is engine_speed here
 
         def mismatch(v: float) -> float:
             return _road_state(solve_grade(v), v)[3] - target
@@ -179,4 +183,5 @@ def steady_state(
     t_eng = r * float(np.sum(forces)) / rho
     tau = _preloads(road, t_eng, forces)
     y = np.concatenate([tau / road.stiffness, om * w1, [v]])
+    assert road.vehicle is not None  # the model has wheel nodes (above), hence a vehicle
     return SteadyState(road, y, t_eng, v, om * rho, road.vehicle.grade, s, per, load)

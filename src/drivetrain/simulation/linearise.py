@@ -59,13 +59,15 @@ def jacobian(model: DrivetrainModel, y: np.ndarray, dtorque_domega: float = 0.0)
     dw_dw = -(g.T * model.damping) @ g + dtorque_domega * np.outer(model.k_eng, model.k_eng)
     dw_dv = np.zeros(n)
     if model.wheel_nodes:
-        veh = model.vehicle
+        veh, tire = model.vehicle, model.tire
+        # DrivetrainModel.__init__ refuses wheel nodes without a tire and a vehicle
+        assert veh is not None and tire is not None
         hmap = model.wheel_map
         w = y[ws]
         v = y[iv]
         load, forces, slip = axle_load_and_forces(model, y)
         nd = float(veh.n_driven)
-        _, fs, fz = model.tire.force_and_derivatives(slip, load / nd)
+        _, fs, fz = tire.force_and_derivatives(slip, load / nd)
         sw, sv = slip_derivatives(hmap @ w, v, model.radius, model.floor)
         a_load, b_load = veh.load_coefficients(v)
         ddrag = veh.air_density * veh.drag_area * abs(v)
@@ -85,7 +87,7 @@ def jacobian(model: DrivetrainModel, y: np.ndarray, dtorque_domega: float = 0.0)
         dw_dv = -model.radius * hmap.T @ df_dv
         a[iv, ws] = np.sum(df_dw, axis=0) / veh.equivalent_mass
         a[iv, iv] = (np.sum(df_dv) - ddrag - droll) / veh.equivalent_mass
-    elif model.has_vehicle:
+    elif model.vehicle is not None:  # has_vehicle
         veh = model.vehicle
         v = y[iv]
         ddrag = veh.air_density * veh.drag_area * abs(v)
@@ -190,7 +192,7 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
     body_speed = net.inertia_map @ vec_o[ws]
     kin = net.inertia[:, None] * np.abs(body_speed) ** 2
     bodies = list(net.inertia_names)
-    if model.has_vehicle:
+    if model.vehicle is not None:  # has_vehicle
         kin = np.vstack([kin, model.vehicle.equivalent_mass * np.abs(vec_o[iv]) ** 2])
         bodies.append("vehicle")
     kin = kin / np.maximum(kin.sum(axis=0, keepdims=True), 1e-300)
@@ -329,7 +331,7 @@ def compare_with_simplified(vehicle: Any, gears: Any = None, *,
                 cols[k].append(val)
         for k in rows:
             rows[k].append(cols[k])
-    data = {k: (("gear", "mode"), np.array(v, dtype=object if k in (
+    data: dict[str, tuple[Any, ...]] = {k: (("gear", "mode"), np.array(v, dtype=object if k in (
         "label", "label_detailed", "explanation") else float)) for k, v in rows.items()}
     for k in ("f_simplified", "f_detailed", "f_natural"):
         data[k] = (*data[k], {"units": "Hz"})

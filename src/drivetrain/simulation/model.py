@@ -270,7 +270,7 @@ class DrivetrainModel:
         w = y[..., self.m:self.m + self.n]
         e = 0.5 * np.einsum("...i,ij,...j->...", w, self.M, w) + 0.5 * np.sum(
             self.stiffness * z**2, axis=-1)
-        if self.has_vehicle:
+        if self.vehicle is not None:  # has_vehicle
             e = e + 0.5 * self.vehicle.equivalent_mass * y[..., -1] ** 2
         return e
 

@@ -43,7 +43,7 @@ class SimulationResult(DatasetResult):
 
         t = np.ascontiguousarray(t, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
-        if torque.is_table:
+        if torque.function is None:  # is_table
             tt, tv, period = torque.kernel_table()
         else:
             tt = t.copy()
@@ -72,6 +72,8 @@ class SimulationResult(DatasetResult):
                        {"units": "J", "long_name": "kinetic + strain energy"}),
         }
         if model.wheel_nodes:
+            # DrivetrainModel.__init__ refuses wheel nodes without a vehicle
+            assert model.vehicle is not None
             nd = model.vehicle.n_driven
             load = extra[:, 1]
             front, rear = ((model.vehicle.weight * np.cos(model.vehicle.grade) - load, load)

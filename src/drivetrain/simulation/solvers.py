@@ -144,7 +144,7 @@ class CompiledSolver:
         y = np.ascontiguousarray(y0, dtype=float)
         h_max = self.step_limit(model, y)
         start = time.perf_counter()
-        if torque.is_table:
+        if torque.function is None:  # is_table
             tt, tv, period = torque.kernel_table()
             y_out, y_end, status, t_stop, bad, _h, n_steps, n_rej, n_rhs = integrate(
                 y, float(t0), t_end, t_eval, self.rtol, atol, 0.0, h_max, self.max_steps,
