@@ -62,8 +62,9 @@ def cache_root() -> Path:
     """The folder that holds one subfolder per version and kernel source (module docstring)."""
     user = os.environ.get("NUMBA_CACHE_DIR", "")
     numba_config = sys.modules.get("numba.core.config")
-    if numba_config is not None and getattr(numba_config, "CACHE_DIR", ""):
-        user = numba_config.CACHE_DIR
+    numba_dir = getattr(numba_config, "CACHE_DIR", None) if numba_config is not None else None
+    if numba_dir:
+        user = numba_dir
     if user:
         return Path(user).expanduser() / "drivetrain"
     if sys.platform == "win32":
@@ -127,7 +128,8 @@ def install() -> None:
     global _LOCATOR
     from numba.core import caching
 
-    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+    # older numba names the class _CacheImpl, which the installed numba's types do not know
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # type: ignore[attr-defined]
     if _LOCATOR is None:
         _LOCATOR = _locator_class()
     if _LOCATOR not in impl._locator_classes:

@@ -305,6 +305,8 @@ class _Objective:
         jac = np.zeros((len(self.cases), len(self.groups)))
         for gear in self.chains.networks:
             solution = self.chains.solve(gear, self.groups, x[None, :], sensitivities=True)
+            # GearChains.solve fills phi and kappa when sensitivities=True
+            assert solution.phi is not None and solution.kappa is not None
             s_map, j_map = self.maps[gear]
             for u, case in enumerate(self.cases):
                 if case.gear != gear:

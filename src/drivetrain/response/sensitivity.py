@@ -314,7 +314,7 @@ class AmplitudeSensitivity(DatasetResult):
 
 
 def amplitude_sensitivities(system: ChainSystem, element: str, order: float,
-                            rpm: Sequence[float] | np.ndarray, excitation: Excitation | str,
+                            rpm: Sequence[float] | np.ndarray, excitation: Excitation | str | float,
                             parameters: Sequence[str] | None = None) -> AmplitudeSensitivity:
     """Exact logarithmic sensitivities of the torque amplitude of spring ``element`` to every
     parameter, at the engine speeds ``rpm`` (one speed or a band).
@@ -471,7 +471,7 @@ def rank_by_amplitude(vehicle: Vehicle, target: AmplitudeTarget, *, ranking: Any
         rows.append((m.label, m.expression(3), kind, rank, m.score, value,
                      value / original - 1.0, math.exp(lin) - 1.0, m.stored_as))
     rows.sort(key=lambda r: r[6])
-    cols = list(zip(*rows, strict=True)) if rows else [[]] * 9
+    cols: list[Sequence[Any]] = list(zip(*rows, strict=True)) if rows else [[]] * 9
     ds = xr.Dataset(
         {"label": ("measure", np.array(cols[0], dtype=object)),
          "expression": ("measure", np.array(cols[1], dtype=object)),

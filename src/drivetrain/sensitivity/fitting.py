@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import xarray as xr
@@ -78,7 +78,7 @@ class FitResult(DatasetResult):
     ``first_order_factor``.
     """
 
-    _state_attrs = ("vehicle", "original", "scale")  # saved with the dataset, as JSON
+    _state_attrs: ClassVar[tuple[str, ...]] = ("vehicle", "original", "scale")  # saved, as JSON
 
     def __init__(self, dataset: xr.Dataset, vehicle: Vehicle, original: Vehicle,
                  scale: dict[str, float]) -> None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -104,7 +104,8 @@ class TipIn:
         steady = steady_state(model, vehicle_speed=self.vehicle_speed,
                               engine_speed=self.engine_speed, torque=base)
         if trace is None:
-            torque = TorqueInput.step(self.t_tip, steady.torque, float(self.torque),
+            # trace is None: self.torque is a number, not a TorqueInput
+            torque = TorqueInput.step(self.t_tip, steady.torque, float(cast(float, self.torque)),
                                       self.rise_time)
         else:
             torque = trace
@@ -113,7 +114,8 @@ class TipIn:
                  "initial_engine_speed_rpm": steady.engine_speed * 30.0 / math.pi,
                  "grade_rad": steady.grade, "torque_source": torque.source}
         if trace is None:
-            attrs |= {"final_torque_Nm": float(self.torque), "rise_time_s": self.rise_time}
+            attrs |= {"final_torque_Nm": float(cast(float, self.torque)),
+                      "rise_time_s": self.rise_time}
         return Prepared(steady.model, steady.y, torque, _times(self.duration, self.sample_rate),
                         steady, attrs)
 
@@ -122,11 +124,13 @@ def _callable_base(model: DrivetrainModel, trace: TorqueInput, v: float | None,
                    om: float | None) -> float:
     """Part-load torque of a callable ``T(t, omega)`` at ``t = 0``: fixed point in the engine
     speed of the steady state (exact when the torque does not depend on the speed)."""
+    function = trace.function
+    assert function is not None  # the caller passes a callable torque (not is_table)
     guess = steady_state(model, vehicle_speed=v, engine_speed=om)
-    base = float(trace.function(0.0, guess.engine_speed))
+    base = float(function(0.0, guess.engine_speed))
     for _ in range(20):
         s = steady_state(model, vehicle_speed=v, engine_speed=om, torque=base)
-        new = float(trace.function(0.0, s.engine_speed))
+        new = float(function(0.0, s.engine_speed))
         if abs(new - base) <= 1e-10 * (1.0 + abs(base)):
             break
         base = new

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -129,7 +129,9 @@ class TorqueInput:
         t = np.arange(n) * (period / n)
         torque = np.full(n, float(mean))
         for order, spec in orders.items():
-            amp, phase = (spec, 0.0) if np.isscalar(spec) else spec
+            # np.isscalar does not narrow the union for the type checker
+            amp, phase = ((cast(float, spec), 0.0) if np.isscalar(spec)
+                          else cast("tuple[float, float]", spec))
             if abs(order * cycle_revolutions - round(order * cycle_revolutions)) > 1e-9:
                 raise ParameterError(
                     f"order {order} does not repeat over {cycle_revolutions} revolutions",
@@ -167,10 +169,16 @@ class TorqueInput:
 
     def shifted(self, offset: float) -> TorqueInput:
         """The same trace delayed by ``offset`` [s]."""
-        if not self.is_table:
+        if self.function is not None:  # not is_table
             f = self.function
             return TorqueInput.from_callable(lambda t, w: f(t - offset, w))
-        return TorqueInput(self.time + offset, self.values, self.period, None, self.source)
+        return TorqueInput(self._knots()[0] + offset, self.values, self.period, None, self.source)
+
+    def _knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(time, values)`` of a table; only a hand-built instance can lack them."""
+        if self.time is None or self.values is None:
+            raise TypeError("a torque table needs both time and values")
+        return self.time, self.values
 
     def __call__(self, t: Any, omega: Any = 0.0) -> np.ndarray:
         """Torque [N*m] at time(s) ``t`` (and crank speed ``omega`` for a callable)."""
@@ -202,7 +210,7 @@ class TorqueInput:
 
     def fastest_spacing(self) -> float:
         """Smallest time between table knots [s] (``inf`` for a constant or a callable)."""
-        if self.function is not None or self.time.size < 2:
+        if self.function is not None or self._knots()[0].size < 2:
             return math.inf
         return float(np.min(np.diff(self.kernel_table()[0])))
 
@@ -210,5 +218,6 @@ class TorqueInput:
         if self.function is not None:
             return f"<TorqueInput callable {self.source}>"
         kind = f"periodic {self.period:.6g} s, " if self.period else ""
-        return (f"<TorqueInput {kind}{self.time.size} samples, "
-                f"{self.values.min():.1f}..{self.values.max():.1f} N*m from {self.source}>")
+        time, values = self._knots()
+        return (f"<TorqueInput {kind}{time.size} samples, "
+                f"{values.min():.1f}..{values.max():.1f} N*m from {self.source}>")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import warnings
 from functools import cached_property
+from typing import cast
 
 import numpy as np
 
@@ -64,7 +65,8 @@ class Design:
     def problem(self, names: list[str]) -> dict:
         """The SALib problem: the unit hypercube (Morris: the centres of ``levels`` bins)."""
         if self.method == "morris":
-            half = 0.5 / int(self.levels)  # levels (k + 1/2) / L: finite inverse CDFs
+            # Morris: levels is one number; levels (k + 1/2) / L: finite inverse CDFs
+            half = 0.5 / int(cast(int, self.levels))
             bounds = [[half, 1.0 - half]] * self.dims
         else:
             bounds = [[0.0, 1.0]] * self.dims
@@ -88,7 +90,8 @@ class Design:
             from SALib.sample import morris as salib_morris
 
             return salib_morris.sample(self.problem([f"x{i}" for i in range(self.dims)]),
-                                       self.samples, num_levels=int(self.levels), seed=self.seed)
+                                       self.samples, num_levels=int(cast(int, self.levels)),
+                                       seed=self.seed)
         assert isinstance(self.levels, list)
         axes = [(np.arange(n) + 0.5) / n for n in self.levels]
         grid = np.meshgrid(*axes, indexing="ij")
