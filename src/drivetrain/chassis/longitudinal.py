@@ -41,10 +41,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from drivetrain.errors import ParameterError
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles.vehicle import Chassis
 
 __all__ = ["LongitudinalVehicle"]
 
@@ -107,7 +111,7 @@ class LongitudinalVehicle:
                 raise ParameterError("must be positive", key=name, value=getattr(self, name))
 
     @classmethod
-    def from_chassis(cls, chassis: object, *, n_driven: int = 2, grade: float = 0.0,
+    def from_chassis(cls, chassis: Chassis, *, n_driven: int = 2, grade: float = 0.0,
                      speed_floor: float = 0.5) -> LongitudinalVehicle:
         """From a :class:`drivetrain.vehicles.vehicle.Chassis`; two free wheels of
         ``front_wheel_inertia`` each."""

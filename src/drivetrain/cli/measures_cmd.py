@@ -4,7 +4,7 @@ front (paper §4.3-4.4 and beyond)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, cast
 
 import typer
 
@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from drivetrain.methodology.pareto import ParetoFront
     from drivetrain.methodology.tradeoff import TargetVariation, TradeOff
 
+_Pair = tuple[float, float]  # a point of the first two use cases (the axes of the Pareto figure)
 
 def register(app: typer.Typer) -> None:
     app.command("measures")(measures)
@@ -172,8 +173,8 @@ def _print(ranking: MeasureRanking, top: int, fit: TargetVariation | None, trade
     names = ranking.use_case_names
     for case in ranking.sensitivities.use_cases:
         console.print(f"[bold]{case.describe()}[/]")
-    for case, levers in ranking.levers.items():
-        table = Table(title=f"levers for {case} (single parameters)")
+    for case_name, levers in ranking.levers.items():
+        table = Table(title=f"levers for {case_name} (single parameters)")
         for column in ("#", "parameter", "direction", "net gain",
                        *(f"{n} eq.19 / exact [Hz]" for n in names)):
             table.add_column(column, justify="left" if column in ("parameter", "direction")
@@ -229,12 +230,13 @@ def _write(out: Path, ranking: MeasureRanking, fit: TargetVariation | None, trad
         if front is not None:
             front.front().to_csv(tmp / "pareto-front.csv", index=False, float_format="%.6g",
                                  lineterminator="\n")
-            marks = {}
+            # points of the first two use cases (the axes of the figure)
+            marks: dict[str, tuple[float, float]] = {}
             if trade is not None:
-                marks["best trade-off"] = tuple(float(v) for v in
-                                                trade.dataset["achieved"].values[:2])
+                marks["best trade-off"] = cast(_Pair, tuple(float(v) for v in
+                                                           trade.dataset["achieved"].values[:2]))
             names = front.use_case_names[:2]
-            point = (tuple(targets[n] for n in names) if all(n in targets for n in names)
-                     else None)
+            point = (cast(_Pair, tuple(targets[n] for n in names))
+                     if all(n in targets for n in names) else None)
             write_figure(pareto_figure(front, marks=marks, targets=point), tmp,
                          "pareto-front", formats)

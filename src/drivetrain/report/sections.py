@@ -9,7 +9,7 @@ through ``context.shared``.
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 import pandas as pd
@@ -45,6 +45,8 @@ __all__ = [
     "StudySection",
     "default_sections",
 ]
+
+_Pair = tuple[float, float]  # a point of the first two use cases (the axes of the Pareto figure)
 
 
 class StudySection(Protocol):
@@ -334,14 +336,17 @@ class HowMuchSection:
                 continue
             front = pareto_front(context.vehicle, groups, use_cases=cases,
                                  max_factor=config.max_factor, points=config.pareto_points)
-            marks = {}
+            # points of the first two use cases (the axes of the figure)
+            marks: dict[str, tuple[float, float]] = {}
             for variant in context.variants:
                 if variant == "original":
                     continue
-                marks[variant] = tuple(float(context.modal(variant, c.gear).frequencies_hz[
-                    c.index]) for c in context.resolved[:2])
-            marks["best trade-off"] = tuple(float(v) for v in trade.dataset["achieved"].values[:2])
-            target_point = (tuple(targets[c.name] for c in context.resolved[:2])
+                marks[variant] = cast(_Pair, tuple(float(context.modal(variant, c.gear)
+                                                         .frequencies_hz[c.index])
+                                                   for c in context.resolved[:2]))
+            marks["best trade-off"] = cast(_Pair, tuple(float(v) for v in
+                                                       trade.dataset["achieved"].values[:2]))
+            target_point = (cast(_Pair, tuple(targets[c.name] for c in context.resolved[:2]))
                             if all(c.name in targets for c in context.resolved[:2]) else None)
             caption = (f"Exact frequencies of {front.dataset.sizes['variant']} variations of "
                        f"{label} within x/{config.max_factor:g}; no other variation is better "
@@ -480,13 +485,13 @@ class PaperComparisonSection:
                     continue
                 ranked = sorted(sens.coefficients(case_name, kind).items(),
                                 key=lambda kv: (-kv[1], kv[0]))
-                ours = [n for n, _ in ranked[:len(names)]]
+                ours_names = [n for n, _ in ranked[:len(names)]]
                 claims.append({"use_case": case_name, "kind": kind,
                                "paper_most_sensitive": ", ".join(names),
-                               "ours_most_sensitive": ", ".join(ours),
+                               "ours_most_sensitive": ", ".join(ours_names),
                                "ours_values": ", ".join(f"{n} {v:.3f}"
                                                         for n, v in ranked[:len(names)]),
-                               "agree": set(ours) == set(names)})
+                               "agree": set(ours_names) == set(names)})
             tables.append(TableItem("paper_sensitivity_claims", pd.DataFrame(claims),
                                     "Most sensitive elements", paper="§4.3, Figures 7-10"))
         ranking: MeasureRanking | None = context.shared.get("ranking")

@@ -27,7 +27,7 @@ DEFAULT_RPM = np.linspace(600.0, 7000.0, 500)
 def build_system(vehicle: Vehicle | Network, gear: int | None, damping: DampingModel,
                  boundary: str, node: str | None, rpm: np.ndarray,
                  operating_torque: float | None = None,
-                 operating_rpm: Sequence[float] | None = None) -> Any:
+                 operating_rpm: Sequence[float] | np.ndarray | None = None) -> Any:
     """The linear system of one gear for the chosen boundary."""
     from drivetrain.response.system import chain_system, linearised_system
 
@@ -39,6 +39,8 @@ def build_system(vehicle: Vehicle | Network, gear: int | None, damping: DampingM
         if isinstance(vehicle, Network):
             raise ParameterError("the linearised boundary needs a vehicle (tires, chassis)",
                                  key="boundary", value=boundary)
+        if gear is None:  # forced_response passes None only for a network (refused above)
+            raise ParameterError("the linearised boundary needs a gear", key="gear")
         if operating_rpm is None:
             lo, hi = float(np.min(rpm)), float(np.max(rpm))
             nodes = np.arange(250.0 * math.floor(lo / 250.0), hi + 250.0, 250.0)
@@ -133,7 +135,7 @@ def forced_response(
     exc = parse_excitation(excitation)
     grid = _grid(rpm)
     is_network = isinstance(vehicle, Network)
-    if is_network:
+    if isinstance(vehicle, Network):  # is_network, spelt out so that the type is narrowed
         gears = [0]
     elif gear is None:
         gears = list(range(1, vehicle.n_gears + 1))
@@ -142,7 +144,7 @@ def forced_response(
         for g in gears:
             vehicle.check_gear(g)
     if orders is None:
-        if is_network:
+        if isinstance(vehicle, Network):  # is_network
             raise ParameterError("give the orders for a network", key="orders")
         orders = [vehicle.engine.firing_order, *vehicle.engine.extra_orders]
     order_list = sorted({float(o) for o in np.atleast_1d(orders)})

@@ -212,7 +212,8 @@ def _tabulate(rows: list[dict[str, float]], load: float | None,
         load = loads[0]
     out: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for order in sorted({row["order"] for row in rows}):
-        def curve(level: float | None, order: float = order) -> tuple[np.ndarray, ...]:
+        def curve(level: float | None, order: float = order,
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             sel = [r for r in rows if r["order"] == order and (level is None
                                                                 or r.get("load") == level)]
             sel.sort(key=lambda r: r["speed"])
@@ -226,6 +227,7 @@ def _tabulate(rows: list[dict[str, float]], load: float | None,
         if not loads:
             out[order] = curve(None)
             continue
+        assert load is not None  # the table has loads: the given one, or its only one (above)
         if not loads[0] <= load <= loads[-1]:
             raise ParameterError("load outside the table", source=path, key="load", value=load,
                                  expected=f"{loads[0]:g}..{loads[-1]:g}")

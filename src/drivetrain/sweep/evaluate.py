@@ -229,9 +229,10 @@ class Problem:
         else:
             from drivetrain.response import forced_response
 
-            result = forced_response(car, [ev.gear], orders=[ev.order], excitation=ev.excitation,
-                                     damping=ev.damping, rpm=ev.rpm, refine=False)
-            amp = result.dataset["torque_amplitude"].sel(spring=ev.element).values
+            response = forced_response(car, [ev.gear], orders=[ev.order],
+                                       excitation=ev.excitation, damping=ev.damping, rpm=ev.rpm,
+                                       refine=False)
+            amp = response.dataset["torque_amplitude"].sel(spring=ev.element).values
             out = {ev.name: float(np.max(amp))}
         bad = [k for k, v in out.items() if not math.isfinite(v)]
         if bad:

@@ -215,18 +215,18 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         info[name] = ParameterInfo(name, "inertia", "kg*m^2", entry.title, entry.group,
                                    entry.source)
         values[name] = entry.value
-    for name, entry in spec.springs.items():
-        is_per_gear, value = per_gear(entry.stiffness)
-        info[name] = ParameterInfo(name, "stiffness", "N*m/rad", entry.title, entry.group,
-                                   entry.source, per_gear=is_per_gear)
+    for name, spring in spec.springs.items():
+        is_per_gear, value = per_gear(spring.stiffness)
+        info[name] = ParameterInfo(name, "stiffness", "N*m/rad", spring.title, spring.group,
+                                   spring.source, per_gear=is_per_gear)
         values[name] = value
         info[f"{name}.damping"] = ParameterInfo(f"{name}.damping", "damping", "N*m*s/rad",
-                                                f"damping of {entry.title or name}", entry.group,
-                                                positive=False)
-        values[f"{name}.damping"] = entry.damping
-    for name, entry in spec.gears.items():
-        is_per_gear, value = per_gear(entry.ratio)
-        info[name] = ParameterInfo(name, "ratio", "", entry.title, "", entry.source,
+                                                f"damping of {spring.title or name}",
+                                                spring.group, positive=False)
+        values[f"{name}.damping"] = spring.damping
+    for name, gear in spec.gears.items():
+        is_per_gear, value = per_gear(gear.ratio)
+        info[name] = ParameterInfo(name, "ratio", "", gear.title, "", gear.source,
                                    per_gear=is_per_gear)
         values[name] = value
     if spec.chassis is not None:
@@ -248,7 +248,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
     topology = _Topology(
         inertia_nodes=MappingProxyType({n: n for n in spec.inertias}),
         wheels=MappingProxyType({n: e.wheel for n, e in spec.inertias.items() if e.wheel}),
-        springs=MappingProxyType({n: tuple(s.between) for n, s in spec.springs.items()}),
+        springs=MappingProxyType({n: s.between for n, s in spec.springs.items()}),  # a pair
         gears=MappingProxyType({n: (g.input, g.output) for n, g in spec.gears.items()}),
         differentials=MappingProxyType(
             {n: (d.carrier, *d.outputs) for n, d in spec.differentials.items()}),

@@ -26,6 +26,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
+from typing import cast
 
 import numpy as np
 
@@ -325,7 +326,7 @@ class Vehicle:
                     raise ParameterError("not a per-gear parameter, so it takes no [gear] index",
                                          source=self.path, key=name)
                 self.check_gear(gear)
-                entries = list(new[base])
+                entries = list(cast("tuple[float, ...]", new[base]))  # per_gear: a tuple
                 entries[gear - 1] = _checked(spec, name, value, self.path, self.limits)
                 new[base] = tuple(entries)
             elif spec.per_gear:
@@ -381,15 +382,17 @@ class Vehicle:
     def chassis(self) -> Chassis | None:
         if "chassis.mass" not in self.values:
             return None
-        kwargs = {k: self.values[f"chassis.{k}"] for k in _CHASSIS_UNITS}
+        # chassis and tire values are never per gear: plain numbers
+        kwargs = {k: cast(float, self.values[f"chassis.{k}"]) for k in _CHASSIS_UNITS}
         return Chassis(**kwargs, driven_axle=self.driven_axle)
 
     @property
     def tire(self) -> Tire | None:
         if "tire.b0" not in self.values:
             return None
-        b = tuple(float(self.values[f"tire.b{i}"]) for i in range(13))
-        return Tire(b=b, slip_speed_floor=float(self.values["tire.slip_speed_floor"]))
+        b = tuple(float(cast(float, self.values[f"tire.b{i}"])) for i in range(13))
+        floor = float(cast(float, self.values["tire.slip_speed_floor"]))
+        return Tire(b=b, slip_speed_floor=floor)
 
     def total_ratio(self, gear: int) -> float:
         """Product of all gear ratios with ``gear`` engaged (engine speed / wheel speed)."""
