@@ -99,8 +99,9 @@ def compare_with_time_simulation(vehicle: Any, engine: Any, *,
         "amplification")}
     f_exc = firing * engine_speed_rpm / 60.0
     for name, car in cars.items():
-        common = dict(excitation=table, rpm=[engine_speed_rpm], boundary="linearised",
-                      operating_torque=mean, refine=False, damping="elements")
+        common: dict[str, Any] = dict(excitation=table, rpm=[engine_speed_rpm],
+                                      boundary="linearised", operating_torque=mean,
+                                      refine=False, damping="elements")
         one = forced_response(car, gear, orders=[firing], **common)
         every = forced_response(car, gear, orders=sorted(order_list), **common)
         rows["firing_order_nm"].append(float(one.amplitude(shaft)[0]))
@@ -120,8 +121,9 @@ def compare_with_time_simulation(vehicle: Any, engine: Any, *,
         rows["ratio"].append(r)
         rows["zeta"].append(zeta)
         rows["amplification"].append(1.0 / abs(1.0 - r**2 + 2j * zeta * r))
-    data = {k: ("variant", np.array(v), {"units": "N*m" if k.endswith("_nm") else "1"})
-            for k, v in rows.items()}
+    data: dict[str, tuple[Any, ...]] = {
+        k: ("variant", np.array(v), {"units": "N*m" if k.endswith("_nm") else "1"})
+        for k, v in rows.items()}
     data["mode_hz"] = ("variant", np.array(rows["mode_hz"]), {"units": "Hz"})
     t = np.array(rows["time_simulation_nm"])
     data["error_firing"] = ("variant", np.array(rows["firing_order_nm"]) / t - 1.0)

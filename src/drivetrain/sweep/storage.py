@@ -10,12 +10,28 @@ whose flag is unset are evaluated. The layout is an xarray Dataset (``dimension_
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from drivetrain.errors import ParameterError
 from drivetrain.sweep.evaluate import BlockResult, Problem
+
+if TYPE_CHECKING:
+    import zarr
+
+
+def _array(group: zarr.Group, name: str) -> zarr.Array:
+    """``group[name]``, an array: zarr types a member as array or group, and this store holds
+    only arrays."""
+    return cast("zarr.Array", group[name])
+
+
+def _errors(group: zarr.Group) -> dict[str, Any]:
+    """The ``errors`` attribute, a JSON object (sample index -> message)."""
+    return dict(cast("Mapping[str, Any]", group.attrs.get("errors", {})))
 
 __all__ = ["MemorySink", "ZarrSink"]
 
@@ -60,7 +76,7 @@ class ZarrSink:
                 raise ParameterError("the store holds another sweep (its spec differs); start "
                                      "afresh without --resume or into another folder",
                                      key="resume", value=str(self.path))
-            self.done = np.asarray(self.group["done"][:], dtype=bool)
+            self.done = np.asarray(_array(self.group, "done")[:], dtype=bool)
             return
         if self.path.exists():
             raise ParameterError("the store exists already: resume it or choose another place",
@@ -89,21 +105,21 @@ class ZarrSink:
         """Write one block (one Zarr chunk per array), then flag it done."""
         g = self.group
         s, e = block.start, block.start + len(block.x)
-        g["log_factor"][s:e] = block.x
+        _array(g, "log_factor")[s:e] = block.x
         for name, v in block.values.items():
-            g[name][s:e] = v
+            _array(g, name)[s:e] = v
         failed = np.array([bool(m) for m in block.errors])
-        g["failed"][s:e] = failed
+        _array(g, "failed")[s:e] = failed
         if failed.any():
-            errors = dict(g.attrs.get("errors", {}))
+            errors = _errors(g)
             errors.update({str(s + i): m for i, m in enumerate(block.errors) if m})
             g.attrs["errors"] = errors
         self.done[index] = True
-        g["done"][:] = self.done  # last: a block is done only when its data is written
+        _array(g, "done")[:] = self.done  # last: a block is done only when its data is written
 
     def errors(self) -> dict[int, str]:
         """Messages of the failed samples, by sample index."""
-        return {int(k): str(v) for k, v in dict(self.group.attrs.get("errors", {})).items()}
+        return {int(k): str(v) for k, v in _errors(self.group).items()}
 
 
 def read_errors(path: str | Path) -> dict[int, str]:
@@ -111,4 +127,5 @@ def read_errors(path: str | Path) -> dict[int, str]:
     import zarr
 
     g = zarr.open_group(str(path), mode="r")
-    return {int(k): str(v) for k, v in json.loads(json.dumps(dict(g.attrs["errors"]))).items()}
+    errors = cast("Mapping[str, Any]", g.attrs["errors"])  # a JSON object (see Store.write)
+    return {int(k): str(v) for k, v in json.loads(json.dumps(dict(errors))).items()}
