@@ -56,6 +56,7 @@ the topology and reported apart from the numbered elastic modes.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator
@@ -65,18 +66,19 @@ from drivetrain.units import parse_quantity
 __all__ = ["VehicleFile"]
 
 
-def _quantity(unit: str, *, positive: bool = False, nonnegative: bool = False) -> Any:
-    """A pydantic type: a string with a unit, converted to a float in ``unit`` (SI)."""
+def _quantity_parser(unit: str, *, positive: bool = False,
+                     nonnegative: bool = False) -> Callable[[object], float]:
+    """The validator of a quantity: a string with a unit, converted to a float in ``unit`` (SI)."""
 
     def convert(value: object) -> float:
         # ParameterError is a ValueError, so pydantic reports it with its location.
         return parse_quantity(value, unit, positive=positive, nonnegative=nonnegative)
 
-    return Annotated[float, BeforeValidator(convert)]
+    return convert
 
 
-def _per_gear(unit: str) -> Any:
-    """A pydantic type: one quantity, or a non-empty list of quantities (one per gear)."""
+def _per_gear_parser(unit: str) -> Callable[[object], float | list[float]]:
+    """The validator of one quantity, or a non-empty list of quantities (one per gear)."""
 
     def convert(value: object) -> float | list[float]:
         if isinstance(value, list):
@@ -85,24 +87,26 @@ def _per_gear(unit: str) -> Any:
             return [parse_quantity(v, unit, positive=True) for v in value]
         return parse_quantity(value, unit, positive=True)
 
-    return Annotated[float | list[float], BeforeValidator(convert)]
+    return convert
 
 
-Inertia = _quantity("kg*m^2", positive=True)
-Stiffness = _quantity("N*m/rad", positive=True)
-Damping = _quantity("N*m*s/rad", nonnegative=True)
-Mass = _quantity("kg", positive=True)
-Length = _quantity("m", positive=True)
-LengthOrZero = _quantity("m", nonnegative=True)
-Area = _quantity("m^2", nonnegative=True)
-Density = _quantity("kg/m^3", positive=True)
-AngularSpeed = _quantity("rad/s", positive=True)
-Dimensionless = _quantity("", nonnegative=True)
-PositiveNumber = _quantity("", positive=True)
-Number = _quantity("")
-Acceleration = _quantity("m/s^2", positive=True)
-PerGearStiffness = _per_gear("N*m/rad")
-PerGearRatio = _per_gear("")
+# pydantic types, written out as ``Annotated`` so that they are type aliases for the type checker
+Inertia = Annotated[float, BeforeValidator(_quantity_parser("kg*m^2", positive=True))]
+Stiffness = Annotated[float, BeforeValidator(_quantity_parser("N*m/rad", positive=True))]
+Damping = Annotated[float, BeforeValidator(_quantity_parser("N*m*s/rad", nonnegative=True))]
+Mass = Annotated[float, BeforeValidator(_quantity_parser("kg", positive=True))]
+Length = Annotated[float, BeforeValidator(_quantity_parser("m", positive=True))]
+LengthOrZero = Annotated[float, BeforeValidator(_quantity_parser("m", nonnegative=True))]
+Area = Annotated[float, BeforeValidator(_quantity_parser("m^2", nonnegative=True))]
+Density = Annotated[float, BeforeValidator(_quantity_parser("kg/m^3", positive=True))]
+AngularSpeed = Annotated[float, BeforeValidator(_quantity_parser("rad/s", positive=True))]
+Dimensionless = Annotated[float, BeforeValidator(_quantity_parser("", nonnegative=True))]
+PositiveNumber = Annotated[float, BeforeValidator(_quantity_parser("", positive=True))]
+Number = Annotated[float, BeforeValidator(_quantity_parser(""))]
+Acceleration = Annotated[float, BeforeValidator(_quantity_parser("m/s^2", positive=True))]
+Speed = Annotated[float, BeforeValidator(_quantity_parser("m/s", positive=True))]
+PerGearStiffness = Annotated[float | list[float], BeforeValidator(_per_gear_parser("N*m/rad"))]
+PerGearRatio = Annotated[float | list[float], BeforeValidator(_per_gear_parser(""))]
 
 NodeName = Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")]
 
@@ -216,7 +220,7 @@ class TireSection(_Strict):
     b10: Number = 0.0
     b11: Number = 0.0
     b12: Number = 0.0
-    slip_speed_floor: _quantity("m/s", positive=True) = 0.5
+    slip_speed_floor: Speed = 0.5
     """Regularisation of the slip denominator at low speed (see the tire module)."""
     source: str = ""
 
@@ -234,8 +238,8 @@ class ModificationEntry(_Strict):
     source: str = ""
 
 
-def _range(unit: str) -> Any:
-    """A pydantic type: ``[lowest, highest]`` with units, ``0 <= lowest < highest``."""
+def _range_parser(unit: str) -> Callable[[object], tuple[float, float]]:
+    """The validator of ``[lowest, highest]`` with units, ``0 <= lowest < highest``."""
 
     def convert(value: object) -> tuple[float, float]:
         if not isinstance(value, list | tuple) or len(value) != 2:
@@ -246,16 +250,22 @@ def _range(unit: str) -> Any:
             raise ValueError("lowest must be below highest")
         return low, high
 
-    return Annotated[tuple[float, float], BeforeValidator(convert)]
+    return convert
+
+
+InertiaRange = Annotated[tuple[float, float], BeforeValidator(_range_parser("kg*m^2"))]
+StiffnessRange = Annotated[tuple[float, float], BeforeValidator(_range_parser("N*m/rad"))]
+DampingRange = Annotated[tuple[float, float], BeforeValidator(_range_parser("N*m*s/rad"))]
+RatioRange = Annotated[tuple[float, float], BeforeValidator(_range_parser(""))]
 
 
 class LimitsSection(_Strict):
     """Overrides of the sensible ranges (see the module docstring)."""
 
-    inertia: _range("kg*m^2") | None = None
-    stiffness: _range("N*m/rad") | None = None
-    damping: _range("N*m*s/rad") | None = None
-    ratio: _range("") | None = None
+    inertia: InertiaRange | None = None
+    stiffness: StiffnessRange | None = None
+    damping: DampingRange | None = None
+    ratio: RatioRange | None = None
 
 
 class VehicleFile(_Strict):
