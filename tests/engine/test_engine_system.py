@@ -30,7 +30,8 @@ def window(result, name, t0, t1):
 
 @pytest.mark.slow
 def test_kernel_equals_numpy_reference(six):
-    m = tip_in(2000, 0.25, 1.0, t_tip=0.005, duration=0.1, settle_time=0.01)
+    m = tip_in(speed="2000 rpm", pedal_from=0.25, pedal_to=1.0, t_tip=0.005, duration=0.1,
+               settle_time=0.01)
     state = initial_state(six.layout, pedal=0.25, t=-0.01)
     six.run_raw(m, max_steps=400, state=state)  # into a developed, flowing state
     kernel = state.copy()
@@ -48,8 +49,8 @@ def test_kernel_equals_numpy_reference(six):
 
 @pytest.mark.slow
 def test_runs_are_bit_for_bit_deterministic(three):
-    a = three.steady(1500, 0.5, cycles=1, settle_time=0.05)
-    b = three.steady(1500, 0.5, cycles=1, settle_time=0.05)
+    a = three.steady(speed="1500 rpm", pedal=0.5, cycles=1, settle_time=0.05)
+    b = three.steady(speed="1500 rpm", pedal=0.5, cycles=1, settle_time=0.05)
     for name in a.variables:
         assert np.array_equal(a[name].values, b[name].values), name
 
@@ -119,7 +120,7 @@ def test_cycle_work_is_the_integral_of_p_dv(steady_six_part_load):
 @pytest.mark.slow
 @pytest.mark.parametrize("rpm", [1500, 3000])
 def test_full_load_plateau_about_400_nm(six, rpm):
-    r = six.steady(rpm, 1.0, cycles=3, settle_time=0.7)
+    r = six.steady(speed=f"{rpm} rpm", pedal=1.0, cycles=3, settle_time=0.7)
     torque = r.mean("torque", last_cycles=3)
     assert 360.0 < torque < 440.0
     assert 1.3e5 < r.mean("intake_manifold_pressure", 3) < 1.8e5
@@ -163,8 +164,8 @@ def test_three_cylinder_torque_about_half(tip_in_six, tip_in_three):
 
 @pytest.mark.slow
 def test_order_spectra_at_1000_rpm(six, three):
-    s3 = three.steady(1000, 1.0, cycles=3, settle_time=0.4).order_spectrum()
-    s6 = six.steady(1000, 1.0, cycles=3, settle_time=0.4).order_spectrum()
+    s3 = three.steady(speed="1000 rpm", pedal=1.0, cycles=3, settle_time=0.4).order_spectrum()
+    s6 = six.steady(speed="1000 rpm", pedal=1.0, cycles=3, settle_time=0.4).order_spectrum()
     assert s3.dominant() == pytest.approx(1.5)
     assert s6.dominant() == pytest.approx(3.0)
     for spec, main in ((s3, 1.5), (s6, 3.0)):
@@ -198,14 +199,14 @@ def test_divergence_is_reported_with_time_and_state(tmp_path):
     par = load_parameters("six-cylinder")
     hot = replace(par, gas=replace(par.gas, lower_heating_value=2e9))
     with pytest.raises(SimulationError) as info:
-        Engine(hot).simulate(steady(2000, 1.0, cycles=1, settle_time=0.02))
+        Engine(hot).simulate(steady(speed="2000 rpm", pedal=1.0, cycles=1, settle_time=0.02))
     message = str(info.value)
     assert "cylinder" in message and "t = " in message and "crank angle" in message
 
 
 @pytest.mark.slow
 def test_non_physical_pipe_state_names_the_cell(three):
-    m = steady(2000, 0.5, cycles=1, settle_time=0.0)
+    m = steady(speed="2000 rpm", pedal=0.5, cycles=1, settle_time=0.0)
     state = initial_state(three.layout, pedal=0.5)
     sl = three.layout.cells_of("exhaust runner 2")
     state.U[sl.start + 1, 0] = -1.0
