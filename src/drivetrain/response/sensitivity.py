@@ -115,17 +115,22 @@ def parameter_derivatives(system: ChainSystem, parameters: Sequence[str] | None 
     dd_all = np.concatenate([dd_a, np.array(extra_dd).reshape(n_extra, n, n)])
     assert len(names) == n_cm + n_extra
     if parameters is not None:
-        wanted = list(parameters)
-        missing = [p for p in wanted if p not in names]
-        if missing:
-            raise ParameterError(f"no such parameter; parameters: {', '.join(names)}",
-                                 key="parameters", value=missing[0])
-        idx = [names.index(p) for p in wanted]
+        idx = _selection(names, parameters)
         names = [names[i] for i in idx]
         kinds = [kinds[i] for i in idx]
         values = [values[i] for i in idx]
         dm_all, dc_all, dd_all = dm_all[idx], dc_all[idx], dd_all[idx]
     return names, kinds, np.array(values), dm_all, dc_all, dd_all
+
+
+def _selection(names: list[str], parameters: Sequence[str]) -> list[int]:
+    """Indices of ``parameters`` among ``names``; an unknown one is a ParameterError."""
+    wanted = list(parameters)
+    missing = [p for p in wanted if p not in names]
+    if missing:
+        raise ParameterError(f"no such parameter; parameters: {', '.join(names)}",
+                             key="parameters", value=missing[0])
+    return [names.index(p) for p in wanted]
 
 
 def torque_derivatives(system: ChainSystem, element: str, omega: np.ndarray,
@@ -267,11 +272,7 @@ def state_space_torque_derivatives(system: Any, element: str, omega: np.ndarray,
             derivs.append(dt)
     dt_all = np.array(derivs).T
     if parameters is not None:
-        missing = [p for p in parameters if p not in names]
-        if missing:
-            raise ParameterError(f"no such parameter; parameters: {', '.join(names)}",
-                                 key="parameters", value=missing[0])
-        idx = [names.index(p) for p in parameters]
+        idx = _selection(names, parameters)
         names = [names[i] for i in idx]
         kinds = [kinds[i] for i in idx]
         values = [values[i] for i in idx]
