@@ -38,29 +38,61 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, field_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, StrictInt, field_validator
 
-from drivetrain.io.toml_files import bounded, quantity, quantity_list
+from drivetrain.io.toml_files import bounded_converter, converter, list_converter
 
 __all__ = ["EngineFile"]
 
-Length = quantity("m", positive=True)
-LengthOrZero = quantity("m", nonnegative=True)
-Area = quantity("m^2", positive=True)
-AreaOrZero = quantity("m^2", nonnegative=True)
-Volume = quantity("m^3", positive=True)
-Mass = quantity("kg", positive=True)
-Pressure = quantity("Pa", positive=True)
-PressureOrZero = quantity("Pa", nonnegative=True)
-Temperature = quantity("K", positive=True)
-MassFlow = quantity("kg/s", positive=True)
-Density = quantity("kg/m^3", positive=True)
-Time = quantity("s", positive=True)
-AngularSpeed = quantity("rad/s", positive=True)
-CrankAngle = quantity("deg")
-PositiveNumber = quantity("", positive=True)
-Number = quantity("")
-Fraction = bounded("", 0.0, 1.0)
+Length = Annotated[float, BeforeValidator(converter("m", positive=True))]
+LengthOrZero = Annotated[float, BeforeValidator(converter("m", nonnegative=True))]
+Area = Annotated[float, BeforeValidator(converter("m^2", positive=True))]
+AreaOrZero = Annotated[float, BeforeValidator(converter("m^2", nonnegative=True))]
+Volume = Annotated[float, BeforeValidator(converter("m^3", positive=True))]
+Mass = Annotated[float, BeforeValidator(converter("kg", positive=True))]
+Pressure = Annotated[float, BeforeValidator(converter("Pa", positive=True))]
+PressureOrZero = Annotated[float, BeforeValidator(converter("Pa", nonnegative=True))]
+Temperature = Annotated[float, BeforeValidator(converter("K", positive=True))]
+MassFlow = Annotated[float, BeforeValidator(converter("kg/s", positive=True))]
+Density = Annotated[float, BeforeValidator(converter("kg/m^3", positive=True))]
+Time = Annotated[float, BeforeValidator(converter("s", positive=True))]
+AngularSpeed = Annotated[float, BeforeValidator(converter("rad/s", positive=True))]
+CrankAngle = Annotated[float, BeforeValidator(converter("deg"))]
+PositiveNumber = Annotated[float, BeforeValidator(converter("", positive=True))]
+Number = Annotated[float, BeforeValidator(converter(""))]
+Fraction = Annotated[float, BeforeValidator(bounded_converter("", 0.0, 1.0))]
+CompressionRatio = Annotated[
+    float, BeforeValidator(bounded_converter("", 1.5, 40.0, positive=True))]
+ProfileExponent = Annotated[float, BeforeValidator(bounded_converter("", 0.5, 4.0, positive=True))]
+IncreasingNumbers = Annotated[
+    tuple[float, ...], BeforeValidator(list_converter("", nonnegative=True, increasing=True))]
+NonNegativeNumbers = Annotated[
+    tuple[float, ...], BeforeValidator(list_converter("", nonnegative=True))]
+PositiveCrankAngle = Annotated[float, BeforeValidator(converter("deg", positive=True))]
+WiebeShape = Annotated[float, BeforeValidator(bounded_converter("", 0.0, 10.0))]
+CrankAngleOrZero = Annotated[float, BeforeValidator(converter("deg", nonnegative=True))]
+AirFuelEquivalence = Annotated[
+    float, BeforeValidator(bounded_converter("", 0.7, 2.5, positive=True))]
+HydrogenCarbonRatio = Annotated[
+    float, BeforeValidator(bounded_converter("", None, 4.0, positive=True))]
+SpecificEnergy = Annotated[float, BeforeValidator(converter("J/kg", positive=True))]
+PolytropicExponent = Annotated[
+    float, BeforeValidator(bounded_converter("", 1.0, 1.67, positive=True))]
+FactorOrZero = Annotated[float, BeforeValidator(bounded_converter("", 0.0, None))]
+SpeedFrictionFactor = Annotated[float, BeforeValidator(converter("Pa*s/m", nonnegative=True))]
+SpeedSquaredFrictionFactor = Annotated[
+    float, BeforeValidator(converter("Pa*s^2/m^2", nonnegative=True))]
+AngleOrZero = Annotated[float, BeforeValidator(converter("rad", nonnegative=True))]
+Inertia = Annotated[float, BeforeValidator(converter("kg*m^2", positive=True))]
+PowerOrZero = Annotated[float, BeforeValidator(converter("W", nonnegative=True))]
+ProportionalGain = Annotated[float, BeforeValidator(converter("1/Pa", nonnegative=True))]
+IntegralGain = Annotated[float, BeforeValidator(converter("1/(Pa*s)", nonnegative=True))]
+BelowFullLoad = Annotated[float, BeforeValidator(bounded_converter("", 0.0, 0.99))]
+IncreasingSpeeds = Annotated[
+    tuple[float, ...], BeforeValidator(list_converter("rad/s", positive=True, increasing=True))]
+Pressures = Annotated[tuple[float, ...], BeforeValidator(list_converter("Pa", positive=True))]
+CourantNumber = Annotated[float, BeforeValidator(bounded_converter("", None, 1.0, positive=True))]
+Angle = Annotated[float, BeforeValidator(converter("rad", positive=True))]
 Count = Annotated[StrictInt, Field(ge=1)]
 
 
@@ -80,7 +112,7 @@ class GeometrySection(_Strict):
     bore: Length
     stroke: Length
     connecting_rod: Length
-    compression_ratio: bounded("", 1.5, 40.0, positive=True)
+    compression_ratio: CompressionRatio
     oscillating_mass: Mass
     crankcase_pressure: Pressure
 
@@ -100,10 +132,10 @@ class ValvesSection(_Strict):
     max_lift: Length
     opens: CrankAngle
     closes: CrankAngle
-    profile_exponent: bounded("", 0.5, 4.0, positive=True)
-    lift_ratio: quantity_list("", nonnegative=True, increasing=True)
-    cd_forward: quantity_list("", nonnegative=True)
-    cd_reverse: quantity_list("", nonnegative=True)
+    profile_exponent: ProfileExponent
+    lift_ratio: IncreasingNumbers
+    cd_forward: NonNegativeNumbers
+    cd_reverse: NonNegativeNumbers
 
     @field_validator("closes")
     @classmethod
@@ -126,18 +158,18 @@ class ValvesSection(_Strict):
 
 class CombustionSection(_Strict):
     start: CrankAngle
-    duration: quantity("deg", positive=True)
+    duration: PositiveCrankAngle
     wiebe_a: PositiveNumber
-    wiebe_m: bounded("", 0.0, 10.0)
-    start_retard_per_bar: quantity("deg", nonnegative=True)
+    wiebe_m: WiebeShape
+    start_retard_per_bar: CrankAngleOrZero
     retard_reference_pressure: Pressure
-    air_fuel_equivalence: bounded("", 0.7, 2.5, positive=True)
+    air_fuel_equivalence: AirFuelEquivalence
 
 
 class FuelSection(_Strict):
-    hydrogen_carbon_ratio: bounded("", None, 4.0, positive=True)
-    oxygen_carbon_ratio: bounded("", 0.0, 1.0)
-    lower_heating_value: quantity("J/kg", positive=True)
+    hydrogen_carbon_ratio: HydrogenCarbonRatio
+    oxygen_carbon_ratio: Fraction
+    lower_heating_value: SpecificEnergy
 
 
 class WallHeatSection(_Strict):
@@ -146,7 +178,7 @@ class WallHeatSection(_Strict):
     head_temperature: Temperature
     piston_temperature: Temperature
     liner_temperature: Temperature
-    polytropic_exponent: bounded("", 1.0, 1.67, positive=True)
+    polytropic_exponent: PolytropicExponent
     multiplier: Number = 1.0
 
 
@@ -154,9 +186,9 @@ class FrictionSection(_Strict):
     """Chen & Flynn (1965) form ``fmep = A + B p_max + C c_m + D c_m^2``."""
 
     constant: PressureOrZero
-    peak_pressure_factor: bounded("", 0.0, None)
-    speed_factor: quantity("Pa*s/m", nonnegative=True)
-    speed_squared_factor: quantity("Pa*s^2/m^2", nonnegative=True)
+    peak_pressure_factor: FactorOrZero
+    speed_factor: SpeedFrictionFactor
+    speed_squared_factor: SpeedSquaredFrictionFactor
 
 
 class AmbientSection(_Strict):
@@ -205,12 +237,12 @@ class PipesSection(_Strict):
 
 class ThrottleSection(_Strict):
     diameter: Length
-    closed_angle: quantity("rad", nonnegative=True)
+    closed_angle: AngleOrZero
     leakage_area: AreaOrZero
-    opening: quantity_list("", nonnegative=True, increasing=True)
-    discharge_coefficient: quantity_list("", nonnegative=True)
-    pedal: quantity_list("", nonnegative=True, increasing=True)
-    pedal_opening: quantity_list("", nonnegative=True)
+    opening: IncreasingNumbers
+    discharge_coefficient: NonNegativeNumbers
+    pedal: IncreasingNumbers
+    pedal_opening: NonNegativeNumbers
     time_constant: Time
 
     @field_validator("discharge_coefficient", "pedal_opening")
@@ -231,8 +263,8 @@ class ExhaustSection(_Strict):
 class TurbochargerSection(_Strict):
     compressor_map: Annotated[str, Field(min_length=1)]
     turbine_map: Annotated[str, Field(min_length=1)]
-    inertia: quantity("kg*m^2", positive=True)
-    friction_power: quantity("W", nonnegative=True)
+    inertia: Inertia
+    friction_power: PowerOrZero
     reference_speed: AngularSpeed
     initial_speed: AngularSpeed
     minimum_speed: AngularSpeed
@@ -240,13 +272,13 @@ class TurbochargerSection(_Strict):
 
 
 class BoostControlSection(_Strict):
-    proportional_gain: quantity("1/Pa", nonnegative=True)
-    integral_gain: quantity("1/(Pa*s)", nonnegative=True)
+    proportional_gain: ProportionalGain
+    integral_gain: IntegralGain
     feedforward: Fraction
     time_constant: Time
-    pedal_start: bounded("", 0.0, 0.99)
-    speed: quantity_list("rad/s", positive=True, increasing=True)
-    target_pressure: quantity_list("Pa", positive=True)
+    pedal_start: BelowFullLoad
+    speed: IncreasingSpeeds
+    target_pressure: Pressures
 
     @field_validator("target_pressure")
     @classmethod
@@ -259,9 +291,9 @@ class BoostControlSection(_Strict):
 
 class NumericsSection(_Strict):
     cell_length: Length
-    cfl: bounded("", None, 1.0, positive=True)
-    max_crank_step: quantity("rad", positive=True)
-    output_step: quantity("rad", positive=True)
+    cfl: CourantNumber
+    max_crank_step: Angle
+    output_step: Angle
     limiter: Literal["none", "minmod", "vanleer"]
 
 

@@ -17,7 +17,8 @@ from typing import Annotated, Any
 
 from drivetrain.errors import ParameterError
 
-__all__ = ["Registry", "bounded", "quantity", "quantity_list", "read_toml", "translate"]
+__all__ = ["Registry", "bounded", "bounded_converter", "converter", "list_converter", "quantity",
+           "quantity_list", "read_toml", "translate"]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -71,12 +72,13 @@ def _convert(unit: str, positive: bool, nonnegative: bool) -> Callable[[object],
     return convert
 
 
-def quantity(unit: str, *, positive: bool = False, nonnegative: bool = False) -> Any:
-    """A pydantic type: a string with a unit (a plain number if ``unit`` is ``""``), converted to
-    a float in the SI unit ``unit`` by :func:`drivetrain.units.parse_quantity`."""
-    from pydantic import BeforeValidator
-
-    return Annotated[float, BeforeValidator(_convert(unit, positive, nonnegative))]
+def converter(unit: str, *, positive: bool = False,
+              nonnegative: bool = False) -> Callable[[object], float]:
+    """A pydantic ``BeforeValidator`` function: a string with a unit (a plain number if ``unit``
+    is ``""``) converted to a float in the SI unit ``unit`` by
+    :func:`drivetrain.units.parse_quantity`. Use it as
+    ``Annotated[float, BeforeValidator(converter("m", positive=True))]``."""
+    return _convert(unit, positive, nonnegative)
 
 
 def _check_bounds(magnitude: float, value: object, unit: str, low: float | None,
@@ -89,11 +91,11 @@ def _check_bounds(magnitude: float, value: object, unit: str, low: float | None,
                          expected=f"{unit or 'a number'} within {text}")
 
 
-def bounded(unit: str, low: float | None = None, high: float | None = None, *,
-            positive: bool = False, nonnegative: bool = False) -> Any:
-    """:func:`quantity` that must also lie in ``[low, high]`` (in ``unit``; None: open)."""
-    from pydantic import BeforeValidator
-
+def bounded_converter(unit: str, low: float | None = None, high: float | None = None, *,
+                      positive: bool = False,
+                      nonnegative: bool = False) -> Callable[[object], float]:
+    """:func:`converter` whose result must also lie in ``[low, high]`` (in ``unit``; None:
+    open)."""
     convert = _convert(unit, positive, nonnegative)
 
     def check(value: object) -> float:
@@ -101,16 +103,14 @@ def bounded(unit: str, low: float | None = None, high: float | None = None, *,
         _check_bounds(magnitude, value, unit, low, high)
         return magnitude
 
-    return Annotated[float, BeforeValidator(check)]
+    return check
 
 
-def quantity_list(unit: str, *, positive: bool = False, nonnegative: bool = False,
-                  increasing: bool = False, high: float | None = None,
-                  min_length: int = 2) -> Any:
-    """A pydantic type: a list of at least ``min_length`` quantities (a tuple of floats in
-    ``unit``), optionally strictly increasing and at most ``high``."""
-    from pydantic import BeforeValidator
-
+def list_converter(unit: str, *, positive: bool = False, nonnegative: bool = False,
+                   increasing: bool = False, high: float | None = None,
+                   min_length: int = 2) -> Callable[[object], tuple[float, ...]]:
+    """A ``BeforeValidator`` function for a list of at least ``min_length`` quantities (a tuple
+    of floats in ``unit``), optionally strictly increasing and at most ``high``."""
     convert = _convert(unit, positive, nonnegative)
     expected = unit or "numbers"
 
@@ -132,7 +132,36 @@ def quantity_list(unit: str, *, positive: bool = False, nonnegative: bool = Fals
                                  expected=f"increasing {expected}")
         return tuple(out)
 
-    return Annotated[tuple[float, ...], BeforeValidator(check)]
+    return check
+
+
+def quantity(unit: str, *, positive: bool = False, nonnegative: bool = False) -> Any:
+    """``Annotated[float, BeforeValidator(converter(...))]`` built at run time (typed code
+    writes the alias out with :func:`converter` so that a type checker sees ``float``)."""
+    from pydantic import BeforeValidator
+
+    return Annotated[float, BeforeValidator(converter(unit, positive=positive,
+                                                      nonnegative=nonnegative))]
+
+
+def bounded(unit: str, low: float | None = None, high: float | None = None, *,
+            positive: bool = False, nonnegative: bool = False) -> Any:
+    """:func:`quantity` that must also lie in ``[low, high]`` (see :func:`bounded_converter`)."""
+    from pydantic import BeforeValidator
+
+    return Annotated[float, BeforeValidator(bounded_converter(
+        unit, low, high, positive=positive, nonnegative=nonnegative))]
+
+
+def quantity_list(unit: str, *, positive: bool = False, nonnegative: bool = False,
+                  increasing: bool = False, high: float | None = None,
+                  min_length: int = 2) -> Any:
+    """A list of quantities as a pydantic type (see :func:`list_converter`)."""
+    from pydantic import BeforeValidator
+
+    return Annotated[tuple[float, ...], BeforeValidator(list_converter(
+        unit, positive=positive, nonnegative=nonnegative, increasing=increasing, high=high,
+        min_length=min_length))]
 
 
 # ------------------------------------------------------------------------------------------------
