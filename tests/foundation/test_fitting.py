@@ -34,6 +34,10 @@ def test_one_parameter_against_closed_form():
     # 3 Hz would need c1 x 0.089, outside the default factor range 1/10..10: not reached
     fit = required_variation(car, FrequencyTarget(gear=1, mode=1, frequency_hz=3.0), ["c1"])
     assert not fit.success and fit.scale["c1"] == pytest.approx(0.1)
+    # an unreached target is reported as limited by the bound, not as a solver failure
+    head = fit.summary()[0]
+    assert "not reachable within the bounds: limited by c1 at its lower bound x0.1" in head
+    assert "NOT converged" not in head and fit.to_dict()["at_bound"].startswith("c1 at its lower")
 
 
 def test_how_much_for_the_reference_shuffle_is_exact_on_re_solve():

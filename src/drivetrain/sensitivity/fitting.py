@@ -106,8 +106,15 @@ class FitResult(DatasetResult):
 
     def summary(self) -> list[str]:
         d = self.dataset
-        lines = [f"{d.attrs['kind']}: {'converged' if self.success else 'NOT converged'} "
-                 f"({d.attrs['message']}), max error {self.max_error_hz:.2e} Hz"]
+        at_bound = str(d.attrs.get("at_bound", ""))
+        if self.success:
+            status = "targets reached"
+        elif at_bound:
+            status = f"targets not reachable within the bounds: limited by {at_bound}"
+        else:
+            status = "targets not reached"
+        lines = [f"{d.attrs['kind']}: {status} (optimiser: {d.attrs['message']}), max error "
+                 f"{self.max_error_hz:.2e} Hz"]
         for i, title in enumerate(d["target_name"].values):
             lines.append(f"{title}: target {float(d['target'][i]):.3f} Hz, achieved "
                          f"{float(d['achieved'][i]):.4f} Hz (start {float(d['start'][i]):.3f}, "
@@ -123,7 +130,7 @@ class FitResult(DatasetResult):
         d = self.dataset
         return {
             "success": self.success, "max_error_hz": self.max_error_hz,
-            "message": d.attrs["message"],
+            "message": d.attrs["message"], "at_bound": str(d.attrs.get("at_bound", "")),
             "targets": [{"name": str(n), "target_hz": float(t), "achieved_hz": float(a),
                          "start_hz": float(s)} for n, t, a, s in
                         zip(d["target_name"].values, d["target"].values, d["achieved"].values,
@@ -279,6 +286,13 @@ def _solve(vehicle: Vehicle, targets: Sequence[FrequencyTarget], groups: list[tu
     fitted = _scaled(vehicle, groups, x)
     errors = np.abs(achieved - target_hz)
     success = bool(np.all(errors <= tolerance * target_hz))
+    # a group whose factor sits on a bound is what stops a fit short of its targets
+    span = upper - lower
+    at_bound = ", ".join(
+        f"{'+'.join(group)} at its {'lower' if x[g] <= lower[g] + 1e-9 * span[g] else 'upper'} "
+        f"bound x{math.exp(x[g]):.4g}"
+        for g, group in enumerate(groups)
+        if x[g] <= lower[g] + 1e-9 * span[g] or x[g] >= upper[g] - 1e-9 * span[g])
     names = [name for group in groups for name in group]
     factors = {name: math.exp(x[g]) for g, group in enumerate(groups) for name in group}
     first_factors = {name: math.exp(first_x[g]) for g, group in enumerate(groups)
@@ -301,6 +315,7 @@ def _solve(vehicle: Vehicle, targets: Sequence[FrequencyTarget], groups: list[tu
         },
         coords={"target_index": np.arange(len(targets)), "parameter": names},
         attrs={"kind": kind, "success": int(success), "message": solution.message,
+               "at_bound": at_bound,
                "evaluations": int(solution.nfev), "vehicle": vehicle.name},
     )
     scale = {"+".join(group): math.exp(x[g]) for g, group in enumerate(groups)}
