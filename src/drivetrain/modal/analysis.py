@@ -64,6 +64,23 @@ class ModalResult(DatasetResult):
     ``label``. The dataset and the labels are built on first use; the numbers behind the
     accessors (:attr:`frequencies_hz`, :attr:`phi`, ...) are plain arrays. A saved result keeps
     the network and the label groups as JSON attributes; :meth:`from_dataset` rebuilds it.
+
+    Parameters
+    ----------
+    network
+        The network whose modes these are.
+    omega2
+        Squared circular eigenfrequencies of the elastic modes, ascending [rad^2/s^2].
+    shapes
+        Mass-normalised elastic mode shapes (dof, mode).
+    phi, kappa
+        Energy sensitivities eq. (20) (spring, mode) and eq. (21) (inertia, mode) [1].
+    groups
+        Element name -> group title, for the mode labels.
+    attrs
+        Descriptive attributes (vehicle, gear, ...).
+    rigid_shapes
+        Shapes of the rigid-body modes (dof, rigid); default none.
     """
 
     _state_attrs = ("network", "_groups")
@@ -328,6 +345,13 @@ class ModalSweep(DatasetResult):
     (variant, inertia, mode). As in :class:`ModalResult`, only elastic modes are numbered; the
     attribute ``rigid_body_modes`` counts the others (from the topology). A saved sweep keeps the
     network as a JSON attribute.
+
+    Parameters
+    ----------
+    dataset
+        The variables above.
+    network
+        The nominal network of the variants.
     """
 
     _state_attrs = ("network",)

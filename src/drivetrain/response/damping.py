@@ -106,6 +106,11 @@ def parse_damping(text: str | DampingModel | None) -> DampingModel:
     ``elements``. The text names exactly the damping that acts: ``"zeta=0.05"`` alone is pure
     modal damping.
 
+    Parameters
+    ----------
+    text
+        The specification, a :class:`DampingModel` (returned as it is) or ``None``.
+
     Examples
     --------
     >>> parse_damping("shuffle=0.1, DMF=0.08").zeta_by_label
@@ -203,6 +208,10 @@ def modal_damping_derivative(mass: np.ndarray, stiffness: np.ndarray, zetas: np.
 
     Parameters
     ----------
+    mass, stiffness
+        ``M`` and ``C`` of the chain, shape ``(n, n)``.
+    zetas
+        Modal damping ratio of every mode [1], held fixed.
     dmass, dstiffness
         ``dM/dp`` and ``dC/dp``, shape ``(P, n, n)`` for ``P`` parameters.
 

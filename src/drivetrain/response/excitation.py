@@ -42,7 +42,13 @@ class Excitation:
 
 @dataclass(frozen=True)
 class FlatExcitation(Excitation):
-    """The same real amplitude [N*m] (phase 0) for every order and speed."""
+    """The same real amplitude (phase 0) for every order and speed.
+
+    Attributes
+    ----------
+    amplitude
+        Torque amplitude of every order [N*m].
+    """
 
     amplitude: float
 
@@ -256,6 +262,24 @@ def order_coefficients(crank_angle: np.ndarray, torque: np.ndarray, orders: Sequ
     (as :func:`drivetrain.engine.order_spectrum`, whose amplitudes are ``|F_k|``) and Fourier
     transformed; the phase refers to the absolute crank angle ``theta``. ``F_0`` is the mean
     (real). An order must be a multiple of 1/(2 cycles).
+
+    Parameters
+    ----------
+    crank_angle
+        Crank angle, ascending [rad].
+    torque
+        Torque at those angles [N*m].
+    orders
+        Engine orders to return (0 is the mean).
+    cycles
+        Whole four-stroke cycles to analyse, counted back from the end; default all.
+    samples_per_cycle
+        Points of the uniform resampling per cycle.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``F_k`` [N*m], complex, one per order.
     """
     theta = np.asarray(crank_angle, dtype=float)
     values = np.asarray(torque, dtype=float)
@@ -288,6 +312,19 @@ class EngineExcitation(Excitation):
     interpolated linearly in speed (amplitude and unwrapped phase) and cached on disk as netCDF,
     keyed by a hash of the engine parameters, the pedal, the grid and the orders
     (:mod:`drivetrain.response.cache`), so that a second call does not run the engine.
+
+    Attributes
+    ----------
+    engine
+        The :class:`~drivetrain.engine.Engine` to run.
+    pedal
+        Pedal position of the steady runs, 0 (closed) .. 1 (full load).
+    grid_rpm
+        Engine speeds of the steady runs [rpm].
+    cycles
+        Four-stroke cycles analysed per run (after the settling cycles).
+    cache
+        Keep the coefficients on disk (``False``: always run the engine).
     """
 
     engine: Any
@@ -326,7 +363,13 @@ class EngineExcitation(Excitation):
 def parse_excitation(text: str | float | Excitation) -> Excitation:
     """An excitation from an amplitude with unit (``"100 N*m"``), a table file (``.csv`` or
     ``.toml``), the engine model (``"engine:three-cylinder"`` or ``"engine:NAME:PEDAL"``,
-    pedal 0..1, default full load) or an :class:`Excitation`."""
+    pedal 0..1, default full load) or an :class:`Excitation`.
+
+    Parameters
+    ----------
+    text
+        The excitation as text, a number (an amplitude [N*m]) or an :class:`Excitation`.
+    """
     if isinstance(text, Excitation):
         return text
     if isinstance(text, int | float):

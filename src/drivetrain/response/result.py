@@ -102,6 +102,17 @@ class ForcedResponse(DatasetResult):
     ``speed_amplitude``, ``acceleration_amplitude`` of every inertia, the excitation, the
     excitation frequency, ``natural_frequency``/``mode_label`` of the undamped modes (Campbell
     crossings) and, for the linearised boundary, ``vehicle_acceleration_amplitude``.
+
+    Parameters
+    ----------
+    dataset
+        The variables above.
+    systems
+        Gear -> the linear system (:class:`ChainSystem` or :class:`StateSpaceSystem`) solved.
+    excitation
+        The excitation that drove it.
+    orders
+        The engine orders; default those of ``dataset``.
     """
 
     _state_attrs = ("systems", "excitation", "orders")  # saved with the dataset, as JSON

@@ -89,6 +89,10 @@ class ChainSystem:
         spring torque.
     omega, labels, zetas
         Undamped natural frequencies [rad/s], labels and modal damping ratios of the chain.
+    attrs
+        Descriptive attributes carried into results (vehicle, gear, damping).
+    boundary
+        ``"chain"``: the simplified chain of paper §4.1 (rims fixed).
     """
 
     network: Network
@@ -162,6 +166,8 @@ def chain_system(system: Vehicle | Network, gear: int | None = None,
     ----------
     system
         A vehicle (then ``gear`` is required) or a network used as it is.
+    gear
+        Gear of the vehicle's chain (ignored for a network).
     damping
         A :class:`DampingModel` or its text (:func:`parse_damping`); default ``elements``.
     node
@@ -201,6 +207,30 @@ class StateSpaceSystem:
     ``A`` is the analytic Jacobian of the non-linear model at the steady state of each engine
     speed in :attr:`rpm_nodes`; between them its entries are interpolated linearly in engine
     speed (the tire slip stiffness and the air drag change smoothly with the vehicle speed).
+
+    Attributes
+    ----------
+    model
+        The :class:`~drivetrain.simulation.DrivetrainModel` that was linearised.
+    node
+        Node of the excitation torque.
+    damping
+        The damping model.
+    rpm_nodes
+        Engine speeds of the operating points [rpm].
+    jacobians
+        ``A`` at each of them, shape ``(len(rpm_nodes), ny, ny)``.
+    input
+        ``b``: the state derivative of a unit torque at :attr:`node`.
+    spring_damping
+        ``d_k`` of the springs as they act (the damper part of the spring torque).
+    omega, labels, zetas
+        Natural frequencies [rad/s], labels and damping ratios of the modes at the first
+        operating point.
+    attrs
+        Descriptive attributes carried into results.
+    boundary
+        ``"linearised"``: the full model with tires and vehicle.
     """
 
     model: Any
@@ -260,6 +290,14 @@ def linearised_system(vehicle: Vehicle, gear: int, damping: str | DampingModel |
 
     Parameters
     ----------
+    vehicle
+        The vehicle.
+    gear
+        Gear of the operating points.
+    node
+        Node of the excitation torque; default the engine torque node.
+    rpm_nodes
+        Engine speeds of the operating points [rpm] (a number, a list or an array).
     torque
         Mean engine torque of the operating point [N*m]; ``None``: the level-road load (the
         road grade is solved to hold the speed when given, as in :class:`SteadyPeriodic`).

@@ -44,8 +44,24 @@ __all__ = ["FitResult", "FrequencyTarget", "calibrate", "required_variation"]
 
 @dataclass(frozen=True)
 class FrequencyTarget:
-    """A wanted eigenfrequency: mode ``mode`` (1-based, or a label) of the simplified chain in
-    ``gear``, of the vehicle with ``modification`` applied (``None``: the vehicle itself)."""
+    """A wanted eigenfrequency of the simplified chain.
+
+    Parameters
+    ----------
+    gear
+        Gear of the simplified chain (1-based).
+    mode
+        Elastic mode, 1-based number or a label (``"shuffle"``).
+    frequency_hz
+        Wanted eigenfrequency [Hz].
+    modification
+        Modification applied to the vehicle first (``"mod1"``, ``"c2*=0.5"``); ``None``: the
+        vehicle itself.
+    weight
+        Weight of this target's residual in the least-squares fit [1].
+    name
+        Title in tables (default ``"gear G mode M[, modification]"``).
+    """
 
     gear: int
     mode: int | str
@@ -62,6 +78,14 @@ class FrequencyTarget:
 
 class FitResult(DatasetResult):
     """Result of :func:`required_variation` or :func:`calibrate`.
+
+    Parameters
+    ----------
+    dataset
+        The variables below and the attributes ``kind``, ``success``, ``message``,
+        ``at_bound``, ``evaluations``, ``vehicle``.
+    vehicle, original, scale
+        As the attributes.
 
     Attributes
     ----------

@@ -99,9 +99,12 @@ def relative_changes(original: Network, modified: Network) -> tuple[dict[str, fl
 class Prediction(DatasetResult):
     """First-order (eq. (19)) and exact eigenfrequencies of a variation, per mode.
 
-    Variables: ``original``, ``predicted``, ``exact`` [Hz], ``error`` = predicted - exact [Hz],
-    ``relative_error``, ``mac`` (shape similarity of original and modified mode ``i``) and
-    ``label``; attribute ``changes`` lists the relative variations.
+    Parameters
+    ----------
+    dataset
+        Variables ``original``, ``predicted``, ``exact`` [Hz], ``error`` = predicted - exact
+        [Hz], ``relative_error``, ``mac`` (shape similarity of original and modified mode ``i``)
+        and ``label`` over ``mode``; attribute ``changes`` lists the relative variations.
     """
 
     def summary(self) -> list[str]:

@@ -26,7 +26,24 @@ _UNITS = {"inertia": "kg*m^2", "stiffness": "N*m/rad"}
 
 @dataclass(frozen=True)
 class CalibrationSpec:
-    """A parsed calibration spec: the prior vehicle, groups, bounds (SI) and targets."""
+    """A parsed calibration spec.
+
+    Parameters
+    ----------
+    prior
+        The vehicle whose values are the priors of the fit.
+    groups
+        Parameter groups fitted with one common factor each (``("c7", "c8")``).
+    bounds
+        Parameter -> ``(lower, upper)`` in SI units.
+    targets
+        The eigenfrequencies to reach.
+    prior_weight
+        Weight of the pull towards the prior values (``None``: the default of
+        :func:`~drivetrain.sensitivity.calibrate`).
+    path
+        The spec file.
+    """
 
     prior: Vehicle
     groups: list[tuple[str, ...]]
