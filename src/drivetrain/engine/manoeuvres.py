@@ -86,7 +86,7 @@ class Manoeuvre:
     settle_time
         Simulated but unrecorded time before ``t = 0`` [s].
     settle_inertia
-        Factor on the turbocharger inertia during settling.
+        Factor on the turbocharger inertia during settling [1] (a light rotor settles fast).
     """
 
     name: str
@@ -137,8 +137,22 @@ def tip_in(speed_rpm: float | None = None, pedal_from: float = 0.25, pedal_to: f
     """Tip-in at constant engine speed: pedal from a part-load position to ``pedal_to`` at
     ``t_tip`` within ``pedal_rise`` seconds (paper §2.3: measured with the pedal acted at 0.5 s).
 
-    The speed is ``speed`` [rad/s, or a quantity such as ``"2000 rpm"``], default 2000 rpm;
-    ``speed_rpm`` [rpm] is deprecated, see :func:`engine_speed`.
+    Parameters
+    ----------
+    speed_rpm
+        Deprecated: the engine speed [rpm]; use ``speed`` (see :func:`engine_speed`).
+    pedal_from, pedal_to
+        Pedal position before and after the tip [0..1].
+    t_tip
+        Time of the tip [s], within the duration.
+    duration
+        Recorded time [s].
+    pedal_rise
+        Time the pedal takes from ``pedal_from`` to ``pedal_to`` [s].
+    settle_time
+        Unrecorded settling before ``t = 0`` [s]; default six cycles, at least 0.3 s.
+    speed
+        Engine speed [rad/s], or a quantity such as ``"2000 rpm"``; default 2000 rpm.
     """
     omega = engine_speed(speed, speed_rpm, default_rpm=2000.0)
     _pedal("pedal_from", pedal_from)
@@ -158,9 +172,21 @@ def tip_in(speed_rpm: float | None = None, pedal_from: float = 0.25, pedal_to: f
 def steady(speed_rpm: float | None = None, pedal: float = 1.0, cycles: int = 6, *,
            settle_time: float | None = None, speed: object = None) -> Manoeuvre:
     """Steady operation at constant speed and pedal for ``cycles`` recorded cycles (the record is
-    longer by 1e-6 so that the last crank-angle sample closes the last cycle). The speed is
-    ``speed`` [rad/s, or a quantity such as ``"1000 rpm"``], default 1000 rpm; ``speed_rpm``
-    [rpm] is deprecated, see :func:`engine_speed`."""
+    longer by 1e-6 so that the last crank-angle sample closes the last cycle).
+
+    Parameters
+    ----------
+    speed_rpm
+        Deprecated: the engine speed [rpm]; use ``speed`` (see :func:`engine_speed`).
+    pedal
+        Pedal position [0..1].
+    cycles
+        Recorded four-stroke cycles.
+    settle_time
+        Unrecorded settling before ``t = 0`` [s]; default ten cycles, at least 0.4 s.
+    speed
+        Engine speed [rad/s], or a quantity such as ``"1000 rpm"``; default 1000 rpm.
+    """
     omega = engine_speed(speed, speed_rpm, default_rpm=1000.0)
     if int(cycles) < 1:
         raise ParameterError("must be at least 1", key="cycles", value=cycles)
@@ -188,8 +214,23 @@ def speed_series(speed: object) -> tuple[float, ...]:
 
 def prescribed(times, speed, pedal_times, pedals, duration: float, *,
                settle_time: float = 0.5, name: str = "prescribed speed") -> Manoeuvre:
-    """Engine speed from a time series (e.g. a drivetrain simulation) and a pedal table;
-    ``speed`` in rad/s, or with units (see :func:`speed_series`)."""
+    """Engine speed from a time series (e.g. a drivetrain simulation) and a pedal table.
+
+    Parameters
+    ----------
+    times
+        Times of the speed samples [s].
+    speed
+        Engine speed at those times [rad/s], or with units (see :func:`speed_series`).
+    pedal_times, pedals
+        Pedal table: times [s] and positions [0..1] (linear interpolation).
+    duration
+        Recorded time from ``t = 0`` [s].
+    settle_time
+        Unrecorded settling before ``t = 0`` [s].
+    name
+        Short description.
+    """
     return Manoeuvre(name=name, speed_times=tuple(float(v) for v in times),
                      speeds=speed_series(speed),
                      pedal_times=tuple(float(v) for v in pedal_times),

@@ -58,6 +58,14 @@ class Engine:
     The crankshaft speed is an input of every manoeuvre; the result holds the crankshaft torque
     on the flywheel (gas + oscillating-mass inertia - friction), manifold and cylinder states,
     mass flows and the turbocharger.
+
+    Parameters
+    ----------
+    parameters
+        The engine data (:func:`load_parameters`).
+    cell_length
+        Finite-volume cell length of the manifold pipes [m]; default ``numerics.cell_length`` of
+        the parameters.
     """
 
     def __init__(self, parameters: EngineParameters, *, cell_length: float | None = None):
@@ -169,7 +177,16 @@ class Engine:
 
 
 def load_engine(name_or_path: str | Path, **options) -> Engine:
-    """An engine from a built-in name (``"six-cylinder"``, ``"three-cylinder"``) or a TOML file."""
+    """An engine from a built-in name or a TOML file.
+
+    Parameters
+    ----------
+    name_or_path
+        A built-in name (``"six-cylinder"``, ``"three-cylinder"``, or one registered under the
+        entry-point group ``drivetrain.engines``) or the path of an engine TOML file.
+    **options
+        Passed to :class:`Engine` (e.g. ``cell_length``).
+    """
     return Engine(load_parameters(name_or_path), **options)
 
 
@@ -187,12 +204,28 @@ def derive_three_cylinder(six: Engine | EngineParameters, **options
                           ) -> Engine | EngineParameters:
     """The three-cylinder derived from a six-cylinder (paper §4.5), for an :class:`Engine` (returns
     an Engine) or for :class:`EngineParameters` (returns parameters); see
-    :func:`drivetrain.engine.parameters.derive_three_cylinder` for what is removed and halved."""
+    :func:`drivetrain.engine.parameters.derive_three_cylinder` for what is removed and halved.
+
+    Parameters
+    ----------
+    six
+        The six-cylinder engine or its parameters.
+    **options
+        Passed to :class:`Engine` (e.g. ``cell_length``).
+    """
     if isinstance(six, Engine):
         return Engine(_derive_parameters(six.parameters), **options)
     return _derive_parameters(six)
 
 
 def derive_three_cylinder_engine(six: Engine, **options) -> Engine:
-    """:func:`derive_three_cylinder` for an :class:`Engine`."""
+    """:func:`derive_three_cylinder` for an :class:`Engine`.
+
+    Parameters
+    ----------
+    six
+        The six-cylinder engine.
+    **options
+        Passed to :class:`Engine`.
+    """
     return Engine(_derive_parameters(six.parameters), **options)

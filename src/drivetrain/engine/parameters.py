@@ -336,6 +336,11 @@ def load_parameters(name_or_path: str | Path) -> EngineParameters:
     """Read an engine by built-in name (``"six-cylinder"``, ``"three-cylinder"``, or one
     registered under the entry-point group ``drivetrain.engines``) or from a TOML file.
 
+    Parameters
+    ----------
+    name_or_path
+        The built-in name or the path of an engine TOML file.
+
     Raises
     ------
     ParameterError

@@ -141,7 +141,14 @@ def build_dataset(engine: Engine, manoeuvre: Manoeuvre, raw: RawRun) -> xr.Datas
 
 
 class EngineResult(DatasetResult):
-    """Result of an engine manoeuvre (see module doc for the dataset layout)."""
+    """Result of an engine manoeuvre.
+
+    Parameters
+    ----------
+    dataset
+        Time series over ``time`` (crank angle, torque, cylinder, manifold and turbocharger
+        states; see the module documentation for the layout).
+    """
 
     # -- the drivetrain interface ---------------------------------------------------------------
     @property

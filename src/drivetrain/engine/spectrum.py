@@ -25,7 +25,19 @@ from drivetrain.errors import ParameterError
 
 @dataclass(frozen=True)
 class OrderSpectrum:
-    """Orders [1/rev] and single-sided amplitudes [N m]; iterating yields both."""
+    """Orders and single-sided amplitudes of a torque; iterating yields both.
+
+    Attributes
+    ----------
+    orders
+        Engine orders [1/rev], multiples of 1 / (2 cycles).
+    amplitudes
+        Single-sided amplitude of each order [N m] (the mean at order 0).
+    cylinders
+        Number of cylinders (the firing order is ``cylinders / 2``).
+    cycles
+        Whole four-stroke cycles analysed.
+    """
 
     orders: np.ndarray
     amplitudes: np.ndarray
@@ -65,6 +77,8 @@ def order_spectrum(crank_angle, torque, cylinders: int, *, cycles: int | None = 
         Number of cylinders (for :attr:`OrderSpectrum.firing_order`).
     cycles
         Number of whole cycles to analyse (the last ones); default all whole cycles.
+    samples_per_cycle
+        Points of the uniform crank-angle resampling per cycle.
     """
     theta = np.asarray(crank_angle, dtype=float)
     values = np.asarray(torque, dtype=float)
