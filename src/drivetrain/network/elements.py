@@ -4,7 +4,8 @@ A network is a set of *nodes* (shaft angles) joined by elements:
 
 * :class:`Inertia` - a rotational inertia on a node; inertia nodes become degrees of freedom;
 * :class:`Spring` - a torsional spring with an optional viscous damper between two nodes;
-* :class:`Gear` - an ideal, massless gear ratio ``phi_input = ratio * phi_output``;
+* :class:`Gear` - an ideal, massless gear ratio ``phi_input = ratio * phi_output`` (relative to
+  an optional rotating ``housing`` node);
 * :class:`Differential` - an ideal open differential ``2 phi_carrier = phi_left + phi_right``
   (paper eq. (7));
 * :class:`Ground` - a node fixed to the inertial frame.
@@ -84,6 +85,14 @@ class Gear:
 
     By virtual work the torques are ``tau_output = ratio * tau_input`` (lossless).
 
+    A *housed* stage (``housing`` names a node, e.g. the powertrain block on its mounts) has
+    its shafts in bearings of a rotating housing: the ratio holds for the angles relative to it,
+    ``phi_input - phi_housing = ratio * (phi_output - phi_housing)``. Virtual work with
+    ``tau_output = ratio * tau_input`` then puts ``(1 - ratio) * tau_input`` on the housing, the
+    reaction of the stage (the three torques sum to zero). An open differential needs no
+    housing: ``2 (phi_c - phi_h) = (phi_l - phi_h) + (phi_r - phi_h)`` is eq. (7) again, so it
+    exerts no torque on its case; the final-drive stage before it carries the axle reaction.
+
     Parameters
     ----------
     name
@@ -94,6 +103,8 @@ class Gear:
         Gear ratio [1], ``phi_input / phi_output``.
     title
         Description for tables and legends.
+    housing
+        Node of the housing the stage sits in (default ``""``: the inertial frame).
     """
 
     name: str
@@ -101,6 +112,7 @@ class Gear:
     output: str
     ratio: float
     title: str = ""
+    housing: str = ""
 
 
 @dataclass(frozen=True)

@@ -102,6 +102,10 @@ class _Constraint:
 
 def _constraints_of(element: Element) -> list[_Constraint]:
     if isinstance(element, Gear):
+        if element.housing and element.housing != GROUND:
+            # phi_in - phi_h = ratio (phi_out - phi_h): phi_in - ratio phi_out + (ratio - 1) phi_h
+            return [_Constraint(element.name, (element.input, element.output, element.housing),
+                                (1.0, -element.ratio, element.ratio - 1.0))]
         # phi_input - ratio * phi_output = 0
         return [_Constraint(element.name, (element.input, element.output), (1.0, -element.ratio))]
     if isinstance(element, Differential):
@@ -195,6 +199,9 @@ class Network:
             if not math.isfinite(gear.ratio) or gear.ratio == 0.0:
                 raise NetworkError(
                     f"gear '{gear.name}' ratio = {float(gear.ratio)!r} must be non-zero")
+            if gear.housing in (gear.input, gear.output):
+                raise NetworkError(
+                    f"gear '{gear.name}' is housed in its own shaft node '{gear.housing}'")
 
     def _collect_nodes(self) -> tuple[str, ...]:
         nodes: dict[str, None] = {GROUND: None}
@@ -207,6 +214,8 @@ class Network:
             elif isinstance(element, Gear):
                 nodes[element.input] = None
                 nodes[element.output] = None
+                if element.housing:
+                    nodes[element.housing] = None
             elif isinstance(element, Differential):
                 nodes[element.carrier] = None
                 nodes[element.left] = None
@@ -220,7 +229,7 @@ class Network:
         # stiffnesses or inertias share it (read-only).
         key = (self.nodes, tuple(i.node for i in self.inertias),
                tuple(g.node for g in self.grounds),
-               tuple((e.input, e.output, e.ratio) for e in self.gears),
+               tuple((e.input, e.output, e.ratio, e.housing) for e in self.gears),
                tuple((e.carrier, e.left, e.right) for e in self.differentials),
                tuple(type(e).__name__ for e in self.elements if isinstance(e, Gear | Differential)))
         cached = _KINEMATICS.get(key)
@@ -315,6 +324,8 @@ class Network:
                 users.append(f"spring '{element.name}'")
             elif isinstance(element, Gear) and node in (element.input, element.output):
                 users.append(f"gear '{element.name}'")
+            elif isinstance(element, Gear) and node == element.housing:
+                users.append(f"the housing of gear '{element.name}'")
             elif isinstance(element, Differential) and node in (
                     element.carrier, element.left, element.right):
                 users.append(f"differential '{element.name}'")
@@ -380,7 +391,8 @@ class Network:
             if isinstance(element, Spring):
                 group: tuple[str, ...] = (element.a, element.b)
             elif isinstance(element, Gear):
-                group = (element.input, element.output)
+                group = (element.input, element.output, *((element.housing,) if
+                                                          element.housing else ()))
             elif isinstance(element, Differential):
                 group = (element.carrier, element.left, element.right)
             else:

@@ -168,6 +168,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
     """
     from pydantic import ValidationError
 
+    from drivetrain.vehicles.mount import parse_mount
     from drivetrain.vehicles.schema import VehicleFile
 
     try:
@@ -270,7 +271,8 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         values=MappingProxyType(values), n_gears=n_gears, gear_names=gear_names,
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
-        path=path, free=spec.free, limits=MappingProxyType(limits))
+        path=path, free=spec.free, limits=MappingProxyType(limits),
+        mount=parse_mount(spec.mount, path, gears=spec.gears, names=names))
     _check_consistency(vehicle, path)
     return vehicle
 

@@ -289,3 +289,5 @@ class VehicleFile(_Strict):
     use_cases: dict[NodeName, UseCaseEntry] = {}
     gear_names: list[str] = []
     """Optional names of the gears (default ``"1".."n"``)."""
+    mount: dict[str, Any] | None = None
+    """The powertrain block on its mounts (see :mod:`drivetrain.vehicles.mount`)."""

@@ -26,13 +26,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError, plain
 from drivetrain.network import Differential, Gear, Ground, Inertia, Network, Spring
 from drivetrain.vehicles.limits import check_range
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles.mount import Mount
 
 __all__ = [
     "Chassis",
@@ -261,6 +264,9 @@ class Vehicle:
     """The file says the drivetrain is meant to be free (rigid-body modes allowed)."""
     limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     """The file's overrides of the sensible ranges (:mod:`drivetrain.vehicles.limits`)."""
+    mount: Mount | None = None
+    """The powertrain block on its mounts (``[mount]``, :mod:`drivetrain.vehicles.mount`);
+    ``None``: no block, the old networks."""
     _networks: dict[tuple[str, int], Network] = field(
         default_factory=dict, init=False, repr=False, compare=False)
     """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
@@ -428,6 +434,8 @@ class Vehicle:
         for name, (carrier, left, right) in self.topology.differentials.items():
             elements.append(Differential(name, carrier, left, right))
         elements.extend(Ground(node) for node in self.wheel_nodes if node in fixed)
+        if self.mount is not None:
+            return self.mount.apply(elements)
         return elements
 
     def simplified(self, gear: int) -> Network:
