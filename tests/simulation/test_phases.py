@@ -45,7 +45,8 @@ def test_geared_plastic_impact_is_the_hand_formula(j1, j2, ratio, w1, w2):
     ma, mb = DrivetrainModel(a, "e"), DrivetrainModel(b, "e")
     _, switch = switch_state(ma, mb, np.array([w1, w2, 0.0]))
     loss = 0.5 * j1 * j2 * (w1 - ratio * w2) ** 2 / (ratio**2 * j1 + j2)
-    assert switch.energy_lost == pytest.approx(loss, rel=1e-9, abs=1e-9 * (1 + switch.energy_before))
+    tol = 1e-9 * (1 + switch.energy_before)
+    assert switch.energy_lost == pytest.approx(loss, rel=1e-9, abs=tol)
 
 
 @st.composite
