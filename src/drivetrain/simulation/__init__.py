@@ -15,7 +15,8 @@ _WHERE = {
     "CompiledSolver": "solvers", "DrivetrainModel": "model", "ScipySolver": "solvers",
     "SimulationResult": "result", "SteadyPeriodic": "manoeuvres", "SteadyState": "initial",
     "TipIn": "manoeuvres", "TorqueInput": "torque", "simulate": "simulate",
-    "steady_state": "initial",
+    "steady_state": "initial", "GearShift": "shifts", "TipOut": "shifts", "Phase": "phases",
+    "simulate_phases": "phases",
 }
 """Public name -> submodule, imported on first use (xarray and scipy.optimize only when a
 result or a steady state is made; the compiled kernels import without either)."""
@@ -24,7 +25,9 @@ if TYPE_CHECKING:
     from drivetrain.simulation.initial import SteadyState, steady_state
     from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
     from drivetrain.simulation.model import DrivetrainModel
+    from drivetrain.simulation.phases import Phase, simulate_phases
     from drivetrain.simulation.result import SimulationResult
+    from drivetrain.simulation.shifts import GearShift, TipOut
     from drivetrain.simulation.simulate import simulate
     from drivetrain.simulation.solvers import CompiledSolver, ScipySolver
     from drivetrain.simulation.torque import TorqueInput
@@ -45,12 +48,16 @@ def __dir__() -> list[str]:
 __all__ = [
     "CompiledSolver",
     "DrivetrainModel",
+    "GearShift",
+    "Phase",
     "ScipySolver",
     "SimulationResult",
     "SteadyPeriodic",
     "SteadyState",
     "TipIn",
+    "TipOut",
     "TorqueInput",
     "simulate",
+    "simulate_phases",
     "steady_state",
 ]
