@@ -223,3 +223,37 @@ def test_tip_out_reverses_the_propshaft_torque(car):
     m = clunk_of(result, "c5", window=0.2)
     assert 0.5 < m.t_reversal < 0.7 and m.t_closing >= m.t_reversal
     assert m.peak_torque < 0 and m.peak_jerk != 0.0
+
+
+# -- with the engine mount ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def mounted_car(car):
+    from drivetrain.vehicles.mount import REFERENCE_MOUNT, with_mount
+
+    return with_mount(car, REFERENCE_MOUNT)
+
+
+def test_mounted_steady_driving_holds_the_block_at_the_stage_reaction(mounted_car):
+    # steady driving: the block is at rest and the mount carries -u3 T (the engine's reaction
+    # -T plus the housed gearbox's (1 - u3) T); the compiled right-hand side agrees (nothing
+    # moves before the step)
+    result = simulate(mounted_car, TipOut(gear=1, vehicle_speed=5.0, torque_before=100.0,
+                                          duration=0.6))
+    t = result.time
+    before = t < 0.5
+    mount = result.spring_torque("mount")[before]
+    engine = result.dataset["engine_torque"].values[before]
+    ratio = mounted_car.value_in_gear("u3", 1)
+    np.testing.assert_allclose(mount, -ratio * engine, rtol=1e-9)
+    assert np.abs(result.dataset["speed"].sel(dof="block").values[before]).max() < 1e-9
+
+
+def test_mounted_shift_completes(mounted_car):
+    run = GearShift(from_gear=1, to_gear=2, vehicle_speed=5.0, torque_after=100.0).run(
+        mounted_car)
+    ds = run.result.dataset
+    late = ds["time"].values >= 2.5
+    rim = ds["node_speed"].sel(node="j9").values[late]
+    ratio = ds["engine_speed"].values[late] / rim  # crank relative to the block
+    assert np.mean(ratio) == pytest.approx(mounted_car.total_ratio(2), rel=5e-3)
+    assert all(s.energy_lost >= -1e-9 * s.energy_before for s in run.switches)

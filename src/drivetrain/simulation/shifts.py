@@ -35,7 +35,7 @@ import numpy as np
 
 from drivetrain.errors import ParameterError
 from drivetrain.network import Gear, Network, NetworkError
-from drivetrain.simulation.initial import steady_state
+from drivetrain.simulation.initial import SteadyState, steady_state
 from drivetrain.simulation.manoeuvres import Prepared, _model_for, _times
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.phases import Phase, PhasedRun, simulate_phases, with_network
@@ -70,6 +70,17 @@ def neutral_network(network: Network, stage: str) -> Network:
         fixed |= {diff.carrier, diff.left, diff.right}
     kept = [e for e in kept if not (e in network.springs and not {e.a, e.b} <= fixed)]
     return Network(kept)
+
+
+def _steady(model: DrivetrainModel, vehicle_speed: float, torque: float | None) -> SteadyState:
+    """:func:`steady_state`, keeping an engine-torque reaction on a mount block: the road grade
+    is solved first, then the steady state is found on the re-wrapped model of that grade
+    (``with_grade`` rebuilds the model without the reaction)."""
+    steady = steady_state(model, vehicle_speed=vehicle_speed, torque=torque)
+    if "mount" not in model.attrs or torque is None:
+        return steady
+    graded = with_network(steady.model, steady.model.network)
+    return steady_state(graded, vehicle_speed=vehicle_speed, torque=None)
 
 
 def _engine_side(network: Network, wheel: str) -> float:
@@ -152,8 +163,8 @@ class GearShift:
 
         vehicle.check_gear(self.from_gear)
         vehicle.check_gear(self.to_gear)
-        steady = steady_state(mounted_model(vehicle, self.from_gear),
-                              vehicle_speed=self.vehicle_speed, torque=self.torque)
+        steady = _steady(mounted_model(vehicle, self.from_gear), self.vehicle_speed,
+                         self.torque)
         # the steady model carries the solved grade; with_network keeps a mount's reaction
         model_a = with_network(steady.model, steady.model.network)
         grade = steady.grade
@@ -243,9 +254,13 @@ class TipOut:
     sample_rate: float = 1000.0
 
     def prepare(self, system: System) -> Prepared:
-        model = _model_for(system, self.gear, 0.0)
-        steady = steady_state(model, vehicle_speed=self.vehicle_speed,
-                              torque=self.torque_before)
+        if isinstance(system, DrivetrainModel):
+            model = _model_for(system, self.gear, 0.0)
+        else:  # a vehicle: with a mount, the engine torque reacts on the block
+            from drivetrain.vehicles.mount import mounted_model
+
+            model = mounted_model(system, self.gear)
+        steady = _steady(model, self.vehicle_speed, self.torque_before)
         torque = TorqueInput.step(self.t_tip, steady.torque, float(self.torque), self.fall_time)
         attrs = {"manoeuvre": "tip-out", "t_tip_s": self.t_tip, "base_torque_Nm": steady.torque,
                  "final_torque_Nm": float(self.torque), "fall_time_s": self.fall_time,
