@@ -9,7 +9,9 @@ state is carried over by name and the speeds by an impulsive, perfectly plastic 
   0) and *synchronised*: its twist rate is held at zero at the instant (a dog clutch after the
   synchroniser, a clutch that closes); a spring only in the old network is released, its strain
   energy is lost;
-* the vehicle speed as it is (the tires transmit no impulse);
+* the vehicle speed as it is (the tires transmit no impulse), and any further state of the
+  layout (internal states of elements, after ``[z, w, v]``) by its name in
+  :attr:`DrivetrainModel.state_names` (zero when the old model has no state of that name);
 * the generalised speeds by the momentum-conserving projection in node space: with ``T_X`` the
   node maps of network ``X`` (:meth:`Network.node_map` of the inertia nodes), ``J`` the
   inertias, ``N`` a basis of the speeds of ``B`` that leave every new spring untwisted
@@ -196,7 +198,15 @@ def switch_state(a: DrivetrainModel, b: DrivetrainModel, y_a: np.ndarray, *, tim
     strain_lost = 0.5 * float(sum(a.stiffness[names_a.index(n)] * y_a[za][names_a.index(n)] ** 2
                                   for n in released))
     w_b = project_speeds(a.network, b.network, y_a[wa], engaged)
-    y_b = np.concatenate([z_b, w_b, [y_a[iva]]])
+    zs_b, ws_b, iv_b = b.slices()
+    y_b = np.zeros(len(b.state_names))
+    y_b[zs_b], y_b[ws_b], y_b[iv_b] = z_b, w_b, y_a[iva]
+    # states after [z, w, v] (internal states of elements) by name; new ones start at zero
+    names_state_a = a.state_names
+    for k in range(iv_b + 1, y_b.size):
+        name = b.state_names[k]
+        if name in names_state_a:
+            y_b[k] = y_a[names_state_a.index(name)]
     kinetic_a = 0.5 * float(y_a[wa] @ a.M @ y_a[wa])
     kinetic_b = 0.5 * float(w_b @ b.M @ w_b)
     switch = Switch(time=float(time), before=labels[0], after=labels[1],
@@ -306,8 +316,8 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
     joined = xr.concat(datasets, dim="time", join="outer", data_vars="all", coords="different",
                        compat="equals", combine_attrs="drop")
     first = phases[0].model
-    meta = {k: (v if isinstance(v, int | float | str) else str(v))
-            for k, v in {**first.attrs, **(attrs or {})}.items()}
+    meta: dict[str, Any] = {k: (v if isinstance(v, int | float | str) else str(v))
+                            for k, v in {**first.attrs, **(attrs or {})}.items()}
     meta = {k: (int(v) if isinstance(v, bool) else v) for k, v in meta.items()}
     meta |= {"phases": "; ".join(p.label or str(i) for i, p in enumerate(phases)),
              "solver": getattr(solver, "name", type(solver).__name__),
