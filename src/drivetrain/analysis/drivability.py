@@ -104,8 +104,15 @@ def _positive(value: float, key: str, unit: str) -> float:
 
 
 def jerk(t: Any, acceleration: Any, *, lowpass_hz: float | None = None) -> np.ndarray:
-    """``da/dt`` [m/s^3] by central differences (second-order one-sided at the ends), after
-    an optional zero-phase low-pass at ``lowpass_hz``."""
+    """``da/dt`` [m/s^3] by central differences (second-order one-sided at the ends).
+
+    Parameters
+    ----------
+    t, acceleration
+        Samples [s], [m/s^2].
+    lowpass_hz
+        Optional zero-phase low-pass cutoff [Hz] applied first.
+    """
     t, a = _series(t, acceleration, "acceleration")
     if lowpass_hz is not None:
         from drivetrain.analysis.filtering import lowpass
@@ -139,26 +146,45 @@ def _first_crossing(t: np.ndarray, s: np.ndarray, start: int = 0) -> float:
 
 def damping_ratio_from_decrement(delta: float) -> float:
     """``zeta = delta / sqrt(4 pi^2 + delta^2)``, the inverse of ``delta = 2 pi zeta /
-    sqrt(1 - zeta^2)`` (logarithmic decrement of a linear viscously damped oscillator)."""
+    sqrt(1 - zeta^2)`` (logarithmic decrement of a linear viscously damped oscillator).
+
+    Parameters
+    ----------
+    delta
+        Logarithmic decrement (NaN gives NaN).
+    """
     return delta / math.sqrt(4 * math.pi**2 + delta**2) if math.isfinite(delta) else math.nan
 
 
 # -- clunk --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ClunkMetrics(_Metrics):
-    """Clunk of a load reversal (module docstring); times [s], jerk [m/s^3], torque [N*m]."""
+    """Clunk of a load reversal (module docstring).
+
+    Attributes
+    ----------
+    t_reversal
+        Zero crossing of the torque [s]: start of the free flight through the backlash.
+    t_closing
+        Backlash closed [s]: contact with the new sign.
+    gap_time
+        ``t_closing - t_reversal`` [s].
+    peak_jerk, peak_jerk_time
+        Largest ``|da/dt|`` after the closing (signed) [m/s^3], and when [s].
+    peak_torque, peak_torque_time
+        Extreme torque after the closing (signed) [N*m], and when [s].
+    torque_rate
+        ``dT/dt`` at the closing [N*m/s] (secant over the sample interval holding it).
+    """
 
     t_reversal: float
-    """Zero crossing of the torque (start of the free flight through the backlash)."""
     t_closing: float
-    """Backlash closed: contact with the new sign."""
     gap_time: float
     peak_jerk: float
     peak_jerk_time: float
     peak_torque: float
     peak_torque_time: float
     torque_rate: float
-    """``dT/dt`` at the closing [N*m/s] (secant over the sample interval holding it)."""
 
     def __str__(self) -> str:
         return (f"clunk: backlash closed at {self.t_closing:.4f} s ({self.gap_time * 1000:.1f} ms "
@@ -195,7 +221,7 @@ def clunk_metrics(
     contact_threshold
         ``|T|`` [N*m] that counts as contact after the zero crossing.
     lowpass_hz
-        Optional zero-phase low-pass of the acceleration before differentiating.
+        Optional zero-phase low-pass cutoff [Hz] of the acceleration before differentiating.
 
     Raises
     ------
@@ -270,7 +296,16 @@ def first_peak_to_peak(t: Any, acceleration: Any, t_event: float, *,
                        period: float | None = None, min_prominence: float = 0.02) -> float:
     """``max a - min a`` over one shuffle period ``[t_event, t_event + period]`` [m/s^2].
 
-    ``period`` [s] defaults to the spacing of the first two maxima after ``t_event``.
+    Parameters
+    ----------
+    t, acceleration
+        Samples [s], [m/s^2].
+    t_event
+        Time of the excitation [s].
+    period
+        Shuffle period [s]; default: the spacing of the first two maxima after ``t_event``.
+    min_prominence
+        Minimum prominence of those maxima, relative to the range after ``t_event``.
     """
     t, a = _series(t, acceleration, "acceleration")
     if period is None:
@@ -293,17 +328,34 @@ def first_peak_to_peak(t: Any, acceleration: Any, t_event: float, *,
 
 @dataclass(frozen=True)
 class DecayMetrics(_Metrics):
-    """Decay of an oscillation about ``level`` (module docstring)."""
+    """Decay of an oscillation about ``level`` (module docstring).
+
+    Attributes
+    ----------
+    level
+        The level the oscillation decays to (unit of the signal).
+    n_peaks
+        Number of maxima used.
+    first_peak_time
+        Time of the first maximum [s].
+    period
+        Mean spacing of the maxima [s].
+    decay_ratio
+        ``x_2 / x_1``.
+    mean_decay_ratio
+        Geometric mean of ``x_{k+1} / x_k``: ``exp(-log_decrement)``.
+    log_decrement
+        ``ln(x_1 / x_{n+1}) / n``.
+    damping_ratio
+        Equivalent viscous damping ratio ``delta / sqrt(4 pi^2 + delta^2)``.
+    """
 
     level: float
     n_peaks: int
     first_peak_time: float
     period: float
-    """Mean spacing of the maxima [s]."""
     decay_ratio: float
-    """``x_2 / x_1``."""
     mean_decay_ratio: float
-    """Geometric mean of ``x_{k+1} / x_k``: ``exp(-log_decrement)``."""
     log_decrement: float
     damping_ratio: float
 
@@ -334,6 +386,8 @@ def decay_metrics(t: Any, signal: Any, t_start: float | None = None, *,
         after ``t_start``).
     max_peaks
         Use only the first ``max_peaks`` maxima.
+    min_prominence
+        Minimum prominence of the maxima, relative to the range of ``signal - level``.
     """
     t, y = _series(t, signal, "signal")
     sel = t >= (t[0] if t_start is None else t_start)
@@ -362,12 +416,25 @@ def decay_metrics(t: Any, signal: Any, t_start: float | None = None, *,
 # -- launch -------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class LaunchMetrics(_Metrics):
-    """Clutch energy [J], peak slip power [W], slip time [s] and judder amplitude [m/s^2]."""
+    """Clutch energy and judder of a launch (module docstring).
+
+    Attributes
+    ----------
+    clutch_energy
+        Friction work ``int T_c w_slip dt`` [J].
+    peak_slip_power
+        Largest ``|T_c w_slip|`` [W].
+    slip_end_time
+        Last sample with ``|slip speed| > slip_tolerance`` [s] (NaN: never slipping).
+    judder_amplitude
+        Half the peak-to-peak of the band-passed acceleration [m/s^2] (NaN without it).
+    judder_band_low, judder_band_high
+        The band [Hz].
+    """
 
     clutch_energy: float
     peak_slip_power: float
     slip_end_time: float
-    """Last sample with ``|slip speed| > slip_tolerance`` (NaN: never slipping)."""
     judder_amplitude: float
     judder_band_low: float
     judder_band_high: float
@@ -383,6 +450,17 @@ def judder_amplitude(t: Any, acceleration: Any, t_settle: float, *,
                      band: tuple[float, float] = JUDDER_BAND_HZ,
                      t_end: float | None = None) -> float:
     """Half the peak-to-peak of the band-passed acceleration in ``[t_settle, t_end]`` [m/s^2].
+
+    Parameters
+    ----------
+    t, acceleration
+        Samples [s], [m/s^2].
+    t_settle
+        Start of the window [s] (after the launch transient).
+    band
+        Pass band [Hz], default :data:`JUDDER_BAND_HZ`.
+    t_end
+        End of the window [s] (default below).
 
     The whole record is filtered (zero-phase 4th-order Butterworth band-pass, odd extension of
     three periods of the lower band edge at both ends), then cut. The filter rings for about two
@@ -419,6 +497,8 @@ def launch_metrics(t: Any, clutch_torque: Any, slip_speed: Any, acceleration: An
 
     Parameters
     ----------
+    t
+        Sample times [s].
     clutch_torque, slip_speed
         Transmitted clutch torque [N*m] and slip speed ``w_in - w_out`` [rad/s].
     acceleration
@@ -426,6 +506,10 @@ def launch_metrics(t: Any, clutch_torque: Any, slip_speed: Any, acceleration: An
     t_settle
         Start of the judder window [s] (default: the end of slip, ``slip_end_time``); it ends
         ``2 / band[0]`` before the last sample (:func:`judder_amplitude`).
+    band
+        Judder band [Hz].
+    slip_tolerance
+        ``|slip speed|`` [rad/s] below which the clutch counts as closed.
     """
     t, tc = _series(t, clutch_torque, "clutch_torque")
     _, ws = _series(t, slip_speed, "slip_speed")
@@ -445,7 +529,21 @@ def launch_metrics(t: Any, clutch_torque: Any, slip_speed: Any, acceleration: An
 # -- shift --------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class ShiftMetrics(_Metrics):
-    """Shift time [s] between the torque interruption and the re-engagement, and peak jerk."""
+    """Shift time between the torque interruption and the re-engagement, and peak jerk.
+
+    Attributes
+    ----------
+    torque_before, torque_after
+        Levels of the transmitted torque before and after the shift [N*m].
+    t_interruption, t_engagement
+        Interruption and re-engagement times [s] (thresholds below).
+    shift_time
+        ``t_engagement - t_interruption`` [s].
+    peak_jerk, peak_jerk_time
+        Largest ``|da/dt|`` after the start (signed) [m/s^3], and when [s].
+    interruption_fraction, engagement_fraction
+        The thresholds, relative to the levels before and after.
+    """
 
     torque_before: float
     torque_after: float
@@ -473,6 +571,8 @@ def shift_metrics(t: Any, torque: Any, acceleration: Any, t_start: float, *,
 
     Parameters
     ----------
+    t
+        Sample times [s].
     torque
         The transmitted torque [N*m] (e.g. propshaft or gearbox output torque).
     acceleration
@@ -483,6 +583,10 @@ def shift_metrics(t: Any, torque: Any, acceleration: Any, t_start: float, *,
         Thresholds relative to the levels before and after (in ``(0, 1)``).
     torque_after
         The torque level after the shift [N*m] (default: the mean over the last window).
+    t_start
+        Start of the shift [s] (before the torque ramp-down).
+    lowpass_hz
+        Optional zero-phase low-pass cutoff [Hz] of the acceleration before the jerk.
     """
     t, tau = _series(t, torque, "torque")
     _, a = _series(t, acceleration, "acceleration")
@@ -521,16 +625,34 @@ def shift_metrics(t: Any, torque: Any, acceleration: Any, t_start: float, *,
 
 # -- from simulation results --------------------------------------------------------------------
 def clunk_of(result: SimulationResult, spring: str, **kwargs: Any) -> ClunkMetrics:
-    """:func:`clunk_metrics` of a result: its acceleration and the torque of ``spring``;
-    ``t_event`` defaults to the attribute ``t_tip_s`` (the load step)."""
+    """:func:`clunk_metrics` of a result: its acceleration and the torque of ``spring``.
+
+    Parameters
+    ----------
+    result
+        A simulation result with an acceleration.
+    spring
+        The lashed spring (its torque).
+    **kwargs
+        Passed on; ``t_event`` defaults to the attribute ``t_tip_s`` (the load step).
+    """
     kwargs.setdefault("t_event", float(result.dataset.attrs.get("t_tip_s", result.time[0])))
     return clunk_metrics(result.time, result["acceleration"].values,
                          result.spring_torque(spring), **kwargs)
 
 
 def shift_of(result: SimulationResult, spring: str, **kwargs: Any) -> ShiftMetrics:
-    """:func:`shift_metrics` of a result: the torque of ``spring`` and the acceleration;
-    ``t_start`` defaults to the attribute ``t_shift_s``."""
+    """:func:`shift_metrics` of a result: the torque of ``spring`` and the acceleration.
+
+    Parameters
+    ----------
+    result
+        A simulation result (e.g. of :class:`~drivetrain.simulation.shifts.GearShift`).
+    spring
+        The spring whose torque is the transmitted torque (e.g. the propshaft).
+    **kwargs
+        Passed on; ``t_start`` defaults to the attribute ``t_shift_s``.
+    """
     t_start = float(kwargs.pop("t_start", result.dataset.attrs.get("t_shift_s", 0.0)))
     return shift_metrics(result.time, result.spring_torque(spring),
                          result["acceleration"].values, t_start, **kwargs)

@@ -84,18 +84,31 @@ class Phase:
 
 @dataclass(frozen=True)
 class Switch:
-    """What happened at a switch between two phases."""
+    """What happened at a switch between two phases.
+
+    Attributes
+    ----------
+    time
+        Time of the switch [s].
+    before, after
+        Labels of the phases.
+    energy_before, energy_after
+        Energy of the state before and after [J] (:meth:`DrivetrainModel.energy`).
+    kinetic_lost
+        Kinetic energy taken by the plastic constraint [J] (>= 0).
+    strain_lost
+        Strain energy of the released springs [J] (>= 0).
+    released, engaged
+        Springs only in the old network, and only in the new one.
+    """
 
     time: float
     before: str
     after: str
     energy_before: float
-    """Energy of the state before [J] (:meth:`DrivetrainModel.energy`)."""
     energy_after: float
     kinetic_lost: float
-    """Kinetic energy taken by the plastic constraint [J] (>= 0)."""
     strain_lost: float
-    """Strain energy of the released springs [J] (>= 0)."""
     released: tuple[str, ...] = ()
     engaged: tuple[str, ...] = ()
 
@@ -164,6 +177,17 @@ def switch_state(a: DrivetrainModel, b: DrivetrainModel, y_a: np.ndarray, *, tim
                  labels: tuple[str, str] = ("", "")) -> tuple[np.ndarray, Switch]:
     """Map the state ``y_a`` of model ``a`` to model ``b`` (module docstring).
 
+    Parameters
+    ----------
+    a, b
+        The models before and after.
+    y_a
+        State of ``a``.
+    time
+        Time of the switch [s], recorded.
+    labels
+        Names of the phases before and after, recorded.
+
     Returns
     -------
     y_b, switch
@@ -217,8 +241,19 @@ def switch_state(a: DrivetrainModel, b: DrivetrainModel, y_a: np.ndarray, *, tim
 
 
 def with_network(model: DrivetrainModel, network: Network, **attrs: Any) -> DrivetrainModel:
-    """``model`` (tires, road, wheel radius, engine node) on another network; an engine torque
-    reacting on a block (attribute ``mount``) keeps its reaction."""
+    """``model`` (tires, road, wheel radius, engine node) on another network.
+
+    An engine torque reacting on a block (attribute ``mount``) keeps its reaction.
+
+    Parameters
+    ----------
+    model
+        The model whose tires, road and engine node are kept.
+    network
+        The new network.
+    **attrs
+        Attributes to add or replace.
+    """
     new = DrivetrainModel(network, model.torque_node, model.wheel_nodes, model.tire,
                           model.vehicle, wheel_radius=model.radius,
                           slip_speed_floor=model.floor, attrs={**model.attrs, **attrs})
@@ -243,7 +278,15 @@ def _phase_times(t_start: float, t_end: float, dt: float, first: bool) -> np.nda
 
 @dataclass
 class PhasedRun:
-    """The joined result and the switches of :func:`simulate_phases`."""
+    """The joined result and the switches of :func:`simulate_phases`.
+
+    Parameters
+    ----------
+    result
+        All phases in one result, ``gear`` and ``phase`` per sample.
+    switches
+        One :class:`Switch` per phase change.
+    """
 
     result: SimulationResult
     switches: list[Switch] = field(default_factory=list)
@@ -260,6 +303,8 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
         The phases, in order; each ends at its ``t_end`` (increasing).
     y0
         State of the first phase's model at ``t0``.
+    t0
+        Start time [s].
     sample_rate
         Output samples per second [Hz] (on the grid ``k / sample_rate``, plus every switch
         time).

@@ -52,8 +52,23 @@ DRAG_TORQUE = -45.0
 
 
 def neutral_network(network: Network, stage: str) -> Network:
-    """``network`` without the gear ``stage`` and without the springs that only it determined
-    (a spring joining a node that no inertia, ground, gear or differential fixes any more)."""
+    """``network`` without the gear ``stage`` and the springs that only it determined.
+
+    A spring is dropped when it joins a node that no inertia, ground, gear or differential fixes
+    any more (the mesh spring on the stage's massless input node).
+
+    Parameters
+    ----------
+    network
+        The network with the stage engaged.
+    stage
+        Name of the gear stage to take out.
+
+    Raises
+    ------
+    ParameterError
+        If ``stage`` is no gear stage of the network.
+    """
     try:
         gear = network.element(stage)
     except NetworkError:
@@ -242,6 +257,10 @@ class TipOut:
         Drive torque before [N*m] (the grade is solved so that it holds the speed).
     torque
         Torque after the step [N*m] (negative: overrun, the drivetrain's torque reverses).
+    t_tip, fall_time, duration
+        Time of the step, length of its ramp and simulated time [s].
+    sample_rate
+        Output samples per second [Hz].
     """
 
     gear: int = 1

@@ -66,6 +66,8 @@ class Mount:
         Names of the gear stages whose housing is the block.
     node, spring
         Name of the block's node (and inertia) and of the mount spring.
+    title, source
+        Description and where the values come from.
     """
 
     block_inertia: float
@@ -187,8 +189,20 @@ def parse_mount(section: Mapping[str, Any] | None, source: str | Path | None = N
 
 
 def with_mount(vehicle: Vehicle, mount: Mount | None) -> Vehicle:
-    """A copy of ``vehicle`` with ``mount`` (``None``: without one), checked like a file's
-    ``[mount]`` section (housed stages exist, names are new, the network is valid)."""
+    """A copy of ``vehicle`` with ``mount``, checked like a file's ``[mount]`` section.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle.
+    mount
+        The mount (``None``: the vehicle without one).
+
+    Raises
+    ------
+    ParameterError
+        If a housed stage does not exist, a name is taken, or the network is not valid.
+    """
     from dataclasses import replace as replace_vehicle
 
     from drivetrain.network import NetworkError
@@ -215,9 +229,20 @@ def with_mount(vehicle: Vehicle, mount: Mount | None) -> Vehicle:
 
 
 def engine_torque_map(network: Network, torque_node: str, block: str | None) -> np.ndarray:
-    """Generalised force of a unit engine torque acting on ``torque_node`` with its reaction on
-    ``block``: ``K[crank] - K[block]`` (virtual work of the torque pair; ``K[crank]`` alone
-    without a block)."""
+    """Generalised force of a unit engine torque on ``torque_node`` reacting on ``block``.
+
+    ``K[crank] - K[block]``: the virtual work of the torque pair (``K[crank]`` alone without a
+    block).
+
+    Parameters
+    ----------
+    network
+        The network.
+    torque_node
+        The node the engine torque drives (the crank).
+    block
+        The node that takes the reaction, or ``None``.
+    """
     k = network.node_map(torque_node)
     return k - network.node_map(block) if block else k
 
@@ -228,6 +253,15 @@ def mounted_model(vehicle: Vehicle, gear: int, **kwargs: Any) -> DrivetrainModel
     Interim until :class:`~drivetrain.simulation.model.DrivetrainModel` takes the reaction node
     itself: the model's engine-torque map is replaced by :func:`engine_torque_map` before the
     model is packed for the kernels. Without a mount it is ``from_vehicle`` unchanged.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle (with or without :attr:`~drivetrain.vehicles.Vehicle.mount`).
+    gear
+        Engaged gear.
+    **kwargs
+        Passed to :meth:`DrivetrainModel.from_vehicle` (``grade``, ``rims``, ``damping``).
     """
     from drivetrain.simulation.model import DrivetrainModel
 
