@@ -192,3 +192,20 @@ def test_reference_mount_copy_is_independent():
     data["mount"] = dict(MOUNT_SECTION)
     vehicle_from_dict(data, source="x.toml")
     assert "mount" not in before
+
+
+def test_mount_values_are_parameters_of_the_vehicle(mounted):
+    # block, mount and mount.damping are named parameters: modifications reach them. Doubling
+    # the roll stiffness raises the (nearly decoupled, 5th gear) rocking mode by sqrt(2)
+    assert (mounted["block"], mounted["mount"], mounted["mount.damping"]) == (10.0, 43.5e3, 66.0)
+    stiff = mounted.modify("mount*=2")
+    f0 = modal_analysis(mounted, 5).frequencies_hz
+    f1 = modal_analysis(stiff, 5).frequencies_hz
+    k0 = int(np.argmin(np.abs(f0 - 10.5)))
+    k1 = int(np.argmin(np.abs(f1 - 10.5 * math.sqrt(2))))
+    assert f1[k1] / f0[k0] == pytest.approx(math.sqrt(2), rel=2e-3)
+    assert stiff.network(1).element("mount").stiffness == 87e3
+    with pytest.raises(ParameterError, match="must be positive"):
+        mounted.with_values({"block": -1.0})
+    plain = with_mount(mounted, None)
+    assert "mount" not in plain.info and "block" not in plain.values and plain.mount is None

@@ -265,6 +265,11 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         name: UseCase(name, u.gear, u.mode, u.objective, u.title)
         for name, u in spec.use_cases.items()
     }
+    mount = parse_mount(spec.mount, path, gears=spec.gears, names=names)
+    if mount is not None:  # block, mount, mount.damping join the namespace
+        mount_info, mount_values = mount.parameters()
+        info |= mount_info
+        values |= mount_values
     vehicle = Vehicle(
         name=spec.name, title=spec.title, description=spec.description, source=spec.source,
         engine=engine, topology=topology, info=MappingProxyType(info),
@@ -272,7 +277,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
         path=path, free=spec.free, limits=MappingProxyType(limits),
-        mount=parse_mount(spec.mount, path, gears=spec.gears, names=names))
+        mount=mount)
     _check_consistency(vehicle, path)
     return vehicle
 

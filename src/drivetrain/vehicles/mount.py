@@ -43,7 +43,7 @@ from drivetrain.network import GROUND, Gear, Inertia, Network, Spring
 if TYPE_CHECKING:
     from drivetrain.network.elements import Element
     from drivetrain.simulation.model import DrivetrainModel
-    from drivetrain.vehicles.vehicle import Vehicle
+    from drivetrain.vehicles.vehicle import ParameterInfo, Vehicle
 
 __all__ = ["REFERENCE_MOUNT", "Mount", "engine_torque_map", "mounted_model", "parse_mount",
            "with_mount"]
@@ -83,6 +83,36 @@ class Mount:
     def rocking_frequency(self) -> float:
         """``sqrt(k_roll / J_block) / 2 pi`` [Hz]: the rocking mode with the drivetrain held."""
         return math.sqrt(self.roll_stiffness / self.block_inertia) / (2 * math.pi)
+
+    def parameters(self) -> tuple[dict[str, ParameterInfo], dict[str, float]]:
+        """The mount's named parameters for the vehicle's namespace: the block inertia
+        (``block``), the roll stiffness (``mount``) and damping (``mount.damping``), so that
+        modifications, sensitivities and sweeps reach them like any element."""
+        from drivetrain.vehicles.vehicle import ParameterInfo
+
+        group = "powertrain mount"
+        title = self.title or "powertrain block (roll about the crank axis)"
+        info = {
+            self.node: ParameterInfo(self.node, "inertia", "kg*m^2", title, group, self.source),
+            self.spring: ParameterInfo(self.spring, "stiffness", "N*m/rad",
+                                       "engine mounts (roll)", group, self.source),
+            f"{self.spring}.damping": ParameterInfo(
+                f"{self.spring}.damping", "damping", "N*m*s/rad", "damping of the engine mounts",
+                group, self.source, positive=False),
+        }
+        values = {self.node: self.block_inertia, self.spring: self.roll_stiffness,
+                  f"{self.spring}.damping": self.roll_damping}
+        return info, values
+
+    def with_values(self, values: Mapping[str, object]) -> Mount:
+        """The mount with the values of its parameters taken from ``values`` (a vehicle's)."""
+        def get(name: str, default: float) -> float:
+            value = values.get(name, default)
+            return float(value) if isinstance(value, int | float) else default
+
+        return replace(self, block_inertia=get(self.node, self.block_inertia),
+                       roll_stiffness=get(self.spring, self.roll_stiffness),
+                       roll_damping=get(f"{self.spring}.damping", self.roll_damping))
 
     def apply(self, elements: Iterable[Element]) -> list[Element]:
         """The elements with the block, its mount spring and the housed stages."""
@@ -204,11 +234,18 @@ def with_mount(vehicle: Vehicle, mount: Mount | None) -> Vehicle:
         If a housed stage does not exist, a name is taken, or the network is not valid.
     """
     from dataclasses import replace as replace_vehicle
+    from types import MappingProxyType
 
     from drivetrain.network import NetworkError
 
+    if vehicle.mount is not None:  # drop the old mount's parameters
+        old, _ = vehicle.mount.parameters()
+        vehicle = replace_vehicle(
+            vehicle, mount=None,
+            info=MappingProxyType({k: v for k, v in vehicle.info.items() if k not in old}),
+            values=MappingProxyType({k: v for k, v in vehicle.values.items() if k not in old}))
     if mount is None:
-        return replace_vehicle(vehicle, mount=None)
+        return vehicle
     gears = set(vehicle.topology.gears)
     for name in mount.housed:
         if name not in gears:
@@ -219,7 +256,10 @@ def with_mount(vehicle: Vehicle, mount: Mount | None) -> Vehicle:
         if name in used or name == GROUND:
             raise ParameterError("must be a new element name", source=vehicle.path,
                                  key=f"mount.{key}", value=name)
-    new = replace_vehicle(vehicle, mount=mount)
+    info, values = mount.parameters()
+    new = replace_vehicle(vehicle, mount=mount,
+                          info=MappingProxyType({**vehicle.info, **info}),
+                          values=MappingProxyType({**vehicle.values, **values}))
     try:
         new.network(1)
     except NetworkError as exc:

@@ -434,8 +434,8 @@ class Vehicle:
         for name, (carrier, left, right) in self.topology.differentials.items():
             elements.append(Differential(name, carrier, left, right))
         elements.extend(Ground(node) for node in self.wheel_nodes if node in fixed)
-        if self.mount is not None:
-            return self.mount.apply(elements)
+        if self.mount is not None:  # its values live in the namespace (modifications)
+            return self.mount.with_values(self.values).apply(elements)
         return elements
 
     def simplified(self, gear: int) -> Network:
