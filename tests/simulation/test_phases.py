@@ -257,3 +257,11 @@ def test_mounted_shift_completes(mounted_car):
     ratio = ds["engine_speed"].values[late] / rim  # crank relative to the block
     assert np.mean(ratio) == pytest.approx(mounted_car.total_ratio(2), rel=5e-3)
     assert all(s.energy_lost >= -1e-9 * s.energy_before for s in run.switches)
+
+
+def test_clutch_engagement_table_follows_the_phases():
+    shift = GearShift(t_shift=0.5, ramp_down=0.1, neutral_time=0.6, ramp_up=0.2, duration=3.0)
+    t, e = shift.clutch_engagement()
+    assert np.all(np.diff(t) > 0) and t[0] == 0.0 and t[-1] == 3.0
+    at = np.interp([0.55, 0.61, 1.0, 1.3, 1.4, 2.0], t, e)
+    np.testing.assert_allclose(at, [1.0, 0.0, 0.0, 0.5, 1.0, 1.0], atol=1e-12)

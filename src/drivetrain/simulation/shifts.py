@@ -171,6 +171,17 @@ class GearShift:
             raise ParameterError("the drag torque must lie below the maximum", key="drag_torque",
                                  value=self.drag_torque, expected=f"< {self.max_torque} N*m")
 
+    def clutch_engagement(self) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised clutch engagement over the shift, ``(t [s], e [1])``: 1 (closed) until
+        the end of the ramp-down, 0 (open) through neutral, closing linearly over the ramp-up,
+        1 to the end. Not used by the phases yet; it is the table a clutch element's capacity
+        ``e(t) * capacity_max`` takes once the clutch is part of the network."""
+        t1 = self.t_shift + self.ramp_down
+        t2 = t1 + self.neutral_time
+        times = np.array([0.0, t1, t1 + 1e-3 * self.ramp_down, t2, t2 + self.ramp_up,
+                          self.duration])
+        return times, np.array([1.0, 1.0, 0.0, 0.0, 1.0, 1.0])
+
     def phases(self, vehicle: Vehicle) -> tuple[list[Phase], np.ndarray, dict[str, Any]]:
         """The three phases, the start state and the attributes for ``vehicle``."""
         self._check()
