@@ -168,6 +168,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
     """
     from pydantic import ValidationError
 
+    from drivetrain.vehicles.mount import parse_mount
     from drivetrain.vehicles.schema import VehicleFile
 
     try:
@@ -264,13 +265,19 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         name: UseCase(name, u.gear, u.mode, u.objective, u.title)
         for name, u in spec.use_cases.items()
     }
+    mount = parse_mount(spec.mount, path, gears=spec.gears, names=names)
+    if mount is not None:  # block, mount, mount.damping join the namespace
+        mount_info, mount_values = mount.parameters()
+        info |= mount_info
+        values |= mount_values
     vehicle = Vehicle(
         name=spec.name, title=spec.title, description=spec.description, source=spec.source,
         engine=engine, topology=topology, info=MappingProxyType(info),
         values=MappingProxyType(values), n_gears=n_gears, gear_names=gear_names,
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
-        path=path, free=spec.free, limits=MappingProxyType(limits))
+        path=path, free=spec.free, limits=MappingProxyType(limits),
+        mount=mount)
     _check_consistency(vehicle, path)
     return vehicle
 
