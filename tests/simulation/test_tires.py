@@ -45,9 +45,14 @@ def test_analytic_derivatives_match_central_differences(mf, s, load):
     fz_num = (mf.force(s, load + hz) - mf.force(s, load - hz)) / (2 * hz)
     assert fs == pytest.approx(fs_num, rel=1e-5, abs=1e-3)
     assert fz == pytest.approx(fz_num, rel=1e-5, abs=1e-6)
-    # the compiled copy is the same function
-    compiled = _kernels.magic_formula(s, load, np.array(mf.b))
-    assert compiled == pytest.approx((float(f), float(fs), float(fz)), rel=1e-12, abs=1e-9)
+    # the compiled copy is the same function. It takes cos(psi) as sqrt(1 - sin^2), whose
+    # round-off grows as 1/cos near the force peak where dF/ds -> 0, so dF/ds is compared on the
+    # scale of the slope, the slip stiffness (s = 0.080078125, 8219 N: 2.3e-9 N apart at 82.5 N
+    # against a slip stiffness of 3.0e5 N).
+    cf, cfs, cfz = _kernels.magic_formula(s, load, np.array(mf.b))
+    assert cf == pytest.approx(float(f), rel=1e-12, abs=1e-9)
+    assert cfs == pytest.approx(float(fs), rel=1e-12, abs=1e-12 * mf.slip_stiffness(load))
+    assert cfz == pytest.approx(float(fz), rel=1e-12, abs=1e-9)
 
 
 def test_slip_is_eq4_above_the_floor_and_finite_at_standstill():
