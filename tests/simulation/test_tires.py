@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from drivetrain.simulation import _kernels
@@ -38,6 +38,7 @@ def test_small_slip_is_linear_with_the_slip_stiffness(mf):
 
 @settings(max_examples=60, deadline=None)
 @given(s=st.floats(-0.6, 0.6), load=st.floats(500.0, 9000.0))
+@example(s=0.080078125, load=8219.0)  # near the force peak, found by hypothesis
 def test_analytic_derivatives_match_central_differences(mf, s, load):
     f, fs, fz = mf.force_and_derivatives(s, load)
     hs, hz = 1e-6, 1e-3
