@@ -49,12 +49,62 @@ class Inertia:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """A Coulomb slider of a :class:`Spring`: with the spring in series (a Jenkins element:
+    clutch, brake) or, with its own series stiffness, in parallel (DMF arc-spring friction).
+
+    Stuck, the slider holds and the (series) spring carries ``k (z - p) + d dz/dt`` up to the
+    static capacity ``static_ratio * T_k``; slipping, it transmits ``s T_k`` (``s`` the slip
+    direction). The kinetic capacity is ``T_k(t, omega) = table(t) + kappa omega^2``: a table
+    over time (piecewise linear, held beyond its ends; e.g. a clutch engagement) plus the
+    centrifugal growth of arc-spring friction with the speed ``omega`` of ``speed_node``.
+
+    Parameters
+    ----------
+    capacity
+        Kinetic capacity [N*m] at ``times`` (one entry: constant).
+    times
+        Times [s] of the capacity table, ascending (same length as ``capacity``).
+    static_ratio
+        Static over kinetic capacity [1], >= 1.
+    series
+        True: the slider is in series with the spring (its stiffness and damping are the locked
+        compliance; the linear analyses see the locked clutch). False: in parallel, through the
+        series stiffness ``stiffness`` (the linear analyses ignore it: slipping at the
+        amplitudes of a modal analysis is not assumed, the fitted value stays the spring's).
+    stiffness
+        Series stiffness of a parallel friction branch [N*m/rad].
+    kappa
+        Centrifugal coefficient [N*m*s^2/rad^2].
+    speed_node
+        Node whose speed sets ``kappa omega^2`` (the DMF primary side).
+    """
+
+    capacity: tuple[float, ...] = (0.0,)
+    times: tuple[float, ...] = (0.0,)
+    static_ratio: float = 1.0
+    series: bool = True
+    stiffness: float = 0.0
+    kappa: float = 0.0
+    speed_node: str = ""
+
+
+@dataclass(frozen=True)
 class Spring:
     """A torsional spring-damper between nodes ``a`` and ``b``.
 
     Its twist is ``phi_a - phi_b`` and it transmits the torque
     ``tau = stiffness * twist + damping * d(twist)/dt``, acting with ``-tau`` on ``a`` and
-    ``+tau`` on ``b``.
+    ``+tau`` on ``b``. Optional non-linear laws (the time simulation only; the linear analyses
+    use ``stiffness`` and ``damping``, the *linear value*: contact engaged, clutch locked, the
+    stage around zero twist):
+
+    * ``lash`` > 0: a dead zone ``|z| <= lash / 2`` without torque; in contact
+      ``max(c (z - b) + d dz/dt, 0)`` for ``z > b`` and ``min(c (z + b) + d dz/dt, 0)`` for
+      ``z < -b``, ``b = lash / 2`` (Modelica ``ElastoBacklash2``: no tension in contact);
+    * ``curve_angle`` / ``curve_torque``: a piecewise-linear torque-angle curve ``T_s(z)``
+      replacing ``c z`` (stages, end stop; extended with its end slopes);
+    * ``friction``: a Coulomb slider (:class:`Friction`).
 
     Parameters
     ----------
@@ -68,6 +118,12 @@ class Spring:
         Viscous damping [N*m*s/rad].
     title
         Description for tables and legends.
+    lash
+        Total backlash angle [rad].
+    curve_angle, curve_torque
+        Points of the torque-angle curve [rad], [N*m] (angles ascending).
+    friction
+        A friction element in series or in parallel.
     """
 
     name: str
@@ -76,6 +132,27 @@ class Spring:
     stiffness: float
     damping: float = 0.0
     title: str = ""
+    lash: float = 0.0
+    curve_angle: tuple[float, ...] = ()
+    curve_torque: tuple[float, ...] = ()
+    friction: Friction | None = None
+
+    @property
+    def is_linear(self) -> bool:
+        """No backlash, curve or friction: the law is ``c z + d dz/dt`` in the simulation too."""
+        return self.lash == 0.0 and not self.curve_angle and self.friction is None
+
+    @property
+    def linear_state(self) -> str:
+        """The state whose linear value ``stiffness`` the linear analyses assume."""
+        parts = []
+        if self.lash > 0.0:
+            parts.append("backlash contact engaged")
+        if self.curve_angle:
+            parts.append("stage around zero twist")
+        if self.friction is not None:
+            parts.append("clutch locked" if self.friction.series else "friction branch ignored")
+        return ", ".join(parts) or "linear"
 
 
 @dataclass(frozen=True)

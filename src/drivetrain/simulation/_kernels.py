@@ -81,6 +81,7 @@ STATUS_NONFINITE = 1
 STATUS_BOUND = 2
 STATUS_STEP_TOO_SMALL = 3
 STATUS_MAX_STEPS = 4
+STATUS_ZENO = 5
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,20 +181,40 @@ FP_FIXED = O_WHEEL + len(WHEEL_FIELDS)
 
 # ip = [header | variable integer blocks]. The header holds the sizes and the start of every
 # variable block (of ip itself or of fp), so no kernel computes an offset.
-IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w")
+IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w", "n_lash", "n_fric",
+            "n_char", "n_cap", "n_curve")
 """Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
-entries of the wheel map."""
-IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx")
+entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulated springs,
+entries of the capacity tables, entries of the torque-angle curves."""
+IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
+             "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
 idx nnz_w): both orientations of G so that the twist rates ``G w`` and the generalised spring
-forces ``G^T tau`` are gathers into a register, not scatters through memory."""
-FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val")
+forces ``G^T tau`` are gathers into a register, not scatters through memory. Then the law of
+every spring (``kind``: :data:`LAW_LINEAR`, :data:`LAW_LASH`, :data:`LAW_CLUTCH`,
+:data:`LAW_CURVE`; m) and its index among the elements of that law (``ref``; m), the spring of
+every friction element (n_fric), the capacity tables as CSR (n_fric + 1), the curves as CSR
+(n_char + 1) and the friction element in parallel with each curve (-1: none; n_char)."""
+FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val",
+             "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "fr_map", "cap_t", "cap_v",
+             "ch_angle", "ch_torque")
 """Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
-k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w)."""
-(IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W,
- IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX,
+k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w).
+Then half the backlash ``b = lash / 2`` (n_lash); per friction element the series stiffness and
+damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` and the map of the
+node whose speed sets ``kappa omega^2`` (n_fric, n_fric, n_fric, n_fric, n_fric*n); the capacity
+tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each)."""
+(IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
+ IP_N_CHAR, IP_N_CAP, IP_N_CURVE,
+ IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
+ IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
- IP_W_VAL) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+ IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_FR_MAP, IP_CAP_T,
+ IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
+"""Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
+element (the spring in series with a Coulomb slider: clutch, brake); a tabulated torque-angle
+curve ``T_s(z) + d dz/dt``, optionally with a Jenkins friction element in parallel (DMF)."""
 IP_HEAD = len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS)
 """Length of the header of ``ip``; the integer blocks follow."""
 
@@ -214,9 +235,16 @@ _check_names()
 
 def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
     m, n, nw, nnz, nnz_w = (sizes[k] for k in ("m", "n", "nw", "nnz", "nnz_w"))
+    nl, nf, nc, ncap, ncur = (sizes[k] for k in ("n_lash", "n_fric", "n_char", "n_cap",
+                                                 "n_curve"))
     return {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
-            "w_idx": nnz_w, "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
-            "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w}
+            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "cap_ptr": nf + 1,
+            "ch_ptr": nc + 1, "ch_fric": nc,
+            "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
+            "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w,
+            "lash_half": nl, "fr_k": nf, "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf,
+            "fr_map": nf * n, "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
+            "ch_torque": ncur}
 
 
 def pack(sizes: dict[str, int], fixed: dict[str, float],
@@ -433,13 +461,322 @@ def tire_forces(y, ip, fp, work):
 
 
 # --------------------------------------------------------------------------------------------
+# non-linear spring laws (backlash, Jenkins friction, torque-angle curve) and their events
+#
+# The discrete state of these elements is the integer array ``modes`` (one entry per backlash
+# spring, then one per friction element), frozen during a step and changed only at events
+# (:func:`apply_events`); the deflections ``e`` of the friction elements' series springs sit at
+# the end of ``y`` (``de/dt = dz/dt`` stuck, 0 slipping; the slip angle is ``z - e``, which no
+# law depends on, so the twist of a slipping clutch may grow without bound).
+# Backlash modes: 0 in the gap, +1 / -1 in contact on the positive / negative flank.
+# Friction modes: 0 stuck, +1 / -1 slipping forward / backward.
+ZENO_EVENTS = 64
+"""Consecutive events closer than the step floor after which a run stops (Zeno pile-up)."""
+
+
+@njit(cache=True, inline="always")
+def twist_rate(k, y, ip, fp):
+    """``dz_k/dt = (G w)_k`` of spring ``k``."""
+    m = ip[IP_M]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    rate = 0.0
+    for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+        rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+    return rate
+
+
+@njit(cache=True)
+def capacity(j, t, y, ip, fp):
+    """Kinetic capacity [N*m] of friction element ``j``: its table at ``t`` (piecewise linear,
+    held beyond the ends) plus ``kappa omega^2`` (arc-spring friction grows with the
+    centrifugal force, ``omega`` the speed of the node of ``fr_map``)."""
+    lo = ip[ip[IP_CAP_PTR] + j]
+    hi = ip[ip[IP_CAP_PTR] + j + 1]
+    o_t = ip[IP_CAP_T]
+    o_v = ip[IP_CAP_V]
+    cap = torque_at(t, fp[o_t + lo:o_t + hi], fp[o_v + lo:o_v + hi], 0.0)
+    kappa = fp[ip[IP_FR_KAPPA] + j]
+    if kappa != 0.0:
+        n = ip[IP_N]
+        m = ip[IP_M]
+        o_map = ip[IP_FR_MAP] + j * n
+        om = 0.0
+        for i in range(n):
+            om += fp[o_map + i] * y[m + i]
+        cap += kappa * om * om
+    return cap
+
+
+@njit(cache=True)
+def friction_torque(j, t, y, rate, modes, ip, fp):
+    """Torque of Jenkins element ``j``: stuck ``k_f e + d_f dz/dt``, slipping
+    ``s T_k(t, omega)``."""
+    md = modes[ip[IP_N_LASH] + j]
+    if md == 0:
+        e = y[ip[IP_M] + ip[IP_N] + 1 + j]
+        return fp[ip[IP_FR_K] + j] * e + fp[ip[IP_FR_D] + j] * rate
+    return md * capacity(j, t, y, ip, fp)
+
+
+@njit(cache=True)
+def curve_torque(e, z, ip, fp):
+    """``T_s(z)`` of tabulated spring ``e``: piecewise linear through the points, extended with
+    the end slopes (the end stop is the last, steep segment)."""
+    lo = ip[ip[IP_CH_PTR] + e]
+    hi = ip[ip[IP_CH_PTR] + e + 1] - 1
+    o_a = ip[IP_CH_ANGLE]
+    o_t = ip[IP_CH_TORQUE]
+    if z <= fp[o_a + lo]:
+        i = lo
+    elif z >= fp[o_a + hi]:
+        i = hi - 1
+    else:
+        i = lo
+        j = hi
+        while j - i > 1:
+            mid = (i + j) // 2
+            if fp[o_a + mid] <= z:
+                i = mid
+            else:
+                j = mid
+    a0 = fp[o_a + i]
+    t0 = fp[o_t + i]
+    return t0 + (fp[o_t + i + 1] - t0) * (z - a0) / (fp[o_a + i + 1] - a0)
+
+
+@njit(cache=True)
+def spring_torque(k, kind, t, y, rate, modes, ip, fp):
+    """Torque of a non-linear spring ``k`` (law ``kind`` != :data:`LAW_LINEAR`).
+
+    Backlash (Modelica ``ElastoBacklash2``, no tension in contact): ``c (z - b) + d dz/dt`` on the
+    positive flank, ``c (z + b) + d dz/dt`` on the negative one, zero in the gap; the contact
+    ends when that torque reaches zero (:func:`margins`)."""
+    e = ip[ip[IP_REF] + k]
+    z = y[k]
+    if kind == LAW_LASH:
+        md = modes[e]
+        if md == 0:
+            return 0.0
+        b = fp[ip[IP_LASH_HALF] + e]
+        return fp[ip[IP_STIFFNESS] + k] * (z - md * b) + fp[ip[IP_DAMPING] + k] * rate
+    if kind == LAW_CLUTCH:
+        return friction_torque(e, t, y, rate, modes, ip, fp)
+    tau = curve_torque(e, z, ip, fp) + fp[ip[IP_DAMPING] + k] * rate
+    j = ip[ip[IP_CH_FRIC] + e]
+    if j >= 0:
+        tau += friction_torque(j, t, y, rate, modes, ip, fp)
+    return tau
+
+
+@njit(cache=True, inline="always")
+def _lash_gaps(k, e, y, rate, ip, fp):
+    """``(g+, g-)``: positive exactly in contact on the positive / negative flank,
+    ``g+ = min(z - b, (z - b) + (d/c) dz/dt)`` [rad] (overlap and torque both positive)."""
+    b = fp[ip[IP_LASH_HALF] + e]
+    r = fp[ip[IP_DAMPING] + k] / fp[ip[IP_STIFFNESS] + k] * rate
+    z = y[k]
+    gp = z - b
+    gm = -z - b
+    return min(gp, gp + r), min(gm, gm - r)
+
+
+@njit(cache=True)
+def margins(t, y, modes, ip, fp, g):
+    """Event functions ``g`` of every mode (positive while the mode holds; an event is a
+    change to negative): backlash in contact ``g+`` (or ``g-``), in the gap ``-max(g+, g-)``;
+    friction stuck ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` = ratio times
+    the kinetic one), slipping ``s dz/dt``."""
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    m = ip[IP_M]
+    o_kind = ip[IP_KIND]
+    o_ref = ip[IP_REF]
+    for k in range(m):
+        if ip[o_kind + k] != LAW_LASH:
+            continue
+        e = ip[o_ref + k]
+        gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
+        md = modes[e]
+        g[e] = gp if md > 0 else (gm if md < 0 else -max(gp, gm))
+    for j in range(nf):
+        k = ip[ip[IP_FR_SPRING] + j]
+        rate = twist_rate(k, y, ip, fp)
+        md = modes[nl + j]
+        if md == 0:
+            tau = friction_torque(j, t, y, rate, modes, ip, fp)
+            g[nl + j] = fp[ip[IP_FR_RATIO] + j] * capacity(j, t, y, ip, fp) - abs(tau)
+        else:
+            g[nl + j] = md * rate
+
+
+@njit(cache=True)
+def start_modes(t, y, ip, fp, modes):
+    """The modes of state ``y`` at ``t``: backlash in contact where ``g+`` or ``g-`` is positive;
+    friction stuck where the stuck torque is within the static capacity, else slipping in the
+    direction of the torque (of the twist rate for an open element)."""
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    m = ip[IP_M]
+    for k in range(m):
+        if ip[ip[IP_KIND] + k] != LAW_LASH:
+            continue
+        e = ip[ip[IP_REF] + k]
+        gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
+        modes[e] = 1 if gp > 0.0 else (-1 if gm > 0.0 else 0)
+    for j in range(nf):
+        k = ip[ip[IP_FR_SPRING] + j]
+        rate = twist_rate(k, y, ip, fp)
+        modes[nl + j] = 0
+        tau = friction_torque(j, t, y, rate, modes, ip, fp)
+        cap = capacity(j, t, y, ip, fp)
+        if abs(tau) > fp[ip[IP_FR_RATIO] + j] * cap or cap <= 0.0:
+            s = tau if cap > 0.0 else rate
+            modes[nl + j] = 1 if s >= 0.0 else -1
+
+
+@njit(cache=True)
+def apply_events(t, y, modes, g, armed, ip, fp):
+    """Switch every armed element whose event function ``g`` is negative at ``(t, y)``
+    (``y`` just past the located root) and set the deflections of the friction springs; returns
+    the number switched.
+
+    Backlash: gap -> the flank of positive ``g``, contact -> gap. Friction: stuck -> slipping in
+    the direction of the torque, the deflection set to carry the kinetic torque,
+    ``e = s T_k / k_f`` (the torque drops from the static to the kinetic capacity); slipping ->
+    stuck with ``e = s T_k / k_f`` (the torque is continuous: ``dz/dt = 0`` there); an open
+    element (``T_k = 0``) does not stick, its slip direction follows the twist rate."""
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    m = ip[IP_M]
+    o_p = m + ip[IP_N] + 1
+    count = 0
+    for k in range(m):
+        if ip[ip[IP_KIND] + k] != LAW_LASH:
+            continue
+        e = ip[ip[IP_REF] + k]
+        if not (armed[e] and g[e] < 0.0):
+            continue
+        count += 1
+        if modes[e] != 0:
+            modes[e] = 0
+        else:
+            gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
+            modes[e] = 1 if gp >= gm else -1
+    for j in range(nf):
+        if not (armed[nl + j] and g[nl + j] < 0.0):
+            continue
+        count += 1
+        k = ip[ip[IP_FR_SPRING] + j]
+        kf = fp[ip[IP_FR_K] + j]
+        cap = capacity(j, t, y, ip, fp)
+        md = modes[nl + j]
+        if md == 0:
+            tau = friction_torque(j, t, y, twist_rate(k, y, ip, fp), modes, ip, fp)
+            s = 1 if tau >= 0.0 else -1
+            modes[nl + j] = s
+            y[o_p + j] = s * cap / kf
+        elif cap > 0.0:
+            modes[nl + j] = 0
+            y[o_p + j] = md * cap / kf
+        else:
+            modes[nl + j] = -md
+            y[o_p + j] = 0.0
+    return count
+
+
+@njit(cache=True)
+def _interpolate(method, theta, h, y, y_new, kk, out):
+    """Dense output at ``t + theta h``: DOPRI5's quartic (``method`` 0, stages ``kk[0..6]``) or
+    the cubic Hermite of RK4(3) (``method`` 1, ``kk[0]`` = f at the start, ``kk[1]`` at the
+    end)."""
+    ny = y.shape[0]
+    if method == 0:
+        th2 = theta * theta
+        th3 = th2 * theta
+        th4 = th3 * theta
+        for i in range(ny):
+            acc = 0.0
+            for j in range(7):
+                acc += kk[j, i] * (_P[j, 0] * theta + _P[j, 1] * th2 + _P[j, 2] * th3
+                                   + _P[j, 3] * th4)
+            out[i] = y[i] + h * acc
+    else:
+        s2 = theta * theta
+        s3 = s2 * theta
+        h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+        h10 = s3 - 2.0 * s2 + theta
+        h01 = -2.0 * s3 + 3.0 * s2
+        h11 = s3 - s2
+        for i in range(ny):
+            out[i] = h00 * y[i] + h10 * h * kk[0, i] + h01 * y_new[i] + h11 * h * kk[1, i]
+
+
+@njit(cache=True)
+def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
+    """Earliest root in the step ``[t, t + h]`` of the event functions that went from
+    ``g0 >= 0`` to ``g1 < 0``, on the dense output, by the Illinois variant of regula falsi
+    (Dahlquist & Bjorck, *Numerical Methods*, §6.2.2) to ``1e-12 max(1, |t|)`` in time.
+
+    Returns ``theta`` in ``(0, 1]`` of the end of the final bracket on the far side of the root
+    (every switched function is negative there); ``y_ev`` and ``g_ev`` hold the state and the
+    event functions at that point."""
+    ne = g0.shape[0]
+    tol = 1e-12 * max(1.0, abs(t)) / h
+    best = 1.0
+    for e in range(ne):
+        if not (armed[e] and g1[e] < 0.0):
+            continue
+        ta = 0.0
+        tb = min(1.0, best)
+        ga = g0[e]
+        if tb < 1.0:  # the bracket ends at an earlier root: is this one before it?
+            _interpolate(method, tb, h, y, y_new, kk, y_ev)
+            margins(t + tb * h, y_ev, modes, ip, fp, g_ev)
+            gb = g_ev[e]
+            if gb >= 0.0:
+                continue
+        else:
+            gb = g1[e]
+        side = 0
+        for _ in range(200):
+            if tb - ta <= tol:
+                break
+            tc = (ta * gb - tb * ga) / (gb - ga)
+            if not (ta < tc < tb):
+                tc = 0.5 * (ta + tb)
+            _interpolate(method, tc, h, y, y_new, kk, y_ev)
+            margins(t + tc * h, y_ev, modes, ip, fp, g_ev)
+            gc = g_ev[e]
+            if gc < 0.0:
+                tb = tc
+                gb = gc
+                if side == -1:
+                    ga *= 0.5
+                side = -1
+            else:
+                ta = tc
+                ga = gc
+                if side == 1:
+                    gb *= 0.5
+                side = 1
+        best = tb
+    _interpolate(method, best, h, y, y_new, kk, y_ev)
+    margins(t + best * h, y_ev, modes, ip, fp, g_ev)
+    return best
+
+
+# --------------------------------------------------------------------------------------------
 # right-hand side
 @njit(cache=True)
-def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
-    """Right-hand side ``dy = f(t, y)`` and the derived quantities.
+def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
+    """Right-hand side ``dy = f(t, y)`` and the derived quantities, in the discrete ``modes``
+    of the non-linear springs.
 
     ``work`` layout: spring torques (m), generalised forces (n), then per tire slip, force,
-    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``.
+    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``. The deflections
+    ``e`` of the friction springs follow ``de/dt = dz/dt`` stuck, 0 slipping.
     """
     m = ip[IP_M]
     n = ip[IP_N]
@@ -452,12 +789,20 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
     o_val = ip[IP_G_VAL]
     o_c = ip[IP_STIFFNESS]
     o_d = ip[IP_DAMPING]
+    o_kind = ip[IP_KIND]
     for k in range(m):
         rate = 0.0
         for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
             rate += fp[o_val + p] * y[m + ip[p_idx + p]]
         dy[k] = rate
-        work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
+        kind = ip[o_kind + k]
+        if kind == LAW_LINEAR:
+            work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
+        else:
+            work[k] = spring_torque(k, kind, t, y, rate, modes, ip, fp)
+    nl = ip[IP_N_LASH]
+    for j in range(ip[IP_N_FRIC]):
+        dy[m + n + 1 + j] = dy[ip[ip[IP_FR_SPRING] + j]] if modes[nl + j] == 0 else 0.0
     # generalised forces: engine torque minus G^T tau (gather over the columns of G)
     t_eng = torque_at(t, tt, tv, period)
     q_ptr = ip[IP_GT_PTR]
@@ -520,16 +865,16 @@ def new_work(ip):
 
 
 @njit(cache=True)
-def rhs(t, y, ip, fp, tt, tv, period):
+def rhs(t, y, ip, fp, tt, tv, period, modes):
     """``f(t, y)`` as a new array (for tests and Jacobians; the integrator works in place)."""
     dy = np.empty_like(y)
-    evaluate(t, y, dy, ip, fp, tt, tv, period, new_work(ip))
+    evaluate(t, y, dy, ip, fp, tt, tv, period, new_work(ip), modes)
     return dy
 
 
 @njit(cache=True)
-def outputs(ts, ys, ip, fp, tt, tv, period):
-    """Derivatives and derived quantities at every output sample.
+def outputs(ts, ys, ip, fp, tt, tv, period, modes_out):
+    """Derivatives and derived quantities at every output sample (in the modes recorded there).
 
     Returns ``dys (N, ny)``, ``tau (N, m)``, ``slip (N, nw)``, ``force (N, nw)``,
     ``extra (N, 4)`` (``[T_eng, axle_load, total_force, dv/dt]``).
@@ -550,7 +895,7 @@ def outputs(ts, ys, ip, fp, tt, tv, period):
         for i in range(ny):
             y[i] = ys[k, i]
         work = new_work(ip)
-        evaluate(ts[k], y, dy, ip, fp, tt, tv, period, work)
+        evaluate(ts[k], y, dy, ip, fp, tt, tv, period, work, modes_out[k])
         for i in range(ny):
             dys[k, i] = dy[i]
         for i in range(m):
@@ -586,10 +931,36 @@ def _error_norm(err, y0, y1, rtol, atol):
 
 
 @njit(cache=True)
+def _event_step(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
+    """After an accepted step: the event functions at its end (``g1``); if an armed one
+    (``g0 >= 0`` at the start) turned negative, the located ``theta`` of the earliest root
+    (:func:`locate_event`, state and functions there in ``y_ev``, ``g_ev``), else -1."""
+    margins(t + h, y_new, modes, ip, fp, g1)
+    for e in range(g1.shape[0]):
+        if armed[e] and g1[e] < 0.0:
+            return locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev,
+                                g_ev)
+    return -1.0
+
+
+@njit(cache=True)
+def _arm(g, armed):
+    for e in range(g.shape[0]):
+        armed[e] = g[e] >= 0.0
+
+
+@njit(cache=True)
 def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp, tt,
-              tv, period):
+              tv, period, modes0):
     """Integrate from ``t0`` to ``t_end`` with DOPRI5; dense output at ``t_out`` (ascending,
-    inside ``[t0, t_end]``).
+    inside ``[t0, t_end]``), starting in the element modes ``modes0`` (:func:`start_modes`).
+
+    Events (non-linear springs, :func:`margins`): after an accepted step whose end turned an
+    event function negative, the root is located on the dense output (:func:`locate_event`),
+    the step truncated there, the modes switched (:func:`apply_events`), and the integration
+    restarts with the step size of the truncated step (no collapse of the step). More than
+    :data:`ZENO_EVENTS` events in a row, each advancing less than ``1e-12 max(1, |t|)``, stop
+    the run with :data:`STATUS_ZENO`.
 
     Parameters
     ----------
@@ -598,11 +969,22 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
 
     Returns
     -------
-    y_out (len(t_out), ny), y_end, status, t_stop, i_bad, h_last, n_steps, n_rejected, n_rhs
+    y_out (len(t_out), ny), y_end, status, t_stop, i_bad, h_last, n_steps, n_rejected, n_rhs,
+    modes_out (len(t_out), n_modes), modes_end, n_events
     """
     ny = y0.shape[0]
     n_out = t_out.shape[0]
     y_out = np.full((n_out, ny), np.nan)
+    ne = modes0.shape[0]
+    modes = modes0.copy()
+    modes_out = np.zeros((n_out, ne), dtype=np.int64)
+    g0 = np.empty(ne)
+    g1 = np.empty(ne)
+    g_ev = np.empty(ne)
+    armed = np.zeros(ne, dtype=np.bool_)
+    y_ev = np.empty(ny)
+    n_ev = 0
+    n_zeno = 0
     k = np.zeros((7, ny))
     y = y0.copy()
     y_new = np.empty(ny)
@@ -617,12 +999,18 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     while i_out < n_out and t_out[i_out] <= t0:
         for i in range(ny):
             y_out[i_out, i] = y[i]
+        for e in range(ne):
+            modes_out[i_out, e] = modes[e]
         i_out += 1
-    evaluate(t, y, k[0], ip, fp, tt, tv, period, work)
+    if ne > 0:
+        margins(t, y, modes, ip, fp, g0)
+        _arm(g0, armed)
+    evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
         if not math.isfinite(k[0, i]):
-            return y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
     # initial step (Hairer's HINIT, simplified)
     h = h_init
     if h <= 0.0:
@@ -642,7 +1030,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     knot = next_knot(t, tt, period)
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -658,14 +1047,14 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 for j in range(s):
                     acc += _A[s, j] * k[j, i]
                 y_stage[i] = y[i] + h * acc
-            evaluate(t + _C[s] * h, y_stage, k[s], ip, fp, tt, tv, period, work)
+            evaluate(t + _C[s] * h, y_stage, k[s], ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             acc = 0.0
             for j in range(6):
                 acc += _B[j] * k[j, i]
             y_new[i] = y[i] + h * acc
         t_new = t_stop if hit else t + h
-        evaluate(t_new, y_new, k[6], ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_new, k[6], ip, fp, tt, tv, period, work, modes)
         n_rhs += 6
         for i in range(ny):
             acc = 0.0
@@ -679,11 +1068,17 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             rejected = True
             if h < h_min:
                 bad = _first_nonfinite(y_new)
-                return y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
             continue
         if en <= 1.0:
+            theta_ev = -1.0
+            if ne > 0:
+                theta_ev = _event_step(0, t, h, y, y_new, k, modes, g0, g1, armed, ip, fp, y_ev,
+                                       g_ev)
+            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # accepted: dense output, then advance
-            while i_out < n_out and t_out[i_out] <= t_new:
+            while i_out < n_out and t_out[i_out] <= t_acc:
                 theta = (t_out[i_out] - t) / h
                 th1 = theta
                 th2 = theta * theta
@@ -695,17 +1090,44 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                         acc += k[j, i] * (_P[j, 0] * th1 + _P[j, 1] * th2 + _P[j, 2] * th3
                                           + _P[j, 3] * th4)
                     y_out[i_out, i] = y[i] + h * acc
+                for e in range(ne):
+                    modes_out[i_out, e] = modes[e]
                 i_out += 1
+            if theta_ev >= 0.0:
+                # truncate the step at the event, switch, restart from there
+                n_ev += 1
+                n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
+                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp)
+                for i in range(ny):
+                    y[i] = y_ev[i]
+                t = t_acc
+                n_steps += 1
+                if n_zeno > ZENO_EVENTS:
+                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+                evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
+                n_rhs += 1
+                margins(t, y, modes, ip, fp, g0)
+                _arm(g0, armed)
+                h = h_prop
+                rejected = False
+                continue
             for i in range(ny):
                 y[i] = y_new[i]
                 k[0, i] = k[6, i]
+            for e in range(ne):
+                g0[e] = g1[e]
             t = t_new
             n_steps += 1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
+                            modes_out, modes, n_ev)
                 if abs(y[i]) > bound[i]:
-                    return y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+            if ne > 0:
+                _arm(g0, armed)
             if hit:
                 knot = next_knot(t, tt, period)
             # PI controller (Hairer: alpha = 0.2 - 0.75 beta, beta = 0.04)
@@ -724,15 +1146,16 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             h *= fac
             rejected = True
             if h < h_min:
-                return y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
+    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev
 
 
 # --------------------------------------------------------------------------------------------
 # classic RK4 with an embedded third-order FSAL error estimate
 @njit(cache=True)
 def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp,
-                   tt, tv, period):
+                   tt, tv, period, modes0):
     """Integrate with the classic fourth-order Runge-Kutta method and an embedded third-order
     solution that uses the first stage of the next step (FSAL), cubic Hermite dense output.
 
@@ -742,13 +1165,25 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     third-order solution, a conservative bound for the fourth-order one (``d = 1/6``). Four new
     right-hand sides per step. On the imaginary axis ``|R(iy)| <= 1`` for ``y <= 2 sqrt(2)``:
     the lightly damped high modes are never amplified, unlike DOPRI5's weak instability there.
-    Step-size control: ``h_new = h * min(5, max(0.2, 0.9 * err^(-1/4)))``.
+    Step-size control: ``h_new = h * min(5, max(0.2, 0.9 * err^(-1/4)))``. Events as in
+    :func:`integrate`, located on the Hermite interpolant.
 
     Returns the same tuple as :func:`integrate`.
     """
     ny = y0.shape[0]
     n_out = t_out.shape[0]
     y_out = np.full((n_out, ny), np.nan)
+    ne = modes0.shape[0]
+    modes = modes0.copy()
+    modes_out = np.zeros((n_out, ne), dtype=np.int64)
+    g0 = np.empty(ne)
+    g1 = np.empty(ne)
+    g_ev = np.empty(ne)
+    armed = np.zeros(ne, dtype=np.bool_)
+    y_ev = np.empty(ny)
+    kk = np.empty((2, ny))
+    n_ev = 0
+    n_zeno = 0
     k1 = np.empty(ny)
     k2 = np.empty(ny)
     k3 = np.empty(ny)
@@ -767,12 +1202,18 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     while i_out < n_out and t_out[i_out] <= t0:
         for i in range(ny):
             y_out[i_out, i] = y[i]
+        for e in range(ne):
+            modes_out[i_out, e] = modes[e]
         i_out += 1
-    evaluate(t, y, k1, ip, fp, tt, tv, period, work)
+    if ne > 0:
+        margins(t, y, modes, ip, fp, g0)
+        _arm(g0, armed)
+    evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
         if not math.isfinite(k1[i]):
-            return y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
     h = h_init
     if h <= 0.0:
         d0 = 0.0
@@ -790,7 +1231,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     knot = next_knot(t, tt, period)
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -802,18 +1244,18 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
         half = 0.5 * h
         for i in range(ny):
             y_stage[i] = y[i] + half * k1[i]
-        evaluate(t + half, y_stage, k2, ip, fp, tt, tv, period, work)
+        evaluate(t + half, y_stage, k2, ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             y_stage[i] = y[i] + half * k2[i]
-        evaluate(t + half, y_stage, k3, ip, fp, tt, tv, period, work)
+        evaluate(t + half, y_stage, k3, ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             y_stage[i] = y[i] + h * k3[i]
         t_new = t_stop if hit else t + h
-        evaluate(t_new, y_stage, k4, ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_stage, k4, ip, fp, tt, tv, period, work, modes)
         sixth = h / 6.0
         for i in range(ny):
             y_new[i] = y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-        evaluate(t_new, y_new, k5, ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_new, k5, ip, fp, tt, tv, period, work, modes)
         n_rhs += 4
         en = 0.0
         for i in range(ny):
@@ -827,11 +1269,20 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             rejected = True
             if h < h_min:
                 bad = _first_nonfinite(y_new)
-                return y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
             continue
         if en <= 1.0:
+            theta_ev = -1.0
+            if ne > 0:
+                for i in range(ny):
+                    kk[0, i] = k1[i]
+                    kk[1, i] = k5[i]
+                theta_ev = _event_step(1, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp,
+                                       y_ev, g_ev)
+            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # cubic Hermite dense output between (t, y, k1) and (t_new, y_new, k5)
-            while i_out < n_out and t_out[i_out] <= t_new:
+            while i_out < n_out and t_out[i_out] <= t_acc:
                 s = (t_out[i_out] - t) / h
                 s2 = s * s
                 s3 = s2 * s
@@ -842,17 +1293,43 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 for i in range(ny):
                     y_out[i_out, i] = (h00 * y[i] + h10 * h * k1[i] + h01 * y_new[i]
                                        + h11 * h * k5[i])
+                for e in range(ne):
+                    modes_out[i_out, e] = modes[e]
                 i_out += 1
+            if theta_ev >= 0.0:
+                n_ev += 1
+                n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
+                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp)
+                for i in range(ny):
+                    y[i] = y_ev[i]
+                t = t_acc
+                n_steps += 1
+                if n_zeno > ZENO_EVENTS:
+                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+                evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
+                n_rhs += 1
+                margins(t, y, modes, ip, fp, g0)
+                _arm(g0, armed)
+                h = h_prop
+                rejected = False
+                continue
             for i in range(ny):
                 y[i] = y_new[i]
                 k1[i] = k5[i]
+            for e in range(ne):
+                g0[e] = g1[e]
             t = t_new
             n_steps += 1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
+                            modes_out, modes, n_ev)
                 if abs(y[i]) > bound[i]:
-                    return y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+            if ne > 0:
+                _arm(g0, armed)
             if hit:
                 knot = next_knot(t, tt, period)
             fac = 0.9 * max(en, 1e-10) ** (-0.25)
@@ -867,5 +1344,6 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             h *= max(0.2, 0.9 * en ** (-0.25))
             rejected = True
             if h < h_min:
-                return y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
+    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev

@@ -10,7 +10,9 @@ rigid body, ``w = omega_rim * w_1`` with ``G w_1 = 0`` and ``h_i . w_1 = 1`` for
   rim speed follows from eq. (4) (regularised): ``r omega = v / (1 - s)`` above the floor speed;
 * power balance fixes the torque, ``T = r sum F_i / rho`` with ``rho = k_e . w_1`` the total ratio;
 * the spring preloads solve the static balance ``G^T tau = k_e T - r sum_i h_i F_i`` (exact: the
-  right side is orthogonal to the rigid motions), ``z = tau / c``.
+  right side is orthogonal to the rigid motions), ``z = tau / c`` (non-linear springs:
+  :meth:`DrivetrainModel.twists_from_torques`, backlash in contact on the loaded flank, clutch
+  locked, a parallel friction branch unloaded).
 
 If the torque is prescribed instead (a part-load torque above the level-road load), the road grade
 ``theta`` is solved so that the vehicle holds its speed.
@@ -130,7 +132,8 @@ def steady_state(
     if not model.wheel_nodes:
         t0 = 0.0 if torque is None else float(torque)
         tau = _preloads(model, t0, np.zeros(0))
-        y = np.concatenate([tau / model.stiffness, np.zeros(model.n), [0.0]])
+        z, e = model.twists_from_torques(tau)
+        y = np.concatenate([z, np.zeros(model.n), [0.0], e])
         return SteadyState(model, y, t0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     if (vehicle_speed is None) == (engine_speed is None):
         raise ParameterError("give exactly one of vehicle_speed and engine_speed",
@@ -182,6 +185,7 @@ def steady_state(
     forces = np.full(len(road.wheel_nodes), per)
     t_eng = r * float(np.sum(forces)) / rho
     tau = _preloads(road, t_eng, forces)
-    y = np.concatenate([tau / road.stiffness, om * w1, [v]])
+    z, e = road.twists_from_torques(tau)
+    y = np.concatenate([z, om * w1, [v], e])
     assert road.vehicle is not None  # the model has wheel nodes (above), hence a vehicle
     return SteadyState(road, y, t_eng, v, om * rho, road.vehicle.grade, s, per, load)

@@ -177,7 +177,8 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
     """
     from drivetrain.modal.labels import mode_labels
 
-    a = jacobian(model, y, dtorque_domega)
+    core = model.m + model.n + 1  # without the friction deflections (constant when locked)
+    a = jacobian(model, y, dtorque_domega)[:core, :core]
     lam, vec = np.linalg.eig(a)
     scale = max(np.max(np.abs(lam)), 1.0)
     osc = np.flatnonzero(lam.imag > 1e-9 * scale)
@@ -215,7 +216,27 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
                 "body": bodies, "real_mode": np.arange(1, real.size + 1)},
         attrs={k: v for k, v in model.attrs.items() if isinstance(v, int | float | str)},
     )
+    assumed, cannot = linear_states(model, y)
+    ds.attrs["assumed_states"] = assumed
+    ds.attrs["not_linearisable"] = cannot
     return Linearisation(ds, a, vec_o)
+
+
+def linear_states(model: DrivetrainModel, y: np.ndarray) -> tuple[str, str]:
+    """What the linearisation assumes of the non-linear springs (their linear value: backlash
+    contact engaged, clutch locked, the stage around zero twist, a parallel friction branch
+    ignored) and which of them it cannot linearise at ``y``: backlash inside the gap (no
+    torque: the chain is cut there) and slipping friction elements (a constant torque)."""
+    assumed = "; ".join(f"{s.name}: {s.linear_state}" for s in model.springs if not s.is_linear)
+    modes = model.start_modes(np.asarray(y, dtype=float))
+    cannot = [f"{name} (inside the backlash gap)"
+              for name, md in zip(model.lash_springs, modes[:model.n_lash], strict=True)
+              if md == 0]
+    cannot += [f"{name} (slipping)"
+               for name, md in zip(model.friction_springs, modes[model.n_lash:], strict=True)
+               if md != 0 and model.springs[model.network.spring_names.index(name)]
+               .friction.series]  # type: ignore[union-attr]
+    return assumed or "all springs linear", ", ".join(cannot) or "none"
 
 
 class ModeComparison(DatasetResult):

@@ -6,7 +6,8 @@ the simulation can never disagree with the modal analysis about the chain. Added
 non-linear elements of paper §2.2 that are not torsional: the tires (:mod:`drivetrain.tires`) and
 the longitudinal vehicle (:mod:`drivetrain.chassis`).
 
-State vector (twist coordinates): ``y = [z (m spring twists), w (n generalised speeds), v]``.
+State vector (twist coordinates): ``y = [z (m spring twists), w (n generalised speeds), v,
+e (the deflection of the series spring of every friction element)]``.
 The twists replace the absolute angles ``q`` (``z = G q``, ``dz/dt = G w``): the dynamics depend
 on the angles only through the twists, the absolute angles grow without bound on the road, and
 the error control then acts on the quantity that matters, the spring deflection.
@@ -16,6 +17,10 @@ Equations (paper Figure 1, eq. (3)-(7); ``M``, ``G``, ``k_e``, ``h_i`` from the 
     dz/dt       = G w
     M dw/dt     = -G^T (c z + d G w) + k_e T_eng - sum_i h_i r F_i
     m_eq dv/dt  = sum_i F_i - F_drag - F_roll - W sin(theta)
+
+with ``c z + d G w`` replaced by the law of a non-linear spring (backlash, clutch, torque-angle
+curve, :class:`drivetrain.network.Spring`); their discrete modes (contact, stuck / slipping)
+switch at events located by the integrators (:mod:`drivetrain.simulation._kernels`).
 """
 
 from __future__ import annotations
@@ -115,7 +120,11 @@ class DrivetrainModel:
                                  expected="m/s")
         self.m = len(network.springs)
         self.n = network.n_dofs
-        self.ny = self.m + self.n + 1
+        self.springs = network.springs
+        self._nonlinear = _NonLinear(network)
+        self.n_fric = len(self._nonlinear.friction)
+        self.n_lash = len(self._nonlinear.lash)
+        self.ny = self.m + self.n + 1 + self.n_fric
         self.k_eng = network.node_map(torque_node)
         if not np.any(self.k_eng):
             raise ParameterError("the engine torque node is fixed", key="torque_node",
@@ -185,11 +194,60 @@ class DrivetrainModel:
     @property
     def state_names(self) -> list[str]:
         return ([f"twist_{s}" for s in self.network.spring_names]
-                + [f"speed_{d}" for d in self.network.dofs] + ["vehicle_speed"])
+                + [f"speed_{d}" for d in self.network.dofs] + ["vehicle_speed"]
+                + [f"deflection_{self.springs[k].name}" for k in self._nonlinear.friction])
 
     @property
     def state_units(self) -> list[str]:
-        return ["rad"] * self.m + ["rad/s"] * self.n + ["m/s"]
+        return ["rad"] * self.m + ["rad/s"] * self.n + ["m/s"] + ["rad"] * self.n_fric
+
+    @property
+    def lash_springs(self) -> tuple[str, ...]:
+        """Names of the springs with backlash (the order of their modes)."""
+        return tuple(self.springs[k].name for k in self._nonlinear.lash)
+
+    @property
+    def friction_springs(self) -> tuple[str, ...]:
+        """Names of the springs with a friction element (the order of their modes and
+        deflection states)."""
+        return tuple(self.springs[k].name for k in self._nonlinear.friction)
+
+    @property
+    def n_modes(self) -> int:
+        """Entries of the discrete mode array: one per backlash spring, one per friction
+        element."""
+        return self.n_lash + self.n_fric
+
+    def start_modes(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """The element modes of state ``y`` at time ``t``
+        (:func:`drivetrain.simulation._kernels.start_modes`)."""
+        from drivetrain.simulation import _kernels
+
+        modes = np.zeros(self.n_modes, dtype=np.int64)
+        if self.n_modes:
+            ip, fp = self.packed
+            _kernels.start_modes(float(t), np.ascontiguousarray(y, dtype=float), ip, fp, modes)
+        return modes
+
+    def twists_from_torques(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(z, e)``: the static twists and friction deflections that carry the spring torques
+        ``tau`` at rest (no twist rate): ``z = tau / c``, shifted by ``sign(tau) lash / 2`` for
+        backlash (zero torque: the middle of the gap), the inverse of the curve, the stuck
+        clutch ``e = z``; a parallel friction branch unloaded (``e = 0``)."""
+        tau = np.asarray(tau, dtype=float)
+        z = tau / self.stiffness
+        e = np.zeros(self.n_fric)
+        nl = self._nonlinear
+        for k in nl.lash:
+            z[k] = z[k] + np.sign(tau[k]) * 0.5 * self.springs[k].lash
+        for i, k in enumerate(nl.curve):
+            lo, hi = nl.blocks["ch_ptr"][i:i + 2]
+            z[k] = _curve_inverse(nl.blocks["ch_angle"][lo:hi], nl.blocks["ch_torque"][lo:hi],
+                                  float(tau[k]))
+        for j, k in enumerate(nl.friction):
+            if self.springs[k].friction.series:  # type: ignore[union-attr]
+                e[j] = z[k]
+        return z, e
 
     def describe_state(self, index: int) -> str:
         """A readable name of state ``index``."""
@@ -199,7 +257,10 @@ class DrivetrainModel:
             return f"twist of spring {self.network.spring_names[index]} [rad]"
         if index < self.m + self.n:
             return f"speed of {self.network.dofs[index - self.m]} [rad/s]"
-        return "vehicle speed [m/s]"
+        if index == self.m + self.n:
+            return "vehicle speed [m/s]"
+        name = self.friction_springs[index - self.m - self.n - 1]
+        return f"deflection of friction element {name} [rad]"
 
     def slices(self) -> tuple[slice, slice, int]:
         """``(twists, speeds, vehicle speed index)`` in ``y``."""
@@ -215,9 +276,13 @@ class DrivetrainModel:
 
         csc = _csr(self.G.T)
         wcsr = _csr(self.wheel_map)
+        nl = self._nonlinear
         sizes = {"m": self.m, "n": self.n, "nw": len(self.wheel_nodes),
                  "mass_diag": int(self.mass_diag), "has_vehicle": int(self.has_vehicle),
-                 "nnz": int(self.csr.val.size), "nnz_w": int(wcsr.val.size)}
+                 "nnz": int(self.csr.val.size), "nnz_w": int(wcsr.val.size),
+                 "n_lash": len(nl.lash), "n_fric": len(nl.friction), "n_char": len(nl.curve),
+                 "n_cap": int(nl.blocks["cap_t"].size),
+                 "n_curve": int(nl.blocks["ch_angle"].size)}
         tire = (dict(zip(TIRE_FIELDS, self.tire.b, strict=True)) if self.tire is not None
                 else dict.fromkeys(TIRE_FIELDS, 0.0))
         vehicle = (self.vehicle.kernel_parameters() if self.vehicle is not None
@@ -227,7 +292,7 @@ class DrivetrainModel:
                   "gt_idx": csc.idx, "w_ptr": wcsr.ptr, "w_idx": wcsr.idx,
                   "g_val": self.csr.val, "gt_val": csc.val, "stiffness": self.stiffness,
                   "damping": self.damping, "minv": self.minv, "k_eng": self.k_eng,
-                  "wheel_map": self.wheel_map, "w_val": wcsr.val}
+                  "wheel_map": self.wheel_map, "w_val": wcsr.val, **nl.blocks}
         return sizes, fixed, blocks
 
     @property
@@ -246,13 +311,16 @@ class DrivetrainModel:
         return (ip, fp, np.ascontiguousarray(tt, dtype=float),
                 np.ascontiguousarray(tv, dtype=float), float(period))
 
-    def rhs(self, t: float, y: np.ndarray, torque: Any) -> np.ndarray:
-        """The compiled right-hand side ``f(t, y)`` for a table torque (tests, Jacobians)."""
+    def rhs(self, t: float, y: np.ndarray, torque: Any,
+            modes: np.ndarray | None = None) -> np.ndarray:
+        """The compiled right-hand side ``f(t, y)`` for a table torque (tests, Jacobians), in
+        the element ``modes`` (default: :meth:`start_modes` of ``y``)."""
         from drivetrain.simulation import _kernels
 
         tt, tv, period = torque.kernel_table()
-        return _kernels.rhs(float(t), np.ascontiguousarray(y, dtype=float),
-                            *self.kernel_args(tt, tv, period))
+        y = np.ascontiguousarray(y, dtype=float)
+        modes = self.start_modes(y, t) if modes is None else np.asarray(modes, dtype=np.int64)
+        return _kernels.rhs(float(t), y, *self.kernel_args(tt, tv, period), modes)
 
     # -- physics helpers ------------------------------------------------------------------------
     def engine_speed(self, y: np.ndarray) -> np.ndarray:
@@ -268,23 +336,199 @@ class DrivetrainModel:
         y = np.asarray(y, dtype=float)
         z = y[..., :self.m]
         w = y[..., self.m:self.m + self.n]
+        nl = self._nonlinear
+        if nl.any:
+            stiff = np.where(nl.linear_mask, self.stiffness, 0.0)
+        else:
+            stiff = self.stiffness
         e = 0.5 * np.einsum("...i,ij,...j->...", w, self.M, w) + 0.5 * np.sum(
-            self.stiffness * z**2, axis=-1)
+            stiff * z**2, axis=-1)
+        if nl.any:
+            e = e + self.nonlinear_strain_energy(y)
         if self.vehicle is not None:  # has_vehicle
-            e = e + 0.5 * self.vehicle.equivalent_mass * y[..., -1] ** 2
+            e = e + 0.5 * self.vehicle.equivalent_mass * y[..., self.m + self.n] ** 2
         return e
+
+    def nonlinear_strain_energy(self, y: np.ndarray) -> np.ndarray:
+        """Strain energy [J] of the non-linear springs: backlash ``c (|z| - b)^2 / 2`` outside
+        the gap (the stored energy of the contact spring; the dashpot-only separation of
+        ``ElastoBacklash2`` is counted as stored, see the docs), the integral of the curve,
+        ``k_f e^2 / 2`` of every friction spring."""
+        y = np.asarray(y, dtype=float)
+        nl = self._nonlinear
+        out = np.zeros(y.shape[:-1])
+        for k in nl.lash:
+            b = 0.5 * self.springs[k].lash
+            over = np.maximum(np.abs(y[..., k]) - b, 0.0)
+            out = out + 0.5 * self.stiffness[k] * over**2
+        for i, k in enumerate(nl.curve):
+            lo, hi = nl.blocks["ch_ptr"][i:i + 2]
+            out = out + _curve_energy(nl.blocks["ch_angle"][lo:hi],
+                                      nl.blocks["ch_torque"][lo:hi], y[..., k])
+        o_e = self.m + self.n + 1
+        for j, k in enumerate(nl.friction):
+            kf = self.springs[k].stiffness if self.springs[k].friction.series else (  # type: ignore[union-attr]
+                self.springs[k].friction.stiffness)  # type: ignore[union-attr]
+            out = out + 0.5 * kf * y[..., o_e + j] ** 2
+        return out
 
     def default_atol(self, torque_tol: float = 1e-3, speed_tol: float = 1e-6) -> np.ndarray:
         """Absolute tolerances: twists ``torque_tol / c_k`` [rad] (a spring torque to
         ``torque_tol`` N*m), speeds ``speed_tol`` [rad/s], vehicle speed ``speed_tol`` [m/s]."""
+        kf = self._nonlinear.blocks["fr_k"]
         return np.concatenate([torque_tol / self.stiffness, np.full(self.n, speed_tol),
-                               [speed_tol]])
+                               [speed_tol], torque_tol / kf])
 
     def bounds(self, max_speed: float = 1e5, max_twist: float = 10.0) -> np.ndarray:
         """Divergence limits of ``|y|``: twists [rad], speeds [rad/s], vehicle speed [m/s]."""
-        return np.concatenate([np.full(self.m, max_twist), np.full(self.n, max_speed),
-                               [max_speed]])
+        twist = np.full(self.m, max_twist)
+        for k in self._nonlinear.friction:
+            if self.springs[k].friction.series:  # type: ignore[union-attr]
+                twist[k] = np.inf  # a slipping clutch: the twist grows, its law needs only e
+        return np.concatenate([twist, np.full(self.n, max_speed), [max_speed],
+                               np.full(self.n_fric, max_twist)])
 
     def __repr__(self) -> str:
         extra = f", tires on {', '.join(self.wheel_nodes)}" if self.wheel_nodes else ", rims fixed"
         return f"<DrivetrainModel {self.ny} states ({self.network!r}{extra})>"
+
+
+def _curve_inverse(angle: Sequence[float], torque: Sequence[float], tau: float) -> float:
+    """The twist at which the piecewise-linear curve (extended with its end slopes) carries
+    ``tau`` (the curve rises monotonically: checked when the model is built)."""
+    a = np.asarray(angle, dtype=float)
+    t = np.asarray(torque, dtype=float)
+    if tau <= t[0]:
+        return float(a[0] + (tau - t[0]) * (a[1] - a[0]) / (t[1] - t[0]))
+    if tau >= t[-1]:
+        return float(a[-1] + (tau - t[-1]) * (a[-1] - a[-2]) / (t[-1] - t[-2]))
+    return float(np.interp(tau, t, a))
+
+
+def _curve_energy(angle: Sequence[float], torque: Sequence[float], z: np.ndarray) -> np.ndarray:
+    """``int_0^z T_s(x) dx`` of the piecewise-linear curve extended with its end slopes (exact:
+    the trapezoid rule on the breakpoints between 0 and z)."""
+    a = np.asarray(angle, dtype=float)
+    t = np.asarray(torque, dtype=float)
+    z = np.asarray(z, dtype=float)
+
+    def curve(x: np.ndarray) -> np.ndarray:
+        lo = np.clip(np.searchsorted(a, x, side="right") - 1, 0, a.size - 2)
+        return t[lo] + (t[lo + 1] - t[lo]) * (x - a[lo]) / (a[lo + 1] - a[lo])
+
+    flat = np.atleast_1d(z).ravel()
+    out = np.empty(flat.size)
+    for i, x in enumerate(flat):
+        lo, hi = sorted((0.0, float(x)))
+        pts = np.concatenate([[lo], a[(a > lo) & (a < hi)], [hi]])
+        area = float(np.sum(0.5 * (curve(pts[1:]) + curve(pts[:-1])) * np.diff(pts)))
+        out[i] = area if x >= 0.0 else -area
+    return out.reshape(np.shape(z))
+
+
+class _NonLinear:
+    """The non-linear springs of a network and their kernel blocks
+    (:data:`drivetrain.simulation._kernels.IP_BLOCKS`, ``FP_BLOCKS``)."""
+
+    def __init__(self, network: Network) -> None:
+        from drivetrain.simulation._kernels import LAW_CLUTCH, LAW_CURVE, LAW_LASH, LAW_LINEAR
+
+        springs = network.springs
+        n = network.n_dofs
+        m = len(springs)
+        kind = np.full(m, LAW_LINEAR, dtype=np.int64)
+        ref = np.full(m, -1, dtype=np.int64)
+        self.lash: list[int] = []
+        self.friction: list[int] = []
+        self.curve: list[int] = []
+        half: list[float] = []
+        fr_k: list[float] = []
+        fr_d: list[float] = []
+        fr_ratio: list[float] = []
+        fr_kappa: list[float] = []
+        fr_map: list[np.ndarray] = []
+        cap_ptr = [0]
+        cap_t: list[float] = []
+        cap_v: list[float] = []
+        ch_ptr = [0]
+        ch_fric: list[int] = []
+        ch_a: list[float] = []
+        ch_t: list[float] = []
+        for k, s in enumerate(springs):
+            if s.is_linear:
+                continue
+            if s.lash < 0.0 or not np.isfinite(s.lash):
+                raise ParameterError("must be non-negative", key=f"{s.name}.lash", value=s.lash,
+                                     expected="rad")
+            if s.lash > 0.0 and (s.curve_angle or s.friction is not None):
+                raise ParameterError("backlash combines only with a linear spring",
+                                     key=f"{s.name}.lash", value=s.lash)
+            fr = s.friction
+            if fr is not None:
+                j = len(self.friction)
+                self.friction.append(k)
+                if fr.series and s.curve_angle:
+                    raise ParameterError("a series (clutch) friction element needs a linear "
+                                         "spring", key=f"{s.name}.friction", value=fr)
+                kf = s.stiffness if fr.series else fr.stiffness
+                if not kf > 0.0:
+                    raise ParameterError("a parallel friction branch needs a positive series "
+                                         "stiffness", key=f"{s.name}.friction.stiffness",
+                                         value=kf, expected="N*m/rad")
+                times = np.asarray(fr.times, dtype=float)
+                caps = np.asarray(fr.capacity, dtype=float)
+                if (times.size != caps.size or times.size == 0 or np.any(np.diff(times) <= 0.0)
+                        or np.any(caps < 0.0) or not np.all(np.isfinite(caps))):
+                    raise ParameterError("the capacity table needs ascending times and as many "
+                                         "non-negative capacities", key=f"{s.name}.capacity",
+                                         value=(fr.times, fr.capacity), expected="s, N*m")
+                if not fr.static_ratio >= 1.0:
+                    raise ParameterError("must be at least 1", key=f"{s.name}.static_ratio",
+                                         value=fr.static_ratio)
+                fr_k.append(kf)
+                fr_d.append(s.damping if fr.series else 0.0)
+                fr_ratio.append(float(fr.static_ratio))
+                fr_kappa.append(float(fr.kappa))
+                fr_map.append(network.node_map(fr.speed_node) if fr.kappa != 0.0
+                              else np.zeros(n))
+                cap_t.extend(times.tolist())
+                cap_v.extend(caps.tolist())
+                cap_ptr.append(len(cap_t))
+                if fr.series:
+                    kind[k] = LAW_CLUTCH
+                    ref[k] = j
+            if s.lash > 0.0:
+                kind[k] = LAW_LASH
+                ref[k] = len(self.lash)
+                self.lash.append(k)
+                half.append(0.5 * s.lash)
+            if s.curve_angle or (fr is not None and not fr.series):
+                # a parallel friction branch on a linear spring: the curve of that line
+                a = np.asarray(s.curve_angle or (-1.0, 1.0), dtype=float)
+                t = np.asarray(s.curve_torque or (-s.stiffness, s.stiffness), dtype=float)
+                if a.size != t.size or a.size < 2 or np.any(np.diff(a) <= 0.0) or np.any(
+                        np.diff(t) <= 0.0):
+                    raise ParameterError("the torque-angle curve needs at least two points, "
+                                         "angles and torques both ascending",
+                                         key=f"{s.name}.curve", value=(s.curve_angle,
+                                                                      s.curve_torque))
+                kind[k] = LAW_CURVE
+                ref[k] = len(self.curve)
+                self.curve.append(k)
+                ch_a.extend(a.tolist())
+                ch_t.extend(t.tolist())
+                ch_ptr.append(len(ch_a))
+                ch_fric.append(self.friction.index(k) if fr is not None else -1)
+        self.any = bool(self.lash or self.friction or self.curve)
+        self.linear_mask = kind == LAW_LINEAR
+        i64 = np.int64
+        self.blocks = {
+            "kind": kind, "ref": ref, "fr_spring": np.array(self.friction, dtype=i64),
+            "cap_ptr": np.array(cap_ptr, dtype=i64), "ch_ptr": np.array(ch_ptr, dtype=i64),
+            "ch_fric": np.array(ch_fric, dtype=i64), "lash_half": np.array(half, dtype=float),
+            "fr_k": np.array(fr_k, dtype=float), "fr_d": np.array(fr_d, dtype=float),
+            "fr_ratio": np.array(fr_ratio, dtype=float),
+            "fr_kappa": np.array(fr_kappa, dtype=float),
+            "fr_map": (np.array(fr_map, dtype=float).reshape(len(self.friction), n)),
+            "cap_t": np.array(cap_t, dtype=float), "cap_v": np.array(cap_v, dtype=float),
+            "ch_angle": np.array(ch_a, dtype=float), "ch_torque": np.array(ch_t, dtype=float)}

@@ -4,7 +4,9 @@ Same equations as :mod:`drivetrain.simulation._kernels` (see :mod:`drivetrain.si
 written with the network's dense matrices, :class:`drivetrain.tires.MagicFormula` and
 :class:`drivetrain.chassis.LongitudinalVehicle`. The tests compare both; the benchmark integrates
 this one with :func:`scipy.integrate.solve_ivp` as the baseline. It also accepts a callable torque
-``T(t, omega_crank)`` exactly (evaluated at every stage).
+``T(t, omega_crank)`` exactly (evaluated at every stage). The non-linear springs follow the same
+laws in the element modes given (:class:`drivetrain.network.Spring`; the reference does not
+switch modes: it is the right-hand side between two events).
 """
 
 from __future__ import annotations
@@ -52,21 +54,71 @@ class ReferenceRHS:
         The model.
     torque
         A :class:`~drivetrain.simulation.torque.TorqueInput` (table or callable).
+    modes
+        The modes of the backlash and friction elements (default: those of the first state).
     """
 
-    def __init__(self, model: Any, torque: Any) -> None:
+    def __init__(self, model: Any, torque: Any, modes: np.ndarray | None = None) -> None:
         self.model = model
         self.torque = torque
+        self.modes = None if modes is None else np.asarray(modes, dtype=int)
         self.n_calls = 0
+
+    def spring_torques(self, t: float, y: np.ndarray, rate: np.ndarray) -> np.ndarray:
+        """Torque of every spring: ``c z + d dz/dt`` or its non-linear law."""
+        model = self.model
+        m, n = model.m, model.n
+        z = y[:m]
+        tau = model.stiffness * z + model.damping * rate
+        if model.n_modes == 0:
+            return tau
+        if self.modes is None:
+            self.modes = model.start_modes(y, t)
+        modes = self.modes
+        w = y[m:m + n]
+        for e, name in enumerate(model.lash_springs):
+            k = model.network.spring_names.index(name)
+            spring = model.springs[k]
+            b = 0.5 * spring.lash
+            md = modes[e]
+            tau[k] = 0.0 if md == 0 else (spring.stiffness * (z[k] - md * b)
+                                          + spring.damping * rate[k])
+        for j, name in enumerate(model.friction_springs):
+            k = model.network.spring_names.index(name)
+            spring = model.springs[k]
+            fr = spring.friction
+            md = modes[model.n_lash + j]
+            if md == 0:
+                kf, df = ((spring.stiffness, spring.damping) if fr.series
+                          else (fr.stiffness, 0.0))
+                t_f = kf * y[m + n + 1 + j] + df * rate[k]
+            else:
+                cap = float(np.interp(t, fr.times, fr.capacity))
+                if fr.kappa:
+                    om = float(model.network.node_map(fr.speed_node) @ w)
+                    cap += fr.kappa * om * om
+                t_f = md * cap
+            if fr.series:
+                tau[k] = t_f
+            else:  # in parallel with the curve (or the line c z)
+                angle = spring.curve_angle or (-1.0, 1.0)
+                torque = spring.curve_torque or (-spring.stiffness, spring.stiffness)
+                tau[k] = _curve(angle, torque, z[k]) + spring.damping * rate[k] + t_f
+        for name in model.network.spring_names:
+            k = model.network.spring_names.index(name)
+            spring = model.springs[k]
+            if spring.curve_angle and spring.friction is None:
+                tau[k] = (_curve(spring.curve_angle, spring.curve_torque, z[k])
+                          + spring.damping * rate[k])
+        return tau
 
     def __call__(self, t: float, y: np.ndarray) -> np.ndarray:
         self.n_calls += 1
         model = self.model
         m, n = model.m, model.n
-        z = y[:m]
         w = y[m:m + n]
         rate = model.G @ w
-        tau = model.stiffness * z + model.damping * rate
+        tau = self.spring_torques(t, y, rate)
         omega_e = float(model.k_eng @ w)
         gen = -model.G.T @ tau + model.k_eng * float(self.torque(t, omega_e))
         dv = 0.0
@@ -79,4 +131,15 @@ class ReferenceRHS:
         if model.has_vehicle:
             dv = float(model.vehicle.acceleration(total, y[m + n]))
         dw = model.minv @ gen
-        return np.concatenate([rate, dw, [dv]])
+        de = [rate[model.network.spring_names.index(name)]
+              if self.modes[model.n_lash + j] == 0 else 0.0  # type: ignore[index]
+              for j, name in enumerate(model.friction_springs)]
+        return np.concatenate([rate, dw, [dv], de])
+
+
+def _curve(angle: Any, torque: Any, z: float) -> float:
+    """Piecewise-linear ``T_s(z)`` through the points, extended with the end slopes."""
+    a = np.asarray(angle, dtype=float)
+    t = np.asarray(torque, dtype=float)
+    i = int(np.clip(np.searchsorted(a, z, side="right") - 1, 0, a.size - 2))
+    return float(t[i] + (t[i + 1] - t[i]) * (z - a[i]) / (a[i + 1] - a[i]))

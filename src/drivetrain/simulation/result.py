@@ -24,7 +24,11 @@ class SimulationResult(DatasetResult):
     (massless gear and differential nodes included), ``engine_torque``, ``engine_speed``,
     ``wheel_slip`` (eq. (4)), ``tire_force``
     (eq. (3)), ``tire_load``, ``front_axle_load`` and ``rear_axle_load`` (eq. (5)),
-    ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``.
+    ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``. With non-linear
+    springs: ``lash_contact`` (dimension ``lash_spring``: -1 / +1 in contact on the negative /
+    positive flank, 0 in the gap), ``clutch_state`` (``friction_spring``: 0 open (capacity
+    zero), 1 slipping, 2 locked), ``slip_speed`` (rad/s, the twist rate while slipping, 0
+    locked).
 
     A saved result keeps the model (the arguments that rebuild it) as a JSON attribute.
     """
@@ -37,8 +41,10 @@ class SimulationResult(DatasetResult):
 
     @classmethod
     def from_solution(cls, model: DrivetrainModel, t: np.ndarray, y: np.ndarray,
-                      torque: TorqueInput, attrs: dict[str, Any]) -> SimulationResult:
-        """Evaluate the derived quantities at the samples and build the dataset."""
+                      torque: TorqueInput, attrs: dict[str, Any],
+                      modes: np.ndarray | None = None) -> SimulationResult:
+        """Evaluate the derived quantities at the samples (in the element ``modes`` recorded
+        there; None: the modes each state implies) and build the dataset."""
         from drivetrain.simulation import _kernels
 
         t = np.ascontiguousarray(t, dtype=float)
@@ -50,7 +56,12 @@ class SimulationResult(DatasetResult):
             tv = np.array([float(torque.function(a, b)) for a, b in
                            zip(t, model.engine_speed(y), strict=True)])
             period = 0.0
-        dy, tau, slip, force, extra = _kernels.outputs(t, y, *model.kernel_args(tt, tv, period))
+        if modes is None or modes.shape != (t.size, model.n_modes):
+            modes = np.array([model.start_modes(yk, tk) for tk, yk in zip(t, y, strict=True)],
+                             dtype=np.int64).reshape(t.size, model.n_modes)
+        modes = np.ascontiguousarray(modes, dtype=np.int64)
+        dy, tau, slip, force, extra = _kernels.outputs(t, y, *model.kernel_args(tt, tv, period),
+                                                       modes)
         zs, ws, iv = model.slices()
         net = model.network
         nodes = [nd for nd in net.nodes if nd != "ground"]
@@ -99,6 +110,30 @@ class SimulationResult(DatasetResult):
         coords: dict[str, Any] = {
             "time": ("time", t, {"units": "s"}), "spring": list(net.spring_names),
             "dof": list(net.dofs), "node": nodes}
+        if model.n_lash:
+            coords["lash_spring"] = list(model.lash_springs)
+            data["lash_contact"] = (("time", "lash_spring"), modes[:, :model.n_lash],
+                                    {"units": "1", "long_name": "backlash contact (-1, 0, +1)"})
+        if model.n_fric:
+            from drivetrain.simulation import _kernels as kern
+
+            ip, fp = model.packed
+            fm = modes[:, model.n_lash:]
+            cap = np.array([[kern.capacity(j, float(tk), yk, ip, fp)
+                             for j in range(model.n_fric)] for tk, yk in zip(t, y, strict=True)]
+                           ).reshape(t.size, model.n_fric)
+            state = np.where(fm == 0, 2, np.where(cap > 0.0, 1, 0))
+            idx = [net.spring_names.index(s) for s in model.friction_springs]
+            rate = dy[:, idx]
+            coords["friction_spring"] = list(model.friction_springs)
+            data |= {
+                "clutch_state": (("time", "friction_spring"), state,
+                                 {"units": "1", "long_name": "0 open, 1 slipping, 2 locked"}),
+                "slip_speed": (("time", "friction_spring"), np.where(fm == 0, 0.0, rate),
+                               {"units": "rad/s", "long_name": "slip speed"}),
+                "friction_capacity": (("time", "friction_spring"), cap,
+                                      {"units": "N*m", "long_name": "kinetic capacity"}),
+            }
         if model.wheel_nodes:
             coords["wheel"] = list(model.wheel_nodes)
         clean = {k: (v if isinstance(v, int | float | str) else str(v))

@@ -42,4 +42,5 @@ def simulate(system: System, manoeuvre: Manoeuvre, solver: Solver | None = None
     solver = solver or CompiledSolver()
     out = solver.solve(prepared.model, prepared.y0, prepared.torque, prepared.t_eval)
     return SimulationResult.from_solution(prepared.model, out.t, out.y, prepared.torque,
-                                          {**prepared.attrs, **out.stats})
+                                          {**prepared.attrs, **out.stats},
+                                          modes=getattr(out, "modes", None))

@@ -42,7 +42,8 @@ from drivetrain.simulation.torque import TorqueInput
 __all__ = ["CompiledSolver", "ScipySolver", "SolverOutput"]
 
 _STATUS = {1: "a state became non-finite", 2: "a state exceeded its divergence limit",
-           3: "the step size fell below round-off", 4: "the step limit was reached"}
+           3: "the step size fell below round-off", 4: "the step limit was reached",
+           5: "the element modes switched without end at one instant (Zeno pile-up of events)"}
 
 
 @dataclass
@@ -52,6 +53,8 @@ class SolverOutput:
     t: np.ndarray
     y: np.ndarray
     stats: dict[str, Any] = field(default_factory=dict)
+    modes: np.ndarray | None = None
+    """The element modes at the output times (``(len(t), n_modes)``; None: from the states)."""
 
 
 def _raise_failure(model: DrivetrainModel, status: int, t_stop: float, index: int,
@@ -143,17 +146,19 @@ class CompiledSolver:
         bound = np.ascontiguousarray(model.bounds(self.max_speed))
         y = np.ascontiguousarray(y0, dtype=float)
         h_max = self.step_limit(model, y)
+        modes = model.start_modes(y, t0)
         start = time.perf_counter()
         if torque.function is None:  # is_table
             tt, tv, period = torque.kernel_table()
-            y_out, y_end, status, t_stop, bad, _h, n_steps, n_rej, n_rhs = integrate(
-                y, float(t0), t_end, t_eval, self.rtol, atol, 0.0, h_max, self.max_steps,
-                bound, *model.kernel_args(tt, tv, period))
+            (y_out, y_end, status, t_stop, bad, _h, n_steps, n_rej, n_rhs, modes_out, _m,
+             n_ev) = integrate(y, float(t0), t_end, t_eval, self.rtol, atol, 0.0, h_max,
+                               self.max_steps, bound, *model.kernel_args(tt, tv, period), modes)
             if status != 0:
                 _raise_failure(model, status, t_stop, bad, y_end)
         else:
             y_out = np.full((t_eval.size, model.ny), np.nan)
-            n_steps = n_rej = n_rhs = 0
+            modes_out = np.zeros((t_eval.size, model.n_modes), dtype=np.int64)
+            n_steps = n_rej = n_rhs = n_ev = 0
             h = 0.0
             t = float(t0)
             n_seg = max(1, int(math.ceil((t_end - t) / self.coupling_step - 1e-9)))
@@ -164,12 +169,14 @@ class CompiledSolver:
                 hi = np.searchsorted(t_eval, b, side="right")
                 seg_out = np.ascontiguousarray(t_eval[lo:hi])
                 args = model.kernel_args(np.array([a]), np.array([value]), 0.0)
-                y_seg, y, status, t_stop, bad, h, s1, s2, s3 = integrate(
+                y_seg, y, status, t_stop, bad, h, s1, s2, s3, m_seg, modes, s4 = integrate(
                     y, float(a), float(b), seg_out, self.rtol, atol, h, h_max,
-                    self.max_steps, bound, *args)
+                    self.max_steps, bound, *args, modes)
                 if status != 0:
                     _raise_failure(model, status, t_stop, bad, y)
                 y_out[lo:hi] = y_seg
+                modes_out[lo:hi] = m_seg
+                n_ev += s4
                 n_steps += s1
                 n_rej += s2
                 n_rhs += s3
@@ -177,7 +184,8 @@ class CompiledSolver:
         return SolverOutput(t_eval, y_out, {
             "solver": self.name, "rtol": self.rtol, "atol_torque": self.atol_torque,
             "atol_speed": self.atol_speed, "h_max": h_max, "n_steps": int(n_steps),
-            "n_rejected": int(n_rej), "n_rhs": int(n_rhs), "wall_time_s": wall})
+            "n_rejected": int(n_rej), "n_rhs": int(n_rhs), "n_events": int(n_ev),
+            "wall_time_s": wall}, modes_out)
 
 
 @dataclass(frozen=True)
