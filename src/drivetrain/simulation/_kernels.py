@@ -637,7 +637,28 @@ def start_modes(t, y, ip, fp, modes):
 
 
 @njit(cache=True)
-def apply_events(t, y, modes, g, armed, ip, fp):
+def _lock_torque(k, dy, ip, fp):
+    """The torque that makes the twist acceleration of spring ``k`` zero, from the
+    accelerations ``dy`` without it: ``a_k / (g_k M^-1 g_k^T)`` (the constraint torque of a
+    rigid lock, as the stuck state of Modelica's ``PartialFriction``)."""
+    m = ip[IP_M]
+    n = ip[IP_N]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    o_minv = ip[IP_MINV]
+    acc = 0.0
+    gmg = 0.0
+    for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+        i = ip[p_idx + p]
+        acc += fp[o_val + p] * dy[m + i]
+        for q in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+            gmg += fp[o_val + p] * fp[o_minv + i * n + ip[p_idx + q]] * fp[o_val + q]
+    return acc / gmg
+
+
+@njit(cache=True)
+def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
     """Switch every armed element whose event function ``g`` is negative at ``(t, y)``
     (``y`` just past the located root) and set the deflections of the friction springs; returns
     the number switched.
@@ -645,8 +666,10 @@ def apply_events(t, y, modes, g, armed, ip, fp):
     Backlash: gap -> the flank of positive ``g``, contact -> gap. Friction: stuck -> slipping in
     the direction of the torque, the deflection set to carry the kinetic torque,
     ``e = s T_k / k_f`` (the torque drops from the static to the kinetic capacity); slipping ->
-    stuck with ``e = s T_k / k_f`` (the torque is continuous: ``dz/dt = 0`` there); an open
-    element (``T_k = 0``) does not stick, its slip direction follows the twist rate."""
+    stuck with the deflection that carries the locking torque (:func:`_lock_torque`: the slip
+    stops as a rigid lock would, without ringing of the locked compliance) if that is within
+    the static capacity, else the slip reverses; an open element (``T_k = 0``) does not stick,
+    its slip direction follows the twist rate. ``work`` and ``dy`` are scratch arrays."""
     nl = ip[IP_N_LASH]
     nf = ip[IP_N_FRIC]
     m = ip[IP_M]
@@ -679,7 +702,16 @@ def apply_events(t, y, modes, g, armed, ip, fp):
             y[o_p + j] = s * cap / kf
         elif cap > 0.0:
             modes[nl + j] = 0
-            y[o_p + j] = md * cap / kf
+            y[o_p + j] = 0.0
+            evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes)
+            rate = twist_rate(k, y, ip, fp)
+            lock = _lock_torque(k, dy, ip, fp) + fp[ip[IP_FR_D] + j] * rate
+            if abs(lock) <= fp[ip[IP_FR_RATIO] + j] * cap:
+                y[o_p + j] = _lock_torque(k, dy, ip, fp) / kf
+            else:
+                s = 1 if lock >= 0.0 else -1
+                modes[nl + j] = s
+                y[o_p + j] = s * cap / kf
         else:
             modes[nl + j] = -md
             y[o_p + j] = 0.0
@@ -1097,7 +1129,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 # truncate the step at the event, switch, restart from there
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp)
+                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, tt, tv, period, work, y_stage)
                 for i in range(ny):
                     y[i] = y_ev[i]
                 t = t_acc
@@ -1299,7 +1331,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             if theta_ev >= 0.0:
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp)
+                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, tt, tv, period, work, y_stage)
                 for i in range(ny):
                     y[i] = y_ev[i]
                 t = t_acc
