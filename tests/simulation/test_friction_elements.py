@@ -89,13 +89,13 @@ def test_a_locked_clutch_transmits_a_torque_below_capacity_exactly(method):
     res = SimulationResult.from_solution(model, out.t, out.y, TorqueInput.constant(100.0), {},
                                          modes=out.modes)
     np.testing.assert_allclose(res.spring_torque("clutch"), 100.0, rtol=1e-9)
-    assert np.all(res["clutch_state"].values == 2)
+    assert np.all(res["friction_state"].values == 2)
     # above capacity: it slips and transmits the kinetic capacity
     t2 = np.linspace(0.0, 0.2, 201)
     over = TorqueInput.step(0.05, 100.0, 400.0, 0.01)
     out2 = solver.solve(model, y0, over, t2)
     res2 = SimulationResult.from_solution(model, out2.t, out2.y, over, {}, modes=out2.modes)
-    slipping = res2["clutch_state"].values[:, 0] == 1
+    slipping = res2["friction_state"].values[:, 0] == 1
     assert slipping[-50:].all()
     np.testing.assert_allclose(res2.spring_torque("clutch")[slipping], 150.0, rtol=1e-12)
     assert np.all(res2["slip_speed"].values[slipping, 0] > 0.0)
@@ -114,7 +114,7 @@ def test_open_clutch_is_reported_open_and_transmits_nothing():
     torque = TorqueInput.constant(0.0)
     out = CompiledSolver().solve(model, y0, torque, t)
     res = SimulationResult.from_solution(model, out.t, out.y, torque, {}, modes=out.modes)
-    state = res["clutch_state"].values[:, 0]
+    state = res["friction_state"].values[:, 0]
     assert np.all(state[t < 0.1] == 0)
     np.testing.assert_array_equal(res.spring_torque("clutch")[t < 0.1], 0.0)
     assert np.all(state[(t > 0.11) & (t < 0.15)] == 1)

@@ -26,7 +26,7 @@ class SimulationResult(DatasetResult):
     (eq. (3)), ``tire_load``, ``front_axle_load`` and ``rear_axle_load`` (eq. (5)),
     ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``. With non-linear
     springs: ``lash_contact`` (dimension ``lash_spring``: -1 / +1 in contact on the negative /
-    positive flank, 0 in the gap), ``clutch_state`` (``friction_spring``: 0 open (capacity
+    positive flank, 0 in the gap), ``friction_state`` (``friction_spring``: clutch, brake or DMF friction; 0 open (capacity
     zero), 1 slipping, 2 locked), ``slip_speed`` (rad/s, the twist rate while slipping, 0
     locked).
 
@@ -127,7 +127,7 @@ class SimulationResult(DatasetResult):
             rate = dy[:, idx]
             coords["friction_spring"] = list(model.friction_springs)
             data |= {
-                "clutch_state": (("time", "friction_spring"), state,
+                "friction_state": (("time", "friction_spring"), state,
                                  {"units": "1", "long_name": "0 open, 1 slipping, 2 locked"}),
                 "slip_speed": (("time", "friction_spring"), np.where(fm == 0, 0.0, rate),
                                {"units": "rad/s", "long_name": "slip speed"}),

@@ -18,6 +18,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from drivetrain.errors import ModificationError, ParameterError
 from drivetrain.io.toml_files import Registry, read_toml, translate
 from drivetrain.network import GROUND, Network, NetworkError
@@ -245,6 +247,8 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
                                                       "slip regularisation speed")
         values["tire.slip_speed_floor"] = spec.tire.slip_speed_floor
 
+    nonlinear = _nonlinear_springs(spec, path)
+
     topology = _Topology(
         inertia_nodes=MappingProxyType({n: n for n in spec.inertias}),
         wheels=MappingProxyType({n: e.wheel for n, e in spec.inertias.items() if e.wheel}),
@@ -270,9 +274,96 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         values=MappingProxyType(values), n_gears=n_gears, gear_names=gear_names,
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
-        path=path, free=spec.free, limits=MappingProxyType(limits))
+        path=path, free=spec.free, limits=MappingProxyType(limits),
+        nonlinear=MappingProxyType(nonlinear))
     _check_consistency(vehicle, path)
     return vehicle
+
+
+def _nonlinear_springs(spec: Any, path: Path | None) -> dict[str, dict[str, Any]]:
+    """The non-linear laws of the springs (backlash, curve, clutch) as keyword arguments of
+    :class:`drivetrain.network.Spring`; curve torques per unit of the spring's stiffness, so
+    that a modification of the stiffness scales the curve (its slope around zero is the linear
+    value, checked here)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, entry in spec.springs.items():
+        key = f"springs.{name}"
+        laws: dict[str, Any] = {}
+        if entry.lash > 0.0:
+            laws["lash"] = float(entry.lash)
+        if entry.characteristic is not None and isinstance(entry.stiffness, list):
+            raise ParameterError("a characteristic needs one stiffness, not one per gear",
+                                 source=path, key=f"{key}.stiffness", value=entry.stiffness,
+                                 expected="N*m/rad")
+        if laws and (entry.characteristic is not None or entry.clutch is not None):
+            raise ParameterError("backlash combines only with a linear spring", source=path,
+                                 key=f"{key}.lash", value=entry.lash, expected="rad")
+        ch = entry.characteristic
+        if ch is not None:
+            ckey = f"{key}.characteristic"
+            a = np.asarray(ch.angle, dtype=float)
+            t = np.asarray(ch.torque, dtype=float)
+            if a.size != t.size or a.size < 2:
+                raise ParameterError("angle and torque need the same number (>= 2) of points",
+                                     source=path, key=f"{ckey}.torque", value=list(ch.torque),
+                                     expected=f"{a.size} values in N*m")
+            if ch.symmetric:
+                if a[0] != 0.0 or t[0] != 0.0:
+                    raise ParameterError("a symmetric curve starts at (0 rad, 0 N*m)",
+                                         source=path, key=f"{ckey}.angle", value=list(ch.angle),
+                                         expected="first angle 0 rad, first torque 0 N*m")
+                a = np.concatenate([-a[:0:-1], a])
+                t = np.concatenate([-t[:0:-1], t])
+            if np.any(np.diff(a) <= 0.0) or np.any(np.diff(t) <= 0.0):
+                raise ParameterError("angles and torques must both ascend", source=path,
+                                     key=f"{ckey}.angle", value=list(ch.angle),
+                                     expected="ascending angles in rad, ascending torques")
+            i = int(np.clip(np.searchsorted(a, 0.0, side="right") - 1, 0, a.size - 2))
+            slope = (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+            c = float(entry.stiffness)
+            if abs(slope - c) > 1e-6 * c:
+                raise ParameterError(
+                    f"the stage around zero twist has the slope {slope:.6g} N*m/rad, but the "
+                    f"linear value (stiffness) is {c:.6g} N*m/rad: the linear analyses use the "
+                    "stiffness, so the two must agree", source=path, key=f"{ckey}.torque",
+                    value=list(ch.torque), expected=f"a first stage of {c:.6g} N*m/rad")
+            laws["curve_angle"] = tuple(a.tolist())
+            laws["curve_torque_per_stiffness"] = tuple((t / c).tolist())
+            if ch.friction > 0.0:
+                node = ch.friction_node or entry.between[0]
+                if node not in spec.inertias:
+                    raise ParameterError("names no inertia", source=path,
+                                         key=f"{ckey}.friction_node", value=node)
+                laws["friction"] = {"capacity": (float(ch.friction),), "times": (0.0,),
+                                    "static_ratio": 1.0, "series": False,
+                                    "stiffness": float(ch.friction_stiffness),
+                                    "kappa": float(ch.friction_growth), "speed_node": node}
+        cl = entry.clutch
+        if cl is not None:
+            ckey = f"{key}.clutch"
+            if len(cl.engagement) != len(cl.engagement_time):
+                raise ParameterError("engagement and engagement_time differ in length",
+                                     source=path, key=f"{ckey}.engagement",
+                                     value=list(cl.engagement),
+                                     expected=f"{len(cl.engagement_time)} values 0..1")
+            if any(not 0.0 <= e <= 1.0 for e in cl.engagement):
+                raise ParameterError("the engagement is normalised", source=path,
+                                     key=f"{ckey}.engagement", value=list(cl.engagement),
+                                     expected="values within 0 .. 1")
+            if np.any(np.diff(cl.engagement_time) <= 0.0):
+                raise ParameterError("must ascend", source=path, key=f"{ckey}.engagement_time",
+                                     value=list(cl.engagement_time), expected="s, ascending")
+            if cl.static_to_kinetic < 1.0:
+                raise ParameterError("static capacity below the kinetic one", source=path,
+                                     key=f"{ckey}.static_to_kinetic", value=cl.static_to_kinetic,
+                                     expected="a ratio >= 1")
+            laws["friction"] = {
+                "capacity": tuple(float(cl.capacity) * e for e in cl.engagement),
+                "times": tuple(float(x) for x in cl.engagement_time),
+                "static_ratio": float(cl.static_to_kinetic), "series": True}
+        if laws:
+            out[name] = laws
+    return out
 
 
 def _raw(data: Mapping[str, Any], *keys: str | int) -> object:

@@ -13,7 +13,12 @@ Layout of a file (see ``data/reference-6cyl.toml`` for a complete, commented exa
 
     [engine]            # cylinders, strokes, idle and maximum speed, torque node
     [inertias.j1]       # value, title, group, source; wheel = "rear right" marks a rim
-    [springs.c1]        # between = [node_a, node_b], stiffness, damping, title, group, source
+    [springs.c1]        # between = [node_a, node_b], stiffness, damping, title, group, source,
+                        # lash (total backlash angle)
+    [springs.c2.characteristic]  # angle = [...], torque = [...]: a torque-angle curve (DMF),
+                        # friction, friction_stiffness, friction_growth, friction_node
+    [springs.c3.clutch] # capacity, engagement = [...], engagement_time = [...],
+                        # static_to_kinetic: a clutch slider in series with the spring
     [gears.u3]          # input, output, ratio (a number, or one per gear of the gearbox)
     [differentials.d]   # carrier, outputs = [left, right]
     [chassis]           # mass, centre of gravity, wheel radius, drag, rolling resistance
@@ -105,6 +110,11 @@ PositiveNumber = Annotated[float, BeforeValidator(_quantity_parser("", positive=
 Number = Annotated[float, BeforeValidator(_quantity_parser(""))]
 Acceleration = Annotated[float, BeforeValidator(_quantity_parser("m/s^2", positive=True))]
 Speed = Annotated[float, BeforeValidator(_quantity_parser("m/s", positive=True))]
+Angle = Annotated[float, BeforeValidator(_quantity_parser("rad", nonnegative=True))]
+AngleOrZero = Angle
+Torque = Annotated[float, BeforeValidator(_quantity_parser("N*m", positive=True))]
+TorqueOrZero = Annotated[float, BeforeValidator(_quantity_parser("N*m", nonnegative=True))]
+Time = Annotated[float, BeforeValidator(_quantity_parser("s", nonnegative=True))]
 PerGearStiffness = Annotated[float | list[float], BeforeValidator(_per_gear_parser("N*m/rad"))]
 PerGearRatio = Annotated[float | list[float], BeforeValidator(_per_gear_parser(""))]
 
@@ -146,6 +156,36 @@ class InertiaEntry(_Strict):
     """Non-empty for a rim in road contact through a tire, e.g. ``"rear right"``."""
 
 
+class CharacteristicEntry(_Strict):
+    """A piecewise-linear torque-angle curve replacing ``c z`` in the time simulation (DMF arc
+    springs: stages and end stop), with an optional parallel friction element whose limit
+    grows with the speed of ``friction_node`` squared (arc-spring friction, centrifugal)."""
+
+    angle: list[Angle]
+    torque: list[TorqueOrZero]
+    symmetric: bool = True
+    """The points give ``z >= 0`` from ``(0, 0)``; the curve is odd-symmetric."""
+    friction: TorqueOrZero = 0.0
+    friction_stiffness: Stiffness = 1e4
+    friction_growth: Annotated[float, BeforeValidator(
+        _quantity_parser("N*m*s^2/rad^2", nonnegative=True))] = 0.0
+    friction_node: NodeName | None = None
+    source: str = ""
+
+
+class ClutchEntry(_Strict):
+    """A Coulomb slider in series with the spring (its stiffness and damping: the locked
+    compliance): clutch capacity ``capacity * engagement(t)``."""
+
+    capacity: Torque
+    """Kinetic capacity with the clutch fully engaged."""
+    engagement: list[Dimensionless] = [1.0]
+    """Normalised engagement 0..1 at ``engagement_time`` (one entry: constant)."""
+    engagement_time: list[Time] = [0.0]
+    static_to_kinetic: PositiveNumber = 1.2
+    source: str = ""
+
+
 class SpringEntry(_Strict):
     between: tuple[NodeName, NodeName]
     stiffness: PerGearStiffness
@@ -153,6 +193,11 @@ class SpringEntry(_Strict):
     title: str = ""
     group: str = ""
     source: str = ""
+    lash: AngleOrZero = 0.0
+    """Total backlash angle (time simulation; the linear analyses assume contact)."""
+    lash_source: str = ""
+    characteristic: CharacteristicEntry | None = None
+    clutch: ClutchEntry | None = None
 
 
 class GearEntry(_Strict):

@@ -26,12 +26,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError, plain
-from drivetrain.network import Differential, Gear, Ground, Inertia, Network, Spring
+from drivetrain.network import (
+    Differential,
+    Friction,
+    Gear,
+    Ground,
+    Inertia,
+    Network,
+    Spring,
+)
 from drivetrain.vehicles.limits import check_range
 
 __all__ = [
@@ -222,7 +230,7 @@ class _Topology:
         return (_restore, (_Topology, {f.name: dict(getattr(self, f.name)) for f in fields(self)}))
 
 
-_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits")
+_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits", "nonlinear")
 
 
 def _restore(cls: type, state: dict) -> object:
@@ -261,6 +269,10 @@ class Vehicle:
     """The file says the drivetrain is meant to be free (rigid-body modes allowed)."""
     limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     """The file's overrides of the sensible ranges (:mod:`drivetrain.vehicles.limits`)."""
+    nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Non-linear laws by spring name (backlash, torque-angle curve, clutch): used by the time
+    simulation; the linear analyses use each spring's linear value (contact engaged, clutch
+    locked, the stage around zero twist)."""
     _networks: dict[tuple[str, int], Network] = field(
         default_factory=dict, init=False, repr=False, compare=False)
     """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
@@ -420,15 +432,54 @@ class Vehicle:
                 elements.append(Inertia(name, self.value_in_gear(name, gear), node,
                                         self.info[name].title))
         for name, (a, b) in self.topology.springs.items():
-            elements.append(Spring(name, a, b, self.value_in_gear(name, gear),
+            c = self.value_in_gear(name, gear)
+            elements.append(Spring(name, a, b, c,
                                    self.value_in_gear(f"{name}.damping", gear) if damping
-                                   else 0.0, self.info[name].title))
+                                   else 0.0, self.info[name].title,
+                                   **self._spring_laws(name, c)))
         for name, (a, b) in self.topology.gears.items():
             elements.append(Gear(name, a, b, self.value_in_gear(name, gear), self.info[name].title))
         for name, (carrier, left, right) in self.topology.differentials.items():
             elements.append(Differential(name, carrier, left, right))
         elements.extend(Ground(node) for node in self.wheel_nodes if node in fixed)
         return elements
+
+    def _spring_laws(self, name: str, stiffness: float) -> dict[str, Any]:
+        """Keyword arguments of the non-linear law of spring ``name`` (the curve scaled to the
+        current stiffness)."""
+        laws = dict(self.nonlinear.get(name, {}))
+        if not laws:
+            return {}
+        per = laws.pop("curve_torque_per_stiffness", None)
+        if per is not None:
+            laws["curve_torque"] = tuple(stiffness * r for r in per)
+        fr = laws.pop("friction", None)
+        if fr is not None:
+            laws["friction"] = Friction(**fr)
+        return laws
+
+    def linear_elements(self) -> Vehicle:
+        """The same vehicle without backlash, curves and clutches: every spring linear in the
+        time simulation too (the behaviour before these elements existed)."""
+        return replace(self, nonlinear=MappingProxyType({}))
+
+    @property
+    def linear_state(self) -> str:
+        """What the linear analyses assume of the non-linear springs."""
+        if not self.nonlinear:
+            return "all springs linear"
+        parts = []
+        for name, laws in self.nonlinear.items():
+            what = []
+            if "lash" in laws:
+                what.append("backlash contact engaged")
+            if "curve_angle" in laws:
+                what.append("stage around zero twist")
+            fr = laws.get("friction")
+            if fr is not None:
+                what.append("clutch locked" if fr["series"] else "friction branch ignored")
+            parts.append(f"{name}: {', '.join(what)}")
+        return "; ".join(parts)
 
     def simplified(self, gear: int) -> Network:
         """The linear chain of paper §4.1 with ``gear`` engaged: rims (and with them the
