@@ -1,5 +1,10 @@
 """Benchmark: a 3 s tip-in of the reference vehicle on one core.
 
+Two cases: every spring linear (the reference vehicle as loaded, the case measured before the
+non-linear elements) and the same vehicle with all the non-linear elements of its file active
+(``Vehicle.with_nonlinear_elements()``: DMF arc-spring stages with friction, clutch, final-drive
+backlash; events located).
+
 Prints
 * the compiled DOPRI5 (numba kernel + compiled loop) as times faster than real time (best of
   ``--repeat`` runs of the integrator, and of the whole ``simulate`` call with the outputs);
@@ -92,26 +97,35 @@ def main() -> None:
 
     print(f"machine calibration: dependent multiply-add {_calibration():.2f} ns/iteration "
           f"(load average {os.getloadavg()[0]:.2f})")
-    car = load_vehicle("reference-6cyl")
+    full = load_vehicle("reference-6cyl").with_nonlinear_elements()
     tip = TipIn(gear=1, vehicle_speed=5.0, torque=150.0, duration=DURATION)
-    prep = tip.prepare(car)
-    results = {}
-    for method in ("dopri5", "rk43"):
-        solver = CompiledSolver(method=method)
-        solver.solve(prep.model, prep.y0, prep.torque, prep.t_eval)  # warm-up
-        times, whole = [], []
-        for _ in range(args.repeat):
-            out = solver.solve(prep.model, prep.y0, prep.torque, prep.t_eval)
-            times.append(out.stats["wall_time_s"])
-            t0 = time.perf_counter()
-            simulate(car, tip, solver)
-            whole.append(time.perf_counter() - t0)
-        best = min(times)
-        results[method] = (best, out)
-        print(f"compiled {method}: {out.stats['n_steps']} steps, {out.stats['n_rejected']} "
-              f"rejected, {out.stats['n_rhs']} RHS calls; integrator best {best * 1e3:.1f} ms "
-              f"(median {np.median(times) * 1e3:.1f} ms) = {DURATION / best:.0f}x real time; "
-              f"whole simulate() best {min(whole) * 1e3:.1f} ms = {DURATION / min(whole):.0f}x")
+    # the linear chain (every spring linear, the case before issue 11) and the reference vehicle
+    # with all its non-linear elements active (DMF stages and friction, clutch, final-drive lash)
+    cases = {"linear springs": full.linear_elements(), "all non-linear elements": full}
+    for label, car in cases.items():
+        prep = tip.prepare(car)
+        results = {}
+        for method in ("dopri5", "rk43"):
+            solver = CompiledSolver(method=method)
+            solver.solve(prep.model, prep.y0, prep.torque, prep.t_eval)  # warm-up
+            times, whole = [], []
+            for _ in range(args.repeat):
+                out = solver.solve(prep.model, prep.y0, prep.torque, prep.t_eval)
+                times.append(out.stats["wall_time_s"])
+                t0 = time.perf_counter()
+                simulate(car, tip, solver)
+                whole.append(time.perf_counter() - t0)
+            best = min(times)
+            results[method] = (best, out)
+            print(f"{label}, compiled {method}: {out.stats['n_steps']} steps, "
+                  f"{out.stats['n_rejected']} rejected, {out.stats['n_rhs']} RHS calls, "
+                  f"{out.stats['n_events']} events; integrator best {best * 1e3:.1f} ms "
+                  f"(median {np.median(times) * 1e3:.1f} ms) = {DURATION / best:.0f}x real time "
+                  f"(median {DURATION / np.median(times):.0f}x); whole simulate() best "
+                  f"{min(whole) * 1e3:.1f} ms = {DURATION / min(whole):.0f}x")
+        if label == "linear springs":
+            linear = (prep, results)
+    prep, results = linear
     best, out = results["rk43"]
     solver = CompiledSolver()
     if args.no_scipy:

@@ -89,6 +89,10 @@ class DrivetrainModel:
     >>> model = DrivetrainModel.from_vehicle(load_vehicle("reference-6cyl"), gear=1)
     >>> model.ny, model.state_names[0], model.state_names[-1]
     (19, 'twist_c1', 'vehicle_speed')
+    >>> full = DrivetrainModel.from_vehicle(
+    ...     load_vehicle("reference-6cyl").with_nonlinear_elements(), gear=1)
+    >>> full.ny, full.lash_springs, full.friction_springs, full.state_names[-1]
+    (21, ('c6',), ('c2', 'c3'), 'deflection_c3')
     """
 
     def __init__(

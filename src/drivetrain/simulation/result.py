@@ -26,9 +26,9 @@ class SimulationResult(DatasetResult):
     (eq. (3)), ``tire_load``, ``front_axle_load`` and ``rear_axle_load`` (eq. (5)),
     ``vehicle_speed``, ``acceleration`` (longitudinal, m/s^2) and ``energy``. With non-linear
     springs: ``lash_contact`` (dimension ``lash_spring``: -1 / +1 in contact on the negative /
-    positive flank, 0 in the gap), ``friction_state`` (``friction_spring``: clutch, brake or DMF friction; 0 open (capacity
-    zero), 1 slipping, 2 locked), ``slip_speed`` (rad/s, the twist rate while slipping, 0
-    locked).
+    positive flank, 0 in the gap), ``friction_state`` (``friction_spring``: clutch, brake or
+    DMF friction; 0 open (capacity zero), 1 slipping, 2 locked), ``slip_speed`` (rad/s, the
+    twist rate while slipping, 0 locked), ``friction_capacity`` (N*m, kinetic).
 
     A saved result keeps the model (the arguments that rebuild it) as a JSON attribute.
     """

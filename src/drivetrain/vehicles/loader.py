@@ -275,7 +275,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
         path=path, free=spec.free, limits=MappingProxyType(limits),
-        nonlinear=MappingProxyType(nonlinear))
+        available_nonlinear=MappingProxyType(nonlinear))
     _check_consistency(vehicle, path)
     return vehicle
 
@@ -319,14 +319,25 @@ def _nonlinear_springs(spec: Any, path: Path | None) -> dict[str, dict[str, Any]
                                      key=f"{ckey}.angle", value=list(ch.angle),
                                      expected="ascending angles in rad, ascending torques")
             i = int(np.clip(np.searchsorted(a, 0.0, side="right") - 1, 0, a.size - 2))
-            slope = (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+            # the stage(s) around zero: the segment holding 0, and the one before if 0 is a point
+            stages = [i - 1, i] if (a[i] == 0.0 and i > 0) else [i]
+            slopes = [(t[s + 1] - t[s]) / (a[s + 1] - a[s]) for s in stages]
             c = float(entry.stiffness)
+            slope = max(slopes, key=lambda x: abs(x - c))
             if abs(slope - c) > 1e-6 * c:
                 raise ParameterError(
                     f"the stage around zero twist has the slope {slope:.6g} N*m/rad, but the "
                     f"linear value (stiffness) is {c:.6g} N*m/rad: the linear analyses use the "
                     "stiffness, so the two must agree", source=path, key=f"{ckey}.torque",
                     value=list(ch.torque), expected=f"a first stage of {c:.6g} N*m/rad")
+            # the stage around zero is the linear value exactly (agreeing within 1e-6 above);
+            # a curve through the origin there has T = c z on it
+            through = abs(t[i] - c * a[i]) <= 1e-6 * c * max(abs(a[i]), abs(a[i + 1]))
+            if through:
+                for s_ in stages:
+                    t[s_:s_ + 2] = c * a[s_:s_ + 2]
+            else:
+                t[i + 1] = t[i] + c * (a[i + 1] - a[i])
             laws["curve_angle"] = tuple(a.tolist())
             laws["curve_torque_per_stiffness"] = tuple((t / c).tolist())
             if ch.friction > 0.0:

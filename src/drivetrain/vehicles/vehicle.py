@@ -230,7 +230,8 @@ class _Topology:
         return (_restore, (_Topology, {f.name: dict(getattr(self, f.name)) for f in fields(self)}))
 
 
-_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits", "nonlinear")
+_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits", "nonlinear",
+                   "available_nonlinear")
 
 
 def _restore(cls: type, state: dict) -> object:
@@ -270,9 +271,12 @@ class Vehicle:
     limits: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     """The file's overrides of the sensible ranges (:mod:`drivetrain.vehicles.limits`)."""
     nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    """Non-linear laws by spring name (backlash, torque-angle curve, clutch): used by the time
-    simulation; the linear analyses use each spring's linear value (contact engaged, clutch
-    locked, the stage around zero twist)."""
+    """The *active* non-linear laws by spring name (backlash, torque-angle curve, clutch): used
+    by the time simulation; the linear analyses use each spring's linear value (contact
+    engaged, clutch locked, the stage around zero twist). Empty after loading: activate the
+    file's laws with :meth:`with_nonlinear_elements`."""
+    available_nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """The non-linear laws the file describes (active or not)."""
     _networks: dict[tuple[str, int], Network] = field(
         default_factory=dict, init=False, repr=False, compare=False)
     """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
@@ -460,8 +464,29 @@ class Vehicle:
 
     def linear_elements(self) -> Vehicle:
         """The same vehicle without backlash, curves and clutches: every spring linear in the
-        time simulation too (the behaviour before these elements existed)."""
+        time simulation too (the behaviour of a freshly loaded vehicle)."""
         return replace(self, nonlinear=MappingProxyType({}))
+
+    def with_nonlinear_elements(self, *names: str) -> Vehicle:
+        """The same vehicle with the non-linear laws of the file active in the time simulation:
+        all of them, or those of the springs ``names``.
+
+        Examples
+        --------
+        >>> from drivetrain.vehicles import load_vehicle
+        >>> car = load_vehicle("reference-6cyl").with_nonlinear_elements()
+        >>> sorted(car.nonlinear)
+        ['c2', 'c3', 'c6']
+        """
+        chosen = names or tuple(self.available_nonlinear)
+        unknown = [n for n in chosen if n not in self.available_nonlinear]
+        if unknown:
+            raise ParameterError(
+                "no backlash, characteristic or clutch in the file for "
+                + ", ".join(unknown), source=self.path, key=unknown[0],
+                expected="one of " + (", ".join(self.available_nonlinear) or "(none)"))
+        return replace(self, nonlinear=MappingProxyType(
+            {n: self.available_nonlinear[n] for n in chosen}))
 
     @property
     def linear_state(self) -> str:
