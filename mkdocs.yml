@@ -75,6 +75,7 @@ nav:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md
       - Engine and tire models: theory/models.md
+      - Non-linear drivetrain elements: theory/nonlinear-elements.md
       - Beyond the paper: theory/beyond.md
   - Examples:
       - examples/index.md

@@ -474,7 +474,7 @@ ZENO_EVENTS = 64
 """Consecutive events closer than the step floor after which a run stops (Zeno pile-up)."""
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def twist_rate(k, y, ip, fp):
     """``dz_k/dt = (G w)_k`` of spring ``k``."""
     m = ip[IP_M]
@@ -492,11 +492,18 @@ def capacity(j, t, y, ip, fp):
     """Kinetic capacity [N*m] of friction element ``j``: its table at ``t`` (piecewise linear,
     held beyond the ends) plus ``kappa omega^2`` (arc-spring friction grows with the
     centrifugal force, ``omega`` the speed of the node of ``fr_map``)."""
-    lo = ip[ip[IP_CAP_PTR] + j]
-    hi = ip[ip[IP_CAP_PTR] + j + 1]
-    o_t = ip[IP_CAP_T]
-    o_v = ip[IP_CAP_V]
-    cap = torque_at(t, fp[o_t + lo:o_t + hi], fp[o_v + lo:o_v + hi], 0.0)
+    lo = ip[ip[IP_CAP_PTR] + j] + ip[IP_CAP_T]
+    hi = ip[ip[IP_CAP_PTR] + j + 1] + ip[IP_CAP_T] - 1
+    dv = ip[IP_CAP_V] - ip[IP_CAP_T]  # the values sit at this offset from their times
+    if t <= fp[lo]:
+        cap = fp[lo + dv]
+    elif t >= fp[hi]:
+        cap = fp[hi + dv]
+    else:
+        i = lo
+        while fp[i + 1] <= t:  # short tables (an engagement ramp): a linear search
+            i += 1
+        cap = fp[i + dv] + (fp[i + 1 + dv] - fp[i + dv]) * (t - fp[i]) / (fp[i + 1] - fp[i])
     kappa = fp[ip[IP_FR_KAPPA] + j]
     if kappa != 0.0:
         n = ip[IP_N]
@@ -570,7 +577,7 @@ def spring_torque(k, kind, t, y, rate, modes, ip, fp):
     return tau
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _lash_gaps(k, e, y, rate, ip, fp):
     """``(g+, g-)``: positive exactly in contact on the positive / negative flank,
     ``g+ = min(z - b, (z - b) + (d/c) dz/dt)`` [rad] (overlap and torque both positive)."""
@@ -747,14 +754,22 @@ def _interpolate(method, theta, h, y, y_new, kk, out):
 
 @njit(cache=True)
 def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
-    """Earliest root in the step ``[t, t + h]`` of the event functions that went from
-    ``g0 >= 0`` to ``g1 < 0``, on the dense output, by the Illinois variant of regula falsi
-    (Dahlquist & Bjorck, *Numerical Methods*, §6.2.2) to ``1e-12 max(1, |t|)`` in time.
+    """After an accepted step ``[t, t + h]``: the event functions at its end (into ``g1``) and,
+    if an armed one (``g0 >= 0`` at the start) turned negative, the earliest root on the dense
+    output, by the Illinois variant of regula falsi (Dahlquist & Bjorck, *Numerical Methods*,
+    §6.2.2) to ``1e-12 max(1, |t|)`` in time.
 
-    Returns ``theta`` in ``(0, 1]`` of the end of the final bracket on the far side of the root
-    (every switched function is negative there); ``y_ev`` and ``g_ev`` hold the state and the
-    event functions at that point."""
+    Returns -1 without an event, else ``theta`` in ``(0, 1]`` of the end of the final bracket
+    on the far side of the root (every switched function is negative there); ``y_ev`` and
+    ``g_ev`` hold the state and the event functions at that point."""
     ne = g0.shape[0]
+    margins(t + h, y_new, modes, ip, fp, g1)
+    found = False
+    for e in range(ne):
+        if armed[e] and g1[e] < 0.0:
+            found = True
+    if not found:
+        return -1.0
     tol = 1e-12 * max(1.0, abs(t)) / h
     best = 1.0
     for e in range(ne):
@@ -963,25 +978,6 @@ def _error_norm(err, y0, y1, rtol, atol):
 
 
 @njit(cache=True)
-def _event_step(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
-    """After an accepted step: the event functions at its end (``g1``); if an armed one
-    (``g0 >= 0`` at the start) turned negative, the located ``theta`` of the earliest root
-    (:func:`locate_event`, state and functions there in ``y_ev``, ``g_ev``), else -1."""
-    margins(t + h, y_new, modes, ip, fp, g1)
-    for e in range(g1.shape[0]):
-        if armed[e] and g1[e] < 0.0:
-            return locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev,
-                                g_ev)
-    return -1.0
-
-
-@njit(cache=True)
-def _arm(g, armed):
-    for e in range(g.shape[0]):
-        armed[e] = g[e] >= 0.0
-
-
-@njit(cache=True)
 def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp, tt,
               tv, period, modes0):
     """Integrate from ``t0`` to ``t_end`` with DOPRI5; dense output at ``t_out`` (ascending,
@@ -1036,7 +1032,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
         i_out += 1
     if ne > 0:
         margins(t, y, modes, ip, fp, g0)
-        _arm(g0, armed)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
     evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
@@ -1106,7 +1103,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
         if en <= 1.0:
             theta_ev = -1.0
             if ne > 0:
-                theta_ev = _event_step(0, t, h, y, y_new, k, modes, g0, g1, armed, ip, fp, y_ev,
+                theta_ev = locate_event(0, t, h, y, y_new, k, modes, g0, g1, armed, ip, fp, y_ev,
                                        g_ev)
             t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # accepted: dense output, then advance
@@ -1140,7 +1137,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
                 n_rhs += 1
                 margins(t, y, modes, ip, fp, g0)
-                _arm(g0, armed)
+                for e in range(ne):
+                    armed[e] = g0[e] >= 0.0
                 h = h_prop
                 rejected = False
                 continue
@@ -1158,8 +1156,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 if abs(y[i]) > bound[i]:
                     return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
                             modes, n_ev)
-            if ne > 0:
-                _arm(g0, armed)
+            for e in range(ne):
+                armed[e] = g0[e] >= 0.0
             if hit:
                 knot = next_knot(t, tt, period)
             # PI controller (Hairer: alpha = 0.2 - 0.75 beta, beta = 0.04)
@@ -1239,7 +1237,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
         i_out += 1
     if ne > 0:
         margins(t, y, modes, ip, fp, g0)
-        _arm(g0, armed)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
     evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
@@ -1310,7 +1309,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 for i in range(ny):
                     kk[0, i] = k1[i]
                     kk[1, i] = k5[i]
-                theta_ev = _event_step(1, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp,
+                theta_ev = locate_event(1, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp,
                                        y_ev, g_ev)
             t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # cubic Hermite dense output between (t, y, k1) and (t_new, y_new, k5)
@@ -1342,7 +1341,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
                 n_rhs += 1
                 margins(t, y, modes, ip, fp, g0)
-                _arm(g0, armed)
+                for e in range(ne):
+                    armed[e] = g0[e] >= 0.0
                 h = h_prop
                 rejected = False
                 continue
@@ -1360,8 +1360,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 if abs(y[i]) > bound[i]:
                     return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
                             modes, n_ev)
-            if ne > 0:
-                _arm(g0, armed)
+            for e in range(ne):
+                armed[e] = g0[e] >= 0.0
             if hit:
                 knot = next_knot(t, tt, period)
             fac = 0.9 * max(en, 1e-10) ** (-0.25)
