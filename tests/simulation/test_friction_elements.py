@@ -218,3 +218,26 @@ def test_kernel_and_numpy_reference_agree_for_friction_elements():
         fast = model.rhs(t, y, torque, modes)
         slow = ReferenceRHS(model, torque, modes)(t, y)
         np.testing.assert_allclose(fast, slow, rtol=1e-11, atol=1e-9)
+
+
+def test_strain_energy_of_the_curve_is_its_integral():
+    from scipy.integrate import quad
+
+    model, angle, torque = _dmf(t_f=0.0)
+    c2 = model.springs[0]
+
+    def curve(x: float) -> float:  # the curve with its end slopes, by hand
+        a, t = angle, torque
+        if x < a[0]:
+            return t[0] + (x - a[0]) * (t[1] - t[0]) / (a[1] - a[0])
+        if x > a[-1]:
+            return t[-1] + (x - a[-1]) * (t[-1] - t[-2]) / (a[-1] - a[-2])
+        return float(np.interp(x, a, t))
+
+    for z in (-0.7, -0.3, 0.1, 0.55, 0.8):
+        y = np.zeros(model.ny)
+        y[0] = z
+        pts = [p for p in angle if min(0.0, z) < p < max(0.0, z)]
+        expected = quad(curve, 0.0, z, points=pts or None)[0]
+        assert model.nonlinear_strain_energy(y) == pytest.approx(expected, rel=1e-12)
+    assert c2.curve_angle == angle

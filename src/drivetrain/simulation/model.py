@@ -411,23 +411,19 @@ def _curve_inverse(angle: Sequence[float], torque: Sequence[float], tau: float) 
 
 def _curve_energy(angle: Sequence[float], torque: Sequence[float], z: np.ndarray) -> np.ndarray:
     """``int_0^z T_s(x) dx`` of the piecewise-linear curve extended with its end slopes (exact:
-    the trapezoid rule on the breakpoints between 0 and z)."""
+    the integral up to the segment's start point plus that of the segment's line)."""
     a = np.asarray(angle, dtype=float)
     t = np.asarray(torque, dtype=float)
     z = np.asarray(z, dtype=float)
+    slope = np.diff(t) / np.diff(a)
+    at_points = np.concatenate([[0.0], np.cumsum(0.5 * (t[1:] + t[:-1]) * np.diff(a))])
 
-    def curve(x: np.ndarray) -> np.ndarray:
-        lo = np.clip(np.searchsorted(a, x, side="right") - 1, 0, a.size - 2)
-        return t[lo] + (t[lo + 1] - t[lo]) * (x - a[lo]) / (a[lo + 1] - a[lo])
+    def integral(x: np.ndarray) -> np.ndarray:  # from a[0] to x
+        i = np.clip(np.searchsorted(a, x, side="right") - 1, 0, a.size - 2)
+        d = x - a[i]
+        return at_points[i] + t[i] * d + 0.5 * slope[i] * d * d
 
-    flat = np.atleast_1d(z).ravel()
-    out = np.empty(flat.size)
-    for i, x in enumerate(flat):
-        lo, hi = sorted((0.0, float(x)))
-        pts = np.concatenate([[lo], a[(a > lo) & (a < hi)], [hi]])
-        area = float(np.sum(0.5 * (curve(pts[1:]) + curve(pts[:-1])) * np.diff(pts)))
-        out[i] = area if x >= 0.0 else -area
-    return out.reshape(np.shape(z))
+    return integral(z) - integral(np.zeros(()))
 
 
 class _NonLinear:

@@ -115,13 +115,14 @@ class SimulationResult(DatasetResult):
             data["lash_contact"] = (("time", "lash_spring"), modes[:, :model.n_lash],
                                     {"units": "1", "long_name": "backlash contact (-1, 0, +1)"})
         if model.n_fric:
-            from drivetrain.simulation import _kernels as kern
-
-            ip, fp = model.packed
             fm = modes[:, model.n_lash:]
-            cap = np.array([[kern.capacity(j, float(tk), yk, ip, fp)
-                             for j in range(model.n_fric)] for tk, yk in zip(t, y, strict=True)]
-                           ).reshape(t.size, model.n_fric)
+            cap = np.empty((t.size, model.n_fric))
+            for j, name in enumerate(model.friction_springs):
+                # T_k = table(t) + kappa omega^2 (as drivetrain.simulation._kernels.capacity)
+                fr = model.springs[net.spring_names.index(name)].friction
+                cap[:, j] = np.interp(t, fr.times, fr.capacity)
+                if fr.kappa:
+                    cap[:, j] += fr.kappa * (y[:, ws] @ net.node_map(fr.speed_node)) ** 2
             state = np.where(fm == 0, 2, np.where(cap > 0.0, 1, 0))
             idx = [net.spring_names.index(s) for s in model.friction_springs]
             rate = dy[:, idx]

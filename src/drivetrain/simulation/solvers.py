@@ -209,6 +209,11 @@ class ScipySolver:
 
         from drivetrain.simulation.reference import ReferenceRHS
 
+        if model.n_modes:
+            raise ParameterError(
+                "the scipy baseline has no event handling for backlash and friction elements "
+                f"({', '.join((*model.lash_springs, *model.friction_springs))}); use "
+                "CompiledSolver", key="solver", value=self.name)
         fun = ReferenceRHS(model, torque)
         atol = model.default_atol(self.atol_torque, self.atol_speed)
         start = time.perf_counter()
