@@ -48,7 +48,8 @@ def test_the_linear_analyses_see_the_fitted_chain(plain, full):
     assert (t[i + 1] - t[i]) / (a[i + 1] - a[i]) == pytest.approx(844.4, rel=1e-12)
     assert (t[i] - t[i - 1]) / (a[i] - a[i - 1]) == pytest.approx(844.4, rel=1e-12)
     assert full.linear_state == ("c2: stage around zero twist, friction branch ignored; "
-                                 "c3: clutch locked; c6: backlash contact engaged")
+                                 "c3: clutch locked; c6: backlash contact engaged; "
+                                 "tire: relaxation ignored (the linearised slip of eq. (4))")
     assert plain.linear_state == "all springs linear"
 
 
@@ -101,6 +102,7 @@ def test_tip_out_crosses_the_backlash_without_chattering(full, method):
 
 
 def test_linearise_states_its_assumptions(full):
+    full = full.with_nonlinear_elements("c2", "c3", "c6")  # the springs, no tire relaxation
     model = DrivetrainModel.from_vehicle(full, 1)
     steady = steady_state(model, vehicle_speed=5.0)
     lin = linearise(steady.model, steady.y)

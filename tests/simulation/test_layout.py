@@ -21,7 +21,8 @@ def _sizes_and_blocks(rng: np.random.Generator, m: int, n: int, nw: int, nnz: in
     nl, nf, nc, ncap, ncur = (int(v) for v in rng.integers(0, 4, 5))
     sizes = {"m": m, "n": n, "nw": nw, "mass_diag": int(rng.integers(2)),
              "has_vehicle": int(rng.integers(2)), "nnz": nnz, "nnz_w": nnz_w, "n_lash": nl,
-             "n_fric": nf, "n_char": nc, "n_cap": ncap, "n_curve": ncur}
+             "n_fric": nf, "n_char": nc, "n_cap": ncap, "n_curve": ncur,
+             "nu": int(rng.integers(0, 2)) * nw}
     ints = {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
             "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "cap_ptr": nf + 1,
             "ch_ptr": nc + 1, "ch_fric": nc}

@@ -167,7 +167,10 @@ VEHICLE_FIELDS = (
     "inv_wheelbase",         # 1 / (l_f + l_r) [1/m]
     "inv_n_driven",          # 1 / n_driven [1]
 )
-WHEEL_FIELDS = ("radius", "slip_speed_floor")  # r [m], v_s of the slip [m/s]
+WHEEL_FIELDS = ("radius", "slip_speed_floor", "relaxation_length", "low_speed_damping",
+                "low_speed")
+"""r [m], v_s of the slip [m/s]; with tire relaxation (``nu`` > 0) the relaxation length sigma
+[m], the low-speed damping time tau [s] and the speed below which it fades in [m/s]."""
 O_TIRE = 0
 O_VEH = O_TIRE + len(TIRE_FIELDS)
 (V_MASS, V_EQUIVALENT_MASS, V_WEIGHT, V_GRADE, V_CG_HEIGHT, V_CG_TO_FRONT_AXLE,
@@ -175,17 +178,19 @@ O_VEH = O_TIRE + len(TIRE_FIELDS)
  V_N_DRIVEN, V_WEIGHT_NORMAL, V_WEIGHT_GRADE, V_INV_EQUIVALENT_MASS, V_MASS_RATIO,
  V_INV_WHEELBASE, V_INV_N_DRIVEN) = range(O_VEH, O_VEH + len(VEHICLE_FIELDS))
 O_WHEEL = O_VEH + len(VEHICLE_FIELDS)
-W_RADIUS, W_SLIP_SPEED_FLOOR = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
+(W_RADIUS, W_SLIP_SPEED_FLOOR, W_RELAXATION_LENGTH, W_LOW_SPEED_DAMPING,
+ W_LOW_SPEED) = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
 FP_FIXED = O_WHEEL + len(WHEEL_FIELDS)
 """Length of the fixed block of ``fp``; the variable blocks follow."""
 
 # ip = [header | variable integer blocks]. The header holds the sizes and the start of every
 # variable block (of ip itself or of fp), so no kernel computes an offset.
 IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w", "n_lash", "n_fric",
-            "n_char", "n_cap", "n_curve")
+            "n_char", "n_cap", "n_curve", "nu")
 """Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
 entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulated springs,
-entries of the capacity tables, entries of the torque-angle curves."""
+entries of the capacity tables, entries of the torque-angle curves; tread deflection states
+(``nw`` with tire relaxation, else 0)."""
 IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
              "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
@@ -205,7 +210,7 @@ damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` and 
 node whose speed sets ``kappa omega^2`` (n_fric, n_fric, n_fric, n_fric, n_fric*n); the capacity
 tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each)."""
 (IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
- IP_N_CHAR, IP_N_CAP, IP_N_CURVE,
+ IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU,
  IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
  IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
@@ -366,6 +371,27 @@ def magic_formula(s, load, b):
 
 
 @njit(cache=True)
+def tread_rate(rw, v, u, fp):
+    """``du/dt = (r omega - v) - |v| u / sigma``: the tread deflection ``u = sigma kappa'`` of
+    the first-order relaxation of the slip (Pacejka, *Tyre and Vehicle Dynamics*, ch. 7/8:
+    ``sigma dkappa'/dt + |V_x| kappa' = -V_sx``); at standstill the tread is a spring."""
+    return (rw - v) - abs(v) * u / fp[W_RELAXATION_LENGTH]
+
+
+@njit(cache=True)
+def relaxed_slip(rw, v, u, fp):
+    """The slip that enters the magic formula with relaxation: ``(u + tau f(|v|) du/dt) /
+    sigma``; the damping of the tread deflection rate fades in below the low speed ``V_low``
+    with ``f = (1 + cos(pi |v| / V_low)) / 2`` (the MF-Tyre low-speed damping, which makes the
+    tire a damped spring at standstill; ``VXLOW = 1 m/s`` in MF tire files)."""
+    du = tread_rate(rw, v, u, fp)
+    av = abs(v)
+    low = fp[W_LOW_SPEED]
+    fade = 0.5 * (1.0 + math.cos(math.pi * av / low)) if av < low else 0.0
+    return (u + fp[W_LOW_SPEED_DAMPING] * fade * du) / fp[W_RELAXATION_LENGTH]
+
+
+@njit(cache=True)
 def tire_forces(y, ip, fp, work):
     """Slips, forces and the driven-axle load with eq. (5) solved by Newton's method.
 
@@ -401,7 +427,10 @@ def tire_forces(y, ip, fp, work):
         for p in range(ip[p_w + i], ip[p_w + i + 1]):
             om += fp[o_w + p] * y[m + ip[i_w + p]]
         rw = radius * om
-        work[w_slip + i] = (rw - v) / max(abs(rw), floor)
+        if ip[IP_NU] > 0:
+            work[w_slip + i] = relaxed_slip(rw, v, y[m + n + 1 + i], fp)
+        else:
+            work[w_slip + i] = (rw - v) / max(abs(rw), floor)
     drag, roll, climb, a_load, b_load = road_terms(v, fp)
     work[m + n + 4 * nw + 5] = drag + roll + climb
     inv_nd = fp[V_INV_N_DRIVEN]
@@ -522,7 +551,7 @@ def friction_torque(j, t, y, rate, modes, ip, fp):
     ``s T_k(t, omega)``."""
     md = modes[ip[IP_N_LASH] + j]
     if md == 0:
-        e = y[ip[IP_M] + ip[IP_N] + 1 + j]
+        e = y[ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU] + j]
         return fp[ip[IP_FR_K] + j] * e + fp[ip[IP_FR_D] + j] * rate
     return md * capacity(j, t, y, ip, fp)
 
@@ -680,7 +709,7 @@ def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
     nl = ip[IP_N_LASH]
     nf = ip[IP_N_FRIC]
     m = ip[IP_M]
-    o_p = m + ip[IP_N] + 1
+    o_p = m + ip[IP_N] + 1 + ip[IP_NU]
     count = 0
     for k in range(m):
         if ip[ip[IP_KIND] + k] != LAW_LASH:
@@ -848,8 +877,9 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
         else:
             work[k] = spring_torque(k, kind, t, y, rate, modes, ip, fp)
     nl = ip[IP_N_LASH]
+    nu = ip[IP_NU]
     for j in range(ip[IP_N_FRIC]):
-        dy[m + n + 1 + j] = dy[ip[ip[IP_FR_SPRING] + j]] if modes[nl + j] == 0 else 0.0
+        dy[m + n + 1 + nu + j] = dy[ip[ip[IP_FR_SPRING] + j]] if modes[nl + j] == 0 else 0.0
     # generalised forces: engine torque minus G^T tau (gather over the columns of G)
     t_eng = torque_at(t, tt, tv, period)
     q_ptr = ip[IP_GT_PTR]
@@ -874,6 +904,11 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
             rf = radius * work[m + n + nw + i]
             for p in range(ip[p_w + i], ip[p_w + i + 1]):
                 work[w_gen + ip[i_w + p]] -= fp[o_w + p] * rf
+            if ip[IP_NU] > 0:
+                om = 0.0
+                for p in range(ip[p_w + i], ip[p_w + i + 1]):
+                    om += fp[o_w + p] * y[m + ip[i_w + p]]
+                dy[m + n + 1 + i] = tread_rate(radius * om, y[m + n], y[m + n + 1 + i], fp)
     if ip[IP_HAS_VEHICLE] != 0:
         if nw > 0:
             resist = work[m + n + 4 * nw + 5]  # from tire_forces, same state

@@ -7,7 +7,8 @@ rigid body, ``w = omega_rim * w_1`` with ``G w_1 = 0`` and ``h_i . w_1 = 1`` for
 * the tires carry the road load, ``sum F_i = F_drag(v) + F_roll(v) + W sin(theta)`` (``dv/dt = 0``),
   shared equally, each at the load of eq. (5) (which depends on that force);
 * each tire's slip solves ``F_MF(s, F_load / n) = F_i`` on the rising branch of the curve, and the
-  rim speed follows from eq. (4) (regularised): ``r omega = v / (1 - s)`` above the floor speed;
+  rim speed follows from eq. (4) (regularised): ``r omega = v / (1 - s)`` above the floor speed
+  (with tire relaxation ``r omega = v (1 + s)``, the tread deflection ``u = sigma s``);
 * power balance fixes the torque, ``T = r sum F_i / rho`` with ``rho = k_e . w_1`` the total ratio;
 * the spring preloads solve the static balance ``G^T tau = k_e T - r sum_i h_i F_i`` (exact: the
   right side is orthogonal to the rigid motions), ``z = tau / c`` (non-linear springs:
@@ -97,6 +98,8 @@ def _road_state(model: DrivetrainModel, v: float) -> tuple[float, float, float, 
     except ValueError as exc:
         raise ParameterError(str(exc), key="torque") from None
     r = model.radius
+    if model.nu:  # relaxation: the steady slip (r omega - v) / |v|, du/dt = 0
+        return per, load, s, v * (1.0 + s) / r
     rw = v / (1.0 - s) if s < 1.0 else math.inf
     if not abs(rw) > model.floor:
         rw = v + s * model.floor
@@ -186,6 +189,7 @@ def steady_state(
     t_eng = r * float(np.sum(forces)) / rho
     tau = _preloads(road, t_eng, forces)
     z, e = road.twists_from_torques(tau)
-    y = np.concatenate([z, om * w1, [v], e])
+    u = np.full(road.nu, road.relaxation[0] * s)  # the tread deflection sigma kappa'
+    y = np.concatenate([z, om * w1, [v], u, e])
     assert road.vehicle is not None  # the model has wheel nodes (above), hence a vehicle
     return SteadyState(road, y, t_eng, v, om * rho, road.vehicle.grade, s, per, load)

@@ -48,6 +48,17 @@ def jacobian(model: DrivetrainModel, y: np.ndarray, dtorque_domega: float = 0.0)
         a torque given as a function of time).
     """
     y = np.asarray(y, dtype=float)
+    if model.nu:
+        # tire relaxation: central differences of the compiled right-hand side (the analytic
+        # terms below are those of the instantaneous slip of eq. (4))
+        from drivetrain.simulation.torque import TorqueInput
+
+        zero = TorqueInput.constant(0.0)
+        modes = model.start_modes(y)
+        a = finite_difference_jacobian(lambda x: model.rhs(0.0, x, zero, modes), y)
+        a[model.m:model.m + model.n] += dtorque_domega * (model.minv @ np.outer(
+            model.k_eng, model.k_eng)) @ np.eye(model.ny)[model.m:model.m + model.n]
+        return a
     n = model.n
     ny = model.ny
     g = model.G
@@ -177,7 +188,8 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
     """
     from drivetrain.modal.labels import mode_labels
 
-    core = model.m + model.n + 1  # without the friction deflections (constant when locked)
+    # without the friction deflections (constant when locked); with the tread deflections
+    core = model.m + model.n + 1 + model.nu
     a = jacobian(model, y, dtorque_domega)[:core, :core]
     lam, vec = np.linalg.eig(a)
     scale = max(np.max(np.abs(lam)), 1.0)

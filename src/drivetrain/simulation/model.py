@@ -80,6 +80,12 @@ class DrivetrainModel:
     wheel_radius, slip_speed_floor
         ``r`` [m] and ``v_s`` [m/s] of eq. (4) and its regularisation
         (:func:`drivetrain.tires.regularised_slip`).
+    relaxation_length
+        Tire relaxation length ``sigma`` [m]; 0 (default): the instantaneous slip of eq. (4).
+        Positive: a tread deflection state per tire, ``du/dt = (r omega - v) - |v| u / sigma``,
+        the slip ``u / sigma`` (Pacejka's transient slip, denominator ``|v|``) with the
+        low-speed damping ``low_speed_damping`` [s] fading in below ``low_speed`` [m/s]
+        (:func:`drivetrain.simulation._kernels.relaxed_slip`).
     attrs
         Descriptive attributes carried into results (vehicle name, gear, ...).
 
@@ -92,7 +98,7 @@ class DrivetrainModel:
     >>> full = DrivetrainModel.from_vehicle(
     ...     load_vehicle("reference-6cyl").with_nonlinear_elements(), gear=1)
     >>> full.ny, full.lash_springs, full.friction_springs, full.state_names[-1]
-    (21, ('c6',), ('c2', 'c3'), 'deflection_c3')
+    (23, ('c6',), ('c2', 'c3'), 'deflection_c3')
     """
 
     def __init__(
@@ -106,6 +112,9 @@ class DrivetrainModel:
         wheel_radius: float | None = None,
         slip_speed_floor: float = 0.5,
         attrs: dict[str, Any] | None = None,
+        relaxation_length: float = 0.0,
+        low_speed_damping: float = 0.04,
+        low_speed: float = 1.0,
     ) -> None:
         self.network = network
         self.torque_node = torque_node
@@ -122,13 +131,21 @@ class DrivetrainModel:
         if not self.floor > 0.0:
             raise ParameterError("must be positive", key="slip_speed_floor", value=self.floor,
                                  expected="m/s")
+        self.relaxation = (float(relaxation_length), float(low_speed_damping),
+                           float(low_speed))
+        if not (relaxation_length >= 0.0 and low_speed_damping >= 0.0 and low_speed > 0.0):
+            raise ParameterError("the relaxation length and low-speed damping must not be "
+                                 "negative, the low speed must be positive",
+                                 key="relaxation_length", value=self.relaxation,
+                                 expected="m, s, m/s")
+        self.nu = len(self.wheel_nodes) if relaxation_length > 0.0 else 0
         self.m = len(network.springs)
         self.n = network.n_dofs
         self.springs = network.springs
         self._nonlinear = _NonLinear(network)
         self.n_fric = len(self._nonlinear.friction)
         self.n_lash = len(self._nonlinear.lash)
-        self.ny = self.m + self.n + 1 + self.n_fric
+        self.ny = self.m + self.n + 1 + self.nu + self.n_fric
         self.k_eng = network.node_map(torque_node)
         if not np.any(self.k_eng):
             raise ParameterError("the engine torque node is fixed", key="torque_node",
@@ -181,7 +198,8 @@ class DrivetrainModel:
                                                 grade=grade, speed_floor=tire.slip_speed_floor)
         return cls(network, vehicle.engine.torque_node, vehicle.wheel_nodes,
                    MagicFormula(tire.b), road, wheel_radius=chassis.wheel_radius,
-                   slip_speed_floor=tire.slip_speed_floor, attrs=attrs)
+                   slip_speed_floor=tire.slip_speed_floor, attrs=attrs,
+                   **vehicle.tire_relaxation())
 
     def with_grade(self, grade: float) -> DrivetrainModel:
         """The same model on another road grade [rad]."""
@@ -192,18 +210,23 @@ class DrivetrainModel:
         return DrivetrainModel(self.network, self.torque_node, self.wheel_nodes, self.tire,
                                replace(self.vehicle, grade=float(grade)),
                                wheel_radius=self.radius, slip_speed_floor=self.floor,
-                               attrs={**self.attrs, "grade_rad": float(grade)})
+                               attrs={**self.attrs, "grade_rad": float(grade)},
+                               relaxation_length=self.relaxation[0],
+                               low_speed_damping=self.relaxation[1],
+                               low_speed=self.relaxation[2])
 
     # -- layout ---------------------------------------------------------------------------------
     @property
     def state_names(self) -> list[str]:
         return ([f"twist_{s}" for s in self.network.spring_names]
                 + [f"speed_{d}" for d in self.network.dofs] + ["vehicle_speed"]
+                + [f"tread_{w}" for w in self.wheel_nodes[:self.nu]]
                 + [f"deflection_{self.springs[k].name}" for k in self._nonlinear.friction])
 
     @property
     def state_units(self) -> list[str]:
-        return ["rad"] * self.m + ["rad/s"] * self.n + ["m/s"] + ["rad"] * self.n_fric
+        return (["rad"] * self.m + ["rad/s"] * self.n + ["m/s"] + ["m"] * self.nu
+                + ["rad"] * self.n_fric)
 
     @property
     def lash_springs(self) -> tuple[str, ...]:
@@ -263,7 +286,10 @@ class DrivetrainModel:
             return f"speed of {self.network.dofs[index - self.m]} [rad/s]"
         if index == self.m + self.n:
             return "vehicle speed [m/s]"
-        name = self.friction_springs[index - self.m - self.n - 1]
+        if index <= self.m + self.n + self.nu:
+            wheel = self.wheel_nodes[index - self.m - self.n - 1]
+            return f"tread deflection of the tire on {wheel} [m]"
+        name = self.friction_springs[index - self.m - self.n - 1 - self.nu]
         return f"deflection of friction element {name} [rad]"
 
     def slices(self) -> tuple[slice, slice, int]:
@@ -286,12 +312,14 @@ class DrivetrainModel:
                  "nnz": int(self.csr.val.size), "nnz_w": int(wcsr.val.size),
                  "n_lash": len(nl.lash), "n_fric": len(nl.friction), "n_char": len(nl.curve),
                  "n_cap": int(nl.blocks["cap_t"].size),
-                 "n_curve": int(nl.blocks["ch_angle"].size)}
+                 "n_curve": int(nl.blocks["ch_angle"].size), "nu": self.nu}
         tire = (dict(zip(TIRE_FIELDS, self.tire.b, strict=True)) if self.tire is not None
                 else dict.fromkeys(TIRE_FIELDS, 0.0))
         vehicle = (self.vehicle.kernel_parameters() if self.vehicle is not None
                    else dict.fromkeys(VEHICLE_FIELDS, 0.0))
-        fixed = {**tire, **vehicle, "radius": self.radius, "slip_speed_floor": self.floor}
+        fixed = {**tire, **vehicle, "radius": self.radius, "slip_speed_floor": self.floor,
+                 "relaxation_length": self.relaxation[0],
+                 "low_speed_damping": self.relaxation[1], "low_speed": self.relaxation[2]}
         blocks = {"g_ptr": self.csr.ptr, "g_idx": self.csr.idx, "gt_ptr": csc.ptr,
                   "gt_idx": csc.idx, "w_ptr": wcsr.ptr, "w_idx": wcsr.idx,
                   "g_val": self.csr.val, "gt_val": csc.val, "stiffness": self.stiffness,
@@ -369,7 +397,7 @@ class DrivetrainModel:
             lo, hi = nl.blocks["ch_ptr"][i:i + 2]
             out = out + _curve_energy(nl.blocks["ch_angle"][lo:hi],
                                       nl.blocks["ch_torque"][lo:hi], y[..., k])
-        o_e = self.m + self.n + 1
+        o_e = self.m + self.n + 1 + self.nu
         for j, k in enumerate(nl.friction):
             kf = self.springs[k].stiffness if self.springs[k].friction.series else (  # type: ignore[union-attr]
                 self.springs[k].friction.stiffness)  # type: ignore[union-attr]
@@ -381,7 +409,8 @@ class DrivetrainModel:
         ``torque_tol`` N*m), speeds ``speed_tol`` [rad/s], vehicle speed ``speed_tol`` [m/s]."""
         kf = self._nonlinear.blocks["fr_k"]
         return np.concatenate([torque_tol / self.stiffness, np.full(self.n, speed_tol),
-                               [speed_tol], torque_tol / kf])
+                               [speed_tol], np.full(self.nu, 1e-3 * speed_tol),
+                               torque_tol / kf])
 
     def bounds(self, max_speed: float = 1e5, max_twist: float = 10.0) -> np.ndarray:
         """Divergence limits of ``|y|``: twists [rad], speeds [rad/s], vehicle speed [m/s]."""
@@ -390,7 +419,7 @@ class DrivetrainModel:
             if self.springs[k].friction.series:  # type: ignore[union-attr]
                 twist[k] = np.inf  # a slipping clutch: the twist grows, its law needs only e
         return np.concatenate([twist, np.full(self.n, max_speed), [max_speed],
-                               np.full(self.n_fric, max_twist)])
+                               np.full(self.nu, max_twist), np.full(self.n_fric, max_twist)])
 
     def __repr__(self) -> str:
         extra = f", tires on {', '.join(self.wheel_nodes)}" if self.wheel_nodes else ", rims fixed"

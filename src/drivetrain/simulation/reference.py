@@ -26,7 +26,11 @@ def axle_load_and_forces(model: Any, y: np.ndarray) -> tuple[float, np.ndarray, 
     m, n = model.m, model.n
     w = y[m:m + n]
     v = float(y[m + n])
-    slip = regularised_slip(model.wheel_map @ w, v, model.radius, model.floor)
+    if model.nu:
+        slip = relaxed_slip(model, model.radius * (model.wheel_map @ w), v,
+                            y[m + n + 1:m + n + 1 + model.nu])
+    else:
+        slip = regularised_slip(model.wheel_map @ w, v, model.radius, model.floor)
     veh = model.vehicle
     a_load, b_load = veh.load_coefficients(v)
     nd = float(veh.n_driven)
@@ -43,6 +47,19 @@ def axle_load_and_forces(model: Any, y: np.ndarray) -> tuple[float, np.ndarray, 
         load = new
     forces = np.array([tire.force_scalar(float(s), load / nd)[0] for s in slip])
     return float(load), forces, slip
+
+
+def tread_rate(model: Any, rw: np.ndarray, v: float, u: np.ndarray) -> np.ndarray:
+    """``du/dt = (r omega - v) - |v| u / sigma`` (Pacejka's first-order relaxation)."""
+    return (rw - v) - abs(v) * u / model.relaxation[0]
+
+
+def relaxed_slip(model: Any, rw: np.ndarray, v: float, u: np.ndarray) -> np.ndarray:
+    """``(u + tau f(|v|) du/dt) / sigma`` with ``f = (1 + cos(pi |v| / V_low)) / 2`` below
+    ``V_low``, 0 above."""
+    sigma, tau, low = model.relaxation
+    fade = 0.5 * (1.0 + np.cos(np.pi * abs(v) / low)) if abs(v) < low else 0.0
+    return (u + tau * fade * tread_rate(model, rw, v, u)) / sigma
 
 
 class ReferenceRHS:
@@ -70,10 +87,10 @@ class ReferenceRHS:
         m, n = model.m, model.n
         z = y[:m]
         tau = model.stiffness * z + model.damping * rate
-        if model.n_modes == 0:
-            return tau
         if self.modes is None:
             self.modes = model.start_modes(y, t)
+        if model.n_modes == 0:
+            return tau
         modes = self.modes
         w = y[m:m + n]
         for e, name in enumerate(model.lash_springs):
@@ -91,7 +108,7 @@ class ReferenceRHS:
             if md == 0:
                 kf, df = ((spring.stiffness, spring.damping) if fr.series
                           else (fr.stiffness, 0.0))
-                t_f = kf * y[m + n + 1 + j] + df * rate[k]
+                t_f = kf * y[m + n + 1 + model.nu + j] + df * rate[k]
             else:
                 cap = float(np.interp(t, fr.times, fr.capacity))
                 if fr.kappa:
@@ -134,7 +151,9 @@ class ReferenceRHS:
         de = [rate[model.network.spring_names.index(name)]
               if self.modes[model.n_lash + j] == 0 else 0.0  # type: ignore[index]
               for j, name in enumerate(model.friction_springs)]
-        return np.concatenate([rate, dw, [dv], de])
+        du = (tread_rate(model, model.radius * (model.wheel_map @ w), float(y[m + n]),
+                         y[m + n + 1:m + n + 1 + model.nu]) if model.nu else [])
+        return np.concatenate([rate, dw, [dv], du, de])
 
 
 def _curve(angle: Any, torque: Any, z: float) -> float:

@@ -246,8 +246,16 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         info["tire.slip_speed_floor"] = ParameterInfo("tire.slip_speed_floor", "tire", "m/s",
                                                       "slip regularisation speed")
         values["tire.slip_speed_floor"] = spec.tire.slip_speed_floor
+        if spec.tire.relaxation_length is not None:
+            for key, unit in (("relaxation_length", "m"), ("low_speed_damping", "s"),
+                              ("low_speed", "m/s")):
+                info[f"tire.{key}"] = ParameterInfo(f"tire.{key}", "tire", unit,
+                                                    key.replace("_", " "))
+                values[f"tire.{key}"] = getattr(spec.tire, key)
 
     nonlinear = _nonlinear_springs(spec, path)
+    if spec.tire is not None and spec.tire.relaxation_length is not None:
+        nonlinear["tire"] = {"relaxation_length": float(spec.tire.relaxation_length)}
 
     topology = _Topology(
         inertia_nodes=MappingProxyType({n: n for n in spec.inertias}),

@@ -267,6 +267,13 @@ class TireSection(_Strict):
     b12: Number = 0.0
     slip_speed_floor: Speed = 0.5
     """Regularisation of the slip denominator at low speed (see the tire module)."""
+    relaxation_length: Length | None = None
+    """Longitudinal relaxation length: the slip lags with ``sigma / |v|`` and the tire is a
+    spring at standstill (time simulation only; absent: the instantaneous slip of eq. (4))."""
+    low_speed_damping: Time = 0.04
+    """Damping time of the tread deflection at low speed [s] (with ``relaxation_length``)."""
+    low_speed: Speed = 1.0
+    """Speed below which the low-speed damping fades in (MF tire files: VXLOW = 1 m/s)."""
     source: str = ""
 
 

@@ -462,6 +462,16 @@ class Vehicle:
             laws["friction"] = Friction(**fr)
         return laws
 
+    def tire_relaxation(self) -> dict[str, float]:
+        """Keyword arguments of the tire relaxation for
+        :class:`drivetrain.simulation.DrivetrainModel` (none: the instantaneous slip)."""
+        sigma = self.values.get("tire.relaxation_length")
+        if sigma is None or "tire" not in self.nonlinear:
+            return {}
+        return {"relaxation_length": float(cast(float, sigma)),
+                "low_speed_damping": float(cast(float, self.values["tire.low_speed_damping"])),
+                "low_speed": float(cast(float, self.values["tire.low_speed"]))}
+
     def linear_elements(self) -> Vehicle:
         """The same vehicle without backlash, curves and clutches: every spring linear in the
         time simulation too (the behaviour of a freshly loaded vehicle)."""
@@ -469,14 +479,14 @@ class Vehicle:
 
     def with_nonlinear_elements(self, *names: str) -> Vehicle:
         """The same vehicle with the non-linear laws of the file active in the time simulation:
-        all of them, or those of the springs ``names``.
+        all of them, or those of the springs ``names`` (``"tire"``: the tire relaxation).
 
         Examples
         --------
         >>> from drivetrain.vehicles import load_vehicle
         >>> car = load_vehicle("reference-6cyl").with_nonlinear_elements()
         >>> sorted(car.nonlinear)
-        ['c2', 'c3', 'c6']
+        ['c2', 'c3', 'c6', 'tire']
         """
         chosen = names or tuple(self.available_nonlinear)
         unknown = [n for n in chosen if n not in self.available_nonlinear]
@@ -495,6 +505,9 @@ class Vehicle:
             return "all springs linear"
         parts = []
         for name, laws in self.nonlinear.items():
+            if name == "tire":
+                parts.append("tire: relaxation ignored (the linearised slip of eq. (4))")
+                continue
             what = []
             if "lash" in laws:
                 what.append("backlash contact engaged")
