@@ -557,9 +557,31 @@ def friction_torque(j, t, y, rate, modes, ip, fp):
 
 
 @njit(cache=True)
-def curve_torque(e, z, ip, fp):
-    """``T_s(z)`` of tabulated spring ``e``: piecewise linear through the points, extended with
-    the end slopes (the end stop is the last, steep segment)."""
+def spring_torque(k, kind, t, y, rate, modes, ip, fp):
+    """Torque of a non-linear spring ``k`` (law ``kind`` != :data:`LAW_LINEAR`).
+
+    Backlash (Modelica ``ElastoBacklash2``, no tension in contact): ``c (z - b) + d dz/dt`` on the
+    positive flank, ``c (z + b) + d dz/dt`` on the negative one, zero in the gap; the contact
+    ends when that torque reaches zero (:func:`margins`). Clutch: :func:`friction_torque`.
+    Curve: ``T_s(z)`` piecewise linear through the points, extended with the end slopes (the end
+    stop is the last, steep segment), plus ``d dz/dt`` plus the parallel friction element. The
+    friction law is written out here rather than calling :func:`friction_torque` (each call of
+    a compiled function with array arguments costs reference counting on the hot path)."""
+    e = ip[ip[IP_REF] + k]
+    z = y[k]
+    if kind == LAW_LASH:
+        md = modes[e]
+        if md == 0:
+            return 0.0
+        b = fp[ip[IP_LASH_HALF] + e]
+        return fp[ip[IP_STIFFNESS] + k] * (z - md * b) + fp[ip[IP_DAMPING] + k] * rate
+    o_e = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
+    if kind == LAW_CLUTCH:
+        md = modes[ip[IP_N_LASH] + e]
+        if md == 0:
+            return fp[ip[IP_FR_K] + e] * y[o_e + e] + fp[ip[IP_FR_D] + e] * rate
+        return md * capacity(e, t, y, ip, fp)
+    # the curve: binary search of the segment, extended with the end slopes
     lo = ip[ip[IP_CH_PTR] + e]
     hi = ip[ip[IP_CH_PTR] + e + 1] - 1
     o_a = ip[IP_CH_ANGLE]
@@ -579,30 +601,15 @@ def curve_torque(e, z, ip, fp):
                 j = mid
     a0 = fp[o_a + i]
     t0 = fp[o_t + i]
-    return t0 + (fp[o_t + i + 1] - t0) * (z - a0) / (fp[o_a + i + 1] - a0)
-
-
-@njit(cache=True)
-def spring_torque(k, kind, t, y, rate, modes, ip, fp):
-    """Torque of a non-linear spring ``k`` (law ``kind`` != :data:`LAW_LINEAR`).
-
-    Backlash (Modelica ``ElastoBacklash2``, no tension in contact): ``c (z - b) + d dz/dt`` on the
-    positive flank, ``c (z + b) + d dz/dt`` on the negative one, zero in the gap; the contact
-    ends when that torque reaches zero (:func:`margins`)."""
-    e = ip[ip[IP_REF] + k]
-    z = y[k]
-    if kind == LAW_LASH:
-        md = modes[e]
-        if md == 0:
-            return 0.0
-        b = fp[ip[IP_LASH_HALF] + e]
-        return fp[ip[IP_STIFFNESS] + k] * (z - md * b) + fp[ip[IP_DAMPING] + k] * rate
-    if kind == LAW_CLUTCH:
-        return friction_torque(e, t, y, rate, modes, ip, fp)
-    tau = curve_torque(e, z, ip, fp) + fp[ip[IP_DAMPING] + k] * rate
+    tau = (t0 + (fp[o_t + i + 1] - t0) * (z - a0) / (fp[o_a + i + 1] - a0)
+           + fp[ip[IP_DAMPING] + k] * rate)
     j = ip[ip[IP_CH_FRIC] + e]
     if j >= 0:
-        tau += friction_torque(j, t, y, rate, modes, ip, fp)
+        md = modes[ip[IP_N_LASH] + j]
+        if md == 0:
+            tau += fp[ip[IP_FR_K] + j] * y[o_e + j] + fp[ip[IP_FR_D] + j] * rate
+        else:
+            tau += md * capacity(j, t, y, ip, fp)
     return tau
 
 
@@ -621,27 +628,42 @@ def _lash_gaps(k, e, y, rate, ip, fp):
 @njit(cache=True)
 def margins(t, y, modes, ip, fp, g):
     """Event functions ``g`` of every mode (positive while the mode holds; an event is a
-    change to negative): backlash in contact ``g+`` (or ``g-``), in the gap ``-max(g+, g-)``;
-    friction stuck ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` = ratio times
-    the kinetic one), slipping ``s dz/dt``."""
+    change to negative): backlash in contact ``g+`` (or ``g-``, :func:`_lash_gaps`), in the gap
+    ``-max(g+, g-)``; friction stuck ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` =
+    ratio times the kinetic one), slipping ``s dz/dt``. (Evaluated after every step: the laws
+    are written out, see :func:`spring_torque`.)"""
     nl = ip[IP_N_LASH]
-    nf = ip[IP_N_FRIC]
     m = ip[IP_M]
     o_kind = ip[IP_KIND]
     o_ref = ip[IP_REF]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
     for k in range(m):
-        if ip[o_kind + k] != LAW_LASH:
+        kind = ip[o_kind + k]
+        if kind == LAW_LINEAR:
             continue
+        rate = 0.0
+        for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+            rate += fp[o_val + p] * y[m + ip[p_idx + p]]
         e = ip[o_ref + k]
-        gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
-        md = modes[e]
-        g[e] = gp if md > 0 else (gm if md < 0 else -max(gp, gm))
-    for j in range(nf):
-        k = ip[ip[IP_FR_SPRING] + j]
-        rate = twist_rate(k, y, ip, fp)
+        if kind == LAW_LASH:
+            b = fp[ip[IP_LASH_HALF] + e]
+            r = fp[ip[IP_DAMPING] + k] / fp[ip[IP_STIFFNESS] + k] * rate
+            gp = y[k] - b
+            gm = -y[k] - b
+            gp = min(gp, gp + r)
+            gm = min(gm, gm - r)
+            md = modes[e]
+            g[e] = gp if md > 0 else (gm if md < 0 else -max(gp, gm))
+            continue
+        j = e if kind == LAW_CLUTCH else ip[ip[IP_CH_FRIC] + e]
+        if j < 0:
+            continue
         md = modes[nl + j]
         if md == 0:
-            tau = friction_torque(j, t, y, rate, modes, ip, fp)
+            tau = (fp[ip[IP_FR_K] + j] * y[m + ip[IP_N] + 1 + ip[IP_NU] + j]
+                   + fp[ip[IP_FR_D] + j] * rate)
             g[nl + j] = fp[ip[IP_FR_RATIO] + j] * capacity(j, t, y, ip, fp) - abs(tau)
         else:
             g[nl + j] = md * rate

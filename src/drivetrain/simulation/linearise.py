@@ -156,6 +156,10 @@ class Linearisation(DatasetResult):
         lines = []
         for f, z, lab in zip(self.frequencies_hz, self.damping_ratios, self.labels, strict=True):
             lines.append(f"{f:9.3f} Hz  zeta {z:7.4f}  {lab}")
+        assumed = self.dataset.attrs.get("assumed_states", "all springs linear")
+        if assumed != "all springs linear":
+            lines.append(f"assumed: {assumed}")
+            lines.append(f"cannot linearise: {self.dataset.attrs.get('not_linearisable')}")
         return lines
 
     def table(self) -> Any:

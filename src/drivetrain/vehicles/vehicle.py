@@ -418,7 +418,9 @@ class Vehicle:
         """The full torsional network with ``gear`` engaged: rims free, damping included.
 
         Tires and the vehicle mass are not torsional elements; the non-linear simulation attaches
-        them to :attr:`wheel_nodes`.
+        them to :attr:`wheel_nodes`. The springs carry the active non-linear laws
+        (:meth:`with_nonlinear_elements`) for the time simulation; the matrices use their linear
+        values (:attr:`linear_state` says which state that is).
         """
         cached = self._networks.get(("full", gear))
         if cached is None:
@@ -521,7 +523,9 @@ class Vehicle:
 
     def simplified(self, gear: int) -> Network:
         """The linear chain of paper §4.1 with ``gear`` engaged: rims (and with them the
-        vehicle) fixed to the inertial frame, tires and damping dropped."""
+        vehicle) fixed to the inertial frame, tires and damping dropped. Non-linear springs enter
+        with their linear value (contact engaged, clutch locked, the stage around zero twist:
+        :attr:`linear_state`)."""
         cached = self._networks.get(("simplified", gear))
         if cached is None:
             # the same as simplify(self.network(gear), self.wheel_nodes), in one construction
