@@ -24,11 +24,12 @@ def _sizes_and_blocks(rng: np.random.Generator, m: int, n: int, nw: int, nnz: in
              "n_fric": nf, "n_char": nc, "n_cap": ncap, "n_curve": ncur,
              "nu": int(rng.integers(0, 2)) * nw}
     ints = {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
-            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "cap_ptr": nf + 1,
+            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "fr_dof": nf,
+            "cap_ptr": nf + 1,
             "ch_ptr": nc + 1, "ch_fric": nc}
     floats = {"g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m, "minv": n * n,
               "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w, "lash_half": nl, "fr_k": nf,
-              "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf, "fr_map": nf * n, "cap_t": ncap,
+              "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf, "cap_t": ncap,
               "cap_v": ncap, "ch_angle": ncur, "ch_torque": ncur}
     blocks = {name: rng.integers(-1000, 1000, size) for name, size in ints.items()}
     blocks |= {name: rng.standard_normal(size) for name, size in floats.items()}

@@ -192,29 +192,30 @@ entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulat
 entries of the capacity tables, entries of the torque-angle curves; tread deflection states
 (``nw`` with tire relaxation, else 0)."""
 IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
-             "cap_ptr", "ch_ptr", "ch_fric")
+             "fr_dof", "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
 idx nnz_w): both orientations of G so that the twist rates ``G w`` and the generalised spring
 forces ``G^T tau`` are gathers into a register, not scatters through memory. Then the law of
 every spring (``kind``: :data:`LAW_LINEAR`, :data:`LAW_LASH`, :data:`LAW_CLUTCH`,
 :data:`LAW_CURVE`; m) and its index among the elements of that law (``ref``; m), the spring of
-every friction element (n_fric), the capacity tables as CSR (n_fric + 1), the curves as CSR
+every friction element and the coordinate whose speed sets its ``kappa omega^2`` (n_fric
+each), the capacity tables as CSR (n_fric + 1), the curves as CSR
 (n_char + 1) and the friction element in parallel with each curve (-1: none; n_char)."""
 FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val",
-             "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "fr_map", "cap_t", "cap_v",
+             "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "cap_t", "cap_v",
              "ch_angle", "ch_torque")
 """Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
 k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w).
 Then half the backlash ``b = lash / 2`` (n_lash); per friction element the series stiffness and
-damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` and the map of the
-node whose speed sets ``kappa omega^2`` (n_fric, n_fric, n_fric, n_fric, n_fric*n); the capacity
+damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` (referred to the speed
+of the coordinate ``fr_dof``; n_fric each); the capacity
 tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each)."""
 (IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
  IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU,
  IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
- IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
+ IP_FR_DOF, IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
- IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_FR_MAP, IP_CAP_T,
+ IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_CAP_T,
  IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
 LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
 """Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
@@ -243,12 +244,13 @@ def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
     nl, nf, nc, ncap, ncur = (sizes[k] for k in ("n_lash", "n_fric", "n_char", "n_cap",
                                                  "n_curve"))
     return {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
-            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "cap_ptr": nf + 1,
+            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "fr_dof": nf,
+            "cap_ptr": nf + 1,
             "ch_ptr": nc + 1, "ch_fric": nc,
             "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
             "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w,
             "lash_half": nl, "fr_k": nf, "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf,
-            "fr_map": nf * n, "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
+            "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
             "ch_torque": ncur}
 
 
@@ -520,7 +522,7 @@ def twist_rate(k, y, ip, fp):
 def capacity(j, t, y, ip, fp):
     """Kinetic capacity [N*m] of friction element ``j``: its table at ``t`` (piecewise linear,
     held beyond the ends) plus ``kappa omega^2`` (arc-spring friction grows with the
-    centrifugal force, ``omega`` the speed of the node of ``fr_map``)."""
+    centrifugal force, ``omega`` the speed of the coordinate ``fr_dof``)."""
     lo = ip[ip[IP_CAP_PTR] + j] + ip[IP_CAP_T]
     hi = ip[ip[IP_CAP_PTR] + j + 1] + ip[IP_CAP_T] - 1
     dv = ip[IP_CAP_V] - ip[IP_CAP_T]  # the values sit at this offset from their times
@@ -533,16 +535,8 @@ def capacity(j, t, y, ip, fp):
         while fp[i + 1] <= t:  # short tables (an engagement ramp): a linear search
             i += 1
         cap = fp[i + dv] + (fp[i + 1 + dv] - fp[i + dv]) * (t - fp[i]) / (fp[i + 1] - fp[i])
-    kappa = fp[ip[IP_FR_KAPPA] + j]
-    if kappa != 0.0:
-        n = ip[IP_N]
-        m = ip[IP_M]
-        o_map = ip[IP_FR_MAP] + j * n
-        om = 0.0
-        for i in range(n):
-            om += fp[o_map + i] * y[m + i]
-        cap += kappa * om * om
-    return cap
+    om = y[ip[IP_M] + ip[ip[IP_FR_DOF] + j]]
+    return cap + fp[ip[IP_FR_KAPPA] + j] * om * om
 
 
 @njit(cache=True)
@@ -716,18 +710,17 @@ def _lock_torque(k, dy, ip, fp):
 
 
 @njit(cache=True)
-def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
+def apply_events(t, y, modes, g, armed, ip, fp, pending):
     """Switch every armed element whose event function ``g`` is negative at ``(t, y)``
     (``y`` just past the located root) and set the deflections of the friction springs; returns
-    the number switched.
+    the number of friction elements that stick and wait for their locking torque
+    (:func:`finish_locks`, marked in ``pending``).
 
     Backlash: gap -> the flank of positive ``g``, contact -> gap. Friction: stuck -> slipping in
     the direction of the torque, the deflection set to carry the kinetic torque,
     ``e = s T_k / k_f`` (the torque drops from the static to the kinetic capacity); slipping ->
-    stuck with the deflection that carries the locking torque (:func:`_lock_torque`: the slip
-    stops as a rigid lock would, without ringing of the locked compliance) if that is within
-    the static capacity, else the slip reverses; an open element (``T_k = 0``) does not stick,
-    its slip direction follows the twist rate. ``work`` and ``dy`` are scratch arrays."""
+    stuck (``e = 0`` until :func:`finish_locks`); an open element (``T_k = 0``) does not stick,
+    its slip direction follows the twist rate."""
     nl = ip[IP_N_LASH]
     nf = ip[IP_N_FRIC]
     m = ip[IP_M]
@@ -739,7 +732,6 @@ def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
         e = ip[ip[IP_REF] + k]
         if not (armed[e] and g[e] < 0.0):
             continue
-        count += 1
         if modes[e] != 0:
             modes[e] = 0
         else:
@@ -748,7 +740,6 @@ def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
     for j in range(nf):
         if not (armed[nl + j] and g[nl + j] < 0.0):
             continue
-        count += 1
         k = ip[ip[IP_FR_SPRING] + j]
         kf = fp[ip[IP_FR_K] + j]
         cap = capacity(j, t, y, ip, fp)
@@ -761,19 +752,37 @@ def apply_events(t, y, modes, g, armed, ip, fp, tt, tv, period, work, dy):
         elif cap > 0.0:
             modes[nl + j] = 0
             y[o_p + j] = 0.0
-            evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes)
-            rate = twist_rate(k, y, ip, fp)
-            lock = _lock_torque(k, dy, ip, fp) + fp[ip[IP_FR_D] + j] * rate
-            if abs(lock) <= fp[ip[IP_FR_RATIO] + j] * cap:
-                y[o_p + j] = _lock_torque(k, dy, ip, fp) / kf
-            else:
-                s = 1 if lock >= 0.0 else -1
-                modes[nl + j] = s
-                y[o_p + j] = s * cap / kf
+            pending[nl + j] = 1
+            count += 1
         else:
             modes[nl + j] = -md
             y[o_p + j] = 0.0
     return count
+
+
+@njit(cache=True)
+def finish_locks(t, y, dy, modes, pending, ip, fp):
+    """The deflection of every pending (just stuck) friction element from the locking torque
+    (:func:`_lock_torque`, ``dy`` the derivatives with those elements stuck at ``e = 0``): the
+    slip stops as a rigid lock would, without ringing of the locked compliance, if that torque
+    is within the static capacity; else the slip reverses."""
+    nl = ip[IP_N_LASH]
+    o_p = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
+    for j in range(ip[IP_N_FRIC]):
+        if pending[nl + j] == 0:
+            continue
+        pending[nl + j] = 0
+        k = ip[ip[IP_FR_SPRING] + j]
+        kf = fp[ip[IP_FR_K] + j]
+        cap = capacity(j, t, y, ip, fp)
+        held = _lock_torque(k, dy, ip, fp)
+        lock = held + fp[ip[IP_FR_D] + j] * twist_rate(k, y, ip, fp)
+        if abs(lock) <= fp[ip[IP_FR_RATIO] + j] * cap:
+            y[o_p + j] = held / kf
+        else:
+            s = 1 if lock >= 0.0 else -1
+            modes[nl + j] = s
+            y[o_p + j] = s * cap / kf
 
 
 @njit(cache=True)
@@ -1067,6 +1076,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     g1 = np.empty(ne)
     g_ev = np.empty(ne)
     armed = np.zeros(ne, dtype=np.bool_)
+    pending = np.zeros(ne, dtype=np.int64)
     y_ev = np.empty(ny)
     n_ev = 0
     n_zeno = 0
@@ -1183,7 +1193,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 # truncate the step at the event, switch, restart from there
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, tt, tv, period, work, y_stage)
+                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
                 for i in range(ny):
                     y[i] = y_ev[i]
                 t = t_acc
@@ -1191,8 +1201,12 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 if n_zeno > ZENO_EVENTS:
                     return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
                             modes, n_ev)
-                evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
-                n_rhs += 1
+                for rep in range(2):  # again once the locking torques are set
+                    evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
+                    n_rhs += 1
+                    if n_lock == 0 or rep == 1:
+                        break
+                    finish_locks(t, y, k[0], modes, pending, ip, fp)
                 margins(t, y, modes, ip, fp, g0)
                 for e in range(ne):
                     armed[e] = g0[e] >= 0.0
@@ -1267,6 +1281,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     g1 = np.empty(ne)
     g_ev = np.empty(ne)
     armed = np.zeros(ne, dtype=np.bool_)
+    pending = np.zeros(ne, dtype=np.int64)
     y_ev = np.empty(ny)
     kk = np.empty((2, ny))
     n_ev = 0
@@ -1387,7 +1402,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             if theta_ev >= 0.0:
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, tt, tv, period, work, y_stage)
+                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
                 for i in range(ny):
                     y[i] = y_ev[i]
                 t = t_acc
@@ -1395,8 +1410,12 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 if n_zeno > ZENO_EVENTS:
                     return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
                             modes, n_ev)
-                evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
-                n_rhs += 1
+                for rep in range(2):  # again once the locking torques are set
+                    evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
+                    n_rhs += 1
+                    if n_lock == 0 or rep == 1:
+                        break
+                    finish_locks(t, y, k1, modes, pending, ip, fp)
                 margins(t, y, modes, ip, fp, g0)
                 for e in range(ne):
                     armed[e] = g0[e] >= 0.0

@@ -463,7 +463,6 @@ class _NonLinear:
         from drivetrain.simulation._kernels import LAW_CLUTCH, LAW_CURVE, LAW_LASH, LAW_LINEAR
 
         springs = network.springs
-        n = network.n_dofs
         m = len(springs)
         kind = np.full(m, LAW_LINEAR, dtype=np.int64)
         ref = np.full(m, -1, dtype=np.int64)
@@ -475,7 +474,7 @@ class _NonLinear:
         fr_d: list[float] = []
         fr_ratio: list[float] = []
         fr_kappa: list[float] = []
-        fr_map: list[np.ndarray] = []
+        fr_dof: list[int] = []
         cap_ptr = [0]
         cap_t: list[float] = []
         cap_v: list[float] = []
@@ -517,9 +516,18 @@ class _NonLinear:
                 fr_k.append(kf)
                 fr_d.append(s.damping if fr.series else 0.0)
                 fr_ratio.append(float(fr.static_ratio))
-                fr_kappa.append(float(fr.kappa))
-                fr_map.append(network.node_map(fr.speed_node) if fr.kappa != 0.0
-                              else np.zeros(n))
+                dof, scale = 0, 0.0
+                if fr.kappa != 0.0:
+                    nmap = network.node_map(fr.speed_node)
+                    nz = np.flatnonzero(nmap)
+                    if nz.size != 1:
+                        raise ParameterError("the friction speed node must move with one "
+                                             "coordinate (an inertia node)",
+                                             key=f"{s.name}.friction.speed_node",
+                                             value=fr.speed_node)
+                    dof, scale = int(nz[0]), float(nmap[nz[0]])
+                fr_dof.append(dof)
+                fr_kappa.append(float(fr.kappa) * scale * scale)
                 cap_t.extend(times.tolist())
                 cap_v.extend(caps.tolist())
                 cap_ptr.append(len(cap_t))
@@ -558,6 +566,6 @@ class _NonLinear:
             "fr_k": np.array(fr_k, dtype=float), "fr_d": np.array(fr_d, dtype=float),
             "fr_ratio": np.array(fr_ratio, dtype=float),
             "fr_kappa": np.array(fr_kappa, dtype=float),
-            "fr_map": (np.array(fr_map, dtype=float).reshape(len(self.friction), n)),
+            "fr_dof": np.array(fr_dof, dtype=i64),
             "cap_t": np.array(cap_t, dtype=float), "cap_v": np.array(cap_v, dtype=float),
             "ch_angle": np.array(ch_a, dtype=float), "ch_torque": np.array(ch_t, dtype=float)}
