@@ -132,6 +132,6 @@ def test_bad_element_data_is_refused_naming_the_key(edit, key):
     data = _data()
     edit(data)
     with pytest.raises(ParameterError) as info:
-        vehicle_from_dict(data, source="car.toml")
+        vehicle_from_dict(data, source="car.toml").with_nonlinear_elements()
     text = str(info.value)
     assert "car.toml" in text and key in text and "\n" not in text

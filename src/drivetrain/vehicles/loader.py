@@ -333,7 +333,9 @@ def _nonlinear_springs(spec: Any, path: Path | None) -> dict[str, dict[str, Any]
             c = float(entry.stiffness)
             slope = max(slopes, key=lambda x: abs(x - c))
             if abs(slope - c) > 1e-6 * c:
-                raise ParameterError(
+                # refused when the laws are activated (Vehicle.with_nonlinear_elements): the
+                # linear chain alone stays usable with an edited stiffness
+                laws["error"] = ParameterError(
                     f"the stage around zero twist has the slope {slope:.6g} N*m/rad, but the "
                     f"linear value (stiffness) is {c:.6g} N*m/rad: the linear analyses use the "
                     "stiffness, so the two must agree", source=path, key=f"{ckey}.torque",

@@ -456,6 +456,7 @@ class Vehicle:
         laws = dict(self.nonlinear.get(name, {}))
         if not laws:
             return {}
+        laws.pop("error", None)
         per = laws.pop("curve_torque_per_stiffness", None)
         if per is not None:
             laws["curve_torque"] = tuple(stiffness * r for r in per)
@@ -497,6 +498,10 @@ class Vehicle:
                 "no backlash, characteristic or clutch in the file for "
                 + ", ".join(unknown), source=self.path, key=unknown[0],
                 expected="one of " + (", ".join(self.available_nonlinear) or "(none)"))
+        for n in chosen:
+            error = self.available_nonlinear[n].get("error")
+            if error is not None:
+                raise error
         return replace(self, nonlinear=MappingProxyType(
             {n: self.available_nonlinear[n] for n in chosen}))
 
