@@ -83,9 +83,12 @@ class DrivetrainModel:
     relaxation_length
         Tire relaxation length ``sigma`` [m]; 0 (default): the instantaneous slip of eq. (4).
         Positive: a tread deflection state per tire, ``du/dt = (r omega - v) - |v| u / sigma``,
-        the slip ``u / sigma`` (Pacejka's transient slip, denominator ``|v|``) with the
-        low-speed damping ``low_speed_damping`` [s] fading in below ``low_speed`` [m/s]
+        the slip ``u / sigma`` (Pacejka's transient slip, denominator ``|v|``)
         (:func:`drivetrain.simulation._kernels.relaxed_slip`).
+    low_speed_damping
+        Damping time ``tau`` [s] of the tread deflection at low speed (with relaxation).
+    low_speed
+        Speed ``V_low`` [m/s] below which the low-speed damping fades in.
     attrs
         Descriptive attributes carried into results (vehicle name, gear, ...).
 
