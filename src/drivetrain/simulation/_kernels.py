@@ -81,6 +81,7 @@ STATUS_NONFINITE = 1
 STATUS_BOUND = 2
 STATUS_STEP_TOO_SMALL = 3
 STATUS_MAX_STEPS = 4
+STATUS_ZENO = 5
 
 
 # --------------------------------------------------------------------------------------------
@@ -166,7 +167,10 @@ VEHICLE_FIELDS = (
     "inv_wheelbase",         # 1 / (l_f + l_r) [1/m]
     "inv_n_driven",          # 1 / n_driven [1]
 )
-WHEEL_FIELDS = ("radius", "slip_speed_floor")  # r [m], v_s of the slip [m/s]
+WHEEL_FIELDS = ("radius", "slip_speed_floor", "relaxation_length", "low_speed_damping",
+                "low_speed")
+"""r [m], v_s of the slip [m/s]; with tire relaxation (``nu`` > 0) the relaxation length sigma
+[m], the low-speed damping time tau [s] and the speed below which it fades in [m/s]."""
 O_TIRE = 0
 O_VEH = O_TIRE + len(TIRE_FIELDS)
 (V_MASS, V_EQUIVALENT_MASS, V_WEIGHT, V_GRADE, V_CG_HEIGHT, V_CG_TO_FRONT_AXLE,
@@ -174,26 +178,49 @@ O_VEH = O_TIRE + len(TIRE_FIELDS)
  V_N_DRIVEN, V_WEIGHT_NORMAL, V_WEIGHT_GRADE, V_INV_EQUIVALENT_MASS, V_MASS_RATIO,
  V_INV_WHEELBASE, V_INV_N_DRIVEN) = range(O_VEH, O_VEH + len(VEHICLE_FIELDS))
 O_WHEEL = O_VEH + len(VEHICLE_FIELDS)
-W_RADIUS, W_SLIP_SPEED_FLOOR = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
+(W_RADIUS, W_SLIP_SPEED_FLOOR, W_RELAXATION_LENGTH, W_LOW_SPEED_DAMPING,
+ W_LOW_SPEED) = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
 FP_FIXED = O_WHEEL + len(WHEEL_FIELDS)
 """Length of the fixed block of ``fp``; the variable blocks follow."""
 
 # ip = [header | variable integer blocks]. The header holds the sizes and the start of every
 # variable block (of ip itself or of fp), so no kernel computes an offset.
-IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w")
+IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w", "n_lash", "n_fric",
+            "n_char", "n_cap", "n_curve", "nu")
 """Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
-entries of the wheel map."""
-IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx")
+entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulated springs,
+entries of the capacity tables, entries of the torque-angle curves; tread deflection states
+(``nw`` with tire relaxation, else 0)."""
+IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
+             "fr_dof", "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
 idx nnz_w): both orientations of G so that the twist rates ``G w`` and the generalised spring
-forces ``G^T tau`` are gathers into a register, not scatters through memory."""
-FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val")
+forces ``G^T tau`` are gathers into a register, not scatters through memory. Then the law of
+every spring (``kind``: :data:`LAW_LINEAR`, :data:`LAW_LASH`, :data:`LAW_CLUTCH`,
+:data:`LAW_CURVE`; m) and its index among the elements of that law (``ref``; m), the spring of
+every friction element and the coordinate whose speed sets its ``kappa omega^2`` (n_fric
+each), the capacity tables as CSR (n_fric + 1), the curves as CSR
+(n_char + 1) and the friction element in parallel with each curve (-1: none; n_char)."""
+FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val",
+             "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "cap_t", "cap_v",
+             "ch_angle", "ch_torque")
 """Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
-k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w)."""
-(IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W,
- IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX,
+k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w).
+Then half the backlash ``b = lash / 2`` (n_lash); per friction element the series stiffness and
+damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` (referred to the speed
+of the coordinate ``fr_dof``; n_fric each); the capacity
+tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each)."""
+(IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
+ IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU,
+ IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
+ IP_FR_DOF, IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
- IP_W_VAL) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+ IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_CAP_T,
+ IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
+"""Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
+element (the spring in series with a Coulomb slider: clutch, brake); a tabulated torque-angle
+curve ``T_s(z) + d dz/dt``, optionally with a Jenkins friction element in parallel (DMF)."""
 IP_HEAD = len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS)
 """Length of the header of ``ip``; the integer blocks follow."""
 
@@ -214,9 +241,17 @@ _check_names()
 
 def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
     m, n, nw, nnz, nnz_w = (sizes[k] for k in ("m", "n", "nw", "nnz", "nnz_w"))
+    nl, nf, nc, ncap, ncur = (sizes[k] for k in ("n_lash", "n_fric", "n_char", "n_cap",
+                                                 "n_curve"))
     return {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
-            "w_idx": nnz_w, "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
-            "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w}
+            "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "fr_dof": nf,
+            "cap_ptr": nf + 1,
+            "ch_ptr": nc + 1, "ch_fric": nc,
+            "g_val": nnz, "gt_val": nnz, "stiffness": m, "damping": m,
+            "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w,
+            "lash_half": nl, "fr_k": nf, "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf,
+            "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
+            "ch_torque": ncur}
 
 
 def pack(sizes: dict[str, int], fixed: dict[str, float],
@@ -338,6 +373,27 @@ def magic_formula(s, load, b):
 
 
 @njit(cache=True)
+def tread_rate(rw, v, u, fp):
+    """``du/dt = (r omega - v) - |v| u / sigma``: the tread deflection ``u = sigma kappa'`` of
+    the first-order relaxation of the slip (Pacejka, *Tyre and Vehicle Dynamics*, ch. 7/8:
+    ``sigma dkappa'/dt + |V_x| kappa' = -V_sx``); at standstill the tread is a spring."""
+    return (rw - v) - abs(v) * u / fp[W_RELAXATION_LENGTH]
+
+
+@njit(cache=True)
+def relaxed_slip(rw, v, u, fp):
+    """The slip that enters the magic formula with relaxation: ``(u + tau f(|v|) du/dt) /
+    sigma``; the damping of the tread deflection rate fades in below the low speed ``V_low``
+    with ``f = (1 + cos(pi |v| / V_low)) / 2`` (the MF-Tyre low-speed damping, which makes the
+    tire a damped spring at standstill; ``VXLOW = 1 m/s`` in MF tire files)."""
+    du = tread_rate(rw, v, u, fp)
+    av = abs(v)
+    low = fp[W_LOW_SPEED]
+    fade = 0.5 * (1.0 + math.cos(math.pi * av / low)) if av < low else 0.0
+    return (u + fp[W_LOW_SPEED_DAMPING] * fade * du) / fp[W_RELAXATION_LENGTH]
+
+
+@njit(cache=True)
 def tire_forces(y, ip, fp, work):
     """Slips, forces and the driven-axle load with eq. (5) solved by Newton's method.
 
@@ -373,7 +429,10 @@ def tire_forces(y, ip, fp, work):
         for p in range(ip[p_w + i], ip[p_w + i + 1]):
             om += fp[o_w + p] * y[m + ip[i_w + p]]
         rw = radius * om
-        work[w_slip + i] = (rw - v) / max(abs(rw), floor)
+        if ip[IP_NU] > 0:
+            work[w_slip + i] = relaxed_slip(rw, v, y[m + n + 1 + i], fp)
+        else:
+            work[w_slip + i] = (rw - v) / max(abs(rw), floor)
     drag, roll, climb, a_load, b_load = road_terms(v, fp)
     work[m + n + 4 * nw + 5] = drag + roll + climb
     inv_nd = fp[V_INV_N_DRIVEN]
@@ -433,13 +492,398 @@ def tire_forces(y, ip, fp, work):
 
 
 # --------------------------------------------------------------------------------------------
+# non-linear spring laws (backlash, Jenkins friction, torque-angle curve) and their events
+#
+# The discrete state of these elements is the integer array ``modes`` (one entry per backlash
+# spring, then one per friction element), frozen during a step and changed only at events
+# (:func:`apply_events`); the deflections ``e`` of the friction elements' series springs sit at
+# the end of ``y`` (``de/dt = dz/dt`` stuck, 0 slipping; the slip angle is ``z - e``, which no
+# law depends on, so the twist of a slipping clutch may grow without bound).
+# Backlash modes: 0 in the gap, +1 / -1 in contact on the positive / negative flank.
+# Friction modes: 0 stuck, +1 / -1 slipping forward / backward.
+ZENO_EVENTS = 64
+"""Consecutive events closer than the step floor after which a run stops (Zeno pile-up)."""
+
+
+@njit(cache=True)
+def twist_rate(k, y, ip, fp):
+    """``dz_k/dt = (G w)_k`` of spring ``k``."""
+    m = ip[IP_M]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    rate = 0.0
+    for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+        rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+    return rate
+
+
+@njit(cache=True)
+def capacity(j, t, y, ip, fp):
+    """Kinetic capacity [N*m] of friction element ``j``: its table at ``t`` (piecewise linear,
+    held beyond the ends) plus ``kappa omega^2`` (arc-spring friction grows with the
+    centrifugal force, ``omega`` the speed of the coordinate ``fr_dof``)."""
+    lo = ip[ip[IP_CAP_PTR] + j] + ip[IP_CAP_T]
+    hi = ip[ip[IP_CAP_PTR] + j + 1] + ip[IP_CAP_T] - 1
+    dv = ip[IP_CAP_V] - ip[IP_CAP_T]  # the values sit at this offset from their times
+    if t <= fp[lo]:
+        cap = fp[lo + dv]
+    elif t >= fp[hi]:
+        cap = fp[hi + dv]
+    else:
+        i = lo
+        while fp[i + 1] <= t:  # short tables (an engagement ramp): a linear search
+            i += 1
+        cap = fp[i + dv] + (fp[i + 1 + dv] - fp[i + dv]) * (t - fp[i]) / (fp[i + 1] - fp[i])
+    om = y[ip[IP_M] + ip[ip[IP_FR_DOF] + j]]
+    return cap + fp[ip[IP_FR_KAPPA] + j] * om * om
+
+
+@njit(cache=True)
+def friction_torque(j, t, y, rate, modes, ip, fp):
+    """Torque of Jenkins element ``j``: stuck ``k_f e + d_f dz/dt``, slipping
+    ``s T_k(t, omega)``."""
+    md = modes[ip[IP_N_LASH] + j]
+    if md == 0:
+        e = y[ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU] + j]
+        return fp[ip[IP_FR_K] + j] * e + fp[ip[IP_FR_D] + j] * rate
+    return md * capacity(j, t, y, ip, fp)
+
+
+@njit(cache=True)
+def spring_torque(k, kind, t, y, rate, modes, ip, fp):
+    """Torque of a non-linear spring ``k`` (law ``kind`` != :data:`LAW_LINEAR`).
+
+    Backlash (Modelica ``ElastoBacklash2``, no tension in contact): ``c (z - b) + d dz/dt`` on the
+    positive flank, ``c (z + b) + d dz/dt`` on the negative one, zero in the gap; the contact
+    ends when that torque reaches zero (:func:`margins`). Clutch: :func:`friction_torque`.
+    Curve: ``T_s(z)`` piecewise linear through the points, extended with the end slopes (the end
+    stop is the last, steep segment), plus ``d dz/dt`` plus the parallel friction element. The
+    friction law is written out here rather than calling :func:`friction_torque` (each call of
+    a compiled function with array arguments costs reference counting on the hot path)."""
+    e = ip[ip[IP_REF] + k]
+    z = y[k]
+    if kind == LAW_LASH:
+        md = modes[e]
+        if md == 0:
+            return 0.0
+        b = fp[ip[IP_LASH_HALF] + e]
+        return fp[ip[IP_STIFFNESS] + k] * (z - md * b) + fp[ip[IP_DAMPING] + k] * rate
+    o_e = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
+    if kind == LAW_CLUTCH:
+        md = modes[ip[IP_N_LASH] + e]
+        if md == 0:
+            return fp[ip[IP_FR_K] + e] * y[o_e + e] + fp[ip[IP_FR_D] + e] * rate
+        return md * capacity(e, t, y, ip, fp)
+    # the curve: binary search of the segment, extended with the end slopes
+    lo = ip[ip[IP_CH_PTR] + e]
+    hi = ip[ip[IP_CH_PTR] + e + 1] - 1
+    o_a = ip[IP_CH_ANGLE]
+    o_t = ip[IP_CH_TORQUE]
+    if z <= fp[o_a + lo]:
+        i = lo
+    elif z >= fp[o_a + hi]:
+        i = hi - 1
+    else:
+        i = lo
+        j = hi
+        while j - i > 1:
+            mid = (i + j) // 2
+            if fp[o_a + mid] <= z:
+                i = mid
+            else:
+                j = mid
+    a0 = fp[o_a + i]
+    t0 = fp[o_t + i]
+    tau = (t0 + (fp[o_t + i + 1] - t0) * (z - a0) / (fp[o_a + i + 1] - a0)
+           + fp[ip[IP_DAMPING] + k] * rate)
+    j = ip[ip[IP_CH_FRIC] + e]
+    if j >= 0:
+        md = modes[ip[IP_N_LASH] + j]
+        if md == 0:
+            tau += fp[ip[IP_FR_K] + j] * y[o_e + j] + fp[ip[IP_FR_D] + j] * rate
+        else:
+            tau += md * capacity(j, t, y, ip, fp)
+    return tau
+
+
+@njit(cache=True)
+def _lash_gaps(k, e, y, rate, ip, fp):
+    """``(g+, g-)``: positive exactly in contact on the positive / negative flank,
+    ``g+ = min(z - b, (z - b) + (d/c) dz/dt)`` [rad] (overlap and torque both positive)."""
+    b = fp[ip[IP_LASH_HALF] + e]
+    r = fp[ip[IP_DAMPING] + k] / fp[ip[IP_STIFFNESS] + k] * rate
+    z = y[k]
+    gp = z - b
+    gm = -z - b
+    return min(gp, gp + r), min(gm, gm - r)
+
+
+@njit(cache=True)
+def margins(t, y, modes, ip, fp, g):
+    """Event functions ``g`` of every mode (positive while the mode holds; an event is a
+    change to negative): backlash in contact ``g+`` (or ``g-``, :func:`_lash_gaps`), in the gap
+    ``-max(g+, g-)``; friction stuck ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` =
+    ratio times the kinetic one), slipping ``s dz/dt``. (Evaluated after every step: the laws
+    are written out, see :func:`spring_torque`.)"""
+    nl = ip[IP_N_LASH]
+    m = ip[IP_M]
+    o_kind = ip[IP_KIND]
+    o_ref = ip[IP_REF]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    for k in range(m):
+        kind = ip[o_kind + k]
+        if kind == LAW_LINEAR:
+            continue
+        rate = 0.0
+        for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+            rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+        e = ip[o_ref + k]
+        if kind == LAW_LASH:
+            b = fp[ip[IP_LASH_HALF] + e]
+            r = fp[ip[IP_DAMPING] + k] / fp[ip[IP_STIFFNESS] + k] * rate
+            gp = y[k] - b
+            gm = -y[k] - b
+            gp = min(gp, gp + r)
+            gm = min(gm, gm - r)
+            md = modes[e]
+            g[e] = gp if md > 0 else (gm if md < 0 else -max(gp, gm))
+            continue
+        j = e if kind == LAW_CLUTCH else ip[ip[IP_CH_FRIC] + e]
+        if j < 0:
+            continue
+        md = modes[nl + j]
+        if md == 0:
+            tau = (fp[ip[IP_FR_K] + j] * y[m + ip[IP_N] + 1 + ip[IP_NU] + j]
+                   + fp[ip[IP_FR_D] + j] * rate)
+            g[nl + j] = fp[ip[IP_FR_RATIO] + j] * capacity(j, t, y, ip, fp) - abs(tau)
+        else:
+            g[nl + j] = md * rate
+
+
+@njit(cache=True)
+def start_modes(t, y, ip, fp, modes):
+    """The modes of state ``y`` at ``t``: backlash in contact where ``g+`` or ``g-`` is positive;
+    friction stuck where the stuck torque is within the static capacity, else slipping in the
+    direction of the torque (of the twist rate for an open element)."""
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    m = ip[IP_M]
+    for k in range(m):
+        if ip[ip[IP_KIND] + k] != LAW_LASH:
+            continue
+        e = ip[ip[IP_REF] + k]
+        gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
+        modes[e] = 1 if gp > 0.0 else (-1 if gm > 0.0 else 0)
+    for j in range(nf):
+        k = ip[ip[IP_FR_SPRING] + j]
+        rate = twist_rate(k, y, ip, fp)
+        modes[nl + j] = 0
+        tau = friction_torque(j, t, y, rate, modes, ip, fp)
+        cap = capacity(j, t, y, ip, fp)
+        if abs(tau) > fp[ip[IP_FR_RATIO] + j] * cap or cap <= 0.0:
+            s = tau if cap > 0.0 else rate
+            modes[nl + j] = 1 if s >= 0.0 else -1
+
+
+@njit(cache=True)
+def _lock_torque(k, dy, ip, fp):
+    """The torque that makes the twist acceleration of spring ``k`` zero, from the
+    accelerations ``dy`` without it: ``a_k / (g_k M^-1 g_k^T)`` (the constraint torque of a
+    rigid lock, as the stuck state of Modelica's ``PartialFriction``)."""
+    m = ip[IP_M]
+    n = ip[IP_N]
+    p_ptr = ip[IP_G_PTR]
+    p_idx = ip[IP_G_IDX]
+    o_val = ip[IP_G_VAL]
+    o_minv = ip[IP_MINV]
+    acc = 0.0
+    gmg = 0.0
+    for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+        i = ip[p_idx + p]
+        acc += fp[o_val + p] * dy[m + i]
+        for q in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
+            gmg += fp[o_val + p] * fp[o_minv + i * n + ip[p_idx + q]] * fp[o_val + q]
+    return acc / gmg
+
+
+@njit(cache=True)
+def apply_events(t, y, modes, g, armed, ip, fp, pending):
+    """Switch every armed element whose event function ``g`` is negative at ``(t, y)``
+    (``y`` just past the located root) and set the deflections of the friction springs; returns
+    the number of friction elements that stick and wait for their locking torque
+    (:func:`finish_locks`, marked in ``pending``).
+
+    Backlash: gap -> the flank of positive ``g``, contact -> gap. Friction: stuck -> slipping in
+    the direction of the torque, the deflection set to carry the kinetic torque,
+    ``e = s T_k / k_f`` (the torque drops from the static to the kinetic capacity); slipping ->
+    stuck (``e = 0`` until :func:`finish_locks`); an open element (``T_k = 0``) does not stick,
+    its slip direction follows the twist rate."""
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    m = ip[IP_M]
+    o_p = m + ip[IP_N] + 1 + ip[IP_NU]
+    count = 0
+    for k in range(m):
+        if ip[ip[IP_KIND] + k] != LAW_LASH:
+            continue
+        e = ip[ip[IP_REF] + k]
+        if not (armed[e] and g[e] < 0.0):
+            continue
+        if modes[e] != 0:
+            modes[e] = 0
+        else:
+            gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
+            modes[e] = 1 if gp >= gm else -1
+    for j in range(nf):
+        if not (armed[nl + j] and g[nl + j] < 0.0):
+            continue
+        k = ip[ip[IP_FR_SPRING] + j]
+        kf = fp[ip[IP_FR_K] + j]
+        cap = capacity(j, t, y, ip, fp)
+        md = modes[nl + j]
+        if md == 0:
+            tau = friction_torque(j, t, y, twist_rate(k, y, ip, fp), modes, ip, fp)
+            s = 1 if tau >= 0.0 else -1
+            modes[nl + j] = s
+            y[o_p + j] = s * cap / kf
+        elif cap > 0.0:
+            modes[nl + j] = 0
+            y[o_p + j] = 0.0
+            pending[nl + j] = 1
+            count += 1
+        else:
+            modes[nl + j] = -md
+            y[o_p + j] = 0.0
+    return count
+
+
+@njit(cache=True)
+def finish_locks(t, y, dy, modes, pending, ip, fp):
+    """The deflection of every pending (just stuck) friction element from the locking torque
+    (:func:`_lock_torque`, ``dy`` the derivatives with those elements stuck at ``e = 0``): the
+    slip stops as a rigid lock would, without ringing of the locked compliance, if that torque
+    is within the static capacity; else the slip reverses."""
+    nl = ip[IP_N_LASH]
+    o_p = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
+    for j in range(ip[IP_N_FRIC]):
+        if pending[nl + j] == 0:
+            continue
+        pending[nl + j] = 0
+        k = ip[ip[IP_FR_SPRING] + j]
+        kf = fp[ip[IP_FR_K] + j]
+        cap = capacity(j, t, y, ip, fp)
+        held = _lock_torque(k, dy, ip, fp)
+        lock = held + fp[ip[IP_FR_D] + j] * twist_rate(k, y, ip, fp)
+        if abs(lock) <= fp[ip[IP_FR_RATIO] + j] * cap:
+            y[o_p + j] = held / kf
+        else:
+            s = 1 if lock >= 0.0 else -1
+            modes[nl + j] = s
+            y[o_p + j] = s * cap / kf
+
+
+@njit(cache=True)
+def _interpolate(method, theta, h, y, y_new, kk, out):
+    """Dense output at ``t + theta h``: DOPRI5's quartic (``method`` 0, stages ``kk[0..6]``) or
+    the cubic Hermite of RK4(3) (``method`` 1, ``kk[0]`` = f at the start, ``kk[1]`` at the
+    end)."""
+    ny = y.shape[0]
+    if method == 0:
+        th2 = theta * theta
+        th3 = th2 * theta
+        th4 = th3 * theta
+        for i in range(ny):
+            acc = 0.0
+            for j in range(7):
+                acc += kk[j, i] * (_P[j, 0] * theta + _P[j, 1] * th2 + _P[j, 2] * th3
+                                   + _P[j, 3] * th4)
+            out[i] = y[i] + h * acc
+    else:
+        s2 = theta * theta
+        s3 = s2 * theta
+        h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+        h10 = s3 - 2.0 * s2 + theta
+        h01 = -2.0 * s3 + 3.0 * s2
+        h11 = s3 - s2
+        for i in range(ny):
+            out[i] = h00 * y[i] + h10 * h * kk[0, i] + h01 * y_new[i] + h11 * h * kk[1, i]
+
+
+@njit(cache=True)
+def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
+    """After an accepted step ``[t, t + h]``: the event functions at its end (into ``g1``) and,
+    if an armed one (``g0 >= 0`` at the start) turned negative, the earliest root on the dense
+    output, by the Illinois variant of regula falsi (Dahlquist & Bjorck, *Numerical Methods*,
+    §6.2.2) to ``1e-12 max(1, |t|)`` in time.
+
+    Returns -1 without an event, else ``theta`` in ``(0, 1]`` of the end of the final bracket
+    on the far side of the root (every switched function is negative there); ``y_ev`` and
+    ``g_ev`` hold the state and the event functions at that point."""
+    ne = g0.shape[0]
+    margins(t + h, y_new, modes, ip, fp, g1)
+    found = False
+    for e in range(ne):
+        if armed[e] and g1[e] < 0.0:
+            found = True
+    if not found:
+        return -1.0
+    tol = 1e-12 * max(1.0, abs(t)) / h
+    best = 1.0
+    for e in range(ne):
+        if not (armed[e] and g1[e] < 0.0):
+            continue
+        ta = 0.0
+        tb = min(1.0, best)
+        ga = g0[e]
+        if tb < 1.0:  # the bracket ends at an earlier root: is this one before it?
+            _interpolate(method, tb, h, y, y_new, kk, y_ev)
+            margins(t + tb * h, y_ev, modes, ip, fp, g_ev)
+            gb = g_ev[e]
+            if gb >= 0.0:
+                continue
+        else:
+            gb = g1[e]
+        side = 0
+        for _ in range(200):
+            if tb - ta <= tol:
+                break
+            tc = (ta * gb - tb * ga) / (gb - ga)
+            if not (ta < tc < tb):
+                tc = 0.5 * (ta + tb)
+            _interpolate(method, tc, h, y, y_new, kk, y_ev)
+            margins(t + tc * h, y_ev, modes, ip, fp, g_ev)
+            gc = g_ev[e]
+            if gc < 0.0:
+                tb = tc
+                gb = gc
+                if side == -1:
+                    ga *= 0.5
+                side = -1
+            else:
+                ta = tc
+                ga = gc
+                if side == 1:
+                    gb *= 0.5
+                side = 1
+        best = tb
+    _interpolate(method, best, h, y, y_new, kk, y_ev)
+    margins(t + best * h, y_ev, modes, ip, fp, g_ev)
+    return best
+
+
+# --------------------------------------------------------------------------------------------
 # right-hand side
 @njit(cache=True)
-def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
-    """Right-hand side ``dy = f(t, y)`` and the derived quantities.
+def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
+    """Right-hand side ``dy = f(t, y)`` and the derived quantities, in the discrete ``modes``
+    of the non-linear springs.
 
     ``work`` layout: spring torques (m), generalised forces (n), then per tire slip, force,
-    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``.
+    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``. The deflections
+    ``e`` of the friction springs follow ``de/dt = dz/dt`` stuck, 0 slipping.
     """
     m = ip[IP_M]
     n = ip[IP_N]
@@ -452,12 +896,21 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
     o_val = ip[IP_G_VAL]
     o_c = ip[IP_STIFFNESS]
     o_d = ip[IP_DAMPING]
+    o_kind = ip[IP_KIND]
     for k in range(m):
         rate = 0.0
         for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
             rate += fp[o_val + p] * y[m + ip[p_idx + p]]
         dy[k] = rate
-        work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
+        kind = ip[o_kind + k]
+        if kind == LAW_LINEAR:
+            work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
+        else:
+            work[k] = spring_torque(k, kind, t, y, rate, modes, ip, fp)
+    nl = ip[IP_N_LASH]
+    nu = ip[IP_NU]
+    for j in range(ip[IP_N_FRIC]):
+        dy[m + n + 1 + nu + j] = dy[ip[ip[IP_FR_SPRING] + j]] if modes[nl + j] == 0 else 0.0
     # generalised forces: engine torque minus G^T tau (gather over the columns of G)
     t_eng = torque_at(t, tt, tv, period)
     q_ptr = ip[IP_GT_PTR]
@@ -482,6 +935,11 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work):
             rf = radius * work[m + n + nw + i]
             for p in range(ip[p_w + i], ip[p_w + i + 1]):
                 work[w_gen + ip[i_w + p]] -= fp[o_w + p] * rf
+            if ip[IP_NU] > 0:
+                om = 0.0
+                for p in range(ip[p_w + i], ip[p_w + i + 1]):
+                    om += fp[o_w + p] * y[m + ip[i_w + p]]
+                dy[m + n + 1 + i] = tread_rate(radius * om, y[m + n], y[m + n + 1 + i], fp)
     if ip[IP_HAS_VEHICLE] != 0:
         if nw > 0:
             resist = work[m + n + 4 * nw + 5]  # from tire_forces, same state
@@ -520,16 +978,16 @@ def new_work(ip):
 
 
 @njit(cache=True)
-def rhs(t, y, ip, fp, tt, tv, period):
+def rhs(t, y, ip, fp, tt, tv, period, modes):
     """``f(t, y)`` as a new array (for tests and Jacobians; the integrator works in place)."""
     dy = np.empty_like(y)
-    evaluate(t, y, dy, ip, fp, tt, tv, period, new_work(ip))
+    evaluate(t, y, dy, ip, fp, tt, tv, period, new_work(ip), modes)
     return dy
 
 
 @njit(cache=True)
-def outputs(ts, ys, ip, fp, tt, tv, period):
-    """Derivatives and derived quantities at every output sample.
+def outputs(ts, ys, ip, fp, tt, tv, period, modes_out):
+    """Derivatives and derived quantities at every output sample (in the modes recorded there).
 
     Returns ``dys (N, ny)``, ``tau (N, m)``, ``slip (N, nw)``, ``force (N, nw)``,
     ``extra (N, 4)`` (``[T_eng, axle_load, total_force, dv/dt]``).
@@ -550,7 +1008,7 @@ def outputs(ts, ys, ip, fp, tt, tv, period):
         for i in range(ny):
             y[i] = ys[k, i]
         work = new_work(ip)
-        evaluate(ts[k], y, dy, ip, fp, tt, tv, period, work)
+        evaluate(ts[k], y, dy, ip, fp, tt, tv, period, work, modes_out[k])
         for i in range(ny):
             dys[k, i] = dy[i]
         for i in range(m):
@@ -587,9 +1045,16 @@ def _error_norm(err, y0, y1, rtol, atol):
 
 @njit(cache=True)
 def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp, tt,
-              tv, period):
+              tv, period, modes0):
     """Integrate from ``t0`` to ``t_end`` with DOPRI5; dense output at ``t_out`` (ascending,
-    inside ``[t0, t_end]``).
+    inside ``[t0, t_end]``), starting in the element modes ``modes0`` (:func:`start_modes`).
+
+    Events (non-linear springs, :func:`margins`): after an accepted step whose end turned an
+    event function negative, the root is located on the dense output (:func:`locate_event`),
+    the step truncated there, the modes switched (:func:`apply_events`), and the integration
+    restarts with the step size of the truncated step (no collapse of the step). More than
+    :data:`ZENO_EVENTS` events in a row, each advancing less than ``1e-12 max(1, |t|)``, stop
+    the run with :data:`STATUS_ZENO`.
 
     Parameters
     ----------
@@ -598,11 +1063,23 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
 
     Returns
     -------
-    y_out (len(t_out), ny), y_end, status, t_stop, i_bad, h_last, n_steps, n_rejected, n_rhs
+    y_out (len(t_out), ny), y_end, status, t_stop, i_bad, h_last, n_steps, n_rejected, n_rhs,
+    modes_out (len(t_out), n_modes), modes_end, n_events
     """
     ny = y0.shape[0]
     n_out = t_out.shape[0]
     y_out = np.full((n_out, ny), np.nan)
+    ne = modes0.shape[0]
+    modes = modes0.copy()
+    modes_out = np.zeros((n_out, ne), dtype=np.int64)
+    g0 = np.empty(ne)
+    g1 = np.empty(ne)
+    g_ev = np.empty(ne)
+    armed = np.zeros(ne, dtype=np.bool_)
+    pending = np.zeros(ne, dtype=np.int64)
+    y_ev = np.empty(ny)
+    n_ev = 0
+    n_zeno = 0
     k = np.zeros((7, ny))
     y = y0.copy()
     y_new = np.empty(ny)
@@ -617,12 +1094,19 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     while i_out < n_out and t_out[i_out] <= t0:
         for i in range(ny):
             y_out[i_out, i] = y[i]
+        for e in range(ne):
+            modes_out[i_out, e] = modes[e]
         i_out += 1
-    evaluate(t, y, k[0], ip, fp, tt, tv, period, work)
+    if ne > 0:
+        margins(t, y, modes, ip, fp, g0)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
+    evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
         if not math.isfinite(k[0, i]):
-            return y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
     # initial step (Hairer's HINIT, simplified)
     h = h_init
     if h <= 0.0:
@@ -642,7 +1126,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     knot = next_knot(t, tt, period)
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -658,14 +1143,14 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 for j in range(s):
                     acc += _A[s, j] * k[j, i]
                 y_stage[i] = y[i] + h * acc
-            evaluate(t + _C[s] * h, y_stage, k[s], ip, fp, tt, tv, period, work)
+            evaluate(t + _C[s] * h, y_stage, k[s], ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             acc = 0.0
             for j in range(6):
                 acc += _B[j] * k[j, i]
             y_new[i] = y[i] + h * acc
         t_new = t_stop if hit else t + h
-        evaluate(t_new, y_new, k[6], ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_new, k[6], ip, fp, tt, tv, period, work, modes)
         n_rhs += 6
         for i in range(ny):
             acc = 0.0
@@ -679,11 +1164,17 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             rejected = True
             if h < h_min:
                 bad = _first_nonfinite(y_new)
-                return y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
             continue
         if en <= 1.0:
+            theta_ev = -1.0
+            if ne > 0:
+                theta_ev = locate_event(0, t, h, y, y_new, k, modes, g0, g1, armed, ip, fp, y_ev,
+                                       g_ev)
+            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # accepted: dense output, then advance
-            while i_out < n_out and t_out[i_out] <= t_new:
+            while i_out < n_out and t_out[i_out] <= t_acc:
                 theta = (t_out[i_out] - t) / h
                 th1 = theta
                 th2 = theta * theta
@@ -695,17 +1186,49 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                         acc += k[j, i] * (_P[j, 0] * th1 + _P[j, 1] * th2 + _P[j, 2] * th3
                                           + _P[j, 3] * th4)
                     y_out[i_out, i] = y[i] + h * acc
+                for e in range(ne):
+                    modes_out[i_out, e] = modes[e]
                 i_out += 1
+            if theta_ev >= 0.0:
+                # truncate the step at the event, switch, restart from there
+                n_ev += 1
+                n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
+                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
+                for i in range(ny):
+                    y[i] = y_ev[i]
+                t = t_acc
+                n_steps += 1
+                if n_zeno > ZENO_EVENTS:
+                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+                for rep in range(2):  # again once the locking torques are set
+                    evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
+                    n_rhs += 1
+                    if n_lock == 0 or rep == 1:
+                        break
+                    finish_locks(t, y, k[0], modes, pending, ip, fp)
+                margins(t, y, modes, ip, fp, g0)
+                for e in range(ne):
+                    armed[e] = g0[e] >= 0.0
+                h = h_prop
+                rejected = False
+                continue
             for i in range(ny):
                 y[i] = y_new[i]
                 k[0, i] = k[6, i]
+            for e in range(ne):
+                g0[e] = g1[e]
             t = t_new
             n_steps += 1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
+                            modes_out, modes, n_ev)
                 if abs(y[i]) > bound[i]:
-                    return y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+            for e in range(ne):
+                armed[e] = g0[e] >= 0.0
             if hit:
                 knot = next_knot(t, tt, period)
             # PI controller (Hairer: alpha = 0.2 - 0.75 beta, beta = 0.04)
@@ -724,15 +1247,16 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             h *= fac
             rejected = True
             if h < h_min:
-                return y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
+    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev
 
 
 # --------------------------------------------------------------------------------------------
 # classic RK4 with an embedded third-order FSAL error estimate
 @njit(cache=True)
 def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp,
-                   tt, tv, period):
+                   tt, tv, period, modes0):
     """Integrate with the classic fourth-order Runge-Kutta method and an embedded third-order
     solution that uses the first stage of the next step (FSAL), cubic Hermite dense output.
 
@@ -742,13 +1266,26 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     third-order solution, a conservative bound for the fourth-order one (``d = 1/6``). Four new
     right-hand sides per step. On the imaginary axis ``|R(iy)| <= 1`` for ``y <= 2 sqrt(2)``:
     the lightly damped high modes are never amplified, unlike DOPRI5's weak instability there.
-    Step-size control: ``h_new = h * min(5, max(0.2, 0.9 * err^(-1/4)))``.
+    Step-size control: ``h_new = h * min(5, max(0.2, 0.9 * err^(-1/4)))``. Events as in
+    :func:`integrate`, located on the Hermite interpolant.
 
     Returns the same tuple as :func:`integrate`.
     """
     ny = y0.shape[0]
     n_out = t_out.shape[0]
     y_out = np.full((n_out, ny), np.nan)
+    ne = modes0.shape[0]
+    modes = modes0.copy()
+    modes_out = np.zeros((n_out, ne), dtype=np.int64)
+    g0 = np.empty(ne)
+    g1 = np.empty(ne)
+    g_ev = np.empty(ne)
+    armed = np.zeros(ne, dtype=np.bool_)
+    pending = np.zeros(ne, dtype=np.int64)
+    y_ev = np.empty(ny)
+    kk = np.empty((2, ny))
+    n_ev = 0
+    n_zeno = 0
     k1 = np.empty(ny)
     k2 = np.empty(ny)
     k3 = np.empty(ny)
@@ -767,12 +1304,19 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     while i_out < n_out and t_out[i_out] <= t0:
         for i in range(ny):
             y_out[i_out, i] = y[i]
+        for e in range(ne):
+            modes_out[i_out, e] = modes[e]
         i_out += 1
-    evaluate(t, y, k1, ip, fp, tt, tv, period, work)
+    if ne > 0:
+        margins(t, y, modes, ip, fp, g0)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
+    evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     for i in range(ny):
         if not math.isfinite(k1[i]):
-            return y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
     h = h_init
     if h <= 0.0:
         d0 = 0.0
@@ -790,7 +1334,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     knot = next_knot(t, tt, period)
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs
+            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                    modes, n_ev)
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -802,18 +1347,18 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
         half = 0.5 * h
         for i in range(ny):
             y_stage[i] = y[i] + half * k1[i]
-        evaluate(t + half, y_stage, k2, ip, fp, tt, tv, period, work)
+        evaluate(t + half, y_stage, k2, ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             y_stage[i] = y[i] + half * k2[i]
-        evaluate(t + half, y_stage, k3, ip, fp, tt, tv, period, work)
+        evaluate(t + half, y_stage, k3, ip, fp, tt, tv, period, work, modes)
         for i in range(ny):
             y_stage[i] = y[i] + h * k3[i]
         t_new = t_stop if hit else t + h
-        evaluate(t_new, y_stage, k4, ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_stage, k4, ip, fp, tt, tv, period, work, modes)
         sixth = h / 6.0
         for i in range(ny):
             y_new[i] = y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-        evaluate(t_new, y_new, k5, ip, fp, tt, tv, period, work)
+        evaluate(t_new, y_new, k5, ip, fp, tt, tv, period, work, modes)
         n_rhs += 4
         en = 0.0
         for i in range(ny):
@@ -827,11 +1372,20 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             rejected = True
             if h < h_min:
                 bad = _first_nonfinite(y_new)
-                return y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
             continue
         if en <= 1.0:
+            theta_ev = -1.0
+            if ne > 0:
+                for i in range(ny):
+                    kk[0, i] = k1[i]
+                    kk[1, i] = k5[i]
+                theta_ev = locate_event(1, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp,
+                                       y_ev, g_ev)
+            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
             # cubic Hermite dense output between (t, y, k1) and (t_new, y_new, k5)
-            while i_out < n_out and t_out[i_out] <= t_new:
+            while i_out < n_out and t_out[i_out] <= t_acc:
                 s = (t_out[i_out] - t) / h
                 s2 = s * s
                 s3 = s2 * s
@@ -842,17 +1396,48 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 for i in range(ny):
                     y_out[i_out, i] = (h00 * y[i] + h10 * h * k1[i] + h01 * y_new[i]
                                        + h11 * h * k5[i])
+                for e in range(ne):
+                    modes_out[i_out, e] = modes[e]
                 i_out += 1
+            if theta_ev >= 0.0:
+                n_ev += 1
+                n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
+                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
+                for i in range(ny):
+                    y[i] = y_ev[i]
+                t = t_acc
+                n_steps += 1
+                if n_zeno > ZENO_EVENTS:
+                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+                for rep in range(2):  # again once the locking torques are set
+                    evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
+                    n_rhs += 1
+                    if n_lock == 0 or rep == 1:
+                        break
+                    finish_locks(t, y, k1, modes, pending, ip, fp)
+                margins(t, y, modes, ip, fp, g0)
+                for e in range(ne):
+                    armed[e] = g0[e] >= 0.0
+                h = h_prop
+                rejected = False
+                continue
             for i in range(ny):
                 y[i] = y_new[i]
                 k1[i] = k5[i]
+            for e in range(ne):
+                g0[e] = g1[e]
             t = t_new
             n_steps += 1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
+                            modes_out, modes, n_ev)
                 if abs(y[i]) > bound[i]:
-                    return y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs
+                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
+                            modes, n_ev)
+            for e in range(ne):
+                armed[e] = g0[e] >= 0.0
             if hit:
                 knot = next_knot(t, tt, period)
             fac = 0.9 * max(en, 1e-10) ** (-0.25)
@@ -867,5 +1452,6 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             h *= max(0.2, 0.9 * en ** (-0.25))
             rejected = True
             if h < h_min:
-                return y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs
+                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
+                        modes_out, modes, n_ev)
+    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev

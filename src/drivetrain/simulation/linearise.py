@@ -48,6 +48,17 @@ def jacobian(model: DrivetrainModel, y: np.ndarray, dtorque_domega: float = 0.0)
         a torque given as a function of time).
     """
     y = np.asarray(y, dtype=float)
+    if model.nu:
+        # tire relaxation: central differences of the compiled right-hand side (the analytic
+        # terms below are those of the instantaneous slip of eq. (4))
+        from drivetrain.simulation.torque import TorqueInput
+
+        zero = TorqueInput.constant(0.0)
+        modes = model.start_modes(y)
+        a = finite_difference_jacobian(lambda x: model.rhs(0.0, x, zero, modes), y)
+        a[model.m:model.m + model.n] += dtorque_domega * (model.minv @ np.outer(
+            model.k_eng, model.k_eng)) @ np.eye(model.ny)[model.m:model.m + model.n]
+        return a
     n = model.n
     ny = model.ny
     g = model.G
@@ -145,6 +156,10 @@ class Linearisation(DatasetResult):
         lines = []
         for f, z, lab in zip(self.frequencies_hz, self.damping_ratios, self.labels, strict=True):
             lines.append(f"{f:9.3f} Hz  zeta {z:7.4f}  {lab}")
+        assumed = self.dataset.attrs.get("assumed_states", "all springs linear")
+        if assumed != "all springs linear":
+            lines.append(f"assumed: {assumed}")
+            lines.append(f"cannot linearise: {self.dataset.attrs.get('not_linearisable')}")
         return lines
 
     def table(self) -> Any:
@@ -177,7 +192,9 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
     """
     from drivetrain.modal.labels import mode_labels
 
-    a = jacobian(model, y, dtorque_domega)
+    # without the friction deflections (constant when locked); with the tread deflections
+    core = model.m + model.n + 1 + model.nu
+    a = jacobian(model, y, dtorque_domega)[:core, :core]
     lam, vec = np.linalg.eig(a)
     scale = max(np.max(np.abs(lam)), 1.0)
     osc = np.flatnonzero(lam.imag > 1e-9 * scale)
@@ -215,7 +232,27 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
                 "body": bodies, "real_mode": np.arange(1, real.size + 1)},
         attrs={k: v for k, v in model.attrs.items() if isinstance(v, int | float | str)},
     )
+    assumed, cannot = linear_states(model, y)
+    ds.attrs["assumed_states"] = assumed
+    ds.attrs["not_linearisable"] = cannot
     return Linearisation(ds, a, vec_o)
+
+
+def linear_states(model: DrivetrainModel, y: np.ndarray) -> tuple[str, str]:
+    """What the linearisation assumes of the non-linear springs (their linear value: backlash
+    contact engaged, clutch locked, the stage around zero twist, a parallel friction branch
+    ignored) and which of them it cannot linearise at ``y``: backlash inside the gap (no
+    torque: the chain is cut there) and slipping friction elements (a constant torque)."""
+    assumed = "; ".join(f"{s.name}: {s.linear_state}" for s in model.springs if not s.is_linear)
+    modes = model.start_modes(np.asarray(y, dtype=float))
+    cannot = [f"{name} (inside the backlash gap)"
+              for name, md in zip(model.lash_springs, modes[:model.n_lash], strict=True)
+              if md == 0]
+    cannot += [f"{name} (slipping)"
+               for name, md in zip(model.friction_springs, modes[model.n_lash:], strict=True)
+               if md != 0 and model.springs[model.network.spring_names.index(name)]
+               .friction.series]  # type: ignore[union-attr]
+    return assumed or "all springs linear", ", ".join(cannot) or "none"
 
 
 class ModeComparison(DatasetResult):

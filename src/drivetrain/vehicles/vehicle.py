@@ -26,12 +26,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError, plain
-from drivetrain.network import Differential, Gear, Ground, Inertia, Network, Spring
+from drivetrain.network import (
+    Differential,
+    Friction,
+    Gear,
+    Ground,
+    Inertia,
+    Network,
+    Spring,
+)
 from drivetrain.vehicles.limits import check_range
 
 if TYPE_CHECKING:
@@ -225,7 +233,8 @@ class _Topology:
         return (_restore, (_Topology, {f.name: dict(getattr(self, f.name)) for f in fields(self)}))
 
 
-_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits")
+_MAPPING_FIELDS = ("info", "values", "modifications", "use_cases", "limits", "nonlinear",
+                   "available_nonlinear")
 
 
 def _restore(cls: type, state: dict) -> object:
@@ -267,6 +276,13 @@ class Vehicle:
     mount: Mount | None = None
     """The powertrain block on its mounts (``[mount]``, :mod:`drivetrain.vehicles.mount`);
     ``None``: no block, the old networks."""
+    nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """The *active* non-linear laws by spring name (backlash, torque-angle curve, clutch): used
+    by the time simulation; the linear analyses use each spring's linear value (contact
+    engaged, clutch locked, the stage around zero twist). Empty after loading: activate the
+    file's laws with :meth:`with_nonlinear_elements`."""
+    available_nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """The non-linear laws the file describes (active or not)."""
     _networks: dict[tuple[str, int], Network] = field(
         default_factory=dict, init=False, repr=False, compare=False)
     """Networks built from this (immutable) vehicle, by (kind, gear); a modified vehicle is a
@@ -408,7 +424,9 @@ class Vehicle:
         """The full torsional network with ``gear`` engaged: rims free, damping included.
 
         Tires and the vehicle mass are not torsional elements; the non-linear simulation attaches
-        them to :attr:`wheel_nodes`.
+        them to :attr:`wheel_nodes`. The springs carry the active non-linear laws
+        (:meth:`with_nonlinear_elements`) for the time simulation; the matrices use their linear
+        values (:attr:`linear_state` says which state that is).
         """
         cached = self._networks.get(("full", gear))
         if cached is None:
@@ -426,9 +444,11 @@ class Vehicle:
                 elements.append(Inertia(name, self.value_in_gear(name, gear), node,
                                         self.info[name].title))
         for name, (a, b) in self.topology.springs.items():
-            elements.append(Spring(name, a, b, self.value_in_gear(name, gear),
+            c = self.value_in_gear(name, gear)
+            elements.append(Spring(name, a, b, c,
                                    self.value_in_gear(f"{name}.damping", gear) if damping
-                                   else 0.0, self.info[name].title))
+                                   else 0.0, self.info[name].title,
+                                   **self._spring_laws(name, c)))
         for name, (a, b) in self.topology.gears.items():
             elements.append(Gear(name, a, b, self.value_in_gear(name, gear), self.info[name].title))
         for name, (carrier, left, right) in self.topology.differentials.items():
@@ -438,9 +458,87 @@ class Vehicle:
             return self.mount.with_values(self.values).apply(elements)
         return elements
 
+    def _spring_laws(self, name: str, stiffness: float) -> dict[str, Any]:
+        """Keyword arguments of the non-linear law of spring ``name`` (the curve scaled to the
+        current stiffness)."""
+        laws = dict(self.nonlinear.get(name, {}))
+        if not laws:
+            return {}
+        laws.pop("error", None)
+        per = laws.pop("curve_torque_per_stiffness", None)
+        if per is not None:
+            laws["curve_torque"] = tuple(stiffness * r for r in per)
+        fr = laws.pop("friction", None)
+        if fr is not None:
+            laws["friction"] = Friction(**fr)
+        return laws
+
+    def tire_relaxation(self) -> dict[str, float]:
+        """Keyword arguments of the tire relaxation for
+        :class:`drivetrain.simulation.DrivetrainModel` (none: the instantaneous slip)."""
+        sigma = self.values.get("tire.relaxation_length")
+        if sigma is None or "tire" not in self.nonlinear:
+            return {}
+        return {"relaxation_length": float(cast(float, sigma)),
+                "low_speed_damping": float(cast(float, self.values["tire.low_speed_damping"])),
+                "low_speed": float(cast(float, self.values["tire.low_speed"]))}
+
+    def linear_elements(self) -> Vehicle:
+        """The same vehicle without backlash, curves and clutches: every spring linear in the
+        time simulation too (the behaviour of a freshly loaded vehicle)."""
+        return replace(self, nonlinear=MappingProxyType({}))
+
+    def with_nonlinear_elements(self, *names: str) -> Vehicle:
+        """The same vehicle with the non-linear laws of the file active in the time simulation:
+        all of them, or those of the springs ``names`` (``"tire"``: the tire relaxation).
+
+        Examples
+        --------
+        >>> from drivetrain.vehicles import load_vehicle
+        >>> car = load_vehicle("reference-6cyl").with_nonlinear_elements()
+        >>> sorted(car.nonlinear)
+        ['c2', 'c3', 'c6', 'tire']
+        """
+        chosen = names or tuple(self.available_nonlinear)
+        unknown = [n for n in chosen if n not in self.available_nonlinear]
+        if unknown:
+            raise ParameterError(
+                "no backlash, characteristic or clutch in the file for "
+                + ", ".join(unknown), source=self.path, key=unknown[0],
+                expected="one of " + (", ".join(self.available_nonlinear) or "(none)"))
+        for n in chosen:
+            error = self.available_nonlinear[n].get("error")
+            if error is not None:
+                raise error
+        return replace(self, nonlinear=MappingProxyType(
+            {n: self.available_nonlinear[n] for n in chosen}))
+
+    @property
+    def linear_state(self) -> str:
+        """What the linear analyses assume of the non-linear springs."""
+        if not self.nonlinear:
+            return "all springs linear"
+        parts = []
+        for name, laws in self.nonlinear.items():
+            if name == "tire":
+                parts.append("tire: relaxation ignored (the linearised slip of eq. (4))")
+                continue
+            what = []
+            if "lash" in laws:
+                what.append("backlash contact engaged")
+            if "curve_angle" in laws:
+                what.append("stage around zero twist")
+            fr = laws.get("friction")
+            if fr is not None:
+                what.append("clutch locked" if fr["series"] else "friction branch ignored")
+            parts.append(f"{name}: {', '.join(what)}")
+        return "; ".join(parts)
+
     def simplified(self, gear: int) -> Network:
         """The linear chain of paper §4.1 with ``gear`` engaged: rims (and with them the
-        vehicle) fixed to the inertial frame, tires and damping dropped."""
+        vehicle) fixed to the inertial frame, tires and damping dropped. Non-linear springs enter
+        with their linear value (contact engaged, clutch locked, the stage around zero twist:
+        :attr:`linear_state`)."""
         cached = self._networks.get(("simplified", gear))
         if cached is None:
             # the same as simplify(self.network(gear), self.wheel_nodes), in one construction
