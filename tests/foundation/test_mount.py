@@ -209,3 +209,35 @@ def test_mount_values_are_parameters_of_the_vehicle(mounted):
         mounted.with_values({"block": -1.0})
     plain = with_mount(mounted, None)
     assert "mount" not in plain.info and "block" not in plain.values and plain.mount is None
+
+
+def test_the_model_of_a_mounted_vehicle_reacts_on_the_block(mounted):
+    """``from_vehicle`` puts the reaction on the block (virtual work of the torque pair:
+    ``k_e = K[crank] - K[block]``), and every derived model keeps it."""
+    from drivetrain.simulation import DrivetrainModel
+
+    model = DrivetrainModel.from_vehicle(mounted, 2)
+    net = model.network
+    expected = net.node_map("j2") - net.node_map("block")
+    assert np.array_equal(model.k_eng, expected)
+    assert model.reaction_node == "block" and model.attrs["mount"] == "block"
+    assert np.array_equal(model.with_grade(0.05).k_eng, expected)
+    assert np.array_equal(model.with_network(net).k_eng, expected)
+    fixed = DrivetrainModel.from_vehicle(mounted, 2, rims="fixed")
+    assert np.array_equal(fixed.k_eng, fixed.network.node_map("j2")
+                          - fixed.network.node_map("block"))
+    # without a mount nothing changes
+    plain = DrivetrainModel.from_vehicle(with_mount(mounted, None), 2)
+    assert plain.reaction_node is None
+    assert np.array_equal(plain.k_eng, plain.network.node_map("j2"))
+
+
+def test_a_derived_model_keeps_the_tire_relaxation():
+    from drivetrain.simulation import DrivetrainModel
+
+    car = load_vehicle("reference-6cyl").with_nonlinear_elements()
+    model = DrivetrainModel.from_vehicle(car, 1)
+    assert model.relaxation[0] > 0.0 and model.nu == 2
+    for derived in (model.with_grade(0.1), model.with_network(model.network)):
+        assert derived.relaxation == model.relaxation and derived.nu == 2
+        assert derived.state_names == model.state_names

@@ -118,9 +118,11 @@ class DrivetrainModel:
         relaxation_length: float = 0.0,
         low_speed_damping: float = 0.04,
         low_speed: float = 1.0,
+        reaction_node: str | None = None,
     ) -> None:
         self.network = network
         self.torque_node = torque_node
+        self.reaction_node = reaction_node
         self.wheel_nodes = tuple(wheel_nodes)
         self.tire = tire
         self.vehicle = vehicle
@@ -153,6 +155,13 @@ class DrivetrainModel:
         if not np.any(self.k_eng):
             raise ParameterError("the engine torque node is fixed", key="torque_node",
                                  value=torque_node)
+        if reaction_node is not None:
+            # the gas torque acts between crank and block: the virtual work of the torque pair
+            # is T (delta phi_crank - delta phi_block), so k_e = K[crank] - K[block]
+            if reaction_node not in network.nodes:
+                raise ParameterError("not a node of the network", key="reaction_node",
+                                     value=reaction_node)
+            self.k_eng = self.k_eng - network.node_map(reaction_node)
         self.wheel_map = np.array([network.node_map(w) for w in self.wheel_nodes],
                                   dtype=float).reshape(len(self.wheel_nodes), self.n)
         self.G = network.twist_map
@@ -191,8 +200,12 @@ class DrivetrainModel:
         if not damping:
             network = network.without_damping()
         attrs["damping"] = int(bool(damping))
+        mount = getattr(vehicle, "mount", None)
+        reaction = mount.node if mount is not None else None
+        if reaction is not None:
+            attrs["mount"] = reaction
         if rims == "fixed":
-            return cls(network, vehicle.engine.torque_node, attrs=attrs)
+            return cls(network, vehicle.engine.torque_node, attrs=attrs, reaction_node=reaction)
         chassis, tire = vehicle.chassis, vehicle.tire
         if chassis is None or tire is None:
             raise ParameterError("the vehicle file has no [chassis] or [tire] section",
@@ -201,7 +214,7 @@ class DrivetrainModel:
                                                 grade=grade, speed_floor=tire.slip_speed_floor)
         return cls(network, vehicle.engine.torque_node, vehicle.wheel_nodes,
                    MagicFormula(tire.b), road, wheel_radius=chassis.wheel_radius,
-                   slip_speed_floor=tire.slip_speed_floor, attrs=attrs,
+                   slip_speed_floor=tire.slip_speed_floor, attrs=attrs, reaction_node=reaction,
                    **vehicle.tire_relaxation())
 
     def with_grade(self, grade: float) -> DrivetrainModel:
@@ -216,7 +229,27 @@ class DrivetrainModel:
                                attrs={**self.attrs, "grade_rad": float(grade)},
                                relaxation_length=self.relaxation[0],
                                low_speed_damping=self.relaxation[1],
-                               low_speed=self.relaxation[2])
+                               low_speed=self.relaxation[2], reaction_node=self.reaction_node)
+
+    def with_network(self, network: Network, **attrs: Any) -> DrivetrainModel:
+        """The same tires, road, tire relaxation, engine node and engine-torque reaction on
+        another network (a phase of a gear shift); the reaction is kept when the network still
+        has the block node.
+
+        Parameters
+        ----------
+        network
+            The new network.
+        **attrs
+            Attributes to add or replace.
+        """
+        reaction = self.reaction_node if self.reaction_node in network.nodes else None
+        return DrivetrainModel(network, self.torque_node, self.wheel_nodes, self.tire,
+                               self.vehicle, wheel_radius=self.radius,
+                               slip_speed_floor=self.floor, attrs={**self.attrs, **attrs},
+                               relaxation_length=self.relaxation[0],
+                               low_speed_damping=self.relaxation[1],
+                               low_speed=self.relaxation[2], reaction_node=reaction)
 
     # -- layout ---------------------------------------------------------------------------------
     @property

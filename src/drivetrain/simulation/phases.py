@@ -254,15 +254,7 @@ def with_network(model: DrivetrainModel, network: Network, **attrs: Any) -> Driv
     **attrs
         Attributes to add or replace.
     """
-    new = DrivetrainModel(network, model.torque_node, model.wheel_nodes, model.tire,
-                          model.vehicle, wheel_radius=model.radius,
-                          slip_speed_floor=model.floor, attrs={**model.attrs, **attrs})
-    block = model.attrs.get("mount")
-    if isinstance(block, str) and block in network.nodes:
-        from drivetrain.vehicles.mount import engine_torque_map
-
-        new.k_eng = engine_torque_map(network, model.torque_node, block)
-    return new
+    return model.with_network(network, **attrs)
 
 
 def _phase_times(t_start: float, t_end: float, dt: float, first: bool) -> np.ndarray:

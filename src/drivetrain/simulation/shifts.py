@@ -88,14 +88,9 @@ def neutral_network(network: Network, stage: str) -> Network:
 
 
 def _steady(model: DrivetrainModel, vehicle_speed: float, torque: float | None) -> SteadyState:
-    """:func:`steady_state`, keeping an engine-torque reaction on a mount block: the road grade
-    is solved first, then the steady state is found on the re-wrapped model of that grade
-    (``with_grade`` rebuilds the model without the reaction)."""
-    steady = steady_state(model, vehicle_speed=vehicle_speed, torque=torque)
-    if "mount" not in model.attrs or torque is None:
-        return steady
-    graded = with_network(steady.model, steady.model.network)
-    return steady_state(graded, vehicle_speed=vehicle_speed, torque=None)
+    """:func:`steady_state` of ``model`` (the model keeps an engine-torque reaction on a mount
+    block through ``with_grade``)."""
+    return steady_state(model, vehicle_speed=vehicle_speed, torque=torque)
 
 
 def _engine_side(network: Network, wheel: str) -> float:

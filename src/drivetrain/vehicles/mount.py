@@ -288,11 +288,8 @@ def engine_torque_map(network: Network, torque_node: str, block: str | None) -> 
 
 
 def mounted_model(vehicle: Vehicle, gear: int, **kwargs: Any) -> DrivetrainModel:
-    """:meth:`DrivetrainModel.from_vehicle` with the engine torque's reaction on the block.
-
-    Interim until :class:`~drivetrain.simulation.model.DrivetrainModel` takes the reaction node
-    itself: the model's engine-torque map is replaced by :func:`engine_torque_map` before the
-    model is packed for the kernels. Without a mount it is ``from_vehicle`` unchanged.
+    """:meth:`DrivetrainModel.from_vehicle`, which puts the engine torque's reaction on the
+    block of a mounted vehicle (``reaction_node``, the map of :func:`engine_torque_map`).
 
     Parameters
     ----------
@@ -305,10 +302,4 @@ def mounted_model(vehicle: Vehicle, gear: int, **kwargs: Any) -> DrivetrainModel
     """
     from drivetrain.simulation.model import DrivetrainModel
 
-    model = DrivetrainModel.from_vehicle(vehicle, gear, **kwargs)
-    mount = getattr(vehicle, "mount", None)
-    if mount is not None:
-        model.k_eng = engine_torque_map(model.network, model.torque_node, mount.node)
-        model._packed = None
-        model.attrs["mount"] = mount.node
-    return model
+    return DrivetrainModel.from_vehicle(vehicle, gear, **kwargs)
