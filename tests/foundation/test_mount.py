@@ -155,8 +155,8 @@ def test_without_reaction_the_block_carries_only_the_stage_reaction(mounted):
 @pytest.mark.parametrize(("change", "key", "message"), [
     ({"stiff": "1 N*m/rad"}, "mount.stiff", "unknown key"),
     ({"roll_stiffness": None}, "mount.roll_stiffness", "required"),
-    ({"block_inertia": "10 kg"}, "mount.block_inertia", ""),
-    ({"block_inertia": "-1 kg*m^2"}, "mount.block_inertia", ""),
+    ({"block_inertia": "10 kg"}, "mount.block_inertia", "wrong dimension"),
+    ({"block_inertia": "-1 kg*m^2"}, "mount.block_inertia", "must be positive"),
     ({"housed": ["u9"]}, "mount.housed", "names no gear stage"),
     ({"housed": "u3"}, "mount.housed", "list of gear names"),
     ({"node": "j3"}, "mount.node", "new element name"),
