@@ -8,15 +8,18 @@ sensitivities). The baseline's stiffness and inertia arrays are built before its
 sweep times everything it does: sampling, inverse CDFs, assembly of the variants, the kernel, the
 slopes and storing. Prints samples per second, the ratio sweep / baseline (target >= 0.8), the
 Zarr-store variant, and the peak memory of a store-backed sweep at two sizes (bounded: it must not
-grow with the number of samples). With ``TIPIN`` > 0 also: that many tip-in time simulations on
-one and on two local worker processes (parallel efficiency = t1 / (2 t2), including the pool's
-start-up, which is printed separately). ``startup`` measures the start-up of a fresh 2-worker
-spawn pool (until both workers returned one tip-in sample) against its baseline, one fresh
-interpreter doing one worker's work in series (import, bind, one sample), with the phases of that
-work. Usage::
+grow with the number of samples). With ``TIPIN`` > 0 (or mode ``tipin``) also:
+that many tip-in time simulations in this process (T1) and on two local worker processes (T2: the
+first pool of a fresh interpreter whose spec is bound, fork-server start-up included; and a second
+pool of that interpreter); parallel efficiency = T1 / (2 T2), with the CPU seconds of the parent
+and of every pool process and the load average (the 2 cores are shared). ``startup`` measures the
+start-up of the first 2-worker pool of a fresh interpreter (until both workers returned one
+tip-in sample) against its baseline, one fresh interpreter doing one worker's work in series
+(import, bind, one sample), with the phases of that work. Usage::
 
     python benchmarks/bench_sweep.py [N] [REPEATS] [TIPIN]   # thread variables set to 1
     python benchmarks/bench_sweep.py startup [REPEATS]
+    python benchmarks/bench_sweep.py tipin [TIPIN] [REPEATS]
 """
 
 from __future__ import annotations
@@ -99,27 +102,94 @@ def tipin_spec(n: int) -> dict:
             "evaluate": [{"kind": "tip-in", "duration": 3.0}]}
 
 
-def tipin(n: int, repeats: int) -> None:
-    from drivetrain.sweep.execute import run_blocks
+_POOL_RUN = """
+import json, os, resource, sys, time
+sys.path.insert(0, {here!r})
+import psutil
+from bench_sweep import tipin_spec
+from drivetrain.sweep import run
+from drivetrain.sweep.evaluate import problem_for
+problem = problem_for(tipin_spec({n}))  # the parent's state before its pool: spec bound,
+problem.design.block(0, 1)               # samplers imported (as in run())
+me = psutil.Process()
+cpu = {{}}
 
+def on_block(done, total, samples):
+    if done == total:  # the pool still runs: CPU seconds of its worker processes
+        for p in me.children(recursive=True):
+            try:
+                cpu[p.pid] = (" ".join(p.cmdline())[-60:], sum(p.cpu_times()[:2]))
+            except psutil.Error:
+                pass
+
+walls = []
+for _ in range(2):  # the first pool of this process (fork server started), then a second one
+    c0, t0 = time.process_time(), time.perf_counter()
+    run(tipin_spec({n}), workers=2, on_block=on_block)
+    walls.append(time.perf_counter() - t0)
+    if len(walls) == 1:
+        first_cpu, parent_cpu = dict(cpu), time.process_time() - c0
+print(json.dumps({{"walls": walls, "parent_cpu": parent_cpu,
+                  "cpu": sorted(v for v in first_cpu.values())}}))
+"""
+
+
+def _fresh_pool_run(n: int) -> dict:
+    """A fresh interpreter (spec bound, samplers imported, no pool yet) runs the sweep on 2
+    workers twice: wall times, its own CPU and the CPU of every process of its pool."""
+    import json
+
+    code = _POOL_RUN.format(here=str(Path(__file__).parent), n=n)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def tipin(n: int, repeats: int) -> None:
+    """Parallel efficiency T1 / (2 T2): T1 the sweep in this process (warm), T2 on 2 local
+    worker processes, the first pool of a fresh interpreter (server start-up included)."""
     run(tipin_spec(4), workers=1)  # numba cache loaded in this process
-    problem = problem_for(tipin_spec(n))
-    t0 = time.perf_counter()
-    list(run_blocks(problem, [(0, 0, 1), (1, 1, 2)], workers=2))  # spawn + import + 1 sample
-    startup = time.perf_counter() - t0
-    one, two = [], []
+    load0 = os.getloadavg()
+    one, one_cpu, fresh = [], [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         run(tipin_spec(n), workers=1)
         one.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        run(tipin_spec(n), workers=2)
-        two.append(time.perf_counter() - t0)
-    t1, t2 = statistics.median(one), statistics.median(two)
-    print(f"{n} tip-in simulations (3 s each), median of {repeats}; load {os.getloadavg()}")
-    print(f"  1 worker (this process): {t1:.2f} s, {n / t1:.1f} simulations/s")
-    print(f"  2 worker processes     : {t2:.2f} s, parallel efficiency {t1 / (2 * t2):.3f} "
-          f"(target >= 0.9); pool start-up with one sample each {startup:.2f} s")
+        one_cpu.append(time.process_time() - c0)
+        fresh.append(_fresh_pool_run(n))
+    t1 = statistics.median(one)
+    t2 = statistics.median(f["walls"][0] for f in fresh)
+    t2_again = statistics.median(f["walls"][1] for f in fresh)
+    effs = sorted(a / (2 * f["walls"][0]) for a, f in zip(one, fresh, strict=True))
+    print(f"{n} tip-in simulations (3 s each), median of {repeats}; load before {load0}, "
+          f"after {os.getloadavg()}")
+    print(f"  1 worker (this process): {t1:.2f} s ({statistics.median(one_cpu):.2f} s CPU), "
+          f"{n / t1:.1f} simulations/s")
+    print(f"  2 workers, first pool of a fresh process: {t2:.2f} s, parallel efficiency "
+          f"T1 / (2 T2) = {t1 / (2 * t2):.3f} (target >= 0.9; per run {effs})")
+    print(f"  2 workers, second pool of that process (server running): {t2_again:.2f} s, "
+          f"efficiency {t1 / (2 * t2_again):.3f}")
+    for k, f in enumerate(fresh):
+        procs = ", ".join(f"{c:.2f} s ({name.split(';')[0][-24:]})" for name, c in f["cpu"])
+        busy = sum(c for _, c in f["cpu"])
+        print(f"  run {k}: parent {f['parent_cpu']:.2f} s CPU; pool processes {procs}; "
+              f"CPU share of 2 cores used by them {busy / (2 * f['walls'][0]):.2f}")
+
+
+_STARTUP = """
+import sys, time
+sys.path.insert(0, {here!r})
+from bench_sweep import tipin_spec
+from drivetrain.sweep.evaluate import problem_for
+from drivetrain.sweep.execute import run_blocks
+p = problem_for(tipin_spec(64))
+p.design.block(0, 1)
+t0 = time.perf_counter()
+list(run_blocks(p, [(0, 0, 1), (1, 1, 2)], workers=2))
+t1 = time.perf_counter()
+list(run_blocks(p, [(0, 0, 1), (1, 1, 2)], workers=2))
+print(t1 - t0, time.perf_counter() - t1)
+"""
 
 
 _WORKER = """
@@ -138,26 +208,28 @@ print(t4 - t0, t1 - t0, t2 - t1, t3 - t2, t4 - t3)
 
 
 def startup(repeats: int) -> None:
-    """Median start-up of a fresh 2-worker pool against one fresh worker's work in series."""
-    from drivetrain.sweep.execute import run_blocks
-
-    problem = problem_for(tipin_spec(64))
-    list(run_blocks(problem, [(0, 0, 1)], workers=1))  # this process: numba cache, vehicle
-    pool, fresh = [], []
+    """Median start-up of the first 2-worker pool of a fresh process (its spec bound) until both
+    workers returned one tip-in sample, against one fresh worker's work in series."""
+    pool, again, fresh = [], [], []
     for _ in range(repeats):
         out = subprocess.run([sys.executable, "-c", _WORKER.format(spec=tipin_spec(64))],
                              capture_output=True, text=True, check=True)
         fresh.append([float(v) for v in out.stdout.split()])
-        t0 = time.perf_counter()
-        list(run_blocks(problem, [(0, 0, 1), (1, 1, 2)], workers=2))
-        pool.append(time.perf_counter() - t0)
+        out = subprocess.run([sys.executable, "-c",
+                              _STARTUP.format(here=str(Path(__file__).parent))],
+                             capture_output=True, text=True, check=True)
+        first, second = (float(v) for v in out.stdout.split())
+        pool.append(first)
+        again.append(second)
     phases = np.median(np.array(fresh), axis=0)
     p = statistics.median(pool)
     print(f"pool start-up, median of {repeats}; load {os.getloadavg()}")
     print(f"  one fresh worker in series: {phases[0]:.2f} s = import {phases[1]:.2f} + bind "
           f"{phases[2]:.2f} + design rows {phases[3]:.2f} + first sample {phases[4]:.2f}")
-    print(f"  2-worker spawn pool, one sample each: {p:.2f} s (target < 2 s), "
-          f"ratio to one fresh worker {p / phases[0]:.2f}")
+    print(f"  first 2-worker pool of a fresh process, one sample each: {p:.2f} s "
+          f"(target < 2 s; runs {sorted(round(v, 2) for v in pool)}), ratio to one fresh "
+          f"worker {p / phases[0]:.2f}; a second pool (server running) "
+          f"{statistics.median(again):.2f} s")
 
 
 def main(n: int = 1_000_000, repeats: int = 3, n_tipin: int = 0) -> None:
@@ -186,5 +258,7 @@ def main(n: int = 1_000_000, repeats: int = 3, n_tipin: int = 0) -> None:
 if __name__ == "__main__":
     if sys.argv[1:2] == ["startup"]:
         startup(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
+    elif sys.argv[1:2] == ["tipin"]:
+        tipin(*(int(a) for a in sys.argv[2:4]))
     else:
         main(*(int(a) for a in sys.argv[1:4]))

@@ -24,15 +24,17 @@ every mode with tires, vehicle mass and damping included.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 from drivetrain.results import DatasetResult
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.reference import axle_load_and_forces
 from drivetrain.tires import slip_derivatives
+
+if TYPE_CHECKING:  # xarray only where a dataset is built: the solver calls jacobian every run
+    import xarray as xr
 
 __all__ = ["Linearisation", "ModeComparison", "compare_with_simplified",
            "finite_difference_jacobian", "jacobian", "linearise"]
@@ -199,6 +201,8 @@ def linearise(model: DrivetrainModel, y: np.ndarray, *, dtorque_domega: float = 
     freq = lam_o.imag / (2 * np.pi)
     labels = mode_labels(freq, strain, kin[: len(net.inertia_names)], net.spring_names,
                          net.inertia_names, groups or {}) if freq.size else []
+    import xarray as xr
+
     ds = xr.Dataset(
         {
             "frequency": ("mode", freq, {"units": "Hz", "long_name": "damped frequency"}),
@@ -335,6 +339,8 @@ def compare_with_simplified(vehicle: Any, gears: Any = None, *,
         "label", "label_detailed", "explanation") else float)) for k, v in rows.items()}
     for k in ("f_simplified", "f_detailed", "f_natural"):
         data[k] = (*data[k], {"units": "Hz"})
+    import xarray as xr
+
     ds = xr.Dataset(data, coords={"gear": gears, "mode": np.arange(1, (n_modes or 0) + 1)},
                     attrs={"vehicle": vehicle.name, "engine_speed_rpm": engine_speed * 30 / math.pi,
                            "torque": "road load" if torque is None else float(torque)})

@@ -33,7 +33,8 @@ from drivetrain.sweep.spec import (
     quantity,
 )
 
-__all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for"]
+__all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for", "warm_worker",
+           "worker_task"]
 
 
 @dataclass(frozen=True)
@@ -310,13 +311,12 @@ class Problem:
                                                   sample_rate=ev.sample_rate))
             out = {ev.name: float(result.amplitude().sel(spring=ev.element))}
         elif isinstance(ev, TipInEvaluation):
-            from drivetrain.simulation import TipIn, simulate
+            from drivetrain.simulation.manoeuvres import TipIn
 
             speeds, torque = self._tipin_quantities(ev, k)
-            result = simulate(car, TipIn(gear=ev.gear, torque=torque, t_tip=ev.t_tip,
-                                         rise_time=ev.rise_time, duration=ev.duration,
-                                         sample_rate=ev.sample_rate, **speeds))
-            metrics = result.shuffle().to_dict()
+            metrics = _tipin_metrics(car, TipIn(gear=ev.gear, torque=torque, t_tip=ev.t_tip,
+                                                rise_time=ev.rise_time, duration=ev.duration,
+                                                sample_rate=ev.sample_rate, **speeds))
             out = {f"{ev.name}_{m}": float(metrics[m]) for m in ev.metrics}
         else:
             from drivetrain.response import forced_response
@@ -330,6 +330,31 @@ class Problem:
         if bad:
             raise ArithmeticError(f"output {bad[0]} is not finite")
         return out
+
+
+def _tipin_metrics(car: Any, manoeuvre: Any) -> dict[str, Any]:
+    """Shuffle metrics of one tip-in, equal bit for bit to ``simulate(car, manoeuvre).shuffle()``
+    without building its xarray Dataset (whose import and construction cost a worker ~0.6 s at
+    start and ~15 % of every sample): the same solver, the longitudinal acceleration from the same
+    output kernel as :meth:`SimulationResult.from_solution` (the state derivative of the vehicle
+    speed) and the same :func:`shuffle_metrics` at the manoeuvre's tip-in time."""
+    from drivetrain.simulation.solvers import CompiledSolver
+
+    prepared = manoeuvre.prepare(car)
+    model, torque = prepared.model, prepared.torque
+    if torque.function is not None or not model.has_vehicle:  # not a tabulated tip-in
+        from drivetrain.simulation.simulate import simulate
+
+        return dict(simulate(car, manoeuvre).shuffle().to_dict())
+    from drivetrain.analysis.shuffle import shuffle_metrics
+    from drivetrain.simulation import _kernels
+
+    out = CompiledSolver().solve(model, prepared.y0, torque, prepared.t_eval)
+    t = np.ascontiguousarray(out.t, dtype=float)
+    y = np.ascontiguousarray(out.y, dtype=float)
+    dy = _kernels.outputs(t, y, *model.kernel_args(*torque.kernel_table()))[0]
+    t_event = float(prepared.attrs.get("t_tip_s", 0.0))
+    return dict(shuffle_metrics(t, dy[:, model.slices()[2]], t_event=t_event).to_dict())
 
 
 _METRIC_UNITS = {"frequency": "Hz", "frequency_fit": "Hz", "peak_to_peak": "m/s^2",
@@ -370,9 +395,18 @@ def evaluate_task(spec_json: dict[str, Any], start: int, stop: int,
     return problem_for(spec_json).evaluate_block(start, stop, u=u)
 
 
+_WORKER: list[Problem] = []  # the problem a pool worker was started with (warm_worker)
+
+
 def warm_worker(spec_json: dict[str, Any],
                 quantities: dict[tuple[str, str], float] | None = None) -> None:
     """Pool initializer: take the parent's SI values of the spec's quantities (no unit registry
-    to load), import the evaluation and bind the spec while the parent draws the design."""
+    to load) and bind the spec once per worker (:func:`worker_task` then gets only the block)."""
     QUANTITIES.update(quantities or {})
-    problem_for(spec_json)
+    _WORKER[:] = [problem_for(spec_json)]
+
+
+def worker_task(start: int, stop: int, u: np.ndarray) -> BlockResult:
+    """Task of a local pool worker: design rows ``start:stop`` (``u``, drawn by the parent) of
+    the problem bound by :func:`warm_worker`."""
+    return _WORKER[0].evaluate_block(start, stop, u=u)

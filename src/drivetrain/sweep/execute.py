@@ -12,10 +12,16 @@ import os
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from drivetrain.sweep.evaluate import BlockResult, Problem, evaluate_task, warm_worker
-from drivetrain.sweep.spec import QUANTITIES, ModalEvaluation
+from drivetrain.sweep.evaluate import (
+    BlockResult,
+    Problem,
+    evaluate_task,
+    warm_worker,
+    worker_task,
+)
+from drivetrain.sweep.spec import QUANTITIES, ModalEvaluation, SweepSpec
 
-__all__ = ["run_blocks"]
+__all__ = ["prestart", "run_blocks"]
 
 Block = tuple[int, int, int]  # (index, start, stop)
 
@@ -25,23 +31,48 @@ def _serial(problem: Problem, blocks: Sequence[Block]) -> Iterator[tuple[int, Bl
         yield index, problem.evaluate_block(start, stop)
 
 
-def _ready() -> None:
-    """A no-op task: submitting one per worker starts the workers at once."""
+def _context() -> Any:
+    """The pool's start method: a fork server where the platform has one (Linux, macOS), else
+    spawn. Neither forks this process (its threads: Zarr's event loop, a progress bar, numba
+    state); the server is a fresh interpreter that imports the evaluation and loads the compiled
+    kernels once (:mod:`drivetrain.sweep._warm`, and this program's main module), and every worker
+    is forked from it, so the workers share those instead of each importing them."""
+    import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["__main__", "drivetrain.sweep._warm"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+def prestart(spec: SweepSpec, workers: int | None, client: Any = None) -> None:
+    """Start the pool's fork server now if ``spec`` will run on a local pool, so that it imports
+    and loads the kernels while this process binds the spec and opens the store."""
+    if client is None and _local_workers(spec, workers) > 1:
+        ctx = _context()
+        if ctx.get_start_method() == "forkserver":
+            from multiprocessing import forkserver
+
+            forkserver.ensure_running()
+
+
+def _local_workers(spec: SweepSpec, workers: int | None) -> int:
+    if workers is None:
+        modal_only = all(isinstance(e, ModalEvaluation) for e in spec.evaluate)
+        return 1 if modal_only else (os.cpu_count() or 1)
+    return int(workers)
 
 
 def _pool(problem: Problem, spec_json: dict, blocks: Sequence[Block], workers: int
           ) -> Iterator[tuple[int, BlockResult]]:
-    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    # spawn: no forked numba/threads state; workers import the installed package. They start
-    # (imports, binding the spec: warm_worker) while this process draws the design rows, which
-    # it sends with each task, so that workers never import the samplers (scipy.stats, SALib).
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=warm_worker,
+    # The spec goes to every worker once (initializer: bind it, no unit registry); a task is
+    # (start, stop, design rows), drawn here so that workers never import the samplers
+    # (scipy.stats, SALib); at most 2 tasks per worker are in flight (bounded memory).
+    with ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=warm_worker,
                              initargs=(spec_json, dict(QUANTITIES))) as pool:
-        for _ in range(workers):
-            pool.submit(_ready)
         pending: list[tuple[int, Any]] = []
         queue = list(blocks)
         try:
@@ -49,8 +80,7 @@ def _pool(problem: Problem, spec_json: dict, blocks: Sequence[Block], workers: i
                 while queue and len(pending) < 2 * workers:
                     index, start, stop = queue.pop(0)
                     u = problem.design.block(start, stop)
-                    pending.append((index, pool.submit(evaluate_task, spec_json, start, stop,
-                                                       u)))
+                    pending.append((index, pool.submit(worker_task, start, stop, u)))
                 index, future = pending.pop(0)
                 yield index, future.result()
         finally:
@@ -116,10 +146,7 @@ def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
             if own:
                 client.close()
         return
-    if workers is None:
-        modal_only = all(isinstance(e, ModalEvaluation) for e in problem.spec.evaluate)
-        workers = 1 if modal_only else (os.cpu_count() or 1)
-    workers = min(int(workers), max(len(blocks), 1))
+    workers = min(_local_workers(problem.spec, workers), max(len(blocks), 1))
     if workers <= 1:
         yield from _serial(problem, blocks)
     else:

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from drivetrain.sweep.evaluate import problem_for
-from drivetrain.sweep.execute import run_blocks
+from drivetrain.sweep.execute import prestart, run_blocks
 from drivetrain.sweep.result import SweepResult
 from drivetrain.sweep.spec import SweepSpec, load_spec
 from drivetrain.sweep.storage import MemorySink, ZarrSink
@@ -49,6 +49,7 @@ def run(
     SweepResult
     """
     spec = load_spec(spec)
+    prestart(spec, workers, client)  # a local pool's server starts while the spec is bound
     problem = problem_for(spec)
     n, chunk = problem.design.n_total, problem.chunk
     blocks = [(i, s, min(s + chunk, n)) for i, s in enumerate(range(0, n, chunk))]
