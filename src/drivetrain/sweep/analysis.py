@@ -50,26 +50,40 @@ def share_outside(values: np.ndarray, low: float, high: float) -> float:
 
 
 def sobol_indices(problem: dict, values: np.ndarray, *, conf_level: float = 0.95,
-                  resamples: int = 200, seed: int = 0) -> dict[str, dict[str, float]]:
+                  resamples: int = 200, seed: int = 0,
+                  second_order: bool = False) -> dict[str, dict[str, Any]]:
     """First-order and total Sobol indices (SALib ``sobol.analyze``, Saltelli 2010 / Jansen
     estimators) with bootstrap confidence half-widths ``S1_conf``, ``ST_conf``.
 
     ``values`` are the outputs of the Saltelli design in design order; failed samples (NaN) make
-    the indices NaN (the estimator needs every row of a block).
+    the indices NaN (the estimator needs every row of a block). ``second_order`` (the design
+    built with it): also ``S2`` and ``S2_conf``, ``{other parameter: index}`` per parameter,
+    the share of the variance due to the interaction of the pair alone,
+    ``S_ij = V_ij / V`` with ``V_ij = V[E(Y | X_i, X_j)] - V_i - V_j`` (Saltelli 2002).
     """
     y = np.asarray(values, dtype=float)
     names = problem["names"]
+    keys = ("S1", "ST", "S1_conf", "ST_conf")
     if not np.all(np.isfinite(y)):
-        return {n: dict.fromkeys(("S1", "ST", "S1_conf", "ST_conf"), math.nan) for n in names}
+        out: dict[str, dict[str, Any]] = {n: dict.fromkeys(keys, math.nan) for n in names}
+        if second_order:
+            for n in names:
+                out[n] |= {k: {m: math.nan for m in names if m != n} for k in ("S2", "S2_conf")}
+        return out
     from SALib.analyze import sobol
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        si = sobol.analyze(problem, y, calc_second_order=False, num_resamples=resamples,
+        si = sobol.analyze(problem, y, calc_second_order=second_order, num_resamples=resamples,
                            conf_level=conf_level, seed=seed)
-    return {n: {"S1": float(si["S1"][k]), "ST": float(si["ST"][k]),
-                "S1_conf": float(si["S1_conf"][k]), "ST_conf": float(si["ST_conf"][k])}
-            for k, n in enumerate(names)}
+    out = {n: {k: float(si[k][i]) for k in keys} for i, n in enumerate(names)}
+    if second_order:
+        for k in ("S2", "S2_conf"):
+            s2 = np.asarray(si[k], dtype=float)  # upper triangle filled, i < j
+            full = np.where(np.isnan(s2), s2.T, s2)
+            for i, n in enumerate(names):
+                out[n][k] = {m: float(full[i, j]) for j, m in enumerate(names) if j != i}
+    return out
 
 
 def morris_indices(problem: dict, u: np.ndarray, values: np.ndarray, *, levels: int,

@@ -36,11 +36,15 @@ class Design:
         Number of parameter groups ``D``.
     levels
         Morris: levels of the grid; grid: number of levels per group.
+    second_order
+        Saltelli: the rows for second-order indices too (``N (2 D + 2)`` instead of
+        ``N (D + 2)``).
     """
 
     def __init__(self, method: str, samples: int, seed: int, dims: int,
-                 levels: int | list[int] = 4) -> None:
+                 levels: int | list[int] = 4, second_order: bool = False) -> None:
         self.method = method
+        self.second_order = bool(second_order) and method == "saltelli"
         self.samples = int(samples)
         self.seed = int(seed)
         self.dims = int(dims)
@@ -50,7 +54,7 @@ class Design:
                 raise ParameterError("every parameter of a grid needs levels", key="parameters")
             self.n_total = math.prod(levels)
         elif method == "saltelli":
-            self.n_total = self.samples * (dims + 2)
+            self.n_total = self.samples * ((2 * dims if self.second_order else dims) + 2)
         elif method == "morris":
             self.n_total = self.samples * (dims + 1)
         elif method in ("montecarlo", "sobol", "lhs"):
@@ -85,7 +89,8 @@ class Design:
             with warnings.catch_warnings():  # SALib warns on N that is not a power of 2
                 warnings.simplefilter("ignore")
                 return salib_sobol.sample(self.problem([f"x{i}" for i in range(self.dims)]),
-                                          self.samples, calc_second_order=False, seed=self.seed)
+                                          self.samples, calc_second_order=self.second_order,
+                                          seed=self.seed)
         if self.method == "morris":
             from SALib.sample import morris as salib_morris
 

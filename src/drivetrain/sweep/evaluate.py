@@ -79,7 +79,8 @@ class Problem:
         d = spec.design
         levels: int | list[int] = (
             [len(s.levels) for s in self.scatters] if d.method == "grid" else d.levels)
-        self.design = Design(d.method, d.samples, spec.seed, len(self.scatters), levels)
+        self.design = Design(d.method, d.samples, spec.seed, len(self.scatters), levels,
+                             second_order=d.second_order)
         self.outputs: list[Output] = []
         self._modal: list[tuple[int, Any]] = []  # (evaluation index, resolved use case)
         self._slopes = False

@@ -125,16 +125,18 @@ class SweepResult(DatasetResult):
         """Share of the samples (that succeeded) with the output outside ``[low, high]``."""
         return share_outside(self.values(name), low, high)
 
-    def sobol(self, name: str, *, log: bool = False) -> dict[str, dict[str, float]]:
-        """First-order and total Sobol indices with bootstrap confidence (Saltelli design);
-        ``log``: of ``ln`` of the output."""
+    def sobol(self, name: str, *, log: bool = False) -> dict[str, dict[str, Any]]:
+        """First-order and total Sobol indices with bootstrap confidence (Saltelli design;
+        with ``second_order`` in the design also ``S2``, ``S2_conf`` per pair); ``log``: of ``ln``
+        of the output."""
         d = self.problem.spec.design
         if d.method != "saltelli":
             raise ValueError("Sobol indices need the saltelli design")
         y = self.values(name)
         return sobol_indices(self.problem.design.problem(self.problem.labels),
                              np.log(y) if log else y, conf_level=d.conf_level,
-                             resamples=d.resamples, seed=self.problem.spec.seed)
+                             resamples=d.resamples, seed=self.problem.spec.seed,
+                             second_order=d.second_order)
 
     def morris(self, name: str) -> dict[str, dict[str, float]]:
         """Morris elementary effects on the quantile scale (Morris design)."""

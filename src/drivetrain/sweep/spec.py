@@ -78,7 +78,8 @@ class DesignSpec(_Strict):
     """The design of experiments.
 
     ``samples``: Monte Carlo, LHS and Sobol: number of samples; Saltelli: base samples ``N``
-    (``N (D + 2)`` evaluations, first and total order); Morris: trajectories ``r``
+    (``N (D + 2)`` evaluations, first and total order; with ``second_order`` ``N (2 D + 2)``
+    and the second-order indices of every pair); Morris: trajectories ``r``
     (``r (D + 1)`` evaluations). Ignored by ``grid`` (the product of the levels).
     """
 
@@ -88,6 +89,7 @@ class DesignSpec(_Strict):
     levels: int = Field(default=4, ge=2)  # Morris grid levels
     conf_level: float = Field(default=0.95, gt=0, lt=1)
     resamples: int = Field(default=200, ge=10)  # bootstrap resamples of the indices
+    second_order: bool = False  # Saltelli: also the second-order Sobol indices S2
 
 
 class ModalEvaluation(_Strict):
