@@ -12,7 +12,9 @@ grow with the number of samples). With ``TIPIN`` > 0 (or mode ``tipin``) also:
 that many tip-in time simulations in this process (T1) and on two local worker processes (T2: the
 first pool of a fresh interpreter whose spec is bound, fork-server start-up included; and a second
 pool of that interpreter); parallel efficiency = T1 / (2 T2), with the CPU seconds of the parent
-and of every pool process and the load average (the 2 cores are shared). ``startup`` measures the
+and of every pool process and the load average (the 2 cores are shared); and end to end, as the
+CLI runs it, a fresh interpreter on 1 worker against one on 2 workers (binding, design and the
+pool's start-up included, which overlap). ``startup`` measures the
 start-up of the first 2-worker pool of a fresh interpreter (until both workers returned one
 tip-in sample) against its baseline, one fresh interpreter doing one worker's work in series
 (import, bind, one sample), with the phases of that work. Usage::
@@ -109,8 +111,9 @@ import psutil
 from bench_sweep import tipin_spec
 from drivetrain.sweep import run
 from drivetrain.sweep.evaluate import problem_for
-problem = problem_for(tipin_spec({n}))  # the parent's state before its pool: spec bound,
-problem.design.block(0, 1)               # samplers imported (as in run())
+if {prebind}:
+    problem = problem_for(tipin_spec({n}))  # the parent's state before its pool: spec bound,
+    problem.design.block(0, 1)               # samplers imported (as in run())
 me = psutil.Process()
 cpu = {{}}
 
@@ -125,7 +128,7 @@ def on_block(done, total, samples):
 walls = []
 for _ in range(2):  # the first pool of this process (fork server started), then a second one
     c0, t0 = time.process_time(), time.perf_counter()
-    run(tipin_spec({n}), workers=2, on_block=on_block)
+    run(tipin_spec({n}), workers={workers}, on_block=on_block)
     walls.append(time.perf_counter() - t0)
     if len(walls) == 1:
         first_cpu, parent_cpu = dict(cpu), time.process_time() - c0
@@ -134,12 +137,14 @@ print(json.dumps({{"walls": walls, "parent_cpu": parent_cpu,
 """
 
 
-def _fresh_pool_run(n: int) -> dict:
-    """A fresh interpreter (spec bound, samplers imported, no pool yet) runs the sweep on 2
-    workers twice: wall times, its own CPU and the CPU of every process of its pool."""
+def _fresh_pool_run(n: int, workers: int = 2, prebind: bool = True) -> dict:
+    """A fresh interpreter (``prebind``: spec bound, samplers imported; no pool yet) runs the
+    sweep on ``workers`` twice: wall times, its own CPU and the CPU of every process of its
+    pool."""
     import json
 
-    code = _POOL_RUN.format(here=str(Path(__file__).parent), n=n)
+    code = _POOL_RUN.format(here=str(Path(__file__).parent), n=n, workers=workers,
+                            prebind=prebind)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -150,13 +155,15 @@ def tipin(n: int, repeats: int) -> None:
     worker processes, the first pool of a fresh interpreter (server start-up included)."""
     run(tipin_spec(4), workers=1)  # numba cache loaded in this process
     load0 = os.getloadavg()
-    one, one_cpu, fresh = [], [], []
+    one, one_cpu, fresh, cold_one, cold_two = [], [], [], [], []
     for _ in range(repeats):
         c0, t0 = time.process_time(), time.perf_counter()
         run(tipin_spec(n), workers=1)
         one.append(time.perf_counter() - t0)
         one_cpu.append(time.process_time() - c0)
         fresh.append(_fresh_pool_run(n))
+        cold_one.append(_fresh_pool_run(n, workers=1, prebind=False)["walls"][0])
+        cold_two.append(_fresh_pool_run(n, workers=2, prebind=False)["walls"][0])
     t1 = statistics.median(one)
     t2 = statistics.median(f["walls"][0] for f in fresh)
     t2_again = statistics.median(f["walls"][1] for f in fresh)
@@ -169,11 +176,18 @@ def tipin(n: int, repeats: int) -> None:
           f"T1 / (2 T2) = {t1 / (2 * t2):.3f} (target >= 0.9; per run {effs})")
     print(f"  2 workers, second pool of that process (server running): {t2_again:.2f} s, "
           f"efficiency {t1 / (2 * t2_again):.3f}")
+    c1w, c2w = statistics.median(cold_one), statistics.median(cold_two)
+    print(f"  end to end in fresh processes (as the CLI: bind, design, pool start overlapping the "
+          f"binding): 1 worker {c1w:.2f} s, 2 workers {c2w:.2f} s, efficiency "
+          f"{c1w / (2 * c2w):.3f}")
+    c1 = statistics.median(one_cpu)
     for k, f in enumerate(fresh):
-        procs = ", ".join(f"{c:.2f} s ({name.split(';')[0][-24:]})" for name, c in f["cpu"])
-        busy = sum(c for _, c in f["cpu"])
-        print(f"  run {k}: parent {f['parent_cpu']:.2f} s CPU; pool processes {procs}; "
-              f"CPU share of 2 cores used by them {busy / (2 * f['walls'][0]):.2f}")
+        cpus = sorted(c for _, c in f["cpu"])  # resource tracker, fork server, workers
+        busy = sum(cpus)
+        print(f"  run {k}: CPU s: parent {f['parent_cpu']:.2f}, pool processes "
+              f"{', '.join(f'{c:.2f}' for c in cpus)} (tracker, server, workers); work "
+              f"T1_cpu / all CPU = {c1 / (busy + f['parent_cpu']):.3f}; share of the 2 cores "
+              f"the pool got {busy / (2 * f['walls'][0]):.2f}")
 
 
 _STARTUP = """

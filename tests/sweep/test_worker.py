@@ -127,6 +127,13 @@ def test_dataset_free_tipin_equals_simulate_shuffle_bit_for_bit(x):
     assert _tipin_metrics(car, tipin) == simulate(car, tipin).shuffle().to_dict()
 
 
+def test_the_fork_servers_warm_up_runs_without_error():
+    # its import swallows errors (a failed warm-up only slows the workers): call it directly
+    from drivetrain.sweep import _warm
+
+    _warm.warm()
+
+
 def test_spawn_fallback_pool_equals_this_process(monkeypatch):
     # platforms without a fork server (Windows) spawn every worker
     monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])

@@ -14,14 +14,14 @@ __all__ = ["warm"]
 
 
 def warm() -> None:
-    """Import the sweep evaluation and run one 0.6 s tip-in of ``reference-6cyl`` as a sweep
+    """Import the sweep evaluation and run one 1.5 s tip-in of ``reference-6cyl`` as a sweep
     evaluates it (kernels from the numba cache, the shuffle metrics)."""
     from drivetrain.simulation.manoeuvres import TipIn
     from drivetrain.sweep.evaluate import _tipin_metrics
     from drivetrain.vehicles import load_vehicle
 
     _tipin_metrics(load_vehicle("reference-6cyl"),
-                   TipIn(gear=1, vehicle_speed=5.0, torque=150.0, t_tip=0.1, duration=0.6))
+                   TipIn(gear=1, vehicle_speed=20 / 3.6, torque=150.0, t_tip=0.3, duration=1.5))
 
 
 try:
