@@ -91,6 +91,9 @@ class DrivetrainModel:
         Speed ``V_low`` [m/s] below which the low-speed damping fades in.
     attrs
         Descriptive attributes carried into results (vehicle name, gear, ...).
+    reaction_node
+        Node that takes the engine torque's reaction (the powertrain block on its mounts,
+        :mod:`drivetrain.vehicles.mount`); ``None``: the reaction goes to the inertial frame.
 
     Examples
     --------
