@@ -391,7 +391,9 @@ class DrivetrainModel:
         tt, tv, period = torque.kernel_table()
         y = np.ascontiguousarray(y, dtype=float)
         modes = self.start_modes(y, t) if modes is None else np.asarray(modes, dtype=np.int64)
-        return _kernels.rhs(float(t), y, *self.kernel_args(tt, tv, period), modes)
+        # the dispatcher's __call__ is typed without the unpacked packed arguments
+        return _kernels.rhs(float(t), y, *self.kernel_args(tt, tv, period),  # type: ignore[call-arg]
+                            modes)
 
     # -- physics helpers ------------------------------------------------------------------------
     def engine_speed(self, y: np.ndarray) -> np.ndarray:
@@ -465,7 +467,8 @@ class DrivetrainModel:
         return f"<DrivetrainModel {self.ny} states ({self.network!r}{extra})>"
 
 
-def _curve_inverse(angle: Sequence[float], torque: Sequence[float], tau: float) -> float:
+def _curve_inverse(angle: np.ndarray | Sequence[float], torque: np.ndarray | Sequence[float],
+                   tau: float) -> float:
     """The twist at which the piecewise-linear curve (extended with its end slopes) carries
     ``tau`` (the curve rises monotonically: checked when the model is built)."""
     a = np.asarray(angle, dtype=float)
@@ -477,7 +480,8 @@ def _curve_inverse(angle: Sequence[float], torque: Sequence[float], tau: float) 
     return float(np.interp(tau, t, a))
 
 
-def _curve_energy(angle: Sequence[float], torque: Sequence[float], z: np.ndarray) -> np.ndarray:
+def _curve_energy(angle: np.ndarray | Sequence[float], torque: np.ndarray | Sequence[float],
+                  z: np.ndarray) -> np.ndarray:
     """``int_0^z T_s(x) dx`` of the piecewise-linear curve extended with its end slopes (exact:
     the integral up to the segment's start point plus that of the segment's line)."""
     a = np.asarray(angle, dtype=float)

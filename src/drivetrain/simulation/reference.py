@@ -151,8 +151,10 @@ class ReferenceRHS:
         de = [rate[model.network.spring_names.index(name)]
               if self.modes[model.n_lash + j] == 0 else 0.0  # type: ignore[index]
               for j, name in enumerate(model.friction_springs)]
-        du = (tread_rate(model, model.radius * (model.wheel_map @ w), float(y[m + n]),
-                         y[m + n + 1:m + n + 1 + model.nu]) if model.nu else [])
+        du: np.ndarray | list[float] = []
+        if model.nu:
+            du = tread_rate(model, model.radius * (model.wheel_map @ w), float(y[m + n]),
+                            y[m + n + 1:m + n + 1 + model.nu])
         return np.concatenate([rate, dw, [dv], du, de])
 
 

@@ -60,8 +60,8 @@ class SimulationResult(DatasetResult):
             modes = np.array([model.start_modes(yk, tk) for tk, yk in zip(t, y, strict=True)],
                              dtype=np.int64).reshape(t.size, model.n_modes)
         modes = np.ascontiguousarray(modes, dtype=np.int64)
-        dy, tau, slip, force, extra = _kernels.outputs(t, y, *model.kernel_args(tt, tv, period),
-                                                       modes)
+        dy, tau, slip, force, extra = _kernels.outputs(  # type: ignore[call-arg]
+            t, y, *model.kernel_args(tt, tv, period), modes)
         zs, ws, iv = model.slices()
         net = model.network
         nodes = [nd for nd in net.nodes if nd != "ground"]
@@ -120,6 +120,7 @@ class SimulationResult(DatasetResult):
             for j, name in enumerate(model.friction_springs):
                 # T_k = table(t) + kappa omega^2 (as drivetrain.simulation._kernels.capacity)
                 fr = model.springs[net.spring_names.index(name)].friction
+                assert fr is not None  # a friction spring by construction
                 cap[:, j] = np.interp(t, fr.times, fr.capacity)
                 if fr.kappa:
                     cap[:, j] += fr.kappa * (y[:, ws] @ net.node_map(fr.speed_node)) ** 2

@@ -180,11 +180,10 @@ class GearShift:
     def phases(self, vehicle: Vehicle) -> tuple[list[Phase], np.ndarray, dict[str, Any]]:
         """The three phases, the start state and the attributes for ``vehicle``."""
         self._check()
-        from drivetrain.vehicles.mount import mounted_model
-
         vehicle.check_gear(self.from_gear)
         vehicle.check_gear(self.to_gear)
-        steady = _steady(mounted_model(vehicle, self.from_gear), self.vehicle_speed,
+        steady = _steady(DrivetrainModel.from_vehicle(vehicle, self.from_gear),
+                         self.vehicle_speed,
                          self.torque)
         # the steady model carries the solved grade; with_network keeps a mount's reaction
         model_a = with_network(steady.model, steady.model.network)
@@ -282,9 +281,7 @@ class TipOut:
         if isinstance(system, DrivetrainModel):
             model = _model_for(system, self.gear, 0.0)
         else:  # a vehicle: with a mount, the engine torque reacts on the block
-            from drivetrain.vehicles.mount import mounted_model
-
-            model = mounted_model(system, self.gear)
+            model = DrivetrainModel.from_vehicle(system, self.gear)
         steady = _steady(model, self.vehicle_speed, self.torque_before)
         torque = TorqueInput.step(self.t_tip, steady.torque, float(self.torque), self.fall_time)
         attrs = {"manoeuvre": "tip-out", "t_tip_s": self.t_tip, "base_torque_Nm": steady.torque,

@@ -42,10 +42,9 @@ from drivetrain.network import GROUND, Gear, Inertia, Network, Spring
 
 if TYPE_CHECKING:
     from drivetrain.network.elements import Element
-    from drivetrain.simulation.model import DrivetrainModel
     from drivetrain.vehicles.vehicle import ParameterInfo, Vehicle
 
-__all__ = ["REFERENCE_MOUNT", "Mount", "engine_torque_map", "mounted_model", "parse_mount",
+__all__ = ["REFERENCE_MOUNT", "Mount", "engine_torque_map", "parse_mount",
            "with_mount"]
 
 _KEYS = ("block_inertia", "roll_stiffness", "roll_damping", "housed", "node", "spring", "title",
@@ -285,21 +284,3 @@ def engine_torque_map(network: Network, torque_node: str, block: str | None) -> 
     """
     k = network.node_map(torque_node)
     return k - network.node_map(block) if block else k
-
-
-def mounted_model(vehicle: Vehicle, gear: int, **kwargs: Any) -> DrivetrainModel:
-    """:meth:`DrivetrainModel.from_vehicle`, which puts the engine torque's reaction on the
-    block of a mounted vehicle (``reaction_node``, the map of :func:`engine_torque_map`).
-
-    Parameters
-    ----------
-    vehicle
-        The vehicle (with or without :attr:`~drivetrain.vehicles.Vehicle.mount`).
-    gear
-        Engaged gear.
-    **kwargs
-        Passed to :meth:`DrivetrainModel.from_vehicle` (``grade``, ``rims``, ``damping``).
-    """
-    from drivetrain.simulation.model import DrivetrainModel
-
-    return DrivetrainModel.from_vehicle(vehicle, gear, **kwargs)
