@@ -83,6 +83,7 @@ def study(
     """
 
     from drivetrain.report.context import StudyConfig
+    from drivetrain.report.render import FigureRenderer
     from drivetrain.report.study import run_study
 
     with user_errors():
@@ -97,7 +98,9 @@ def study(
         from drivetrain.progress import progress_display
 
         with progress_display(console.get()) as display:
-            result = run_study(car, progress=display.task(), config=config)
+            # figures render in a worker process while the next sections compute
+            result = run_study(car, progress=display.task(), config=config,
+                               renderer=FigureRenderer(config.formats))
             folder = result.write(out, progress=display.task("writing"))
     console.print(f"report written to [bold]{folder}[/] (open {folder / 'report.html'})")
     for note in result.notes:  # plain text: no markup, no highlighting that splits "1.5th"

@@ -91,9 +91,19 @@ def save_figure(fig: Any, stem: str | Path, formats: Iterable[str] = FORMATS, *,
 
 
 def freeze_layout(fig: Any) -> None:
-    """Keep the current positions of the axes (after a first rendering) for later renderings."""
+    """Keep the current positions of the axes (after a first rendering) for later renderings.
+
+    The layout engine is removed, not replaced by matplotlib's placeholder (``"none"``): with
+    any engine set, every ``savefig`` first draws the whole figure once without output to run
+    it, which for the placeholder does nothing and costs a full draw per format.
+    """
+    import matplotlib
+
     if fig.get_layout_engine() is not None:
-        fig.set_layout_engine("none")
+        # None means "no engine" only while the rcParams ask for none
+        with matplotlib.rc_context({"figure.autolayout": False,
+                                    "figure.constrained_layout.use": False}):
+            fig.set_layout_engine(None)
 
 
 def plotly_html(fig: Any, div_id: str, *, include_plotlyjs: bool = True,

@@ -45,6 +45,7 @@ from drivetrain.progress import step
 from drivetrain.report.columns import format_column
 from drivetrain.report.context import StudyConfig, StudyContext
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
+from drivetrain.report.render import FigureRenderer
 from drivetrain.report.sections import StudySection, default_sections
 from drivetrain.vehicles import UseCase, Vehicle
 
@@ -79,6 +80,9 @@ class Study:
     """(variant, use case) -> modal analysis of that use case's gear."""
     sections: list[SectionResult] = field(default_factory=list)
     config: StudyConfig = field(default_factory=StudyConfig)
+    renderer: FigureRenderer | None = field(default=None, repr=False, compare=False)
+    """Renders the figures for :meth:`write` (given to :func:`run_study`, it has rendered them
+    beside the numerics); ``None``: :meth:`write` renders them, in two processes if it can."""
 
     @property
     def tables(self) -> dict[str, pd.DataFrame]:
@@ -101,25 +105,24 @@ class Study:
 
     def write(self, folder: str | Path, progress: Progress | None = None) -> Path:
         """Write the report folder atomically (replacing an existing one); returns its path."""
-        from drivetrain.plotting.save import figure_bytes, freeze_layout
         from drivetrain.report.html import render_interactive, render_report
+        from drivetrain.report.render import FigureRenderer
 
         report = _reporter(progress)
         folder = Path(folder)
         figures = self.figures
         total = len(figures) + 2
+        formats = list(self.config.formats)
+        report("figures", 0, total)
+        renderer = self.renderer or FigureRenderer(formats)
+        rendered = renderer.collect(figures)
         with atomic_output_dir(folder) as tmp:
             svgs: dict[str, bytes] = {}
             for done, item in enumerate(figures):
                 report(f"figure {item.name}", done, total)
-                formats = list(self.config.formats)
-                for fmt in ["svg"] + [f for f in formats if f != "svg"]:
-                    data = figure_bytes(item.figure, fmt)
-                    freeze_layout(item.figure)
-                    if fmt == "svg":
-                        svgs[item.name] = data
-                    if fmt in formats:
-                        (tmp / f"fig-{item.name}.{fmt}").write_bytes(data)
+                svgs[item.name] = rendered[item.name]["svg"]
+                for fmt in formats:
+                    (tmp / f"fig-{item.name}.{fmt}").write_bytes(rendered[item.name][fmt])
             report("tables and report", len(figures), total)
             for table in (t for s in self.sections for t in s.tables):
                 table.data.to_csv(tmp / f"{table.name}.csv", index=False, float_format="%.6g",
@@ -212,6 +215,7 @@ def run_study(
     progress: Progress | None = None,
     config: StudyConfig | None = None,
     sections: Sequence[StudySection] | None = None,
+    renderer: FigureRenderer | None = None,
 ) -> Study:
     """Run the methodology of paper §4 on ``vehicle`` (see the module docstring).
 
@@ -226,6 +230,10 @@ def run_study(
         Options (:class:`~drivetrain.report.context.StudyConfig`).
     sections
         The sections to run, in order; default :func:`~drivetrain.report.sections.default_sections`.
+    renderer
+        If given, each section's figures are submitted to it as soon as the section is done
+        (rendered in a worker process while the next sections run; do not change them
+        afterwards) and :meth:`Study.write` takes their bytes from it.
     """
     config = config or StudyConfig()
     report = _reporter(progress)
@@ -239,8 +247,10 @@ def run_study(
     for done, section in enumerate(chosen):
         with step(report, section.title, done, len(chosen), _kernels_of(section, context)):
             results.append(section.run(context))
+        if renderer is not None:
+            renderer.submit(results[-1].figures)
     report("done", len(chosen), len(chosen))
     modes = {(variant, case.name): context.modal(variant, case.gear)
              for variant in context.variants for case in resolved}
-    return Study(vehicle, cases, modes, results, config)
+    return Study(vehicle, cases, modes, results, config, renderer)
 

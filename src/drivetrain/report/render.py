@@ -1,0 +1,154 @@
+"""The study's figures rendered to file bytes, in forked worker processes beside the numerics.
+
+Rendering 15-17 figures as SVG, PNG and PDF costs about as much CPU as all numerical sections
+of a study together. A :class:`FigureRenderer` renders a section's figures in a child process
+(``fork``: the child sees the finished figures in its copy of the memory, nothing is pickled)
+while the parent goes on with the next section, so that on two cores the two overlap; the
+bytes come back through a pipe. :meth:`FigureRenderer.collect` returns the bytes of every
+figure; whatever was not submitted, or whose worker failed, it renders itself (the result never
+depends on the workers: the bytes are those of :func:`render_figure` in this process).
+
+Forks happen only from the calling thread between sections (never while a figure is being
+built). Without ``fork`` (Windows, macOS), or with ``DRIVETRAIN_RENDER_WORKERS=0``, everything
+is rendered in the calling process, in order.
+
+A submitted figure is rendered as it is at submission: change it afterwards and the files show
+the old state. :func:`drivetrain.report.study.run_study` submits only when given a renderer
+(the CLI does).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import traceback
+import warnings
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from drivetrain.report.items import FigureItem
+
+__all__ = ["FigureRenderer", "render_figure", "workers_available"]
+
+Rendered = dict[str, bytes]
+"""Format -> file content of one figure."""
+
+MAX_WORKERS = 2
+"""Worker processes rendering at the same time (the development machine has two cores)."""
+
+
+def render_figure(figure: Any, formats: Sequence[str]) -> Rendered:
+    """The figure as every format of ``formats`` plus SVG (the HTML report embeds it), SVG
+    first; the layout of that first rendering is kept for the others (``freeze_layout``)."""
+    from drivetrain.plotting.save import figure_bytes, freeze_layout
+
+    out: Rendered = {}
+    for fmt in ["svg"] + [f for f in formats if f != "svg"]:
+        out[fmt] = figure_bytes(figure, fmt)
+        freeze_layout(figure)
+    return out
+
+
+def workers_available() -> int:
+    """How many worker processes may render: 0 without ``fork``, on one core, or when
+    ``DRIVETRAIN_RENDER_WORKERS`` says 0; else at most :data:`MAX_WORKERS`."""
+    if not sys.platform.startswith("linux"):
+        return 0  # fork is unsafe on macOS and absent on Windows
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return 0
+    try:
+        wanted = int(os.environ.get("DRIVETRAIN_RENDER_WORKERS", str(MAX_WORKERS)))
+    except ValueError:
+        wanted = MAX_WORKERS
+    return max(0, min(wanted, MAX_WORKERS, (os.cpu_count() or 1)))
+
+
+def _render_batch(conn: Any, items: Sequence[FigureItem], formats: Sequence[str]) -> None:
+    try:
+        conn.send(("ok", {item.name: render_figure(item.figure, formats) for item in items}))
+    except BaseException:  # noqa: BLE001 - report anything; the parent renders it again
+        conn.send(("error", traceback.format_exc()))
+    finally:
+        conn.close()
+
+
+class _Job:
+    def __init__(self, items: Sequence[FigureItem], formats: Sequence[str]) -> None:
+        context = multiprocessing.get_context("fork")
+        self.items = list(items)
+        self.conn, child = context.Pipe(duplex=False)
+        self.process = context.Process(target=_render_batch, args=(child, self.items, formats),
+                                       name="drivetrain-render", daemon=True)
+        with warnings.catch_warnings():  # python >= 3.12 warns about fork with threads alive;
+            warnings.simplefilter("ignore", DeprecationWarning)  # the child draws only
+            self.process.start()
+        child.close()
+
+    def done(self) -> bool:
+        return bool(self.conn.poll())
+
+    def result(self) -> dict[str, Rendered]:
+        """The rendered bytes; empty if the worker failed (the caller renders them)."""
+        try:
+            status, payload = self.conn.recv()
+        except (EOFError, OSError):
+            status, payload = "error", "worker ended without a result"
+        finally:
+            self.conn.close()
+            self.process.join()
+        return payload if status == "ok" else {}
+
+
+class FigureRenderer:
+    """Renders figures to bytes in up to ``workers`` forked processes (module docstring).
+
+    Parameters
+    ----------
+    formats
+        The figure formats to write (SVG is always rendered as well).
+    workers
+        Worker processes at the same time; default :func:`workers_available`.
+    """
+
+    def __init__(self, formats: Sequence[str], workers: int | None = None) -> None:
+        self.formats = tuple(formats)
+        self.workers = workers_available() if workers is None else workers
+        self._queue: list[FigureItem] = []
+        self._jobs: list[_Job] = []
+        self._done: dict[str, Rendered] = {}
+
+    def submit(self, items: Iterable[FigureItem]) -> None:
+        """Queue finished figures; start a worker on the queue if one is free."""
+        self._queue.extend(items)
+        self._harvest()
+        if self._queue and len(self._jobs) < self.workers:
+            self._jobs.append(_Job(self._queue, self.formats))
+            self._queue = []
+
+    def _harvest(self, wait: bool = False) -> None:
+        for job in list(self._jobs):
+            if wait or job.done():
+                self._done.update(job.result())
+                self._jobs.remove(job)
+
+    def collect(self, items: Sequence[FigureItem]) -> dict[str, Rendered]:
+        """The bytes of every figure of ``items`` (by name), waiting for the workers; what
+        they did not render is rendered here, the second half of it in a worker if one is
+        free and idle."""
+        self._harvest()
+        names = {i.name for i in items}
+        busy = {i.name for job in self._jobs for i in job.items}
+        todo = [i for i in items if i.name not in self._done and i.name not in busy]
+        self._queue = []
+        if len(todo) > 1 and len(self._jobs) < self.workers:
+            half = len(todo) // 2
+            self._jobs.append(_Job(todo[half:], self.formats))
+            todo = todo[:half]
+        for item in todo:
+            self._done[item.name] = render_figure(item.figure, self.formats)
+        self._harvest(wait=True)
+        for item in items:  # a failed worker: render its figures here
+            if item.name not in self._done:
+                self._done[item.name] = render_figure(item.figure, self.formats)
+        return {name: data for name, data in self._done.items() if name in names}
