@@ -45,7 +45,8 @@ class KernelGroup:
     seconds: float
     """Cold compile time [s] of the entry points together, measured with
     ``benchmarks/bench_cold_start.py`` on the 2-core development machine at load 4-5
-    (2026-12-15: engine 98 s, simulation 15 s, modal 16-22 s), rounded."""
+    (2026-12-15: engine 98 s, simulation 15 s, modal 16-22 s; response: 7 s at load 1.3,
+    scaled as the others), rounded."""
 
 
 KERNELS: dict[str, KernelGroup] = {
@@ -56,6 +57,8 @@ KERNELS: dict[str, KernelGroup] = {
                               15.0),
     "modal": KernelGroup("the modal kernel", "drivetrain.modal._kernels",
                          ("modal_batch_diagonal",), 20.0),
+    "response": KernelGroup("the forced-response kernels", "drivetrain.response._kernels",
+                            ("harmonic_solve", "peak_to_peak_kernel"), 15.0),
 }
 
 

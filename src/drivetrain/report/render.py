@@ -64,6 +64,14 @@ def workers_available() -> int:
     return max(0, min(wanted, MAX_WORKERS, (os.cpu_count() or 1)))
 
 
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+
+
 def _render_batch(conn: Any, items: Sequence[FigureItem], formats: Sequence[str]) -> None:
     try:
         conn.send(("ok", {item.name: render_figure(item.figure, formats) for item in items}))
@@ -80,6 +88,7 @@ class _Job:
         self.conn, child = context.Pipe(duplex=False)
         self.process = context.Process(target=_render_batch, args=(child, self.items, formats),
                                        name="drivetrain-render", daemon=True)
+        _flush()  # the child flushes its copy of unwritten output on exit
         with warnings.catch_warnings():  # python >= 3.12 warns about fork with threads alive;
             warnings.simplefilter("ignore", DeprecationWarning)  # the child draws only
             self.process.start()

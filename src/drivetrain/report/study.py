@@ -43,6 +43,7 @@ from drivetrain.methodology.variants import variants as make_variants
 from drivetrain.modal import ModalResult
 from drivetrain.progress import step
 from drivetrain.report.columns import format_column
+from drivetrain.report.compile_ahead import CompileAhead
 from drivetrain.report.context import StudyConfig, StudyContext
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
 from drivetrain.report.render import FigureRenderer
@@ -194,10 +195,13 @@ def _markdown(table: TableItem) -> str:
 
 
 _SECTION_KERNELS = {"campbell": ("modal",), "verification_shuffle": ("engine", "simulation"),
-                    "verification_cyclic_irregularity": ("engine", "simulation")}
+                    "verification_cyclic_irregularity": ("engine", "simulation"),
+                    "forced_response": ("modal", "response"),
+                    "production_scatter": ("modal", "response")}
 """The compiled kernels (:data:`drivetrain.progress.KERNELS`) a section needs: the progress
-says when they compile (first run only). The measures use the modal kernel only for large
-batches; the Campbell diagram always does."""
+says when they compile (first run only), and :class:`~drivetrain.report.compile_ahead.
+CompileAhead` compiles the engine's beside the others. The measures use the modal kernel only
+for large batches; the Campbell diagram always does."""
 
 
 def _kernels_of(section: StudySection, context: StudyContext) -> tuple[str, ...]:
@@ -243,9 +247,13 @@ def run_study(
                            variants=make_variants(vehicle, config.modifications),
                            use_cases=cases, resolved=resolved)
     chosen = list(default_sections() if sections is None else sections)
+    ahead = CompileAhead.start(chosen, context, _kernels_of)  # first run only
     results = []
     for done, section in enumerate(chosen):
         with step(report, section.title, done, len(chosen), _kernels_of(section, context)):
+            if ahead is not None and ahead.needed_by(done):
+                ahead.finish(chosen, done, context)
+                ahead = None
             results.append(section.run(context))
         if renderer is not None:
             renderer.submit(results[-1].figures)
