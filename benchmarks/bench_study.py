@@ -5,8 +5,10 @@ Every study runs as ``python -m drivetrain study --out <tmp>`` in a subprocess w
 that a change of the machine's load hits both alike:
 
 * ``serial``: ``DRIVETRAIN_RENDER_WORKERS=0``, everything in one process, in order;
-* ``parallel``: the default, figures rendered in a forked worker beside the numerical sections
-  and, on a cold cache, the engine kernel compiled in a forked child beside the other kernels.
+* ``parallel``: ``DRIVETRAIN_RENDER_WORKERS=1``, figures rendered in a forked worker beside the
+  numerical sections and, on a cold cache, the engine kernel compiled in a forked child beside
+  the other kernels;
+* ``auto`` (not run unless named): the default, render workers only when a core is idle.
 
 Printed, besides the load average before and after:
 
@@ -31,7 +33,8 @@ import sys
 import tempfile
 import time
 
-MODES = {"serial": {"DRIVETRAIN_RENDER_WORKERS": "0"}, "parallel": {}}
+MODES = {"serial": {"DRIVETRAIN_RENDER_WORKERS": "0"},
+         "parallel": {"DRIVETRAIN_RENDER_WORKERS": "1"}, "auto": {}}
 
 
 def _load() -> str:

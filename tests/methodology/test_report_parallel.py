@@ -135,3 +135,19 @@ def test_the_study_with_workers_writes_the_files_of_a_serial_study(tmp_path, mon
     for name in names:
         assert (tmp_path / "parallel" / name).read_bytes() == (
             tmp_path / "serial" / name).read_bytes(), name
+
+
+@pytest.mark.parametrize(("load", "env", "expected"), [
+    (0.4, None, "available"), (1.6, None, 0), (3.0, None, 0), (3.0, "1", "available"),
+    (0.4, "0", 0)])
+def test_render_workers_only_on_an_idle_core(monkeypatch, load, env, expected):
+    monkeypatch.setattr(render.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(render.os, "cpu_count", lambda: 2)
+    if env is None:
+        monkeypatch.delenv("DRIVETRAIN_RENDER_WORKERS", raising=False)
+    else:
+        monkeypatch.setenv("DRIVETRAIN_RENDER_WORKERS", env)
+    available = render.workers_available()
+    assert render.render_workers() == (available if expected == "available" else expected)
+    if env != "0":  # the rule never hides a possible worker on an idle machine
+        assert available == (1 if FORK and render.sys.platform.startswith("linux") else 0)

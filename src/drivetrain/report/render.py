@@ -9,8 +9,8 @@ figure; whatever was not submitted, or whose worker failed, it renders itself (t
 depends on the workers: the bytes are those of :func:`render_figure` in this process).
 
 Forks happen only from the calling thread between sections (never while a figure is being
-built). Without ``fork`` (Windows, macOS), or with ``DRIVETRAIN_RENDER_WORKERS=0``, everything
-is rendered in the calling process, in order.
+built). Without ``fork`` (Windows, macOS), with ``DRIVETRAIN_RENDER_WORKERS=0``, or when no
+core is idle (:func:`render_workers`), everything is rendered in the calling process, in order.
 
 A submitted figure is rendered as it is at submission: change it afterwards and the files show
 the old state. :func:`drivetrain.report.study.run_study` submits only when given a renderer
@@ -29,13 +29,14 @@ from typing import Any
 
 from drivetrain.report.items import FigureItem
 
-__all__ = ["FigureRenderer", "render_figure", "workers_available"]
+__all__ = ["FigureRenderer", "render_figure", "render_workers", "workers_available"]
 
 Rendered = dict[str, bytes]
 """Format -> file content of one figure."""
 
-MAX_WORKERS = 2
-"""Worker processes rendering at the same time (the development machine has two cores)."""
+MAX_WORKERS = 1
+"""Worker processes at the same time beside the parent (two cores: one each). One worker also
+means fewer, larger batches: each fork starts with cold matplotlib caches."""
 
 
 def render_figure(figure: Any, formats: Sequence[str]) -> Rendered:
@@ -51,7 +52,7 @@ def render_figure(figure: Any, formats: Sequence[str]) -> Rendered:
 
 
 def workers_available() -> int:
-    """How many worker processes may render: 0 without ``fork``, on one core, or when
+    """How many worker processes may run: 0 without ``fork``, on one core, or when
     ``DRIVETRAIN_RENDER_WORKERS`` says 0; else at most :data:`MAX_WORKERS`."""
     if not sys.platform.startswith("linux"):
         return 0  # fork is unsafe on macOS and absent on Windows
@@ -62,6 +63,20 @@ def workers_available() -> int:
     except ValueError:
         wanted = MAX_WORKERS
     return max(0, min(wanted, MAX_WORKERS, (os.cpu_count() or 1)))
+
+
+def render_workers() -> int:
+    """Render workers for a study: :func:`workers_available`, but none when no core is idle
+    (1-minute load average above the cores less one half, this process included) unless
+    ``DRIVETRAIN_RENDER_WORKERS`` asks for them. On a saturated machine the workers cost more
+    than they bring: each starts with matplotlib's text and font caches of the parent, which
+    never renders (measured with ``benchmarks/bench_study.py``: at load 4-5 on two cores the
+    warm study took longer with them, at load 1.2 shorter)."""
+    available = workers_available()
+    if "DRIVETRAIN_RENDER_WORKERS" in os.environ or not available:
+        return available
+    cores = os.cpu_count() or 1
+    return available if os.getloadavg()[0] < cores - 0.5 else 0
 
 
 def _flush() -> None:
@@ -117,12 +132,12 @@ class FigureRenderer:
     formats
         The figure formats to write (SVG is always rendered as well).
     workers
-        Worker processes at the same time; default :func:`workers_available`.
+        Worker processes at the same time; default :func:`render_workers`.
     """
 
     def __init__(self, formats: Sequence[str], workers: int | None = None) -> None:
         self.formats = tuple(formats)
-        self.workers = workers_available() if workers is None else workers
+        self.workers = render_workers() if workers is None else workers
         self._queue: list[FigureItem] = []
         self._jobs: list[_Job] = []
         self._done: dict[str, Rendered] = {}
