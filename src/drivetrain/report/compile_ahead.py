@@ -42,6 +42,13 @@ def _run_discarded(sections: Sequence[Any], context: Any) -> None:
             continue
 
 
+def _child(sections: Sequence[Any], context: Any) -> None:
+    try:
+        _run_discarded(sections, context)
+    except KeyboardInterrupt:  # Ctrl-C reaches the whole process group: end quietly
+        pass
+
+
 def _copy(context: Any) -> Any:
     return dataclasses.replace(context, modes=dict(context.modes), shared=dict(context.shared))
 
@@ -63,7 +70,7 @@ class CompileAhead:
         if not ahead or workers_available() < 1 or not missing_kernels([AHEAD]):
             return None
         process = multiprocessing.get_context("fork").Process(
-            target=_run_discarded, args=(ahead, _copy(context)), name="drivetrain-compile",
+            target=_child, args=(ahead, _copy(context)), name="drivetrain-compile",
             daemon=True)
         _flush()  # the child flushes its copy of unwritten output on exit
         with warnings.catch_warnings():  # python >= 3.12 warns about fork with threads alive
