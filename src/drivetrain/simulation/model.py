@@ -284,6 +284,16 @@ class DrivetrainModel:
         element."""
         return self.n_lash + self.n_fric
 
+    def sample_modes(self, t: np.ndarray, y: np.ndarray,
+                     modes: np.ndarray | None = None) -> np.ndarray:
+        """The element modes at the samples ``(t, y)`` as the kernels take them: ``modes``
+        recorded by the integrator when it has the right shape, else those each state implies
+        (:meth:`start_modes`); int64, C-contiguous, shape ``(len(t), n_modes)``."""
+        if modes is None or np.shape(modes) != (t.size, self.n_modes):
+            modes = np.array([self.start_modes(yk, tk) for tk, yk in zip(t, y, strict=True)],
+                             dtype=np.int64).reshape(t.size, self.n_modes)
+        return np.ascontiguousarray(modes, dtype=np.int64)
+
     def start_modes(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
         """The element modes of state ``y`` at time ``t``
         (:func:`drivetrain.simulation._kernels.start_modes`)."""

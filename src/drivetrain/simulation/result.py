@@ -56,10 +56,7 @@ class SimulationResult(DatasetResult):
             tv = np.array([float(torque.function(a, b)) for a, b in
                            zip(t, model.engine_speed(y), strict=True)])
             period = 0.0
-        if modes is None or modes.shape != (t.size, model.n_modes):
-            modes = np.array([model.start_modes(yk, tk) for tk, yk in zip(t, y, strict=True)],
-                             dtype=np.int64).reshape(t.size, model.n_modes)
-        modes = np.ascontiguousarray(modes, dtype=np.int64)
+        modes = model.sample_modes(t, y, modes)
         dy, tau, slip, force, extra = _kernels.outputs(  # type: ignore[call-arg]
             t, y, *model.kernel_args(tt, tv, period), modes)
         zs, ws, iv = model.slices()

@@ -353,7 +353,9 @@ def _tipin_metrics(car: Any, manoeuvre: Any) -> dict[str, Any]:
     out = CompiledSolver().solve(model, prepared.y0, torque, prepared.t_eval)
     t = np.ascontiguousarray(out.t, dtype=float)
     y = np.ascontiguousarray(out.y, dtype=float)
-    dy = _kernels.outputs(t, y, *model.kernel_args(*torque.kernel_table()))[0]
+    modes = model.sample_modes(t, y, out.modes)
+    dy = _kernels.outputs(t, y, *model.kernel_args(*torque.kernel_table()),  # type: ignore[call-arg]
+                          modes)[0]
     t_event = float(prepared.attrs.get("t_tip_s", 0.0))
     return dict(shuffle_metrics(t, dy[:, model.slices()[2]], t_event=t_event).to_dict())
 
