@@ -11,12 +11,19 @@ same engine excitation, so that the difference is the drivetrain's:
 * **Cyclic irregularity** (Figures 14, 16): steady operation at 1000 rpm in 5th gear driven by the
   crank-angle resolved torque of the engine (:func:`verify_cyclic_irregularity`); the result is the
   torque oscillation amplitude of every drivetrain shaft.
+
+With ``nonlinear`` the shuffle tip-in runs with the vehicle's non-linear elements
+(:meth:`Vehicle.with_nonlinear_elements`: backlash, DMF curve and arc-spring friction, clutch,
+tire relaxation), the engine coupled to the non-linear original; every variant is run twice
+under the converged torque, with the elements and linear (``"<variant> (linear)"``), and gets
+the drivability metrics and a computed explanation (:mod:`drivetrain.methodology.
+shuffle_drivability`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -113,6 +120,29 @@ class ShuffleVerification(DatasetResult):
     change of the crank speed in the last pass, relative).
     """
 
+    @property
+    def nonlinear(self) -> bool:
+        """Whether the run had non-linear elements active (``verify_shuffle(nonlinear=...)``)."""
+        return bool(self.dataset.attrs.get("nonlinear_elements", ""))
+
+    def drivability(self) -> Any:
+        """The drivability metrics (non-linear runs only) as a :class:`pandas.DataFrame`, one
+        row per run: ``variant``, ``vehicle``, ``elements`` and
+        :data:`~drivetrain.methodology.shuffle_drivability.METRIC_UNITS`."""
+        from drivetrain.methodology.shuffle_drivability import METRIC_UNITS
+
+        if not self.nonlinear:
+            raise ParameterError("the drivability metrics need verify_shuffle(nonlinear=...)",
+                                 key="nonlinear")
+        d = self.dataset
+        return d[["vehicle", "elements", *METRIC_UNITS]].to_dataframe().reset_index()
+
+    def explanation(self) -> list[str]:
+        """Where the variants differ and why, computed from the runs (non-linear only)."""
+        import json
+
+        return list(json.loads(self.dataset.attrs.get("explanation", "[]")))
+
     def metrics(self) -> Any:
         """The shuffle metrics as a :class:`pandas.DataFrame`, one row per variant."""
         names = ["frequency", "peak_to_peak", "peak_to_peak_relative", "mean_acceleration",
@@ -200,6 +230,7 @@ def verify_shuffle(
     resolve_cycles: bool = False,
     max_passes: int = 8,
     tolerance: float = 2e-3,
+    nonlinear: bool | Sequence[str] = False,
 ) -> ShuffleVerification:
     """Tip-in of the original and the modified drivetrains under one engine torque (§4.5).
 
@@ -227,11 +258,29 @@ def verify_shuffle(
         ``tolerance`` (relative, largest over time), at most ``max_passes`` times. All variants
         are then driven by the same converged torque (as in the paper, so that the comparison
         shows the drivetrain's effect alone).
+    nonlinear
+        ``False`` (default): every spring linear, the paper's comparison. ``True``: all the
+        non-linear elements of the vehicle file active, or the names of those to activate
+        (:meth:`Vehicle.with_nonlinear_elements`); the coupling then runs with the non-linear
+        original, every variant is run with the elements and as a linear reference
+        (``"<variant> (linear)"``, same torque), and the result carries the drivability metrics
+        (:meth:`ShuffleVerification.drivability`) and the computed explanation
+        (:meth:`ShuffleVerification.explanation`). A modification keeps the active laws; one of
+        the DMF stiffness scales its whole curve. For a lash crossing start from overrun
+        (``pedal_from=0``: the engine's drag torque, the road grade solved so that it holds the
+        speed), so that the final-drive torque reverses.
     """
     from drivetrain.engine import prescribed
 
     vehicle.check_gear(gear)
     cars = _variants(vehicle, variants)
+    names: tuple[str, ...] | None = None
+    if nonlinear is not False:
+        names = () if nonlinear is True else tuple(nonlinear)
+        original_name = next((n for n, c in cars.items() if c is vehicle), next(iter(cars)))
+        linear_cars = cars
+        cars = {n: c.with_nonlinear_elements(*names) for n, c in cars.items()}
+        vehicle = cars[original_name]
     omega0 = engine_speed_rpm * RPM
     if not omega0 > 0.0:
         raise ParameterError("must be positive", key="engine_speed_rpm", value=engine_speed_rpm,
@@ -260,8 +309,79 @@ def verify_shuffle(
                       simulate(car, TipIn(gear=gear, engine_speed=omega0, torque=torque,
                                           t_tip=t_tip, duration=duration)))
                for name, car in cars.items()}
-    return _shuffle_result(results, run, torque, gear, engine_speed_rpm, passes, residual,
-                           engine.name, resolve_cycles)
+    if names is None:
+        return _shuffle_result(results, run, torque, gear, engine_speed_rpm, passes, residual,
+                               engine.name, resolve_cycles)
+    linear = {name: f"{name} (linear)" for name in cars}
+    for name, car in linear_cars.items():
+        results[linear[name]] = simulate(car.linear_elements(), TipIn(
+            gear=gear, engine_speed=omega0, torque=torque, t_tip=t_tip, duration=duration))
+    out = _shuffle_result(results, run, torque, gear, engine_speed_rpm, passes, residual,
+                          engine.name, resolve_cycles)
+    base = linear_cars[original_name]
+    alone = {name: simulate(base.with_nonlinear_elements(name), TipIn(
+        gear=gear, engine_speed=omega0, torque=torque, t_tip=t_tip, duration=duration))
+        for name in sorted(vehicle.nonlinear)}
+    return _with_drivability(out, results, cars, linear, t_tip, pedal_from, alone)
+
+
+def _with_drivability(out: ShuffleVerification, results: dict[str, Any],
+                      cars: dict[str, Vehicle], linear: dict[str, str], t_tip: float,
+                      pedal_from: float, alone: dict[str, Any]) -> ShuffleVerification:
+    """Add the drivability metrics, the traces of the lashed and curved springs and the
+    explanation to a non-linear verification; ``alone``: element -> the original's run with
+    that element alone active (the attribution of the difference to the linear run)."""
+    import json
+
+    from drivetrain.methodology.shuffle_drivability import (
+        METRIC_UNITS,
+        explain,
+        run_metrics,
+        springs_of,
+    )
+
+    first = next(iter(cars.values()))
+    springs = springs_of(first)
+    runs = list(results)
+    owner = {run: name for name in cars for run in (name, linear[name])}
+    metrics = {run: run_metrics(results[run], cars[owner[run]], t_tip, springs)
+               for run in runs}
+    original = next(iter(cars))
+    single = {name: run_metrics(r, cars[original], t_tip, springs) for name, r in alone.items()}
+    d = out.dataset
+    d = d.assign_coords(vehicle=("variant", [owner[r] for r in runs]),
+                        elements=("variant", ["linear" if r in linear.values() else
+                                              "non-linear" for r in runs]))
+    for key, unit in METRIC_UNITS.items():
+        d[key] = ("variant", [float(metrics[r][key]) for r in runs], {"units": unit})
+    for role, var, long in (("lash", "lash_torque", "torque of the lashed spring"),
+                            ("curve", "dmf_twist", "twist of the DMF")):
+        spring = springs[role]
+        if not spring:
+            continue
+        get = ((lambda r, s=spring: results[r].spring_torque(s)) if role == "lash" else
+               (lambda r, s=spring: results[r].dataset["twist"].sel(spring=s).values))
+        d[var] = (("variant", "time"), np.array([get(r) for r in runs]),
+                  {"units": "N*m" if role == "lash" else "rad", "long_name": f"{long} {spring}"})
+    if springs["lash"]:
+        contact = np.full((len(runs), d.sizes["time"]), np.nan)
+        for i, r in enumerate(runs):
+            rd = results[r].dataset
+            if "lash_contact" in rd and springs["lash"] in rd["lash_spring"].values:
+                contact[i] = rd["lash_contact"].sel(lash_spring=springs["lash"]).values
+        d["lash_contact"] = (("variant", "time"), contact,
+                             {"units": "1", "long_name": "backlash contact -1 / 0 / +1 "
+                              "(NaN: no backlash)"})
+    d.attrs |= {"nonlinear_elements": ", ".join(sorted(first.nonlinear)),
+                "lash_spring": springs["lash"], "curve_spring": springs["curve"],
+                "clutch_spring": springs["clutch"], "t_tip_s": t_tip, "pedal_from": pedal_from,
+                "explanation": json.dumps(explain(metrics, cars, linear, springs, single))}
+    d["alone_first_peak_to_peak"] = ("element", [single[n]["first_peak_to_peak"]
+                                                 for n in single], {"units": "m/s^2"})
+    d["alone_frequency"] = ("element", [single[n]["frequency"] for n in single],
+                            {"units": "Hz"})
+    d = d.assign_coords(element=list(single))
+    return ShuffleVerification(d)
 
 
 def _torque_input(run: EngineResult, resolve_cycles: bool) -> TorqueInput:
