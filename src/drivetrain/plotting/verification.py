@@ -15,7 +15,8 @@ if TYPE_CHECKING:
         ShuffleVerification,
     )
 
-__all__ = ["amplitude_bars", "cyclic_irregularity_figure", "engine_torque_figure", "shuffle_figure"]
+__all__ = ["amplitude_bars", "cyclic_irregularity_figure", "drivability_figure", "engine_torque_figure",
+           "shuffle_figure"]
 
 
 def engine_torque_figure(result: ShuffleVerification, ax: Any = None) -> Any:
@@ -96,4 +97,48 @@ def amplitude_bars(result: CyclicIrregularityVerification, ax: Any = None) -> An
         ax.set_ylabel("torque amplitude [N m]")
         ax.set_title("Torque oscillation of every shaft")
         legend_outside(ax)
+    return fig
+
+
+def drivability_figure(result: ShuffleVerification) -> Any:
+    """Tip-in with the non-linear elements: vehicle acceleration (top) and the torque of the
+    lashed spring (bottom) of every run, linear references dashed, the first contact on the
+    drive flank marked. Lines: ``gid`` ``"acceleration:<run>"``, ``"lash:<run>"``; markers
+    ``"contact:<run>"``."""
+    import matplotlib.pyplot as plt
+
+    d = result.dataset
+    t = d["time"].values
+    runs = [str(v) for v in d["variant"].values]
+    vehicles = list(dict.fromkeys(str(v) for v in d["vehicle"].values))
+    lash = d.attrs.get("lash_spring", "")
+    with style():
+        fig, axes = plt.subplots(2 if lash else 1, 1, figsize=(6.5, 5.6 if lash else 3.4),
+                                 sharex=True, squeeze=False, layout="constrained")
+        top = axes[0, 0]
+        for i, run in enumerate(runs):
+            k = vehicles.index(str(d["vehicle"].values[i]))
+            dashed = str(d["elements"].values[i]) == "linear"
+            kw = {"color": color(k), "linestyle": "--" if dashed else "-",
+                  "linewidth": 0.9 if dashed else 1.3}
+            top.plot(t, d["acceleration"].values[i], label=run, gid=f"acceleration:{run}", **kw)
+            if lash:
+                bottom = axes[1, 0]
+                bottom.plot(t, d["lash_torque"].values[i], gid=f"lash:{run}", **kw)
+                tc = float(d["first_contact_time"].values[i])
+                if np.isfinite(tc):
+                    bottom.plot([tc], [float(np.interp(tc, t, d["lash_torque"].values[i]))],
+                                marker="o", color=color(k), linestyle="none",
+                                gid=f"contact:{run}")
+        top.set_ylabel("longitudinal acceleration [m/s$^2$]")
+        top.set_title(f"Tip-in from overrun with the non-linear elements, gear {d.attrs['gear']}")
+        if lash:
+            bottom = axes[1, 0]
+            bottom.axhline(0.0, color="0.6", linewidth=0.6)
+            bottom.set_ylabel(f"torque of {lash} [N m]")
+            bottom.set_xlabel("time [s] (circles: backlash closed on the drive flank)")
+        else:
+            top.set_xlabel("time [s]")
+        legend_outside(top, "right", ncol=1)
+        top.margins(x=0)
     return fig

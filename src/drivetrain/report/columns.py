@@ -38,7 +38,7 @@ __all__ = [
 
 UNITS: dict[str, str] = {
     "hz": "Hz", "rpm": "rpm", "nm": "N m", "s": "s", "ms": "ms", "m_s2": "m/s^2",
-    "m_s3": "m/s^3", "pct": "%", "kg_m2": "kg m^2", "nm_rad": "N m/rad",
+    "m_s3": "m/s^3", "pct": "%", "kg_m2": "kg m^2", "nm_rad": "N m/rad", "deg": "deg",
 }
 """Unit token of a machine name -> the unit as shown."""
 

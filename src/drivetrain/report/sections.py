@@ -525,10 +525,11 @@ def default_sections() -> list[StudySection]:
     from drivetrain.report.scatter import ProductionScatterSection
     from drivetrain.report.verification import (
         CyclicIrregularitySection,
+        DrivabilitySection,
         ShuffleVerificationSection,
     )
 
     return [EigenfrequencySection(), SensitivitySection(), ModificationsSection(),
             MeasuresSection(), HowMuchSection(), CampbellSection(),
-            ShuffleVerificationSection(), CyclicIrregularitySection(),
+            ShuffleVerificationSection(), DrivabilitySection(), CyclicIrregularitySection(),
             ForcedResponseSection(), ProductionScatterSection(), PaperComparisonSection()]

@@ -196,6 +196,7 @@ def _markdown(table: TableItem) -> str:
 
 _SECTION_KERNELS = {"campbell": ("modal",), "verification_shuffle": ("engine", "simulation"),
                     "verification_cyclic_irregularity": ("engine", "simulation"),
+                    "verification_drivability": ("engine", "simulation"),
                     "forced_response": ("modal", "response"),
                     "production_scatter": ("modal", "response")}
 """The compiled kernels (:data:`drivetrain.progress.KERNELS`) a section needs: the progress

@@ -20,7 +20,8 @@ from drivetrain.report.paper_values import (
     PAPER_VEHICLE,
 )
 
-__all__ = ["CyclicIrregularitySection", "ShuffleVerificationSection", "study_engine"]
+__all__ = ["CyclicIrregularitySection", "DrivabilitySection", "ShuffleVerificationSection",
+           "study_engine"]
 
 
 _METRIC_UNITS = {
@@ -107,6 +108,83 @@ class ShuffleVerificationSection:
             notes=[f"tip-in {row.variant}: shuffle {row.frequency:.2f} Hz, first "
                    f"peak-to-peak {100 * row.peak_to_peak_relative:.0f} % of the mean, decay "
                    f"time {row.decay_time:.2f} s" for row in metrics.itertuples()])
+
+
+DRIVABILITY_TIP = 0.25
+"""Tip-in time [s] of the drivability comparison: the steady start is exact, the engine's
+trailing cycle mean needs one working cycle (80 ms at 1500 rpm) before it."""
+
+DRIVABILITY_DURATION = 2.0
+"""Simulated time [s]: four shuffle maxima after the tip-in at 2.7-3.3 Hz (the decay ratio)."""
+
+_DRIVABILITY_COLUMNS = {
+    "frequency": "frequency [Hz]", "first_peak_to_peak": "first_peak_to_peak [m/s^2]",
+    "decay_ratio": "decay_ratio", "equivalent_damping_ratio": "equivalent_damping_ratio",
+    "clunk_jerk": "clunk_jerk [m/s^3]", "clunk_torque": "clunk_torque [N m]",
+    "first_contact_time": "first_contact_time [s]", "impacts": "impacts",
+    "dmf_max_twist": "dmf_max_twist [deg]", "dmf_stage": "dmf_stage",
+    "dmf_friction_slipping": "dmf_friction_slipping",
+    "clutch_peak_torque": "clutch_peak_torque [N m]",
+}
+"""Table columns (metric -> header with unit) of the drivability section."""
+
+
+class DrivabilitySection:
+    """The engine-driven tip-in with backlash, DMF curve and friction, clutch and tire
+    relaxation: original and modifications against their linear runs (issue 11)."""
+
+    key = "verification_drivability"
+    title = "Drivability with non-linear elements"
+
+    def run(self, context: StudyContext) -> SectionResult:
+        engine = study_engine(context)
+        if engine is None:
+            return _skipped(self.key, self.title)
+        if not context.vehicle.available_nonlinear:
+            return SectionResult(self.key, self.title, paragraphs=[
+                "Skipped: the vehicle file describes no non-linear elements."])
+        from drivetrain.methodology.verification import verify_shuffle
+        from drivetrain.plotting.verification import drivability_figure
+
+        case = _shuffle_case(context)
+        result = verify_shuffle(context.vehicle, engine, variants=context.variants,
+                                gear=case.gear, engine_speed_rpm=context.config.tip_in_rpm,
+                                pedal_from=0.0, t_tip=DRIVABILITY_TIP,
+                                duration=DRIVABILITY_DURATION, nonlinear=True)
+        context.shared["verification_drivability"] = result
+        d = result.dataset
+        table = result.drivability()
+        table = table[["variant", "elements", *_DRIVABILITY_COLUMNS]].rename(
+            columns=_DRIVABILITY_COLUMNS)
+        paragraphs = [
+            f"Engine '{engine.name}' at {d.attrs['engine_speed_rpm']:.0f} rpm in "
+            f"{context.gear_name(case.gear)}, pedal from 0 (overrun: the engine's drag torque, "
+            "the road grade solved so that it holds the speed) to full at "
+            f"{DRIVABILITY_TIP:g} s, so that the torque of the final drive reverses and its "
+            f"backlash is crossed. Active: {d.attrs['nonlinear_elements']}. The engine runs at "
+            "the crank speed of the non-linear original (fixed-point coupling, "
+            f"{d.attrs['coupling_passes']} passes, last change "
+            f"{100 * d.attrs['coupling_residual']:.2f} %); every variant runs under that "
+            "torque with the elements and linear (dashed).",
+            "First peak-to-peak: the first swing, from the first maximum over one shuffle "
+            "period; decay ratio: second over first maximum about the running mean of one "
+            "period; clunk: the largest jerk and torque in 50 ms after the backlash closing "
+            "(for a linear run, at the same torque reversal); stage: the DMF curve's stage "
+            "reached by the largest twist.",
+            *result.explanation()]
+        return SectionResult(
+            self.key, self.title, paragraphs=paragraphs,
+            tables=[TableItem("verification_drivability", table,
+                              "Drivability metrics of the tip-in from overrun",
+                              "non-linear: the vehicle file's elements active; linear: every "
+                              "spring linear, same engine torque.")],
+            figures=[FigureItem("verification-drivability", drivability_figure(result),
+                                "Tip-in from overrun with the non-linear elements",
+                                "Vehicle acceleration and final-drive torque; circles: the "
+                                "backlash closed on the drive flank.")],
+            notes=[f"drivability {row.variant}: first peak-to-peak "
+                   f"{row.first_peak_to_peak_m_s2:.3f} m/s^2, {row.frequency_hz:.2f} Hz"
+                   for row in TableItem("x", table).frame.itertuples()])
 
 
 class CyclicIrregularitySection:
