@@ -15,8 +15,8 @@ if TYPE_CHECKING:
         ShuffleVerification,
     )
 
-__all__ = ["amplitude_bars", "cyclic_irregularity_figure", "drivability_figure", "engine_torque_figure",
-           "shuffle_figure"]
+__all__ = ["amplitude_bars", "cyclic_irregularity_figure", "drivability_figure",
+           "engine_torque_figure", "shuffle_figure"]
 
 
 def engine_torque_figure(result: ShuffleVerification, ax: Any = None) -> Any:
