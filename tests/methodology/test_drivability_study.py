@@ -31,7 +31,7 @@ def _overrun_engine():
 
 @pytest.fixture(scope="module")
 def fake():
-    return verify_shuffle(CAR, _overrun_engine(), pedal_from=0.0, t_tip=0.25, duration=2.0,
+    return verify_shuffle(CAR, _overrun_engine(), pedal_from=0.0, t_tip=0.25, duration=1.6,
                           nonlinear=True)
 
 
@@ -88,7 +88,7 @@ def test_dmf_friction_lowers_the_first_peak_and_adds_damping(fake):
     without = replace(with_friction, nonlinear=MappingProxyType(laws))
     omega = 1500.0 * math.pi / 30.0
     runs = [simulate(car, TipIn(gear=1, engine_speed=omega, torque=torque, t_tip=0.25,
-                                duration=2.0)) for car in (with_friction, without)]
+                                duration=1.6)) for car in (with_friction, without)]
     peaks = [float(r["acceleration"].values.max()) for r in runs]
     assert peaks[0] < peaks[1]
     assert runs[0].shuffle().damping_ratio > runs[1].shuffle().damping_ratio
@@ -162,7 +162,7 @@ def test_engine_driven_tip_in_from_overrun_shows_the_physics():
     from drivetrain.engine import load_engine
 
     result = verify_shuffle(CAR, load_engine("three-cylinder"), pedal_from=0.0, t_tip=0.25,
-                            duration=2.0, nonlinear=True)
+                            duration=1.6, nonlinear=True)
     d = result.dataset
     assert d.attrs["coupling_residual"] <= 2e-3
     table = result.drivability().set_index("variant")
@@ -176,3 +176,12 @@ def test_engine_driven_tip_in_from_overrun_shows_the_physics():
     # mod1 raises the shuffle frequency (paper eq. (22)) and lowers the first swing
     assert table.loc["mod1", "frequency"] > table.loc["original", "frequency"]
     assert table.loc["mod1", "first_peak_to_peak"] < table.loc["original", "first_peak_to_peak"]
+
+
+def test_the_non_linear_verification_saves_and_loads(fake, tmp_path):
+    from drivetrain.results import load_result
+
+    back = load_result(fake.to_netcdf(tmp_path / "drivability.nc"))
+    assert back.explanation() == fake.explanation()
+    pd.testing.assert_frame_equal(back.drivability(), fake.drivability())
+    assert back.to_dict()["drivability"][0]["variant"] == "original"

@@ -209,14 +209,20 @@ def explain(metrics: dict[str, dict[str, float]], vehicles: dict[str, Vehicle],
         if math.isfinite(m["first_contact_time"]):
             parts.append(f"the backlash of {springs['lash']} closes on the drive flank at "
                          f"{m['first_contact_time']:.3f} s with {m['impacts']:.0f} impact(s) in "
-                         f"{1000 * CLUNK_WINDOW:.0f} ms: clunk jerk {m['clunk_jerk']:.1f} m/s^3 "
-                         f"against {ref['clunk_jerk']:.1f} m/s^3 at the same torque reversal "
-                         "without backlash")
+                         f"{1000 * CLUNK_WINDOW:.0f} ms")
         if math.isfinite(m["clunk_jerk"]) and math.isfinite(ref["clunk_jerk"]):
             rise = _pct(abs(m["clunk_jerk"]), abs(ref["clunk_jerk"]))
-            if abs(rise) < 5.0:
-                parts.append(f"the impacts barely reach the body: the clunk jerk is within "
-                             f"{abs(rise):.0f} % of the reversal without backlash")
+            parts.append(f"clunk jerk {m['clunk_jerk']:.1f} m/s^3, {rise:+.1f} % against "
+                         f"the same torque reversal without backlash ({ref['clunk_jerk']:.1f} "
+                         "m/s^3)"
+                         + (": the impacts barely reach the body acceleration"
+                            if abs(rise) < 5.0 else ""))
+        curve = springs["curve"]
+        if curve and math.isfinite(ref["dmf_max_twist"]) and ref["dmf_stage"] != m["dmf_stage"]:
+            parts.append(f"the linear run twists {curve} to {ref['dmf_max_twist']:.1f} deg "
+                         f"(beyond the knee at {m['dmf_knee']:.0f} deg: stage "
+                         f"{ref['dmf_stage']:.0f} had the curve been active), with the elements "
+                         f"{m['dmf_max_twist']:.1f} deg (stage {m['dmf_stage']:.0f})")
         lines.append("; ".join(parts) + ".")
         if name == base and alone and ref is not None:
             lines.append(f"{base}, one element at a time (same torque): " + ", ".join(
@@ -269,8 +275,8 @@ def explain(metrics: dict[str, dict[str, float]], vehicles: dict[str, Vehicle],
                              if c.split(".")[0] in vehicles[name].nonlinear]
         if not nonlinear_changed:
             why.append("the modification changes only springs without non-linear laws "
-                       f"({', '.join(changed)}), so it acts through the frequency and the "
-                       "mode shape alone")
+                       f"({', '.join(changed)}): the laws are the original's, the difference "
+                       "comes from the changed linear stiffnesses")
         lines.append(head + ": " + "; ".join(why) + ".")
     return lines
 

@@ -118,6 +118,14 @@ class ShuffleVerification(DatasetResult):
     (``frequency`` [Hz], ``peak_to_peak_relative`` [1], ``damping_ratio``, ``rise_time`` [s],
     ``initial_jerk`` [m/s^3]); attribute ``coupling_passes`` and ``coupling_residual`` (largest
     change of the crank speed in the last pass, relative).
+
+    With ``verify_shuffle(nonlinear=...)`` the variants are the runs with the elements and
+    their linear references (``"<variant> (linear)"``; coordinates ``vehicle`` and
+    ``elements`` along ``variant``), with the drivability metrics
+    (:data:`~drivetrain.methodology.shuffle_drivability.METRIC_UNITS`, per variant),
+    ``lash_torque``, ``lash_contact`` (NaN for linear runs) and ``dmf_twist`` (variant, time),
+    ``alone_first_peak_to_peak`` and ``alone_frequency`` (``element``: the original with that
+    element alone active) and the attribute ``explanation`` (:meth:`explanation`).
     """
 
     @property
@@ -155,9 +163,13 @@ class ShuffleVerification(DatasetResult):
         from drivetrain.results import json_ready
 
         a = self.dataset.attrs
-        return json_ready({"shuffle": self.metrics().to_dict(orient="records"),
-                           "coupling": {"passes": a["coupling_passes"],
-                                        "residual": a["coupling_residual"]}})
+        out = {"shuffle": self.metrics().to_dict(orient="records"),
+               "coupling": {"passes": a["coupling_passes"],
+                            "residual": a["coupling_residual"]}}
+        if self.nonlinear:
+            out |= {"drivability": self.drivability().to_dict(orient="records"),
+                    "explanation": self.explanation()}
+        return json_ready(out)
 
     def summary(self) -> list[str]:
         d = self.dataset

@@ -114,8 +114,14 @@ DRIVABILITY_TIP = 0.25
 """Tip-in time [s] of the drivability comparison: the steady start is exact, the engine's
 trailing cycle mean needs one working cycle (80 ms at 1500 rpm) before it."""
 
-DRIVABILITY_DURATION = 2.0
-"""Simulated time [s]: four shuffle maxima after the tip-in at 2.7-3.3 Hz (the decay ratio)."""
+DRIVABILITY_DURATION = 1.6
+"""Simulated time [s]: three shuffle maxima after the tip-in at 2.7-3.3 Hz, the last half a
+period before the end (the decay ratio and the decrement; 2.0 s gives the same metrics to
+0.1 %)."""
+
+DRIVABILITY_PASSES = 4
+"""Cap of the engine-drivetrain coupling passes (the non-linear original converges in 3 to a
+crank-speed change of 5e-4)."""
 
 _DRIVABILITY_COLUMNS = {
     "frequency": "frequency [Hz]", "first_peak_to_peak": "first_peak_to_peak [m/s^2]",
@@ -150,7 +156,8 @@ class DrivabilitySection:
         result = verify_shuffle(context.vehicle, engine, variants=context.variants,
                                 gear=case.gear, engine_speed_rpm=context.config.tip_in_rpm,
                                 pedal_from=0.0, t_tip=DRIVABILITY_TIP,
-                                duration=DRIVABILITY_DURATION, nonlinear=True)
+                                duration=DRIVABILITY_DURATION, nonlinear=True,
+                                max_passes=DRIVABILITY_PASSES)
         context.shared["verification_drivability"] = result
         d = result.dataset
         table = result.drivability()
