@@ -25,7 +25,6 @@ Per run (:func:`run_metrics`), all from the simulation result, nothing assumed:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -280,7 +279,3 @@ def explain(metrics: dict[str, dict[str, float]], vehicles: dict[str, Vehicle],
         lines.append(head + ": " + "; ".join(why) + ".")
     return lines
 
-
-def values_table(metrics: dict[str, dict[str, float]], order: Sequence[str]) -> dict[str, list]:
-    """Metric -> values in the order of ``order``."""
-    return {k: [metrics[n][k] for n in order] for k in METRIC_UNITS}
