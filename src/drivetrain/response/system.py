@@ -306,7 +306,7 @@ def linearised_system(vehicle: Vehicle, gear: int, damping: str | DampingModel |
         modes of the free network (its rigid-body mode undamped); the tires damp in any case.
     """
     from drivetrain.simulation.initial import steady_state
-    from drivetrain.simulation.linearise import jacobian
+    from drivetrain.simulation.linearise import jacobian, linear_states
     from drivetrain.simulation.model import DrivetrainModel
 
     model_spec = parse_damping(damping)
@@ -324,17 +324,25 @@ def linearised_system(vehicle: Vehicle, gear: int, damping: str | DampingModel |
     extra = _extra_damping(free.without_damping(), model_spec, labels)
     zs, ws, iv = model.slices()
     jacs = []
+    cannot: list[str] = []
+    assumed = ""
     for rpm in nodes:
         steady = steady_state(model, engine_speed=rpm * RPM, torque=torque)
         a = jacobian(steady.model, steady.y)
         a[ws, ws] -= steady.model.minv @ extra
         jacs.append(a)
+        assumed, why = linear_states(steady.model, steady.y)
+        if why != "none":
+            cannot.append(f"{rpm:g} rpm: {why}")
     b = np.zeros(model.ny)
-    b[ws] = model.minv @ free.node_map(node)
+    # the engine torque acts as in the simulation (with a mount: between crank and block)
+    force = model.k_eng if node == vehicle.engine.torque_node else free.node_map(node)
+    b[ws] = model.minv @ force
     zetas = model_spec.mode_zetas(labels) if model_spec.modal else np.zeros(len(labels))
     attrs = {"vehicle": vehicle.name, "gear": int(gear),
              "modifications": "; ".join(vehicle.applied),
-             "operating_torque": "road load" if torque is None else float(torque)}
+             "operating_torque": "road load" if torque is None else float(torque),
+             "assumed_states": assumed, "not_linearisable": "; ".join(cannot) or "none"}
     return StateSpaceSystem(model=model, node=node, damping=model_spec, rpm_nodes=nodes,
                             jacobians=np.array(jacs), input=b,
                             spring_damping=free.damping if model_spec.elements
