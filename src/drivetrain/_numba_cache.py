@@ -20,8 +20,12 @@ defaults):
 * **Stamp**: every cache index is stamped with the same key instead of a file's mtime, so
   reinstalling the same version (new mtimes, even another location) finds the cache again.
 
-Old ``<version>-<key>`` folders are not deleted (another process or installation may still use
-them); ``rm -rf ~/.cache/drivetrain/numba`` is always safe, at the price of one recompilation.
+* **Pruning**: every process that installs the locator touches ``.last-used`` in its own folder;
+  a sibling ``<version>-<key>`` folder whose ``.last-used`` (or, without one, the folder itself)
+  is older than :data:`MAX_AGE_DAYS` is deleted (an edited or upgraded installation leaves ~2 MB
+  behind per kernel source; an installation that still uses an old folder touches it, and at
+  worst compiles once more). Only folders of that name pattern inside the root are touched.
+  ``rm -rf ~/.cache/drivetrain/numba`` is always safe, at the price of one recompilation.
 
 Every kernel module calls :func:`install` before its first ``@njit(cache=True)``: numba picks
 the cache locator when the decorator runs.
@@ -31,15 +35,21 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
+import shutil
 import sys
+import time
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cache_dir", "cache_root", "install", "source_key"]
+__all__ = ["MAX_AGE_DAYS", "cache_dir", "cache_root", "install", "prune", "source_key"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 KERNEL_PATTERN = "*_kernels*.py"
+MAX_AGE_DAYS = 30.0
+"""Cache folders of other kernel sources unused for this long are deleted."""
+_FOLDER = re.compile(r"^[0-9][0-9A-Za-z.+!_-]*-[0-9a-f]{16}$")  # <version>-<key>
 
 
 def _hash_sources(package_dir: Path) -> str:
@@ -123,9 +133,42 @@ def _locator_class() -> Any:
     return DrivetrainCacheLocator
 
 
+def prune(root: Path, keep: Path, *, max_age_days: float = MAX_AGE_DAYS,
+          now: float | None = None) -> list[Path]:
+    """Mark ``keep`` as used and delete the other ``<version>-<key>`` folders of ``root`` unused
+    for ``max_age_days``; returns the deleted folders. Never raises (a cache is optional)."""
+    now = time.time() if now is None else now
+    removed: list[Path] = []
+    try:
+        keep.mkdir(parents=True, exist_ok=True)
+        (keep / ".last-used").touch()
+        entries = list(root.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        if entry == keep or not _FOLDER.match(entry.name) or not entry.is_dir():
+            continue
+        try:
+            stamp = entry / ".last-used"
+            used = (stamp if stamp.exists() else entry).stat().st_mtime
+        except OSError:
+            continue
+        if now - used > max_age_days * 86400.0:
+            shutil.rmtree(entry, ignore_errors=True)
+            removed.append(entry)
+    return removed
+
+
+_PRUNED = False
+
+
 def install() -> None:
-    """Put drivetrain's locator first in numba's list (idempotent; imports numba)."""
-    global _LOCATOR
+    """Put drivetrain's locator first in numba's list (idempotent; imports numba) and, once per
+    process, :func:`prune` the cache root."""
+    global _LOCATOR, _PRUNED
+    if not _PRUNED:
+        _PRUNED = True
+        prune(cache_root(), cache_dir())
     from numba.core import caching
 
     # older numba names the class _CacheImpl, which the installed numba's types do not know

@@ -124,3 +124,32 @@ def test_the_policy_leaves_other_numba_code_alone():
     assert caching.InTreeCacheLocator in classes and classes.count(ours) == 1
     nc.install()  # idempotent
     assert caching.CacheImpl._locator_classes.count(ours) == 1
+
+
+def test_prune_deletes_only_old_cache_folders_of_other_sources(tmp_path):
+    from drivetrain._numba_cache import MAX_AGE_DAYS, prune
+
+    now = 1.0e9
+    day = 86400.0
+    keep = tmp_path / "0.1.0-0123456789abcdef"
+    old = tmp_path / "0.1.0-fedcba9876543210"       # unused for 31 days: deleted
+    recent = tmp_path / "0.0.9-aaaaaaaaaaaaaaaa"    # used yesterday: kept
+    stamped = tmp_path / "0.1.0-bbbbbbbbbbbbbbbb"   # old folder, fresh .last-used: kept
+    foreign = tmp_path / "my-notes"                  # not a cache folder name: never touched
+    for folder in (old, recent, stamped, foreign):
+        (folder / "simulation").mkdir(parents=True)
+        (folder / "simulation" / "k.nbi").write_bytes(b"x")
+    ages = {old: 31 * day, recent: 1 * day, stamped: 40 * day, foreign: 400 * day}
+    for folder, age in ages.items():
+        os.utime(folder, (now - age, now - age))
+    (stamped / ".last-used").touch()
+    os.utime(stamped / ".last-used", (now - day, now - day))
+    assert MAX_AGE_DAYS == 30.0
+    removed = prune(tmp_path, keep, now=now)
+    assert removed == [old] and not old.exists()
+    assert recent.exists() and stamped.exists() and foreign.exists()
+    assert (keep / ".last-used").exists()  # this process marks its own folder as used
+    # a root that cannot hold folders is no error: a cache is optional
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    assert prune(blocked, blocked / "0.1.0-0123456789abcdef", now=now) == []
