@@ -12,7 +12,8 @@
     demand rules; its integral is kept non-negative):
 
     .. math::  T_e = \\operatorname{clip}\\big(T_p(t) + \\max(K_p e + K_i I, 0),
-               \\;T_\\text{drag},\\; T_\\text{max}\\big), \\qquad e = \\omega_\\text{idle} - \\omega_e,
+               \\;T_\\text{drag},\\; T_\\text{max}\\big),
+               \\qquad e = \\omega_\\text{idle} - \\omega_e,
                \\quad I = \\max\\big(\\textstyle\\int e\\,dt, 0\\big) .
 
     The run ends locked and driving. The result reports per sample the clutch state
@@ -45,7 +46,7 @@ The maximum torque is a constant (default 400 N*m, the reference N55's full load
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -116,7 +117,7 @@ class IdleGovernor:
     kp, ki
         Gains [N*m*s/rad], [N*m/rad].
     pedal
-        Driver demand ``T_p(t)`` [N*m].
+        Driver demand ``T_p(t)`` [N*m] (a function of time).
     lo, hi
         Torque limits [N*m].
     """
@@ -124,7 +125,7 @@ class IdleGovernor:
     idle_speed: float
     kp: float
     ki: float
-    pedal: TorqueInput
+    pedal: Callable[[float], float]
     lo: float
     hi: float
 
@@ -235,8 +236,8 @@ class Launch:
         Maximum kinetic capacity ``T_max`` [N*m] (None: the clutch element's, the largest
         entry of its table).
     pedal_torque, t_pedal, pedal_ramp
-        Driver torque demand [N*m] reached after a linear ramp of ``pedal_ramp`` [s] from
-        ``t_pedal`` [s].
+        Driver torque demand [N*m] reached after a linear ramp of ``pedal_ramp`` [s] (0: a
+        step) from ``t_pedal`` [s].
     governor
         Use the idle-speed governor; False: the engine torque is the pedal demand alone.
     bandwidth, damping_ratio
@@ -269,12 +270,12 @@ class Launch:
     control_period: float = 1e-3
 
     def _check(self) -> None:
-        for key in ("engage_time", "pedal_ramp", "bandwidth", "damping_ratio", "duration",
+        for key in ("engage_time", "bandwidth", "damping_ratio", "duration",
                     "sample_rate", "control_period"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value > 0):
                 raise ParameterError("must be positive", key=key, value=value)
-        for key in ("t_engage", "t_pedal"):
+        for key in ("t_engage", "t_pedal", "pedal_ramp"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
                 raise ParameterError("must not be negative", key=key, value=value,
@@ -282,6 +283,14 @@ class Launch:
         if not self.drag_torque < self.max_torque:
             raise ParameterError("the drag torque must lie below the maximum", key="drag_torque",
                                  value=self.drag_torque, expected=f"< {self.max_torque} N*m")
+
+    def pedal(self, t: float) -> float:
+        """Driver demand [N*m]: 0 before ``t_pedal``, a linear ramp of ``pedal_ramp`` (0: a step
+        at ``t_pedal``) to ``pedal_torque``."""
+        if self.pedal_ramp == 0.0:
+            return float(self.pedal_torque) if t >= self.t_pedal else 0.0
+        return float(self.pedal_torque) * min(max((t - self.t_pedal) / self.pedal_ramp, 0.0),
+                                              1.0)
 
     def engagement_table(self) -> tuple[np.ndarray, np.ndarray]:
         """``(t [s], e [1])``: the normalised engagement (held beyond its ends)."""
@@ -377,9 +386,7 @@ class Launch:
         anchor = model.wheel_nodes[0] if model.wheel_nodes else model.network.springs[-1].b
         j_e, _ = engine_side_inertia(model.network, self.clutch, anchor)
         kp, ki = self.gains(j_e) if self.governor else (0.0, 0.0)
-        pedal = TorqueInput.table([self.t_pedal, self.t_pedal + self.pedal_ramp],
-                                  [0.0, float(self.pedal_torque)], source="<launch pedal>")
-        gov = IdleGovernor(idle, kp, ki, pedal, float(self.drag_torque),
+        gov = IdleGovernor(idle, kp, ki, self.pedal, float(self.drag_torque),
                            float(self.max_torque))
         solver = replace(solver or CompiledSolver(), coupling_step=float(self.control_period))
         n = int(round(self.duration * self.sample_rate))

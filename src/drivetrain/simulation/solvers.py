@@ -163,6 +163,7 @@ class CompiledSolver:
             t = float(t0)
             n_seg = max(1, int(math.ceil((t_end - t) / self.coupling_step - 1e-9)))
             edges = t + (t_end - t) * np.arange(n_seg + 1) / n_seg
+            edges[-1] = t_end  # the rounding of the product must not drop the last output
             for a, b in zip(edges[:-1], edges[1:], strict=True):
                 value = float(torque.function(a, float(model.k_eng @ y[model.m:model.m + model.n])))
                 lo = np.searchsorted(t_eval, a, side="left" if a == t0 else "right")
