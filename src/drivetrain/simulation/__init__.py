@@ -16,13 +16,14 @@ _WHERE = {
     "SimulationResult": "result", "SteadyPeriodic": "manoeuvres", "SteadyState": "initial",
     "TipIn": "manoeuvres", "TorqueInput": "torque", "simulate": "simulate",
     "steady_state": "initial", "GearShift": "shifts", "TipOut": "shifts", "Phase": "phases",
-    "simulate_phases": "phases",
+    "simulate_phases": "phases", "Launch": "launch",
 }
 """Public name -> submodule, imported on first use (xarray and scipy.optimize only when a
 result or a steady state is made; the compiled kernels import without either)."""
 
 if TYPE_CHECKING:
     from drivetrain.simulation.initial import SteadyState, steady_state
+    from drivetrain.simulation.launch import Launch
     from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
     from drivetrain.simulation.model import DrivetrainModel
     from drivetrain.simulation.phases import Phase, simulate_phases
@@ -49,6 +50,7 @@ __all__ = [
     "CompiledSolver",
     "DrivetrainModel",
     "GearShift",
+    "Launch",
     "Phase",
     "ScipySolver",
     "SimulationResult",
