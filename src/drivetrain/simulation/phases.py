@@ -7,8 +7,10 @@ state is carried over by name and the speeds by an impulsive, perfectly plastic 
 * twists by spring name (a spring of both networks keeps its twist, so its torque is continuous;
   its stiffness must not change); a spring only in the new network engages *unloaded* (twist
   0) and *synchronised*: its twist rate is held at zero at the instant (a dog clutch after the
-  synchroniser, a clutch that closes); a spring only in the old network is released, its strain
-  energy is lost;
+  synchroniser, a clutch modelled as closing at once); a spring with a clutch (a series friction
+  element) engages unloaded with its twist rate free, the slip taken by its slider; a spring
+  only in the old network is released, its strain energy is lost (``k e^2 / 2`` of a clutch's
+  series spring);
 * the vehicle speed as it is (the tires transmit no impulse), and any further state of the
   layout (internal states of elements, after ``[z, w, v]``) by its name in
   :attr:`DrivetrainModel.state_names` (zero when the old model has no state of that name);
@@ -220,8 +222,17 @@ def switch_state(a: DrivetrainModel, b: DrivetrainModel, y_a: np.ndarray, *, tim
             engaged.append(name)
     released = tuple(n for n in names_a if n not in names_b)
     strain_lost = 0.5 * float(sum(a.stiffness[names_a.index(n)] * y_a[za][names_a.index(n)] ** 2
-                                  for n in released))
-    w_b = project_speeds(a.network, b.network, y_a[wa], engaged)
+                                  for n in released if n not in a.friction_springs))
+    # a clutch (series friction element) strains only its series spring, ``k e^2 / 2``
+    strain_lost += 0.5 * float(sum(
+        a.stiffness[names_a.index(n)] * y_a[a.state_names.index(f"deflection_{n}")] ** 2
+        for n in released if n in a.friction_springs))
+    # a new clutch engages through its slider: its twist rate stays free (no synchronising
+    # impulse), the slip is taken by the friction element
+    sliding = {s.name for s in b.network.springs
+               if s.friction is not None and s.friction.series}
+    w_b = project_speeds(a.network, b.network, y_a[wa],
+                         [n for n in engaged if n not in sliding])
     zs_b, ws_b, iv_b = b.slices()
     y_b = np.zeros(len(b.state_names))
     y_b[zs_b], y_b[ws_b], y_b[iv_b] = z_b, w_b, y_a[iva]
@@ -266,6 +277,31 @@ def _phase_times(t_start: float, t_end: float, dt: float, first: bool) -> np.nda
     grid = grid[(grid > t_start + 1e-9 * dt) | (first & (grid >= t_start - 1e-9 * dt))]
     grid = grid[grid < t_end - 1e-9 * dt]
     return np.concatenate([grid, [t_end]])
+
+
+def _pad_element_variables(datasets: list[Any]) -> list[Any]:
+    """Give every phase's dataset the element variables (dimension ``friction_spring`` or
+    ``lash_spring``) another phase has: a phase without the element (a clutch taken out with
+    the gear in neutral) gets NaN, and -1 in the integer mode variables."""
+    wanted: dict[str, Any] = {}
+    for ds in datasets:
+        for name, var in ds.data_vars.items():
+            if {"friction_spring", "lash_spring"} & set(var.dims) and name not in wanted:
+                wanted[name] = var
+    out = []
+    for ds in datasets:
+        missing = {k: v for k, v in wanted.items() if k not in ds.data_vars}
+        for name, var in missing.items():
+            dim = var.dims[1]
+            labels = var[dim].values
+            shape = (ds.sizes["time"], labels.size)
+            integer = np.issubdtype(var.dtype, np.integer)
+            fill = np.full(shape, -1 if integer else np.nan, dtype=var.dtype if integer
+                           else float)
+            ds = ds.assign({name: (("time", dim), fill, dict(var.attrs))})
+            ds = ds.assign_coords({dim: labels})
+        out.append(ds)
+    return out
 
 
 @dataclass
@@ -337,7 +373,9 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
         torque = phase.torque_from(y)
         out = solver.solve(phase.model, y, torque, t_eval, t0=t)
         keep = slice(0, None) if k == 0 else slice(1, None)
-        part = SimulationResult.from_solution(phase.model, out.t[keep], out.y[keep], torque, {})
+        modes = out.modes[keep] if out.modes is not None else None  # as integrated
+        part = SimulationResult.from_solution(phase.model, out.t[keep], out.y[keep], torque, {},
+                                              modes)
         ds = part.dataset
         n = ds.sizes["time"]
         ds = ds.assign(gear=("time", np.full(n, phase.gear, dtype=np.int64),
@@ -350,6 +388,7 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
         y = out.y[-1]
         t = float(phase.t_end)
         previous = phase
+    datasets = _pad_element_variables(datasets)
     joined = xr.concat(datasets, dim="time", join="outer", data_vars="all", coords="different",
                        compat="equals", combine_attrs="drop")
     first = phases[0].model

@@ -12,10 +12,15 @@
     across the new mesh spring as an impulse (the synchroniser and the closing clutch in one;
     its energy is reported); (4) the torque ramps up to ``torque_after`` in ``ramp_up``.
 
-    Until the clutch element (a Jenkins element with a capacity table) is in the network, the
-    open clutch is this neutral network and its closing is the projection; the phases are laid
-    out so that the clutch-open and re-engagement phases can later run the clutch element with
-    a capacity table over ``[t_shift + ramp_down, t_shift + ramp_down + neutral_time]`` instead.
+    With the vehicle's clutch element active (``clutch``, default ``"c3"``: a Jenkins element,
+    :meth:`Vehicle.with_nonlinear_elements`), its capacity follows
+    :meth:`GearShift.clutch_engagement` times its maximum: it opens at the end of the ramp-down
+    (the first phase ends when it is open), the neutral phase runs without it (an open clutch
+    carries no torque), and the new gear's phase starts with it open and closes it over the
+    ramp-up: the slipping clutch takes the speed difference, no synchronising impulse acts
+    across it. The synchroniser itself stays the plastic projection; in the reference vehicle
+    it has no inertia to synchronise (the clutch disc and gearbox input are lumped into ``j3``,
+    the gearbox input node is massless), so the switch keeps every speed.
 :class:`TipOut`
     Steady driving, then a torque step down (a ramp of ``fall_time``) to ``torque``: the load
     reversal whose backlash crossing the clunk metrics measure.
@@ -146,6 +151,7 @@ class GearShift:
     drag_torque: float = DRAG_TORQUE
     max_torque: float = 200.0
     sample_rate: float = 1000.0
+    clutch: str = "c3"
 
     def _check(self) -> None:
         for key in ("ramp_down", "neutral_time", "ramp_up", "sync_time", "sample_rate"):
@@ -169,8 +175,8 @@ class GearShift:
     def clutch_engagement(self) -> tuple[np.ndarray, np.ndarray]:
         """Normalised clutch engagement over the shift, ``(t [s], e [1])``: 1 (closed) until
         the end of the ramp-down, 0 (open) through neutral, closing linearly over the ramp-up,
-        1 to the end. Not used by the phases yet; it is the table a clutch element's capacity
-        ``e(t) * capacity_max`` takes once the clutch is part of the network."""
+        1 to the end: the table of the clutch element's capacity ``e(t) * capacity_max`` when
+        the vehicle's clutch is active (:meth:`phases`)."""
         t1 = self.t_shift + self.ramp_down
         t2 = t1 + self.neutral_time
         times = np.array([0.0, t1, t1 + 1e-3 * self.ramp_down, t2, t2 + self.ramp_up,
@@ -208,24 +214,53 @@ class GearShift:
         gear_b = net_b.element(self.stage)
         assert isinstance(gear_b, Gear)  # neutral_network checked the stage
         ratio_b, output = float(gear_b.ratio), gear_b.output
+        t_open = t1
+        labels = ("ramp-down", "ramp-up")
+        if self._clutch_active(model_a.network):
+            # the clutch element opens and closes along the engagement table; the neutral
+            # phase starts once it is open, the new gear's phase with it open (its slider takes
+            # the speed difference, no synchronising impulse across it)
+            from drivetrain.simulation.launch import with_capacity
+
+            t_c, e_c = self.clutch_engagement()
+            t_open = float(t_c[2])
+            cap_a = self._capacity(model_a.network)
+            model_a = with_network(model_a, with_capacity(model_a.network, self.clutch, t_c,
+                                                          e_c * cap_a))
+            model_b = with_network(model_b, with_capacity(net_b, self.clutch, t_c,
+                                                          e_c * self._capacity(net_b)))
+            labels = ("ramp-down, clutch opening", "ramp-up, clutch closing")
+            attrs |= {"clutch": self.clutch, "t_clutch_open_s": t_open}
+        attrs["clutch_element"] = int(t_open != t1)
 
         def sync(y: np.ndarray) -> TorqueInput:
-            return self._rev_match(neutral, y, ratio_b, output)
+            return self._rev_match(neutral, y, ratio_b, output, t_open)
 
         hold = TorqueInput.constant(self.torque_off)
-        phases = [Phase(model_a, down, t1, self.from_gear, "ramp-down"),
+        phases = [Phase(model_a, down, t_open, self.from_gear, labels[0]),
                   Phase(neutral, sync if self.rev_match else hold, t2, 0, "neutral"),
-                  Phase(model_b, up, self.duration, self.to_gear, "ramp-up")]
+                  Phase(model_b, up, self.duration, self.to_gear, labels[1])]
         return phases, steady.y, attrs
 
+    def _clutch_active(self, network: Network) -> bool:
+        """The spring ``clutch`` of ``network`` carries an active clutch (series friction)."""
+        if self.clutch not in network.spring_names:
+            return False
+        fr = network.springs[network.spring_names.index(self.clutch)].friction
+        return fr is not None and fr.series
+
+    def _capacity(self, network: Network) -> float:
+        fr = network.springs[network.spring_names.index(self.clutch)].friction
+        assert fr is not None
+        return float(max(fr.capacity))
+
     def _rev_match(self, neutral: DrivetrainModel, y: np.ndarray, target_ratio: float,
-                   output: str) -> TorqueInput:
+                   output: str, t1: float) -> TorqueInput:
         """The rev-matching torque of the neutral phase, from the state ``y`` at its start
         ``t_1``: ``w_sync(t) = i_new (w_out + a_out (t - t_1))``, the output speed extrapolated
         with its deceleration at ``t_1`` (road load, grade: the vehicle coasts in neutral)."""
         k_out = neutral.network.node_map(output)
         w = y[neutral.m:neutral.m + neutral.n]
-        t1 = self.t_shift + self.ramp_down
         dy = neutral.rhs(t1, y, TorqueInput.constant(self.torque_off))
         w_out = float(k_out @ w)
         a_out = float(k_out @ dy[neutral.m:neutral.m + neutral.n])
