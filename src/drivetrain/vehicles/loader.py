@@ -170,6 +170,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
     """
     from pydantic import ValidationError
 
+    from drivetrain.vehicles.brakes import parse_brakes
     from drivetrain.vehicles.mount import parse_mount
     from drivetrain.vehicles.schema import VehicleFile
 
@@ -289,7 +290,7 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
         path=path, free=spec.free, limits=MappingProxyType(limits),
-        mount=mount,
+        mount=mount, brakes=parse_brakes(spec.brakes, path, nodes=spec.inertias),
         available_nonlinear=MappingProxyType(nonlinear))
     _check_consistency(vehicle, path)
     return vehicle

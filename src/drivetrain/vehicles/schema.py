@@ -343,3 +343,5 @@ class VehicleFile(_Strict):
     """Optional names of the gears (default ``"1".."n"``)."""
     mount: dict[str, Any] | None = None
     """The powertrain block on its mounts (see :mod:`drivetrain.vehicles.mount`)."""
+    brakes: dict[str, Any] | None = None
+    """The wheel brakes (see :mod:`drivetrain.vehicles.brakes`)."""

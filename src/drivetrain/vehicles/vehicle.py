@@ -43,6 +43,7 @@ from drivetrain.network import (
 from drivetrain.vehicles.limits import check_range
 
 if TYPE_CHECKING:
+    from drivetrain.vehicles.brakes import Brakes
     from drivetrain.vehicles.mount import Mount
 
 __all__ = [
@@ -276,6 +277,9 @@ class Vehicle:
     mount: Mount | None = None
     """The powertrain block on its mounts (``[mount]``, :mod:`drivetrain.vehicles.mount`);
     ``None``: no block, the old networks."""
+    brakes: Brakes | None = None
+    """The wheel brakes (``[brakes]``, :mod:`drivetrain.vehicles.brakes`); never in
+    :meth:`network` (released they carry nothing): manoeuvres add them."""
     nonlinear: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """The *active* non-linear laws by spring name (backlash, torque-angle curve, clutch): used
     by the time simulation; the linear analyses use each spring's linear value (contact
