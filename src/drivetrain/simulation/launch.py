@@ -70,8 +70,8 @@ FULL_LOAD_TORQUE = 400.0
 """Constant maximum engine torque [N*m]: the reference engine's (BMW N55) full load."""
 
 
-def with_capacity(network: Network, clutch: str, times: Sequence[float],
-                  capacity: Sequence[float]) -> Network:
+def with_capacity(network: Network, clutch: str, times: Sequence[float] | np.ndarray,
+                  capacity: Sequence[float] | np.ndarray) -> Network:
     """``network`` with the capacity table of the friction element on spring ``clutch``
     replaced by ``capacity`` [N*m] at ``times`` [s] (static ratio and compliance kept).
 

@@ -132,6 +132,9 @@ class GearShift:
         Time constant [s] and limits [N*m] of the rev-matching torque.
     sample_rate
         Output samples per second [Hz].
+    clutch
+        Spring carrying the clutch element; when it is active in the vehicle, the shift runs
+        it along :meth:`clutch_engagement` (module docstring).
     """
 
     from_gear: int = 1

@@ -70,8 +70,8 @@ class Brakes:
     title: str = ""
     source: str = ""
 
-    def springs(self, rims: Sequence[str], times: Sequence[float],
-                application: Sequence[float]) -> list[Spring]:
+    def springs(self, rims: Sequence[str], times: Sequence[float] | np.ndarray,
+                application: Sequence[float] | np.ndarray) -> list[Spring]:
         """One brake spring ``brake_<rim>`` per rim to ground with the capacity
         ``application(t) * max_torque`` (``application`` in [0, 1] at ``times`` [s])."""
         t = np.asarray(times, dtype=float)
@@ -89,8 +89,9 @@ class Brakes:
                 for rim in (self.rims or rims)]
 
 
-def braked_model(model: DrivetrainModel, brakes: Brakes, times: Sequence[float],
-                 application: Sequence[float]) -> DrivetrainModel:
+def braked_model(model: DrivetrainModel, brakes: Brakes,
+                 times: Sequence[float] | np.ndarray,
+                 application: Sequence[float] | np.ndarray) -> DrivetrainModel:
     """``model`` with the brakes on its rims, applied along ``application(t)`` in [0, 1].
 
     Raises
