@@ -251,7 +251,8 @@ def test_the_next_run_cleans_up_after_a_sigkill(tmp_path):
 
 COMMANDS_WITH_OUT = [
     ["study"], ["verify"], ["campbell"], ["sensitivity"], ["measures"], ["calibrate"],
-    ["simulate", "tip-in"], ["simulate", "steady"], ["engine", "tip-in"], ["engine", "steady"],
+    ["simulate", "tip-in"], ["simulate", "steady"], ["simulate", "launch"], ["simulate", "shift"],
+    ["simulate", "tip-out"], ["engine", "tip-in"], ["engine", "steady"],
     ["response"], ["sweep"],
 ]
 

@@ -32,10 +32,39 @@ ModifyOpt = Annotated[str | None, typer.Option("--modify", "-m", help=(
     "Modification expression, e.g. 'c2*=0.5, c7*=2, c8=c7', or a stored one (mod1)."))]
 OutOpt = Annotated[Path | None, typer.Option("--out", "-o", callback=check_out_dir, help=(
     "Results folder (written atomically): result.nc, metrics.json, overview.png."))]
+NonlinearOpt = Annotated[str | None, typer.Option(
+    "--nonlinear", help=(
+        "Activate the vehicle file's non-linear elements (backlash, clutch, DMF curve, tire "
+        "relaxation): 'all', or a comma-separated subset, e.g. '--nonlinear c6,tire'."))]
 
 
 def register(app: typer.Typer) -> None:
     app.add_typer(simulate_app, name="simulate")
+
+
+def _nonlinear(car, spec: str | None):
+    """``car`` with the non-linear elements ``--nonlinear`` names active."""
+    if spec is None:
+        return car
+    names = [] if spec.strip() == "all" else [n.strip() for n in spec.split(",")
+                                                    if n.strip()]
+    try:
+        return car.with_nonlinear_elements(*names)
+    except ParameterError as exc:
+        raise ParameterError(exc.reason, key="--nonlinear", value=spec,
+                             expected="all, or some of " + ", ".join(car.available_nonlinear)
+                             ) from None
+
+
+def _metrics_table(title: str, metrics: dict) -> None:
+    from rich.table import Table
+
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for k, val in metrics.items():
+        table.add_row(k, f"{val:.6g}" if isinstance(val, float) else str(val))
+    console.print(table)
 
 
 def _speed(text: str | None, unit: str, key: str, bare: str) -> float | None:
@@ -82,6 +111,7 @@ def tip_in(
     duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
     rtol: Annotated[float, typer.Option("--rtol")] = 1e-6,
     modify: ModifyOpt = None,
+    nonlinear: NonlinearOpt = None,
     out: OutOpt = None,
     plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
     as_json: Annotated[bool, typer.Option("--json")] = False,
@@ -94,13 +124,14 @@ def tip_in(
     \b
     drivetrain simulate tip-in --gear 1 --step 150 -o tip-in
     drivetrain simulate tip-in --gear 2 --speed "30 km/h" --step "200 N*m" --json
+    drivetrain simulate tip-in --gear 1 --nonlinear c6,tire --duration 1.5
     """
     from rich.table import Table
 
     from drivetrain.simulation import CompiledSolver, TipIn, TorqueInput, simulate
 
     with user_errors():
-        car = vehicle_from_cli(vehicle, modify)
+        car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
         check_gear_flag(car, gear)
         v = _speed(speed, "m/s", "--speed", "km/h")
         om = _speed(engine_speed, "rad/s", "--engine-speed", "rpm")
@@ -148,6 +179,7 @@ def steady(
     duration: Annotated[float, typer.Option("--duration")] = 2.0,
     settle: Annotated[float, typer.Option("--settle")] = 1.0,
     modify: ModifyOpt = None,
+    nonlinear: NonlinearOpt = None,
     out: OutOpt = None,
     plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
     force: ForceOpt = False,
@@ -164,7 +196,7 @@ def steady(
     from drivetrain.simulation import SteadyPeriodic, TorqueInput, simulate
 
     with user_errors():
-        car = vehicle_from_cli(vehicle, modify)
+        car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
         check_gear_flag(car, gear)
         om = flag_quantity(engine_speed, "rad/s", "--engine-speed", bare="rpm", positive=True)
         mean = flag_quantity(mean_torque, "N*m", "--mean-torque", bare="N*m")
@@ -194,6 +226,159 @@ def steady(
     for k, val in metrics.items():
         table.add_row(k.removeprefix("amplitude_"), f"{val:.3f}")
     console.print(table)
+
+
+@simulate_app.command("launch")
+def launch_cmd(
+    vehicle: VehicleArg = DEFAULT_VEHICLE,
+    gear: Annotated[int, typer.Option("--gear", "-g")] = 1,
+    engage_time: Annotated[float, typer.Option(
+        "--engage-time", help="Clutch engagement ramp 0 -> 1 [s].")] = 1.0,
+    t_engage: Annotated[float, typer.Option("--t-engage", help="Start of the engagement [s].")
+                        ] = 0.2,
+    pedal: Annotated[str, typer.Option(
+        "--pedal", help="Driver torque demand after its ramp (a bare number is N*m).")] =
+    "80 N*m",
+    governor: Annotated[bool, typer.Option(
+        "--governor/--no-governor", help="Idle-speed governor (PI on the engine speed).")] =
+    True,
+    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
+    modify: ModifyOpt = None,
+    nonlinear: NonlinearOpt = None,
+    out: OutOpt = None,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+    force: ForceOpt = False,
+) -> None:
+    """Launch from standstill through the clutch element: clutch energy, judder, time to lock.
+
+    The clutch of the vehicle file is active (with the elements --nonlinear names).
+
+    Example:
+
+    \b
+    drivetrain simulate launch --gear 1 --engage-time 0.8 --duration 2
+    """
+    from drivetrain.simulation import Launch
+
+    with user_errors():
+        car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
+        check_gear_flag(car, gear)
+        torque = flag_quantity(pedal, "N*m", "--pedal", bare="N*m")
+        run = Launch(gear=gear, engage_time=engage_time, t_engage=t_engage,
+                     pedal_torque=torque, governor=governor, duration=duration).run(car)
+        metrics = {**run.metrics().to_dict(), "time_to_lock": run.time_to_lock}
+        if out is not None:
+            _write(out, run.result, metrics, plot)
+    if as_json:
+        print_json(metrics)
+        return
+    console.print(run.result)
+    _metrics_table("launch metrics", metrics)
+
+
+@simulate_app.command("shift")
+def shift_cmd(
+    vehicle: VehicleArg = DEFAULT_VEHICLE,
+    from_gear: Annotated[int, typer.Option("--from-gear")] = 1,
+    to_gear: Annotated[int, typer.Option("--to-gear")] = 2,
+    speed: Annotated[str, typer.Option(
+        "--speed", help="Vehicle speed before the shift (a bare number is km/h).")] = "18 km/h",
+    torque_after: Annotated[str, typer.Option(
+        "--torque-after", help="Engine torque after the shift (a bare number is N*m).")] =
+    "100 N*m",
+    rev_match: Annotated[bool, typer.Option(
+        "--rev-match/--no-rev-match", help="Bring the engine to the synchronous speed in "
+                                           "neutral.")] = True,
+    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
+    spring: Annotated[str, typer.Option(
+        "--spring", help="Spring whose torque gives the shift time (the propshaft).")] = "c5",
+    modify: ModifyOpt = None,
+    nonlinear: NonlinearOpt = None,
+    out: OutOpt = None,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+    force: ForceOpt = False,
+) -> None:
+    """Gear shift (ramp-down, clutch open, synchronisation, clutch close, ramp-up): shift time
+    and jerk. With the clutch element active (--nonlinear) the clutch slips in and out.
+
+    Example:
+
+    \b
+    drivetrain simulate shift --from-gear 1 --to-gear 2 --nonlinear c3 --duration 2
+    """
+    from drivetrain.analysis.drivability import shift_of
+    from drivetrain.simulation import GearShift
+
+    with user_errors():
+        car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
+        check_gear_flag(car, from_gear, "--from-gear", str(from_gear))
+        check_gear_flag(car, to_gear, "--to-gear", str(to_gear))
+        v = _speed(speed, "m/s", "--speed", "km/h")
+        after = flag_quantity(torque_after, "N*m", "--torque-after", bare="N*m")
+        run = GearShift(from_gear=from_gear, to_gear=to_gear, vehicle_speed=v,
+                        torque_after=after, rev_match=rev_match, duration=duration).run(car)
+        metrics = {**shift_of(run.result, spring).to_dict(),
+                   "engagement_energy_lost_J": float(sum(s.energy_lost for s in run.switches))}
+        if out is not None:
+            _write(out, run.result, metrics, plot)
+    if as_json:
+        print_json(metrics)
+        return
+    console.print(run.result)
+    _metrics_table("shift metrics", metrics)
+
+
+@simulate_app.command("tip-out")
+def tip_out_cmd(
+    vehicle: VehicleArg = DEFAULT_VEHICLE,
+    gear: Annotated[int, typer.Option("--gear", "-g")] = 1,
+    speed: Annotated[str, typer.Option(
+        "--speed", help="Vehicle speed (a bare number is km/h).")] = "18 km/h",
+    torque_before: Annotated[str, typer.Option(
+        "--torque-before", help="Drive torque before (a bare number is N*m).")] = "100 N*m",
+    torque: Annotated[str, typer.Option(
+        "--torque", help="Torque after the tip-out (a bare number is N*m).")] = "-45 N*m",
+    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 2.0,
+    spring: Annotated[str, typer.Option(
+        "--spring", help="Spring whose torque gives the clunk (the propshaft).")] = "c5",
+    modify: ModifyOpt = None,
+    nonlinear: NonlinearOpt = None,
+    out: OutOpt = None,
+    plot: Annotated[bool, typer.Option("--plot/--no-plot")] = True,
+    as_json: Annotated[bool, typer.Option("--json")] = False,
+    force: ForceOpt = False,
+) -> None:
+    """Tip-out (load reversal): the clunk of the backlash crossing.
+
+    Example:
+
+    \b
+    drivetrain simulate tip-out --gear 1 --nonlinear c6 --duration 1.5
+    """
+    from drivetrain.analysis.drivability import clunk_of
+    from drivetrain.simulation import TipOut, simulate
+
+    with user_errors():
+        car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
+        check_gear_flag(car, gear)
+        v = _speed(speed, "m/s", "--speed", "km/h")
+        before = flag_quantity(torque_before, "N*m", "--torque-before", bare="N*m")
+        after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
+        result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
+                                      torque=after, duration=duration))
+        try:
+            metrics = clunk_of(result, spring).to_dict()
+        except ParameterError as exc:
+            metrics = {"note": str(exc)}
+        if out is not None:
+            _write(out, result, metrics, plot)
+    if as_json:
+        print_json(metrics)
+        return
+    console.print(result)
+    _metrics_table("clunk metrics", metrics)
 
 
 @simulate_app.command("compare")
