@@ -315,7 +315,7 @@ def shift_cmd(
         car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
         check_gear_flag(car, from_gear, "--from-gear", str(from_gear))
         check_gear_flag(car, to_gear, "--to-gear", str(to_gear))
-        v = _speed(speed, "m/s", "--speed", "km/h")
+        v = flag_quantity(speed, "m/s", "--speed", bare="km/h", positive=True)
         after = flag_quantity(torque_after, "N*m", "--torque-after", bare="N*m")
         run = GearShift(from_gear=from_gear, to_gear=to_gear, vehicle_speed=v,
                         torque_after=after, rev_match=rev_match, duration=duration).run(car)
@@ -363,13 +363,14 @@ def tip_out_cmd(
     with user_errors():
         car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
         check_gear_flag(car, gear)
-        v = _speed(speed, "m/s", "--speed", "km/h")
+        v = flag_quantity(speed, "m/s", "--speed", bare="km/h", positive=True)
         before = flag_quantity(torque_before, "N*m", "--torque-before", bare="N*m")
         after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
         result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
                                       torque=after, duration=duration))
+        metrics: dict[str, float | str]
         try:
-            metrics = clunk_of(result, spring).to_dict()
+            metrics = dict(clunk_of(result, spring).to_dict())
         except ParameterError as exc:
             metrics = {"note": str(exc)}
         if out is not None:
