@@ -98,9 +98,8 @@ class BrakeStop:
         if isinstance(system, DrivetrainModel):
             model, brakes = system, self.brakes
         else:
-            from drivetrain.vehicles.mount import mounted_model
-
-            model, brakes = mounted_model(system, self.gear), self.brakes or system.brakes
+            model = DrivetrainModel.from_vehicle(system, self.gear)
+            brakes = self.brakes or system.brakes
         if brakes is None:
             raise ParameterError("the vehicle has no brakes: add a [brakes] section",
                                  source=getattr(system, "path", None), key="brakes")

@@ -313,8 +313,6 @@ class Launch:
         if isinstance(system, DrivetrainModel):
             base = system
         else:
-            from drivetrain.vehicles.mount import mounted_model
-
             vehicle = system
             if self.clutch not in vehicle.nonlinear:
                 if self.clutch not in vehicle.available_nonlinear:
@@ -323,7 +321,7 @@ class Launch:
                                          expected="one of " + ", ".join(
                                              vehicle.available_nonlinear))
                 vehicle = vehicle.with_nonlinear_elements(*vehicle.nonlinear, self.clutch)
-            base = mounted_model(vehicle, self.gear)
+            base = DrivetrainModel.from_vehicle(vehicle, self.gear)
         try:
             spring = base.network.element(self.clutch)
         except NetworkError:
