@@ -223,3 +223,14 @@ def test_shift_errors():
         shift_metrics(t, np.full_like(t, 100.0), np.zeros_like(t), 0.2)
     with pytest.raises(ParameterError, match="strictly between"):
         shift_metrics(t, np.full_like(t, 100.0), np.zeros_like(t), 0.2, engagement_fraction=1.5)
+
+
+def test_every_metric_field_has_a_unit():
+    from dataclasses import fields
+
+    from drivetrain.analysis.drivability import (ClunkMetrics, DecayMetrics, LaunchMetrics,
+                                                 ShiftMetrics)
+
+    for cls in (ClunkMetrics, DecayMetrics, LaunchMetrics, ShiftMetrics):
+        assert set(cls.UNITS) == {f.name for f in fields(cls)}, cls.__name__
+        assert all(cls.UNITS.values()), cls.__name__

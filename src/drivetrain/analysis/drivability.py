@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -76,7 +76,9 @@ JUDDER_BAND_HZ = (5.0, 20.0)
 
 
 class _Metrics:
-    """``to_dict`` of the metric dataclasses (floats, NaN kept)."""
+    """``to_dict`` of the metric dataclasses (floats, NaN kept) and their units."""
+
+    UNITS: ClassVar[dict[str, str]] = {}
 
     def to_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}  # type: ignore[call-overload]
@@ -176,6 +178,18 @@ class ClunkMetrics(_Metrics):
     torque_rate
         ``dT/dt`` at the closing [N*m/s] (secant over the sample interval holding it).
     """
+
+    UNITS: ClassVar[dict[str, str]] = {
+        "t_reversal": "s",
+        "t_closing": "s",
+        "gap_time": "s",
+        "peak_jerk": "m/s^3",
+        "peak_jerk_time": "s",
+        "peak_torque": "N*m",
+        "peak_torque_time": "s",
+        "torque_rate": "N*m/s",
+    }
+    """Unit of every field (``signal``: the unit of the analysed signal)."""
 
     t_reversal: float
     t_closing: float
@@ -350,6 +364,18 @@ class DecayMetrics(_Metrics):
         Equivalent viscous damping ratio ``delta / sqrt(4 pi^2 + delta^2)``.
     """
 
+    UNITS: ClassVar[dict[str, str]] = {
+        "level": "signal",
+        "n_peaks": "1",
+        "first_peak_time": "s",
+        "period": "s",
+        "decay_ratio": "1",
+        "mean_decay_ratio": "1",
+        "log_decrement": "1",
+        "damping_ratio": "1",
+    }
+    """Unit of every field (``signal``: the unit of the analysed signal)."""
+
     level: float
     n_peaks: int
     first_peak_time: float
@@ -431,6 +457,16 @@ class LaunchMetrics(_Metrics):
     judder_band_low, judder_band_high
         The band [Hz].
     """
+
+    UNITS: ClassVar[dict[str, str]] = {
+        "clutch_energy": "J",
+        "peak_slip_power": "W",
+        "slip_end_time": "s",
+        "judder_amplitude": "m/s^2",
+        "judder_band_low": "Hz",
+        "judder_band_high": "Hz",
+    }
+    """Unit of every field (``signal``: the unit of the analysed signal)."""
 
     clutch_energy: float
     peak_slip_power: float
@@ -544,6 +580,19 @@ class ShiftMetrics(_Metrics):
     interruption_fraction, engagement_fraction
         The thresholds, relative to the levels before and after.
     """
+
+    UNITS: ClassVar[dict[str, str]] = {
+        "torque_before": "N*m",
+        "torque_after": "N*m",
+        "t_interruption": "s",
+        "t_engagement": "s",
+        "shift_time": "s",
+        "peak_jerk": "m/s^3",
+        "peak_jerk_time": "s",
+        "interruption_fraction": "1",
+        "engagement_fraction": "1",
+    }
+    """Unit of every field (``signal``: the unit of the analysed signal)."""
 
     torque_before: float
     torque_after: float

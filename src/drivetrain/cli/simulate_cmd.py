@@ -56,14 +56,15 @@ def _nonlinear(car, spec: str | None):
                              ) from None
 
 
-def _metrics_table(title: str, metrics: dict) -> None:
+def _metrics_table(title: str, metrics: dict, units: dict[str, str]) -> None:
     from rich.table import Table
 
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
+    table.add_column("unit")
     for k, val in metrics.items():
-        table.add_row(k, f"{val:.6g}" if isinstance(val, float) else str(val))
+        table.add_row(k, f"{val:.6g}" if isinstance(val, float) else str(val), units.get(k, ""))
     console.print(table)
 
 
@@ -259,6 +260,7 @@ def launch_cmd(
     \b
     drivetrain simulate launch --gear 1 --engage-time 0.8 --duration 2
     """
+    from drivetrain.analysis.drivability import LaunchMetrics
     from drivetrain.simulation import Launch
 
     with user_errors():
@@ -274,7 +276,7 @@ def launch_cmd(
         print_json(metrics)
         return
     console.print(run.result)
-    _metrics_table("launch metrics", metrics)
+    _metrics_table("launch metrics", metrics, {**LaunchMetrics.UNITS, "time_to_lock": "s"})
 
 
 @simulate_app.command("shift")
@@ -308,7 +310,7 @@ def shift_cmd(
     \b
     drivetrain simulate shift --from-gear 1 --to-gear 2 --nonlinear c3 --duration 2
     """
-    from drivetrain.analysis.drivability import shift_of
+    from drivetrain.analysis.drivability import ShiftMetrics, shift_of
     from drivetrain.simulation import GearShift
 
     with user_errors():
@@ -327,7 +329,8 @@ def shift_cmd(
         print_json(metrics)
         return
     console.print(run.result)
-    _metrics_table("shift metrics", metrics)
+    _metrics_table("shift metrics", metrics,
+                   {**ShiftMetrics.UNITS, "engagement_energy_lost_J": "J"})
 
 
 @simulate_app.command("tip-out")
@@ -357,7 +360,7 @@ def tip_out_cmd(
     \b
     drivetrain simulate tip-out --gear 1 --nonlinear c6 --duration 1.5
     """
-    from drivetrain.analysis.drivability import clunk_of
+    from drivetrain.analysis.drivability import ClunkMetrics, clunk_of
     from drivetrain.simulation import TipOut, simulate
 
     with user_errors():
@@ -379,7 +382,7 @@ def tip_out_cmd(
         print_json(metrics)
         return
     console.print(result)
-    _metrics_table("clunk metrics", metrics)
+    _metrics_table("clunk metrics", metrics, ClunkMetrics.UNITS)
 
 
 @simulate_app.command("compare")
