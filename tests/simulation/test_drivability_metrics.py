@@ -228,8 +228,12 @@ def test_shift_errors():
 def test_every_metric_field_has_a_unit():
     from dataclasses import fields
 
-    from drivetrain.analysis.drivability import (ClunkMetrics, DecayMetrics, LaunchMetrics,
-                                                 ShiftMetrics)
+    from drivetrain.analysis.drivability import (
+        ClunkMetrics,
+        DecayMetrics,
+        LaunchMetrics,
+        ShiftMetrics,
+    )
 
     for cls in (ClunkMetrics, DecayMetrics, LaunchMetrics, ShiftMetrics):
         assert set(cls.UNITS) == {f.name for f in fields(cls)}, cls.__name__
