@@ -10,15 +10,15 @@ converted to 'm' (expected m)``. A binary or non-UTF-8 file is refused in one li
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from importlib import metadata, resources
 from pathlib import Path
 from typing import Annotated, Any
 
 from drivetrain.errors import ParameterError
 
-__all__ = ["Registry", "bounded", "bounded_converter", "converter", "list_converter", "quantity",
-           "quantity_list", "read_toml", "translate"]
+__all__ = ["Registry", "bounded", "bounded_converter", "checked_section", "converter",
+           "list_converter", "quantity", "quantity_list", "read_toml", "translate"]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -162,6 +162,28 @@ def quantity_list(unit: str, *, positive: bool = False, nonnegative: bool = Fals
     return Annotated[tuple[float, ...], BeforeValidator(list_converter(
         unit, positive=positive, nonnegative=nonnegative, increasing=increasing, high=high,
         min_length=min_length))]
+
+
+def checked_section(section: object, name: str, known: tuple[str, ...],
+                    required: tuple[str, ...], source: Path | str | None) -> Mapping[str, Any]:
+    """``section`` (the TOML table ``[name]``) after the checks every hand-parsed section needs:
+    a table, no unknown key (the known ones listed), every required key present.
+
+    Raises
+    ------
+    ParameterError
+        Naming the file, the dotted key and the reason.
+    """
+    if not isinstance(section, Mapping):
+        raise ParameterError("must be a table", source=source, key=name, value=section)
+    unknown = sorted(set(section) - set(known))
+    if unknown:
+        raise ParameterError(f"unknown key; known: {', '.join(known)}", source=source,
+                             key=f"{name}.{unknown[0]}", value=section[unknown[0]])
+    for key in required:
+        if key not in section:
+            raise ParameterError(f"is required in [{name}]", source=source, key=f"{name}.{key}")
+    return section
 
 
 # ------------------------------------------------------------------------------------------------

@@ -128,19 +128,12 @@ def parse_brakes(section: Mapping[str, Any] | None, source: str | Path | None = 
     ParameterError
         On an unknown key, a missing or malformed quantity or an unknown rim.
     """
+    from drivetrain.io.toml_files import checked_section
     from drivetrain.units import parse_quantity
 
     if section is None:
         return None
-    if not isinstance(section, Mapping):
-        raise ParameterError("must be a table", source=source, key="brakes", value=section)
-    unknown = sorted(set(section) - set(_KEYS))
-    if unknown:
-        raise ParameterError(f"unknown key; known: {', '.join(_KEYS)}", source=source,
-                             key=f"brakes.{unknown[0]}", value=section[unknown[0]])
-    for key in ("max_torque", "pad_stiffness"):
-        if key not in section:
-            raise ParameterError("is required in [brakes]", source=source, key=f"brakes.{key}")
+    section = checked_section(section, "brakes", _KEYS, ("max_torque", "pad_stiffness"), source)
     torque = parse_quantity(section["max_torque"], "N*m", source=source,
                             key="brakes.max_torque", positive=True)
     stiffness = parse_quantity(section["pad_stiffness"], "N*m/rad", source=source,

@@ -171,19 +171,12 @@ def parse_mount(section: Mapping[str, Any] | None, source: str | Path | None = N
     ParameterError
         On an unknown key, a missing or malformed quantity, an unknown gear or a name clash.
     """
+    from drivetrain.io.toml_files import checked_section
     from drivetrain.units import parse_quantity
 
     if section is None:
         return None
-    if not isinstance(section, Mapping):
-        raise ParameterError("must be a table", source=source, key="mount", value=section)
-    unknown = sorted(set(section) - set(_KEYS))
-    if unknown:
-        raise ParameterError(f"unknown key; known: {', '.join(_KEYS)}", source=source,
-                             key=f"mount.{unknown[0]}", value=section[unknown[0]])
-    for key in ("block_inertia", "roll_stiffness"):
-        if key not in section:
-            raise ParameterError("is required in [mount]", source=source, key=f"mount.{key}")
+    section = checked_section(section, "mount", _KEYS, ("block_inertia", "roll_stiffness"), source)
     inertia = parse_quantity(section["block_inertia"], "kg*m^2", source=source,
                              key="mount.block_inertia", positive=True)
     stiffness = parse_quantity(section["roll_stiffness"], "N*m/rad", source=source,
