@@ -131,16 +131,18 @@ def check_out_dir(ctx: typer.Context, value: Path | None) -> Path | None:
 
     Refuses (exit 2, one line) a file, a non-empty folder that drivetrain did not write (unless
     ``--force``), the current, home or root folder, a parent of the current folder or of a git
-    checkout, unwritable places and ``/proc``; records the decision for the write at the end.
+    checkout, unwritable places and ``/proc``, and a folder another run is writing (its lock);
+    records the decision for the write at the end.
     """
     if value is None or ctx.resilient_parsing:
         return value
     from drivetrain.io.atomic import grant_output
-    from drivetrain.io.outputs import check_output_dir, remove_stale_temporaries
+    from drivetrain.io.outputs import check_output_dir, lock_output_dir, remove_stale_temporaries
 
     force = bool(ctx.params.get("force", False))
     with user_errors():
         check_output_dir(value, force=force)
+        lock_output_dir(value, command=_command_name(ctx))  # until this process ends
     remove_stale_temporaries(value)  # leftovers of a killed run into the same place
     grant_output(value, force=force, command=_command_name(ctx))
     return value

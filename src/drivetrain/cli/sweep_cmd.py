@@ -58,38 +58,128 @@ def sweep(
     """
     from drivetrain.errors import ParameterError
     from drivetrain.sweep import load_spec
+    from drivetrain.sweep.execute import ClusterError
 
-    with user_errors():
-        if resume and out is None:
-            raise ParameterError("--resume needs --out (the folder of the interrupted sweep)",
-                                 key="--resume")
-        sweep_spec = load_spec(spec)
-        store = partial_store(out) if out is not None else None
-        if store is not None and store.exists() and not resume:
-            raise ParameterError(f"an interrupted sweep is stored in {store}: add --resume to "
-                                 "continue it (or remove that folder)", key="--out",
-                                 value=str(out))
-        result = _run(sweep_spec, scheduler, store, resume, workers)
-        data = result.to_dict()
-        if out is not None:
-            _write(out, store, result, data)
+    client, own = None, False
+    try:
+        with user_errors():
+            if resume and out is None:
+                raise ParameterError("--resume needs --out (the folder of the interrupted "
+                                     "sweep)", key="--resume")
+            sweep_spec = load_spec(spec)
+            store = partial_store(out) if out is not None else None
+            problem = _bind(sweep_spec, spec, store)  # every setting checked, nothing drawn
+            if out is not None:
+                from drivetrain.io.outputs import check_replaceable
+
+                check_replaceable(out, ["sweep.zarr"])  # a user's files in it: refused now
+            if store is not None and store.exists() and not resume:
+                raise ParameterError(f"an interrupted sweep is stored in {store}: add --resume "
+                                     "to continue it (or remove that folder)", key="--out",
+                                     value=str(out))
+            finished = _finished(out, problem) if resume and out is not None else None
+            if finished is not None:  # nothing left to compute: its summary
+                result, fresh = finished, False
+            else:
+                if scheduler is not None:
+                    client, own = _connect(scheduler)  # before any store is made
+                fresh = store is not None and not store.exists()
+                result = _run(sweep_spec, client, store, resume, workers)
+            _all_failed(result, store if fresh else None)
+            lines, data = result.summary(), result.to_dict()  # before the store moves
+            if out is not None and finished is None:
+                _write(out, store, result, data)
+    except ClusterError as exc:
+        from drivetrain.cli._common import print_error
+
+        hint = (f"; continue with --resume -o {out}" if out is not None and store is not None
+                and store.exists() else "")
+        print_error(f"{exc}{hint}")
+        raise typer.Exit(code=1) from None
+    finally:
+        if own and client is not None:
+            client.close()
     if as_json:
         print_json(data)
         return
-    for line in result.summary():
+    for line in lines:
         console.print(line, markup=False, highlight=False)
     for name, entry in data["outputs"].items():
-        if "share_outside" in entry:
+        if entry.get("share_outside") is not None:
             console.print(f"{name}: {entry['share_outside'] * 100:.2f} % outside the band",
                           markup=False)
         for key in ("sobol", "morris"):
             if key in entry:
                 _print_indices(name, key, entry[key])
-    if out is not None:
+                if f"{key}_reason" in entry:
+                    console.print(f"{name}: {key} indices undefined: {entry[key + '_reason']}",
+                                  markup=False, highlight=False)
+    if out is not None and finished is None:
         console.print(f"wrote {out}", markup=False)
 
 
-def _run(spec, scheduler, store, resume, workers):
+def _bind(spec, path: Path, store: Path | None):
+    """Bind the spec (vehicle, parameters, design, memory, evaluations): errors name the file;
+    the store's resume check names --resume."""
+    from drivetrain.sweep.run import bind
+
+    return bind(spec, store=store is not None, source=str(path))
+
+
+def _finished(out: Path, problem):
+    """The finished sweep in ``out/sweep.zarr`` if ``--resume`` finds no interrupted one there
+    (refused if it holds another sweep or was computed with another vehicle content)."""
+    import zarr
+
+    from drivetrain.errors import ParameterError
+    from drivetrain.sweep.result import SweepResult
+    from drivetrain.sweep.storage import check_same_sweep, read_errors
+
+    if partial_store(out).exists() or not (out / "sweep.zarr").is_dir():
+        return None
+    stored = out / "sweep.zarr"
+    try:
+        attrs = dict(zarr.open_group(str(stored), mode="r").attrs)
+    except Exception:  # noqa: BLE001 - not a store: refused below
+        attrs = {}
+    try:
+        check_same_sweep(attrs, problem, stored)
+    except ParameterError as exc:
+        raise ParameterError(exc.reason.replace("start afresh without resume",
+                                                "the sweep there is finished; run it afresh "
+                                                "without --resume"),
+                             key="--resume", value=str(out)) from None
+    return SweepResult.from_store(problem, stored, read_errors(stored))
+
+
+def _connect(scheduler: str):
+    import logging
+
+    from drivetrain.sweep.execute import connect
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # faults: our one line
+    return connect(scheduler, key="--scheduler")
+
+
+def _all_failed(result, created: Path | None) -> None:
+    """Exit 1 with one line naming the first failure when no sample succeeded (removing the
+    store this run created: it holds nothing)."""
+    import shutil
+
+    from drivetrain.cli._common import print_error
+
+    n = int(result.dataset.sizes["sample"])
+    if n == 0 or len(result.errors) < n:
+        return
+    first = min(result.errors)
+    if created is not None and created.exists():
+        shutil.rmtree(created, ignore_errors=True)
+    print_error(f"every one of the {n} samples failed; the first (sample {first}): "
+                f"{result.errors[first]}")
+    raise typer.Exit(code=1)
+
+
+def _run(spec, client, store, resume, workers):
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -111,8 +201,16 @@ def _run(spec, scheduler, store, resume, workers):
             rate = f"{samples / elapsed:,.0f} samples/s" if elapsed > 0 else ""
             progress.update(task, completed=done, total=total, rate=rate)
 
-        return run(spec, client=scheduler, store=store, resume=resume, workers=workers,
-                   on_block=on_block)
+        from drivetrain.errors import ParameterError
+
+        try:
+            return run(spec, client=client, store=store, resume=resume, workers=workers,
+                       on_block=on_block)
+        except ParameterError as exc:
+            if exc.key != "resume":
+                raise
+            raise ParameterError(exc.reason.replace("without resume", "without --resume"),
+                                 key="--resume", value=str(store)) from None
 
 
 def _write(out: Path, store: Path | None, result, data: dict) -> None:
@@ -142,5 +240,5 @@ def _print_indices(name: str, key: str, indices: dict) -> None:
     for c in columns:
         table.add_column(c, justify="right")
     for param, row in indices.items():
-        table.add_row(param, *(f"{row[c]:.3g}" for c in columns))
+        table.add_row(param, *("-" if row[c] is None else f"{row[c]:.3g}" for c in columns))
     console.print(table)

@@ -25,7 +25,10 @@ from drivetrain.errors import ParameterError
 from drivetrain.io.outputs import (
     MARKER,
     check_output_dir,
+    check_replaceable,
+    lock_output_dir,
     read_marker,
+    release_output_dir,
     remove_stale_temporaries,
 )
 
@@ -101,13 +104,22 @@ def atomic_write_text(path: str | Path, text: str, encoding: str = "utf-8") -> P
     return atomic_write_bytes(path, text.encode(encoding))
 
 
-def _marker_text(command: str | None, files: list[str], **extra: object) -> str:
+def _marker_text(command: str | None, files: list[str], manifest: list[str] | None = None,
+                 **extra: object) -> str:
     from drivetrain import __version__
 
     data = {"tool": "drivetrain", "version": __version__, "command": command, **extra}
     if files or not extra:
         data["files"] = files
+    if manifest is not None:
+        data["manifest"] = manifest
     return json.dumps(data, indent=2) + "\n"
+
+
+def _manifest(tmp: Path) -> list[str]:
+    """Every file (and symbolic link) under ``tmp`` but the marker, as relative paths."""
+    return sorted(p.relative_to(tmp).as_posix() for p in tmp.rglob("*")
+                  if (p.is_symlink() or not p.is_dir()) and p != tmp / MARKER)
 
 
 @contextlib.contextmanager
@@ -147,6 +159,7 @@ def atomic_output_dir(path: str | Path, *, force: bool | None = None,
     force = granted_force if force is None else force
     command = granted_command if command is None else command
     check_output_dir(path, force=force)
+    locked = lock_output_dir(path, command=command)  # one writer at a time
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         remove_stale_temporaries(path)
@@ -155,6 +168,8 @@ def atomic_output_dir(path: str | Path, *, force: bool | None = None,
         (tmp / MARKER).write_text(_marker_text(command, [], pid=os.getpid(),
                                                started=time.time()), encoding="utf-8")
     except OSError as exc:
+        if locked:
+            release_output_dir(path)
         raise ParameterError(f"cannot write here: {exc.strerror or exc}", key="--out",
                              value=str(path)) from None
     try:
@@ -169,6 +184,9 @@ def atomic_output_dir(path: str | Path, *, force: bool | None = None,
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        if locked:  # taken here (a library call): given up; the command line's lasts
+            release_output_dir(path)
     _WRITTEN.append(path)
 
 
@@ -179,12 +197,15 @@ _PLACE_ERRORS = {errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.ER
 
 def _commit(tmp: Path, path: Path, *, force: bool, command: str | None) -> None:
     files = sorted(p.name for p in tmp.iterdir() if p.name != MARKER)
-    (tmp / MARKER).write_text(_marker_text(command, files), encoding="utf-8")
+    (tmp / MARKER).write_text(_marker_text(command, files, _manifest(tmp)), encoding="utf-8")
     if not path.exists():
         os.replace(tmp, path)
         return
     marker = read_marker(path)
     ours = set(marker.get("files", [])) if marker else set()
+    # a sub-folder to replace or remove must hold only files an earlier run wrote (its
+    # manifest), else nothing is written: never removed with a user's file in it
+    check_replaceable(path, sorted((set(files) | ours) - {MARKER}))
     foreign = {p.name for p in path.iterdir()} - ours - {MARKER}
     if not foreign:  # only an earlier run's files (or nothing): swap the folder as a whole
         old = path.with_name(f".{path.name}.old-{os.getpid()}")

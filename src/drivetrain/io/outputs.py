@@ -1,7 +1,8 @@
 """Where a command may write: output folders carry a marker, user files are never lost.
 
 Every folder of results a command writes carries a small JSON file :data:`MARKER` (the tool, its
-version, the command and the names of the files it wrote). :func:`check_output_dir` decides,
+version, the command, the names of the files it wrote and the manifest of every file written,
+inside sub-folders too: a sub-folder that holds a file not in the manifest is never removed). :func:`check_output_dir` decides,
 before any computation, whether a path may receive results:
 
 - a new path, an empty folder or a folder with the marker: yes;
@@ -10,6 +11,11 @@ before any computation, whether a path may receive results:
 - a regular file, a path under a file, an unwritable place, ``/proc``, ``/sys``, ``/dev``: no;
 - the current folder, the home folder, the root, a parent of the current folder, a git checkout
   or a parent of one: no, not even with ``force``.
+
+While a command writes a folder it holds a lock (:func:`lock_output_dir`: ``fcntl.flock`` on the
+hidden file ``.NAME.drivetrain-lock`` beside the folder, holding the pid and the command line);
+a second run into the same folder refuses at once, naming the running one. The kernel releases
+the lock of a killed process.
 
 A run that was killed leaves its hidden temporary folder ``.NAME.XXXX.tmp`` (with a marker that
 names the process); :func:`remove_stale_temporaries` removes those of a dead process or older
@@ -33,8 +39,12 @@ __all__ = [
     "STALE_AGE_S",
     "check_output_dir",
     "check_output_file",
+    "check_replaceable",
+    "lock_output_dir",
     "read_marker",
+    "release_output_dir",
     "remove_stale_temporaries",
+    "unknown_files",
 ]
 
 MARKER = ".drivetrain-output"
@@ -212,3 +222,141 @@ def remove_stale_temporaries(path: str | Path, *, now: float | None = None) -> l
             shutil.rmtree(folder, ignore_errors=True)
             removed.append(folder)
     return removed
+
+
+# -- what may be replaced ----------------------------------------------------------------------
+
+def unknown_files(folder: str | Path, name: str) -> list[str]:
+    """Files under the entry ``name`` of the output folder ``folder`` that drivetrain did not
+    write there (relative paths, sorted): all files of a folder the marker does not list; of a
+    listed folder those missing from the marker's manifest. Empty for a plain file and for a
+    folder written by an older version without a manifest (its files are trusted)."""
+    target = Path(folder) / name
+    if target.is_symlink() or not target.is_dir():
+        return []
+    marker = read_marker(folder)
+    ours = set(marker.get("files", [])) if marker else set()
+    manifest = marker.get("manifest") if marker else None
+    if name in ours and manifest is None:
+        return []
+    known = set(manifest or []) if name in ours else set()
+    found = [p.relative_to(folder).as_posix() for p in target.rglob("*")
+             if p.is_symlink() or not p.is_dir()]
+    return sorted(f for f in found if f not in known)
+
+
+def check_replaceable(folder: str | Path, names: list[str] | tuple[str, ...], *,
+                      key: str = "--out") -> None:
+    """Refuse, before any work, to write the entries ``names`` into ``folder`` where one of
+    them is a folder holding files drivetrain did not write (not even with ``--force``: a
+    folder is replaced as a whole, and those files would be lost)."""
+    for name in names:
+        unknown = unknown_files(folder, name)
+        if unknown:
+            more = f" and {len(unknown) - 1} more" if len(unknown) > 1 else ""
+            raise _error(f"{name}/ holds {unknown[0]}{more}, not written by drivetrain: it would "
+                         f"be replaced by the new {name}; move those files away or name another "
+                         "folder (nothing written)", folder, key)
+
+
+# -- one writer at a time --------------------------------------------------------------------
+
+LOCK_SUFFIX = ".drivetrain-lock"
+"""The lock file of the folder ``NAME`` is ``.NAME.drivetrain-lock`` beside it."""
+
+_LOCKS: dict[str, tuple[int, Path]] = {}
+
+
+def _lock_path(resolved: Path) -> Path:
+    return resolved.parent / f".{resolved.name}{LOCK_SUFFIX}"
+
+
+def lock_output_dir(path: str | Path, *, command: str | None = None,
+                    key: str = "--out") -> bool:
+    """Take the lock of the output folder ``path`` for this process (until
+    :func:`release_output_dir` or the end of the process).
+
+    Returns
+    -------
+    bool
+        ``True`` if taken now, ``False`` if this process holds it already (or the platform has
+        no ``fcntl``: no lock).
+
+    Raises
+    ------
+    ParameterError
+        Another process holds it: one line naming its pid and command line.
+    """
+    try:
+        import fcntl
+    except ImportError:  # Windows: no advisory locks here
+        return False
+    import atexit
+    import shlex
+    import sys
+
+    resolved = Path(os.path.abspath(path))
+    if str(resolved) in _LOCKS:
+        return False
+    lock = _lock_path(resolved)
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _error(f"cannot write here: {exc.strerror or exc}", path, key) from None
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+        except OSError as exc:
+            raise _error(f"cannot create the lock file {lock.name}: {exc.strerror or exc}",
+                         path, key) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = _holder(fd)
+            os.close(fd)
+            raise _error(f"another drivetrain run is writing this folder ({holder}); wait for "
+                         "it to end or name another folder", path, key) from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except OSError:
+            same = False
+        if same:
+            break
+        os.close(fd)  # the holder removed the file after we opened it: take the new one
+    argv = ["drivetrain", *sys.argv[1:]] if Path(sys.argv[0]).name.startswith("drivetrain") \
+        else sys.argv
+    info = json.dumps({"pid": os.getpid(), "command": command, "argv": shlex.join(argv)})
+    os.ftruncate(fd, 0)
+    os.write(fd, info.encode())
+    if not _LOCKS:
+        atexit.register(_release_all)
+    _LOCKS[str(resolved)] = (fd, lock)
+    return True
+
+
+def _holder(fd: int) -> str:
+    try:
+        data = json.loads(os.pread(fd, 4096, 0).decode() or "{}")
+    except (OSError, ValueError):
+        data = {}
+    if not isinstance(data, dict) or "pid" not in data:
+        return "its lock file is held"
+    return f"pid {data['pid']}: {data.get('argv') or data.get('command') or '?'}"
+
+
+def release_output_dir(path: str | Path) -> None:
+    """Give up the lock of ``path`` taken by :func:`lock_output_dir` (removes the lock file)."""
+    entry = _LOCKS.pop(str(Path(os.path.abspath(path))), None)
+    if entry is None:
+        return
+    fd, lock = entry
+    try:
+        lock.unlink(missing_ok=True)  # while still holding it: no one else holds that inode
+    except OSError:
+        pass
+    os.close(fd)
+
+
+def _release_all() -> None:
+    for path in list(_LOCKS):
+        release_output_dir(path)

@@ -24,6 +24,19 @@ def warm() -> None:
                    TipIn(gear=1, vehicle_speed=20 / 3.6, torque=150.0, t_tip=0.3, duration=1.5))
 
 
+def _tie() -> None:
+    """In the fork server of a sweep: die with the sweep's process (its pid in the environment,
+    :mod:`drivetrain.sweep.lifeline`)."""
+    import os
+
+    from drivetrain.sweep.lifeline import PARENT_ENV, tie_to
+
+    pid = os.environ.get(PARENT_ENV, "")
+    if pid.isdigit():
+        tie_to(int(pid), thread=False)
+
+
+_tie()
 try:
     warm()
 except Exception:  # noqa: BLE001 - a failed warm-up only means workers load lazily

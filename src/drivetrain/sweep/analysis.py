@@ -22,12 +22,14 @@ import numpy as np
 
 __all__ = [
     "QUANTILES",
+    "json_safe",
     "local_first_order",
     "local_slopes",
     "morris_indices",
     "quantiles",
     "share_outside",
     "sobol_indices",
+    "why_undefined",
 ]
 
 QUANTILES: tuple[float, ...] = (0.05, 0.5, 0.95)
@@ -122,3 +124,28 @@ def local_first_order(slopes: np.ndarray, sigmas: np.ndarray) -> np.ndarray:
     the linearisation for independent scatter ``sd(ln p_k) = sigma_k``."""
     w = (np.asarray(slopes) * np.asarray(sigmas)) ** 2
     return w / np.sum(w)
+
+
+def why_undefined(values: np.ndarray, what: str) -> str | None:
+    """Why the indices ``what`` (``"Sobol indices"``, ``"Morris effects"``) of ``values`` are
+    NaN, or ``None`` if they are defined: failed samples (the estimators need every row of the
+    design) or an output that does not vary (the indices are shares of a zero variance)."""
+    y = np.asarray(values, dtype=float)
+    bad = int(np.count_nonzero(~np.isfinite(y)))
+    if bad:
+        return (f"{bad} of {len(y)} samples failed; {what} need every sample of the design "
+                "(see the failed samples' errors)")
+    if len(y) and float(np.ptp(y)) == 0.0:
+        return f"the output does not vary (zero variance): {what} are shares of its variance"
+    return None
+
+
+def json_safe(data: Any) -> Any:
+    """``data`` with every NaN or infinite float replaced by ``None`` (strict JSON has no NaN)."""
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [json_safe(v) for v in data]
+    if isinstance(data, float) and not math.isfinite(data):
+        return None
+    return data

@@ -24,6 +24,13 @@ __all__ = ["Design"]
 MAX_WHOLE = 20_000_000
 """Largest number of rows of a design that is built whole (LHS, Saltelli, Morris, grid)."""
 
+SALTELLI_MIN = 64
+"""Fewest base samples ``N`` of a Saltelli design. The estimators' error falls as
+``1/sqrt(N)``; measured on the issue's four-parameter shuffle file (three seeds, reference
+``N = 8192``): at ``N = 1`` S1 = 13.9, at ``N = 16`` and 32 the bootstrap half-widths reach
+0.6 and 0.38 (larger than the indices), from ``N = 64`` every S1 lies within 0.13 of the
+reference with half-widths of 0.10-0.23."""
+
 
 class Design:
     """Rows of ``u`` in ``(0, 1)^D`` for ``method`` with ``samples`` (see :class:`DesignSpec`).
@@ -54,6 +61,11 @@ class Design:
                 raise ParameterError("every parameter of a grid needs levels", key="parameters")
             self.n_total = math.prod(levels)
         elif method == "saltelli":
+            if self.samples < SALTELLI_MIN:
+                raise ParameterError(
+                    f"too few base samples for Sobol indices: at least {SALTELLI_MIN} (below, "
+                    "the estimates' sampling error is as large as the indices)",
+                    key="design.samples", value=samples, expected=f">= {SALTELLI_MIN}")
             self.n_total = self.samples * ((2 * dims if self.second_order else dims) + 2)
         elif method == "morris":
             self.n_total = self.samples * (dims + 1)

@@ -2,9 +2,10 @@
 forced-response amplitudes and steady-periodic cyclic-irregularity amplitudes (one model per
 sample).
 
-A :class:`Problem` is the spec bound to its vehicle; it is rebuilt from the spec in every worker
-process (:func:`problem_for`, cached per spec digest), so a task carries only the spec and the
-block of ``u``. :meth:`Problem.evaluate_block` is the one function every executor runs: the same
+A :class:`Problem` is the spec bound to its vehicle; it is rebuilt from the spec and the
+vehicle's content (:class:`~drivetrain.sweep.vehicle_source.VehicleSource`, never its path) in
+every worker process (:func:`problem_for`, cached per digest), so a task carries only that
+payload and the block of ``u``. :meth:`Problem.evaluate_block` is the one function every executor runs: the same
 code, the same numbers, locally or on a cluster.
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.sweep.designs import Design
 from drivetrain.sweep.parameters import Scatter, bind_parameters
+from drivetrain.sweep.vehicle_source import VehicleSource
 from drivetrain.sweep.spec import (
     QUANTITIES,
     ModalEvaluation,
@@ -67,14 +69,28 @@ def _use_case_text(text: str) -> str:
 
 
 class Problem:
-    """A sweep spec bound to its vehicle: groups, design, evaluations and outputs."""
+    """A sweep spec bound to its vehicle: groups, design, evaluations and outputs.
 
-    def __init__(self, spec: SweepSpec) -> None:
-        from drivetrain.vehicles import load_vehicle
+    Parameters
+    ----------
+    spec
+        The sweep.
+    vehicle
+        The vehicle's content; ``None``: read ``spec.vehicle`` now (in this process).
+    """
 
+    def __init__(self, spec: SweepSpec, vehicle: VehicleSource | None = None) -> None:
         self.spec = spec
-        vehicle = load_vehicle(spec.vehicle)
-        self.vehicle = vehicle.modify(spec.modify) if spec.modify else vehicle
+        try:
+            self.vehicle_source = vehicle or VehicleSource.read(spec.vehicle)
+            loaded = self.vehicle_source.load()
+        except ParameterError as exc:
+            if exc.key is not None and exc.key != "vehicle":
+                raise  # an entry of the vehicle file: names that file
+            raise ParameterError(exc.reason, key="vehicle", value=spec.vehicle,
+                                 expected="a built-in vehicle or the path of a TOML file"
+                                 ) from None
+        self.vehicle = loaded.modify(spec.modify) if spec.modify else loaded
         self.scatters: list[Scatter] = bind_parameters(spec, self.vehicle)
         d = spec.design
         levels: int | list[int] = (
@@ -90,19 +106,108 @@ class Problem:
             if isinstance(ev, ModalEvaluation):
                 self._bind_modal(k, ev)
             elif isinstance(ev, TipInEvaluation):
-                self._tipin_quantities(ev, k)  # units checked (and remembered) at once
+                self._check_tipin(k, ev)
                 for m in ev.metrics:
                     self.outputs.append(Output(f"{ev.name}_{m}", _METRIC_UNITS.get(m, "1"), k,
                                                f"tip-in shuffle {m}"))
             elif isinstance(ev, SteadyEvaluation):
                 self._bind_steady(k, ev)
             else:
+                self._check_response(k, ev)
                 self.outputs.append(Output(ev.name, "N*m", k,
                                            f"largest torque amplitude of {ev.element}, order "
                                            f"{ev.order:g}, over {ev.rpm} rpm"))
         names = [o.name for o in self.outputs]
         if len(set(names)) != len(names):
             raise ParameterError("two outputs of the same name", key="evaluate", value=names)
+
+    def digest(self) -> str:
+        """SHA-256 of the spec and of the vehicle's content (a store refuses to resume another
+        sweep, or the same sweep file with an edited vehicle file)."""
+        import hashlib
+
+        return hashlib.sha256(f"{self.spec.digest()}:{self.vehicle_source.sha256}".encode()
+                              ).hexdigest()
+
+    def payload(self) -> dict[str, Any]:
+        """What a worker needs to rebuild this problem: the spec and the vehicle's content."""
+        return {"spec": self.spec.model_dump(mode="json"),
+                "vehicle": self.vehicle_source.to_json()}
+
+    def _check_gear(self, key: str, gear: int) -> None:
+        try:
+            self.vehicle.check_gear(gear)
+        except ParameterError as exc:
+            raise ParameterError(exc.reason, key=key, value=gear,
+                                 expected=exc.expected) from None
+
+    def _check_tipin(self, k: int, ev: TipInEvaluation) -> None:
+        """The tip-in evaluation ``k`` against the vehicle, before any sample: gear, metrics,
+        times (pydantic checked their signs), units of the speeds and the torque."""
+        import difflib
+        from dataclasses import fields
+
+        from drivetrain.analysis.shuffle import ShuffleMetrics
+
+        key = f"evaluate.{k}"
+        self._check_gear(f"{key}.gear", ev.gear)
+        known = [f.name for f in fields(ShuffleMetrics)]
+        for m in ev.metrics:
+            if m not in known:
+                close = difflib.get_close_matches(m, known, n=1)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                raise ParameterError(f"unknown metric; {hint}known: {', '.join(known)}",
+                                     key=f"{key}.metrics", value=m)
+        if not ev.metrics:
+            raise ParameterError("no metric given", key=f"{key}.metrics", value=ev.metrics,
+                                 expected=", ".join(known))
+        if not ev.t_tip < ev.duration:
+            raise ParameterError("the tip-in must happen before the end of the simulation",
+                                 key=f"{key}.t_tip", value=ev.t_tip,
+                                 expected=f"< duration = {ev.duration:g} s")
+        points = ev.duration * ev.sample_rate
+        if points > MAX_POINTS:
+            raise ParameterError(
+                f"duration x sample_rate = {points:.3g} output points per sample: at most "
+                f"{MAX_POINTS:.0e}", key=f"{key}.duration", value=ev.duration)
+        speeds, torque = self._tipin_quantities(ev, k)  # units checked (and remembered)
+        for name, v in speeds.items():
+            if not positive_finite(v):
+                raise ParameterError("must be positive", key=f"{key}.{name}",
+                                     value=getattr(ev, name))
+        if not math.isfinite(torque):
+            raise ParameterError("must be finite", key=f"{key}.torque", value=ev.torque)
+
+    def _check_response(self, k: int, ev: ResponseEvaluation) -> None:
+        """The response evaluation ``k`` against the vehicle, before any sample: gear, element,
+        then one forced response of the nominal vehicle, whose input errors (speed grid,
+        damping, excitation) are attributed to the keys of the file."""
+        key = f"evaluate.{k}"
+        self._check_gear(f"{key}.gear", ev.gear)
+        springs = list(self.vehicle.topology.springs)
+        if ev.element not in springs:
+            raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
+                                 key=f"{key}.element", value=ev.element)
+        from drivetrain.response import forced_response
+        from drivetrain.response.damping import parse_damping
+        from drivetrain.response.excitation import parse_excitation
+
+        field = ""
+        try:
+            for field, parse in (("damping", parse_damping), ("excitation", parse_excitation)):
+                parse(getattr(ev, field))
+            field = ""
+            forced_response(self.vehicle, [ev.gear], orders=[ev.order],
+                            excitation=ev.excitation, damping=ev.damping, rpm=ev.rpm,
+                            refine=False)
+        except ParameterError as exc:
+            field = field or {"orders": "order", "gear": "gear", "rpm": "rpm",
+                              "damping": "damping", "excitation": "excitation"}.get(
+                                  str(exc.key), "")
+            if not field:
+                raise ParameterError(str(exc), key=key) from None
+            raise ParameterError(exc.reason, key=f"{key}.{field}",
+                                 value=getattr(ev, field), expected=exc.expected) from None
 
     @property
     def labels(self) -> list[str]:
@@ -136,11 +241,7 @@ class Problem:
     def _bind_steady(self, k: int, ev: SteadyEvaluation) -> None:
         """Check the steady evaluation ``k`` against the vehicle; units to SI."""
         key = f"evaluate.{k}"
-        try:
-            self.vehicle.check_gear(ev.gear)
-        except ParameterError as exc:
-            raise ParameterError(exc.reason, key=f"{key}.gear", value=ev.gear,
-                                 expected=exc.expected) from None
+        self._check_gear(f"{key}.gear", ev.gear)
         springs = list(self.vehicle.topology.springs)
         if ev.element not in springs:
             raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
@@ -378,35 +479,57 @@ def _frequencies(network: Any, c: np.ndarray, j: np.ndarray,
     return freq, (sweep["phi"].values, sweep["kappa"].values, maps)
 
 
+MAX_POINTS = 50_000_000
+"""Most output points (``duration x sample_rate``) of one simulated sample (400 MB of one
+output trace: a sweep evaluates many)."""
+
 _PROBLEMS: dict[str, Problem] = {}
 
 
 def problem_for(spec: SweepSpec | dict[str, Any]) -> Problem:
-    """The bound problem of ``spec``, built once per process (workers cache it)."""
+    """The bound problem of ``spec`` (or of a :meth:`Problem.payload`: the spec and the
+    vehicle's content), built once per process (workers cache it)."""
+    vehicle: VehicleSource | None = None
+    if isinstance(spec, dict) and set(spec) == {"spec", "vehicle"}:
+        vehicle = VehicleSource.from_json(spec["vehicle"])
+        spec = spec["spec"]
     spec = load_spec(spec)
-    key = spec.digest()
+    if vehicle is None:
+        try:
+            vehicle = VehicleSource.read(spec.vehicle)  # the file as it is now
+        except ParameterError:
+            return Problem(spec)  # raises, naming the key
+    key = f"{spec.digest()}:{vehicle.sha256}"
     if key not in _PROBLEMS:
         _PROBLEMS.clear()
-        _PROBLEMS[key] = Problem(spec)
+        _PROBLEMS[key] = Problem(spec, vehicle)
     return _PROBLEMS[key]
 
 
-def evaluate_task(spec_json: dict[str, Any], start: int, stop: int,
+def evaluate_task(payload: dict[str, Any], start: int, stop: int,
                   u: np.ndarray | None = None) -> BlockResult:
-    """Picklable task of the process pool and of Dask: spec as JSON data, block bounds (and
-    optionally the block's design rows ``u``, bit for bit those the worker would draw)."""
-    return problem_for(spec_json).evaluate_block(start, stop, u=u)
+    """Picklable task of the process pool and of Dask: :meth:`Problem.payload` (the spec as
+    JSON data and the vehicle's content), block bounds (and optionally the block's design rows
+    ``u``, bit for bit those the worker would draw)."""
+    return problem_for(payload).evaluate_block(start, stop, u=u)
 
 
 _WORKER: list[Problem] = []  # the problem a pool worker was started with (warm_worker)
 
 
-def warm_worker(spec_json: dict[str, Any],
-                quantities: dict[tuple[str, str], float] | None = None) -> None:
-    """Pool initializer: take the parent's SI values of the spec's quantities (no unit registry
-    to load) and bind the spec once per worker (:func:`worker_task` then gets only the block)."""
+def warm_worker(payload: dict[str, Any],
+                quantities: dict[tuple[str, str], float] | None = None,
+                parent: int | None = None) -> None:
+    """Pool initializer: die with the sweep's process ``parent``
+    (:func:`~drivetrain.sweep.lifeline.tie_to`), take the parent's SI values of the spec's
+    quantities (no unit registry to load) and bind the payload once per worker
+    (:func:`worker_task` then gets only the block)."""
+    if parent is not None:
+        from drivetrain.sweep.lifeline import tie_to
+
+        tie_to(parent)
     QUANTITIES.update(quantities or {})
-    _WORKER[:] = [problem_for(spec_json)]
+    _WORKER[:] = [problem_for(payload)]
 
 
 def worker_task(start: int, stop: int, u: np.ndarray) -> BlockResult:

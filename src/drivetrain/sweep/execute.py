@@ -12,6 +12,7 @@ import os
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+from drivetrain.errors import DrivetrainError, ParameterError
 from drivetrain.sweep.evaluate import (
     BlockResult,
     Problem,
@@ -21,7 +22,7 @@ from drivetrain.sweep.evaluate import (
 )
 from drivetrain.sweep.spec import QUANTITIES, ModalEvaluation, SweepSpec
 
-__all__ = ["prestart", "run_blocks"]
+__all__ = ["WORKER_TIMEOUT_S", "ClusterError", "connect", "prestart", "run_blocks"]
 
 Block = tuple[int, int, int]  # (index, start, stop)
 
@@ -39,6 +40,9 @@ def _context() -> Any:
     is forked from it, so the workers share those instead of each importing them."""
     import multiprocessing
 
+    from drivetrain.sweep.lifeline import PARENT_ENV
+
+    os.environ[PARENT_ENV] = str(os.getpid())  # the fork server dies with this process
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
         ctx.set_forkserver_preload(["__main__", "drivetrain.sweep._warm"])
@@ -64,15 +68,16 @@ def _local_workers(spec: SweepSpec, workers: int | None) -> int:
     return int(workers)
 
 
-def _pool(problem: Problem, spec_json: dict, blocks: Sequence[Block], workers: int
+def _pool(problem: Problem, payload: dict, blocks: Sequence[Block], workers: int
           ) -> Iterator[tuple[int, BlockResult]]:
     from concurrent.futures import ProcessPoolExecutor
 
-    # The spec goes to every worker once (initializer: bind it, no unit registry); a task is
-    # (start, stop, design rows), drawn here so that workers never import the samplers
-    # (scipy.stats, SALib); at most 2 tasks per worker are in flight (bounded memory).
+    # The spec and the vehicle go to every worker once (initializer: bind them, no unit
+    # registry; the worker dies with this process); a task is (start, stop, design rows), drawn
+    # here so that workers never import the samplers (scipy.stats, SALib); at most 2 tasks per
+    # worker are in flight (bounded memory).
     with ProcessPoolExecutor(max_workers=workers, mp_context=_context(), initializer=warm_worker,
-                             initargs=(spec_json, dict(QUANTITIES))) as pool:
+                             initargs=(payload, dict(QUANTITIES), os.getpid())) as pool:
         pending: list[tuple[int, Any]] = []
         queue = list(blocks)
         try:
@@ -88,60 +93,131 @@ def _pool(problem: Problem, spec_json: dict, blocks: Sequence[Block], workers: i
                 future.cancel()
 
 
-def _dask(client: Any, spec_json: dict, blocks: Sequence[Block]
-          ) -> Iterator[tuple[int, BlockResult]]:
-    from distributed import as_completed
+WORKER_TIMEOUT_S = 60.0
+"""How long a sweep on a Dask cluster waits for a worker: at the start (none connected) and
+after it lost every worker, before it stops with one line (the blocks stored so far stay in
+the store: resume continues)."""
 
-    spec_future = client.scatter(spec_json, broadcast=True)
-    n_workers = max(len(client.scheduler_info().get("workers", {})), 1)
-    limit = 4 * n_workers
-    queue = list(blocks)
-    index_of: dict[Any, int] = {}
-    done = as_completed()
+POLL_S = 2.0
+"""How often a sweep on a Dask cluster checks, while it waits for blocks, that workers remain."""
+
+
+class ClusterError(DrivetrainError, RuntimeError):
+    """The Dask cluster cannot run the sweep: unreachable, no workers, lost every worker."""
+
+
+def connect(client: Any, *, key: str = "client",
+            timeout: float = WORKER_TIMEOUT_S) -> tuple[Any, bool]:
+    """A connected :class:`distributed.Client` with at least one worker, and whether it was
+    made here (from an address ``"tcp://host:8786"``; the caller closes it).
+
+    Raises
+    ------
+    ParameterError
+        The scheduler cannot be reached (naming ``key`` and the address).
+    ClusterError
+        No worker connected within ``timeout`` seconds.
+    """
+    own = isinstance(client, str)
+    address = client if own else getattr(getattr(client, "scheduler", None), "address", "")
+    if own:
+        from distributed import Client
+
+        try:
+            client = Client(address, timeout="20s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ParameterError(f"cannot reach the Dask scheduler: {_first_line(exc)}",
+                                 key=key, value=address,
+                                 expected="an address such as tcp://host:8786") from None
     try:
-        while queue and len(index_of) < limit:
-            index, start, stop = queue.pop(0)
-            f = client.submit(evaluate_task, spec_future, start, stop, pure=False)
-            index_of[f.key] = index
-            done.add(f)
-        for future in done:
-            result = future.result()
-            yield index_of.pop(future.key), result
-            if queue:
+        client.wait_for_workers(1, timeout=timeout)
+    except (TimeoutError, OSError):
+        if own:
+            client.close()
+        raise ClusterError(f"the Dask scheduler {address} has no workers: none connected within "
+                           f"{timeout:g} s (start them first: dask worker {address})"
+                           ) from None
+    return client, own
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _workers(client: Any) -> int:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler is gone: no workers
+        return 0
+
+
+def _dask(client: Any, payload: dict, blocks: Sequence[Block], timeout: float
+          ) -> Iterator[tuple[int, BlockResult]]:
+    import time
+
+    from distributed import wait
+
+    try:
+        # in a list: a dict would be scattered item by item under its keys ("spec", ...),
+        # reused by the next sweep; a list's item gets a key from its content
+        payload_future = client.scatter([payload], broadcast=True)[0]
+    except Exception as exc:  # noqa: BLE001 - a cluster fault: one line
+        raise ClusterError(f"the Dask cluster failed: {_first_line(exc)}") from None
+    limit = 4 * max(_workers(client), 1)
+    queue = list(blocks)
+    pending: dict[Any, int] = {}
+    alone_since: float | None = None
+    try:
+        while queue or pending:
+            while queue and len(pending) < limit:
                 index, start, stop = queue.pop(0)
-                f = client.submit(evaluate_task, spec_future, start, stop, pure=False)
-                index_of[f.key] = index
-                done.add(f)
+                pending[client.submit(evaluate_task, payload_future, start, stop,
+                                      pure=False)] = index
+            try:
+                finished = wait(list(pending), timeout=POLL_S,
+                                return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                finished = set()
+            if not finished:
+                if _workers(client):
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = time.monotonic()
+                elif time.monotonic() - alone_since > timeout:
+                    raise ClusterError(
+                        f"lost every Dask worker: none for {timeout:g} s; the blocks done so "
+                        "far are stored (resume continues)")
+                continue
+            alone_since = None
+            for future in sorted(finished, key=lambda f: pending[f]):
+                index = pending.pop(future)
+                yield index, future.result()
+    except DrivetrainError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a cluster fault (killed workers, lost scheduler)
+        raise ClusterError(f"the Dask cluster failed: {_first_line(exc)}; the blocks done so "
+                           "far are stored (resume continues)") from None
     finally:
-        for f in list(done.futures):
+        for f in pending:
             f.cancel()
 
 
 def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
-               workers: int | None = None) -> Iterator[tuple[int, BlockResult]]:
+               workers: int | None = None, worker_timeout: float = WORKER_TIMEOUT_S
+               ) -> Iterator[tuple[int, BlockResult]]:
     """Evaluate ``blocks``; yields ``(block index, result)``.
 
     ``client``: a :class:`distributed.Client` (or a scheduler address ``"tcp://host:8786"``).
     Otherwise ``workers`` processes (``None``: this process for modal-only sweeps, which run in
-    the compiled kernel, else every core); ``1``: this process.
+    the compiled kernel, else every core); ``1``: this process. ``worker_timeout``: seconds a
+    cluster may be without workers (:data:`WORKER_TIMEOUT_S`) before :class:`ClusterError`.
     """
-    spec_json = problem.spec.model_dump(mode="json")
+    payload = problem.payload()  # the vehicle as content: a worker's folder does not matter
     if client is not None:
-        own = isinstance(client, str)
-        if own:
-            from distributed import Client
-
-            from drivetrain.errors import ParameterError
-
-            address = client
-            try:
-                client = Client(address, timeout="20s")
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ParameterError(f"cannot reach the Dask scheduler: {exc}",
-                                     key="scheduler", value=address,
-                                     expected="an address such as tcp://host:8786") from None
+        client, own = connect(client, timeout=worker_timeout)
         try:
-            yield from _dask(client, spec_json, blocks)
+            yield from _dask(client, payload, blocks, worker_timeout)
         finally:
             if own:
                 client.close()
@@ -150,4 +226,4 @@ def run_blocks(problem: Problem, blocks: Sequence[Block], *, client: Any = None,
     if workers <= 1:
         yield from _serial(problem, blocks)
     else:
-        yield from _pool(problem, spec_json, blocks, workers)
+        yield from _pool(problem, payload, blocks, workers)

@@ -23,6 +23,20 @@ __all__ = ["Scatter", "bind_parameters"]
 U_EPS = 1e-12
 """``u`` is clipped to ``[U_EPS, 1 - U_EPS]`` before the inverse CDF (+-7 standard deviations)."""
 
+LOGNORMAL_MAX_SD = 1.0
+"""Largest ``rel_sd`` (standard deviation of ``ln p``) of a log-normal parameter. At 1 the central
+90 % of the factors span ``exp(+-1.645)`` = 0.19..5.2 and the clipped tails ``exp(+-7)``
+= 1/1100..1100: far beyond production scatter. Above, the 5 % quantile of a frequency becomes
+meaningless (``rel_sd = 10``: factors down to ``exp(-16)`` and a 5 % shuffle quantile of
+0.005 Hz), and ``rel_sd = 1e6`` overflows. Wider design ranges are ``loguniform`` with ``low``
+and ``high``."""
+
+NORMAL_MAX_REL_SD = 1.0 / 3.0
+"""Largest relative standard deviation of a ``normal`` parameter: the value must stay positive,
+and a normal with ``rel_sd`` above 1/3 puts more than ``Phi(-3)`` = 0.13 % of the samples at
+non-positive values (recorded as failed; one failed sample makes Sobol and Morris indices
+undefined). Larger scatter is ``lognormal``."""
+
 
 @dataclass(frozen=True)
 class Scatter:
@@ -100,11 +114,24 @@ def _scatter(vehicle: Vehicle, name: str, spec: ParameterSpec, method: str) -> S
     if spec.dist in ("lognormal", "normal"):
         if spec.sd is not None and spec.dist == "normal":
             scale = _factor(vehicle, name, spec.sd, f"{key}.sd")
+            written, value = f"{key}.sd", spec.sd
         elif spec.rel_sd is not None:
             scale = spec.rel_sd
+            written, value = f"{key}.rel_sd", spec.rel_sd
         else:
             raise ParameterError("needs rel_sd" + (" or sd" if spec.dist == "normal" else ""),
                                  key=key, expected="a positive number")
+        if spec.dist == "lognormal" and scale > LOGNORMAL_MAX_SD:
+            raise ParameterError(
+                f"too wide: the standard deviation of ln p is at most {LOGNORMAL_MAX_SD:g} "
+                f"(factors exp(+-1.645 rel_sd) at 5/95 %); for a wider range use loguniform "
+                f"with low and high", key=written, value=value,
+                expected=f"0 < rel_sd <= {LOGNORMAL_MAX_SD:g}")
+        if spec.dist == "normal" and scale > NORMAL_MAX_REL_SD:
+            raise ParameterError(
+                "too wide for a normal distribution: above 1/3 of the nominal value more than "
+                "0.13 % of the samples are not positive; use lognormal", key=written,
+                value=value, expected="at most 1/3 of the nominal value")
         return Scatter(group, spec.dist, scale=scale)
     if spec.low is None or spec.high is None:
         raise ParameterError(f"{spec.dist} needs low and high", key=key,

@@ -9,12 +9,14 @@ import numpy as np
 
 from drivetrain.results import DatasetResult
 from drivetrain.sweep.analysis import (
+    json_safe,
     local_first_order,
     local_slopes,
     morris_indices,
     quantiles,
     share_outside,
     sobol_indices,
+    why_undefined,
 )
 
 if TYPE_CHECKING:
@@ -164,25 +166,32 @@ class SweepResult(DatasetResult):
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON summary: per output mean, quantiles (Hz outputs: ``mean_hz``,
-        ``quantiles_hz``), share outside its band, Sobol or Morris indices."""
+        ``quantiles_hz``), share outside its band, Sobol or Morris indices. Strict JSON: a
+        value that is not defined is ``None``, with the reason (``reason`` for the statistics
+        when no sample succeeded, ``sobol_reason`` / ``morris_reason`` for the indices)."""
         outputs: dict[str, Any] = {}
         method = self.problem.spec.design.method
         for o in self.problem.outputs:
             suffix = "_hz" if o.units == "Hz" else ""
             entry: dict[str, Any] = {f"mean{suffix}": self.mean(o.name),
                                      f"quantiles{suffix}": self.quantiles(o.name)}
+            if not math.isfinite(entry[f"mean{suffix}"]):
+                entry["reason"] = "no sample succeeded (see the failed samples' errors)"
             if o.band is not None:
                 entry["share_outside"] = self.share_outside(o.name, *o.band)
-            if method == "saltelli":
-                entry["sobol"] = self.sobol(o.name)
-            elif method == "morris":
-                entry["morris"] = self.morris(o.name)
+            for key, wanted, what in (("sobol", "saltelli", "Sobol indices"),
+                                      ("morris", "morris", "Morris effects")):
+                if method == wanted:
+                    entry[key] = self.sobol(o.name) if key == "sobol" else self.morris(o.name)
+                    if json_safe(entry[key]) != entry[key]:  # NaN somewhere: say why
+                        entry[f"{key}_reason"] = (why_undefined(self.values(o.name), what)
+                                                  or f"the {what} estimator gave no value")
             outputs[o.name] = entry
         out: dict[str, Any] = {"outputs": outputs}
         failed = int(self.dataset.attrs.get("n_failed", 0))
         if failed:
             out["failed"] = failed
-        return out
+        return json_safe(out)
 
     def summary(self) -> list[str]:
         a = self.dataset.attrs
@@ -190,6 +199,9 @@ class SweepResult(DatasetResult):
                  f"of {', '.join(self.problem.labels)}, {a['n_failed']} failed"]
         for o in self.problem.outputs:
             q = self.quantiles(o.name)
+            if not math.isfinite(q["0.5"]):
+                lines.append(f"{o.name}: no sample succeeded")
+                continue
             lines.append(f"{o.name}: mean {self.mean(o.name):.4g} {o.units}, 5/50/95 % "
                          f"{q['0.05']:.4g} / {q['0.5']:.4g} / {q['0.95']:.4g}")
         return lines

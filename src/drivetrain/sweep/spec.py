@@ -66,7 +66,7 @@ class ParameterSpec(_Strict):
     """One scattered parameter (and the members tied to it)."""
 
     dist: Literal["normal", "uniform", "lognormal", "loguniform"] | None = None
-    rel_sd: float | None = Field(default=None, gt=0)
+    rel_sd: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     sd: QuantityOrFactor | None = None
     low: QuantityOrFactor | None = None
     high: QuantityOrFactor | None = None
@@ -103,6 +103,15 @@ class ModalEvaluation(_Strict):
     band_hz: tuple[float, float] | None = None
     sensitivities: bool = False
 
+    @field_validator("band_hz")
+    @classmethod
+    def _band(cls, value: tuple[float, float] | None) -> tuple[float, float] | None:
+        if value is not None:
+            low, high = value
+            if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+                raise ValueError("needs [low, high] in Hz with 0 <= low < high")
+        return value
+
 
 class TipInEvaluation(_Strict):
     """Tip-in time simulation (:class:`drivetrain.simulation.TipIn`); outputs the shuffle
@@ -110,14 +119,14 @@ class TipInEvaluation(_Strict):
 
     kind: Literal["tip-in"]
     name: str = "tipin"
-    gear: int = 1
+    gear: int = Field(default=1, ge=1)
     vehicle_speed: str | None = None
     engine_speed: str | None = None
     torque: str = "150 N*m"
-    t_tip: float = 0.5
-    rise_time: float = 0.02
-    duration: float = 3.0
-    sample_rate: float = 1000.0
+    t_tip: float = Field(default=0.5, ge=0, allow_inf_nan=False)
+    rise_time: float = Field(default=0.02, ge=0, allow_inf_nan=False)
+    duration: float = Field(default=3.0, gt=0, allow_inf_nan=False)
+    sample_rate: float = Field(default=1000.0, gt=0, allow_inf_nan=False)
     metrics: list[str] = Field(default_factory=lambda: ["frequency", "peak_to_peak",
                                                         "damping_ratio"])
 
@@ -128,8 +137,8 @@ class ResponseEvaluation(_Strict):
 
     kind: Literal["response"]
     name: str = "response"
-    gear: int = 5
-    order: float = 3.0
+    gear: int = Field(default=5, ge=1)
+    order: float = Field(default=3.0, gt=0, allow_inf_nan=False)
     element: str = "c2"
     rpm: str = "800:4000:20"
     excitation: str = "100 N*m"
@@ -229,10 +238,27 @@ def load_spec(source: str | Path | dict[str, Any] | SweepSpec) -> SweepSpec:
         return SweepSpec.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        key = ".".join(str(p) for p in err["loc"])
-        raise ParameterError(err["msg"], source=origin, key=key,
+        key = _key_as_written(err["loc"])
+        message = err["msg"].removeprefix("Value error, ")
+        if err["type"] in ("union_tag_not_found", "union_tag_invalid"):
+            key, message = f"{key}.kind", f"needs kind = one of {', '.join(_KINDS)}"
+        raise ParameterError(message, source=origin, key=key,
                              value=err.get("input") if not isinstance(err.get("input"), dict)
                              else None) from None
+
+
+_KINDS = ("modal", "tip-in", "response", "steady")
+
+
+def _key_as_written(loc: tuple[Any, ...]) -> str:
+    """Pydantic's location as the dotted key of the file: ``evaluate.0.duration`` (the tag of
+    the evaluation kind that pydantic inserts after the index is not part of the file)."""
+    parts: list[str] = []
+    for i, p in enumerate(loc):
+        if p in _KINDS and i > 0 and isinstance(loc[i - 1], int) and loc[0] == "evaluate":
+            continue
+        parts.append(str(p))
+    return ".".join(parts)
 
 
 QUANTITIES: dict[tuple[str, str], float] = {}

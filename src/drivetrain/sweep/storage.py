@@ -1,8 +1,8 @@
 """Where evaluated blocks go: memory, or a Zarr store written block by block.
 
 The Zarr store holds one Zarr chunk per evaluated block (``sample`` is chunked by the sweep's
-block size), a ``done`` flag per block set after its data, the failed samples' messages and the
-spec (with its digest). An interrupted sweep is resumed by opening the store again: only blocks
+block size), a ``done`` flag per block set after its data, the failed samples' messages, the
+spec and the vehicle's name and content hash, and their digest (:meth:`Problem.digest`). An interrupted sweep is resumed by opening the store again: only blocks
 whose flag is unset are evaluated. The layout is an xarray Dataset (``dimension_names``), so
 ``xarray.open_zarr(path)`` reads it.
 """
@@ -68,22 +68,21 @@ class ZarrSink:
 
         self.path = Path(path)
         self.problem = problem
-        digest = problem.spec.digest()
+        digest = problem.digest()
         n, d = problem.design.n_total, len(problem.scatters)
         if resume and self.path.exists():
             self.group = zarr.open_group(str(self.path), mode="r+")
-            if self.group.attrs.get("spec_digest") != digest:
-                raise ParameterError("the store holds another sweep (its spec differs); start "
-                                     "afresh without --resume or into another folder",
-                                     key="resume", value=str(self.path))
+            check_same_sweep(self.group.attrs, problem, self.path)
             self.done = np.asarray(_array(self.group, "done")[:], dtype=bool)
             return
         if self.path.exists():
             raise ParameterError("the store exists already: resume it or choose another place",
                                  key="store", value=str(self.path))
         g = zarr.open_group(str(self.path), mode="w-")
+        source = problem.vehicle_source
         g.attrs.update({"spec": problem.spec.model_dump(mode="json"), "spec_digest": digest,
-                        "n_samples": n, "chunk": chunk, "errors": {}})
+                        "vehicle_sha256": source.sha256, "n_samples": n, "chunk": chunk,
+                        "errors": {}})
         g.create_array("log_factor", shape=(n, d), chunks=(chunk, d), dtype="f8",
                        fill_value=np.nan, dimension_names=["sample", "parameter"],
                        compressors=None)
@@ -120,6 +119,33 @@ class ZarrSink:
     def errors(self) -> dict[int, str]:
         """Messages of the failed samples, by sample index."""
         return {int(k): str(v) for k, v in _errors(self.group).items()}
+
+
+def check_same_sweep(attrs: Mapping[str, Any], problem: Problem, path: str | Path) -> None:
+    """Refuse to continue (or reuse) the store at ``path`` unless it holds ``problem``: the same
+    spec and the same vehicle content.
+
+    Raises
+    ------
+    ParameterError
+        Naming the store and what differs: the vehicle file (edited since), or the spec.
+    """
+    if attrs.get("spec_digest") == problem.digest():
+        return
+    stored_spec = attrs.get("spec")
+    stored_vehicle = attrs.get("vehicle_sha256")
+    if stored_spec == problem.spec.model_dump(mode="json"):
+        if stored_vehicle is None:
+            reason = ("was written by an older version that did not record the vehicle's "
+                      "content, so a changed vehicle file cannot be ruled out")
+        else:
+            reason = (f"was computed with another content of the vehicle file "
+                      f"'{problem.spec.vehicle}' (sha256 {str(stored_vehicle)[:12]}..., now "
+                      f"{problem.vehicle_source.sha256[:12]}...): it changed since")
+    else:
+        reason = "holds another sweep (its spec differs)"
+    raise ParameterError(f"the store {reason}; start afresh without resume or into another "
+                         "folder", key="resume", value=str(path))
 
 
 def read_errors(path: str | Path) -> dict[int, str]:
