@@ -59,7 +59,7 @@ def test_a_new_folder_carries_the_marker(tmp_path):
         (tmp / "b.png").write_bytes(b"b")
     marker = json.loads((tmp_path / "out" / MARKER).read_text())
     assert marker == {"tool": "drivetrain", "version": __version__, "command": "campbell",
-                      "files": ["a.csv", "b.png"]}
+                      "files": ["a.csv", "b.png"], "manifest": ["a.csv", "b.png"]}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary left
 
 

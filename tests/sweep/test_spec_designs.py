@@ -99,9 +99,12 @@ def test_factor_distributions_match_scipy(entry, reference):
 def test_normal_tail_below_zero_is_a_failed_sample_not_a_crash():
     from drivetrain.sweep import run
 
-    result = run(modal_spec(samples=2000, parameters={"c4": {"dist": "normal", "rel_sd": 0.5}}))
+    # the widest normal accepted (rel_sd = 1/3, NORMAL_MAX_REL_SD): P(1 + z / 3 <= 0) = Phi(-3)
+    n = 30_000
+    result = run(modal_spec(samples=n, chunk=None,
+                            parameters={"c4": {"dist": "normal", "rel_sd": 1 / 3}}))
     failed = result.dataset["failed"].values
-    expected = stats.norm.cdf(-2.0) * 2000  # P(1 + 0.5 z <= 0) = Phi(-2)
+    expected = stats.norm.cdf(-3.0) * n
     assert abs(failed.sum() - expected) < 5 * math.sqrt(expected)
     assert np.all(np.isnan(result.values("shuffle")[failed]))
     assert np.all(np.isfinite(result.values("shuffle")[~failed]))

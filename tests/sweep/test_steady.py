@@ -97,13 +97,13 @@ def test_engine_drive_equals_the_cyclic_irregularity_verification():
     ({"amplitude": "5 m"}, "evaluate.0.amplitude"),
     ({"amplitude": None}, "evaluate.0.amplitude"),
     ({"order": None}, "evaluate.0.order"),
-    ({"order": 1.3}, "evaluate.0.steady.order"),
+    ({"order": 1.3}, "evaluate.0.order"),
     ({"engine": "three-cylinder"}, "evaluate.0.engine"),
     ({"order": None, "amplitude": None, "engine": "nine-cylinder"}, "evaluate.0.engine"),
     ({"settle": 3.0}, "evaluate.0.settle"),
-    ({"pedal": 1.5}, "evaluate.0.steady.pedal"),
+    ({"pedal": 1.5}, "evaluate.0.pedal"),
     ({"gear": 9}, "evaluate.0.gear"),
-    ({"torque": "5 N*m"}, "evaluate.0.steady.torque"),
+    ({"torque": "5 N*m"}, "evaluate.0.torque"),
 ])
 def test_bad_steady_input_names_the_key(change, key):
     ev = {k: v for k, v in (SINE | change).items() if v is not None}

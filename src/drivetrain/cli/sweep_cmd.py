@@ -40,6 +40,10 @@ def sweep(
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786: the blocks run on "
                             "that cluster (workers need the installed package).")] = None,
+    worker_timeout: Annotated[float, typer.Option(
+        "--worker-timeout", min=0.1, help="Seconds to wait for a Dask worker (at the start, or "
+                                          "after losing every worker) before stopping; the "
+                                          "blocks stored so far stay (--resume).")] = 60.0,
     resume: Annotated[bool, typer.Option(
         "--resume", help="Continue an interrupted sweep into the same --out: only the blocks "
                          "not yet stored are evaluated.")] = False,
@@ -81,21 +85,17 @@ def sweep(
             if finished is not None:  # nothing left to compute: its summary
                 result, fresh = finished, False
             else:
-                if scheduler is not None:
-                    client, own = _connect(scheduler)  # before any store is made
                 fresh = store is not None and not store.exists()
-                result = _run(sweep_spec, client, store, resume, workers)
+                try:
+                    if scheduler is not None:
+                        client, own = _connect(scheduler, worker_timeout)  # before any store
+                    result = _run(sweep_spec, client, store, resume, workers, worker_timeout)
+                except ClusterError as exc:  # a fault, not bad input: exit 1, one line
+                    _cluster_failed(exc, out, store)
             _all_failed(result, store if fresh else None)
             lines, data = result.summary(), result.to_dict()  # before the store moves
             if out is not None and finished is None:
                 _write(out, store, result, data)
-    except ClusterError as exc:
-        from drivetrain.cli._common import print_error
-
-        hint = (f"; continue with --resume -o {out}" if out is not None and store is not None
-                and store.exists() else "")
-        print_error(f"{exc}{hint}")
-        raise typer.Exit(code=1) from None
     finally:
         if own and client is not None:
             client.close()
@@ -113,7 +113,7 @@ def sweep(
                 _print_indices(name, key, entry[key])
                 if f"{key}_reason" in entry:
                     console.print(f"{name}: {key} indices undefined: {entry[key + '_reason']}",
-                                  markup=False, highlight=False)
+                                  markup=False, highlight=False, soft_wrap=True)
     if out is not None and finished is None:
         console.print(f"wrote {out}", markup=False)
 
@@ -152,13 +152,22 @@ def _finished(out: Path, problem):
     return SweepResult.from_store(problem, stored, read_errors(stored))
 
 
-def _connect(scheduler: str):
+def _connect(scheduler: str, timeout: float):
     import logging
 
     from drivetrain.sweep.execute import connect
 
     logging.getLogger("distributed").setLevel(logging.CRITICAL)  # faults: our one line
-    return connect(scheduler, key="--scheduler")
+    return connect(scheduler, key="--scheduler", timeout=timeout)
+
+
+def _cluster_failed(exc: Exception, out: Path | None, store: Path | None) -> None:
+    from drivetrain.cli._common import print_error
+
+    hint = (f"; continue with --resume -o {out}" if out is not None and store is not None
+            and store.exists() else "")
+    print_error(f"{exc}{hint}")
+    raise typer.Exit(code=1)
 
 
 def _all_failed(result, created: Path | None) -> None:
@@ -179,7 +188,7 @@ def _all_failed(result, created: Path | None) -> None:
     raise typer.Exit(code=1)
 
 
-def _run(spec, client, store, resume, workers):
+def _run(spec, client, store, resume, workers, worker_timeout):
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -205,7 +214,7 @@ def _run(spec, client, store, resume, workers):
 
         try:
             return run(spec, client=client, store=store, resume=resume, workers=workers,
-                       on_block=on_block)
+                       on_block=on_block, worker_timeout=worker_timeout)
         except ParameterError as exc:
             if exc.key != "resume":
                 raise

@@ -124,7 +124,7 @@ def connect(client: Any, *, key: str = "client",
         from distributed import Client
 
         try:
-            client = Client(address, timeout="20s")
+            client = Client(address, timeout=f"{min(20.0, timeout):g}s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ParameterError(f"cannot reach the Dask scheduler: {_first_line(exc)}",
                                  key=key, value=address,
@@ -187,7 +187,7 @@ def _dask(client: Any, payload: dict, blocks: Sequence[Block], timeout: float
                 elif time.monotonic() - alone_since > timeout:
                     raise ClusterError(
                         f"lost every Dask worker: none for {timeout:g} s; the blocks done so "
-                        "far are stored (resume continues)")
+                        "far stay in the store")
                 continue
             alone_since = None
             for future in sorted(finished, key=lambda f: pending[f]):
@@ -197,7 +197,7 @@ def _dask(client: Any, payload: dict, blocks: Sequence[Block], timeout: float
         raise
     except Exception as exc:  # noqa: BLE001 - a cluster fault (killed workers, lost scheduler)
         raise ClusterError(f"the Dask cluster failed: {_first_line(exc)}; the blocks done so "
-                           "far are stored (resume continues)") from None
+                           "far stay in the store") from None
     finally:
         for f in pending:
             f.cancel()
