@@ -98,6 +98,9 @@ WORKER_TIMEOUT_S = 60.0
 after it lost every worker, before it stops with one line (the blocks stored so far stay in
 the store: resume continues)."""
 
+MAX_TRIES = 3
+"""A block whose result is lost with its worker is submitted again, at most this often."""
+
 POLL_S = 2.0
 """How often a sweep on a Dask cluster checks, while it waits for blocks, that workers remain."""
 
@@ -158,44 +161,51 @@ def _dask(client: Any, payload: dict, blocks: Sequence[Block], timeout: float
 
     from distributed import wait
 
-    try:
-        # in a list: a dict would be scattered item by item under its keys ("spec", ...),
-        # reused by the next sweep; a list's item gets a key from its content
-        payload_future = client.scatter([payload], broadcast=True)[0]
-    except Exception as exc:  # noqa: BLE001 - a cluster fault: one line
-        raise ClusterError(f"the Dask cluster failed: {_first_line(exc)}") from None
+    # the payload (spec and vehicle text, a few kB) goes with every task: nothing to lose with
+    # a worker (scattered data lives on workers only)
     limit = 4 * max(_workers(client), 1)
     queue = list(blocks)
-    pending: dict[Any, int] = {}
+    pending: dict[Any, Block] = {}
+    tries: dict[int, int] = {}
     alone_since: float | None = None
     try:
         while queue or pending:
             while queue and len(pending) < limit:
-                index, start, stop = queue.pop(0)
-                pending[client.submit(evaluate_task, payload_future, start, stop,
-                                      pure=False)] = index
+                block = queue.pop(0)
+                pending[client.submit(evaluate_task, payload, block[1], block[2],
+                                      pure=False)] = block
             try:
                 finished = wait(list(pending), timeout=POLL_S,
                                 return_when="FIRST_COMPLETED").done
             except TimeoutError:
                 finished = set()
-            if not finished:
-                if _workers(client):
-                    alone_since = None
-                elif alone_since is None:
-                    alone_since = time.monotonic()
-                elif time.monotonic() - alone_since > timeout:
-                    raise ClusterError(
-                        f"lost every Dask worker: none for {timeout:g} s; the blocks done so "
-                        "far stay in the store")
-                continue
-            alone_since = None
-            for future in sorted(finished, key=lambda f: pending[f]):
-                index = pending.pop(future)
-                yield index, future.result()
+            except Exception:  # noqa: BLE001 - cancelled (lost with a worker): retried below
+                finished = {f for f in pending if f.done()}
+            if _workers(client):
+                alone_since = None
+            elif alone_since is None:
+                alone_since = time.monotonic()
+            elif time.monotonic() - alone_since > timeout:
+                raise ClusterError(f"lost every Dask worker: none for {timeout:g} s; the "
+                                   "blocks done so far stay in the store")
+            for future in sorted(finished, key=lambda f: pending[f][0]):
+                block = pending.pop(future)
+                try:
+                    result = future.result()
+                except DrivetrainError:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - lost with its worker: again
+                    tries[block[0]] = tries.get(block[0], 0) + 1
+                    if tries[block[0]] > MAX_TRIES:
+                        raise ClusterError(f"the Dask cluster failed block {block[0]} "
+                                           f"{MAX_TRIES} times: {_first_line(exc)}; the blocks "
+                                           "done so far stay in the store") from None
+                    queue.insert(0, block)
+                    continue
+                yield block[0], result
     except DrivetrainError:
         raise
-    except Exception as exc:  # noqa: BLE001 - a cluster fault (killed workers, lost scheduler)
+    except Exception as exc:  # noqa: BLE001 - a cluster fault (lost scheduler)
         raise ClusterError(f"the Dask cluster failed: {_first_line(exc)}; the blocks done so "
                            "far stay in the store") from None
     finally:
