@@ -157,7 +157,8 @@ def _connect(scheduler: str, timeout: float):
 
     from drivetrain.sweep.execute import connect
 
-    logging.getLogger("distributed").setLevel(logging.CRITICAL)  # faults: our one line
+    for name in ("distributed", "asyncio"):  # a cluster's faults: our one line, not theirs
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     return connect(scheduler, key="--scheduler", timeout=timeout)
 
 

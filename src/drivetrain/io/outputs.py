@@ -2,8 +2,8 @@
 
 Every folder of results a command writes carries a small JSON file :data:`MARKER` (the tool, its
 version, the command, the names of the files it wrote and the manifest of every file written,
-inside sub-folders too: a sub-folder that holds a file not in the manifest is never removed). :func:`check_output_dir` decides,
-before any computation, whether a path may receive results:
+inside sub-folders too: a sub-folder that holds a file not in the manifest is never removed).
+:func:`check_output_dir` decides, before any computation, whether a path may receive results:
 
 - a new path, an empty folder or a folder with the marker: yes;
 - a non-empty folder without the marker: only with ``force`` (and then only the files the

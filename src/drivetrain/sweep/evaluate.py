@@ -5,9 +5,8 @@ sample).
 A :class:`Problem` is the spec bound to its vehicle; it is rebuilt from the spec and the
 vehicle's content (:class:`~drivetrain.sweep.vehicle_source.VehicleSource`, never its path) in
 every worker process (:func:`problem_for`, cached per digest), so a task carries only that
-payload and the block of ``u``. :meth:`Problem.evaluate_block` is the one function every executor runs: the same
-code, the same numbers, locally or on a cluster.
-"""
+payload and the block of ``u``. :meth:`Problem.evaluate_block` is the one function every
+executor runs: the same code, the same numbers, locally or on a cluster."""
 
 from __future__ import annotations
 
@@ -22,7 +21,6 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.sweep.designs import Design
 from drivetrain.sweep.parameters import Scatter, bind_parameters
-from drivetrain.sweep.vehicle_source import VehicleSource
 from drivetrain.sweep.spec import (
     QUANTITIES,
     ModalEvaluation,
@@ -34,6 +32,7 @@ from drivetrain.sweep.spec import (
     positive_finite,
     quantity,
 )
+from drivetrain.sweep.vehicle_source import VehicleSource
 
 __all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for", "warm_worker",
            "worker_task"]

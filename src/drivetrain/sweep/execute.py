@@ -101,6 +101,10 @@ the store: resume continues)."""
 MAX_TRIES = 3
 """A block whose result is lost with its worker is submitted again, at most this often."""
 
+GATHER_TIMEOUT_S = 20.0
+"""Longest wait for the result of a finished block; longer, and it is taken as lost with its
+worker (the scheduler would wait for a worker to compute it again) and submitted again."""
+
 POLL_S = 2.0
 """How often a sweep on a Dask cluster checks, while it waits for blocks, that workers remain."""
 
@@ -191,10 +195,11 @@ def _dask(client: Any, payload: dict, blocks: Sequence[Block], timeout: float
             for future in sorted(finished, key=lambda f: pending[f][0]):
                 block = pending.pop(future)
                 try:
-                    result = future.result()
+                    result = future.result(timeout=GATHER_TIMEOUT_S)
                 except DrivetrainError:
                     raise
                 except Exception as exc:  # noqa: BLE001 - lost with its worker: again
+                    future.cancel()
                     tries[block[0]] = tries.get(block[0], 0) + 1
                     if tries[block[0]] > MAX_TRIES:
                         raise ClusterError(f"the Dask cluster failed block {block[0]} "

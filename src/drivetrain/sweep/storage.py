@@ -2,10 +2,10 @@
 
 The Zarr store holds one Zarr chunk per evaluated block (``sample`` is chunked by the sweep's
 block size), a ``done`` flag per block set after its data, the failed samples' messages, the
-spec and the vehicle's name and content hash, and their digest (:meth:`Problem.digest`). An interrupted sweep is resumed by opening the store again: only blocks
-whose flag is unset are evaluated. The layout is an xarray Dataset (``dimension_names``), so
-``xarray.open_zarr(path)`` reads it.
-"""
+spec and the vehicle's name and content hash, and their digest (:meth:`Problem.digest`). An
+interrupted sweep is resumed by opening the store again: only blocks whose flag is unset are
+evaluated. The layout is an xarray Dataset (``dimension_names``), so ``xarray.open_zarr(path)``
+reads it."""
 
 from __future__ import annotations
 
