@@ -114,7 +114,7 @@ def run(
         stored (a progress bar; an exception raised there stops the sweep, the blocks stored so
         far stay in the store).
     worker_timeout
-        Seconds a Dask cluster may be without workers (at the start, or after losing every
+        Time [s] a Dask cluster may be without workers (at the start, or after losing every
         worker) before :class:`~drivetrain.sweep.execute.ClusterError`; the blocks stored so
         far stay in the store.
 
