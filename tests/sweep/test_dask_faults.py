@@ -55,6 +55,19 @@ class Cluster:
         self.scheduler = self._start(["scheduler", "--host", "127.0.0.1", "--port",
                                       str(self.port), "--no-dashboard"])
         self.workers: list[subprocess.Popen] = []
+        self._wait_for_scheduler()
+
+    def _wait_for_scheduler(self) -> None:
+        import socket
+
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+                return
+            except OSError:
+                time.sleep(0.2)
+        raise RuntimeError("the scheduler did not start")
 
     def _start(self, args):
         return subprocess.Popen([*_dask_cli(), *args], stdout=self.log, stderr=self.log,
@@ -124,7 +137,7 @@ def test_no_workers_is_one_line_and_leaves_nothing(cluster, client_folder):
     started = time.monotonic()
     out = runner.invoke(app, ["sweep", "spec.toml", "-o", "result", "--scheduler",
                               cluster.address, "--worker-timeout", "3"])
-    assert out.exit_code == 1
+    assert out.exit_code == 1, out.output
     line = _one_line(out.output)
     assert "has no workers" in line and cluster.address in line and "3 s" in line, line
     assert time.monotonic() - started < 60

@@ -323,8 +323,9 @@ def lock_output_dir(path: str | Path, *, command: str | None = None,
         if same:
             break
         os.close(fd)  # the holder removed the file after we opened it: take the new one
-    argv = ["drivetrain", *sys.argv[1:]] if Path(sys.argv[0]).name.startswith("drivetrain") \
-        else sys.argv
+    program = Path(sys.argv[0] if sys.argv else "")
+    ours = program.name.startswith("drivetrain") or program.parent.name == "drivetrain"
+    argv = ["drivetrain", *sys.argv[1:]] if ours else sys.argv  # also python -m drivetrain
     info = json.dumps({"pid": os.getpid(), "command": command, "argv": shlex.join(argv)})
     os.ftruncate(fd, 0)
     os.write(fd, info.encode())
