@@ -35,6 +35,7 @@ def _tree(pid: int) -> list:
         return []
 
 
+@pytest.mark.slow  # a real sweep with two workers, twice (about 25 s)
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the test reads /proc (psutil)")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_workers_die_with_the_sweep(tmp_path, sig):
