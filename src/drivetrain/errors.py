@@ -86,3 +86,36 @@ class ModificationError(DrivetrainError, ValueError):
 
 class SimulationError(DrivetrainError, RuntimeError):
     """A time simulation failed (diverged, non-finite state); the message says when and where."""
+
+
+class ResultFileError(ParameterError):
+    """A result file cannot be read back: it is no saved drivetrain result, it names a class or
+    a type that a result file may not contain (result files are data: nothing they name is
+    imported or run), or it lacks what its result class holds.
+
+    Parameters
+    ----------
+    reason, source, key, value, expected
+        As for :class:`ParameterError`: ``source`` the file, ``key`` its attribute.
+    tag
+        The type or class name read from the file that was refused, if any.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        *,
+        source: str | Path | None = None,
+        key: str | None = None,
+        value: object = None,
+        expected: str | None = None,
+        tag: str | None = None,
+    ) -> None:
+        self.tag = tag
+        super().__init__(reason, source=source, key=key, value=value, expected=expected)
+
+    def located(self, source: str | Path, key: str | None = None) -> ResultFileError:
+        """The same error, naming the file (and the attribute, if not named yet)."""
+        return ResultFileError(self.reason, source=source,
+                               key=self.key if self.key is not None else key,
+                               value=self.value, expected=self.expected, tag=self.tag)

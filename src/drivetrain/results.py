@@ -13,23 +13,31 @@ ranking or the network of a modal result), as deterministic JSON strings in attr
 strings, ...) are written as JSON strings too and listed in ``json_attrs``; they are decoded on
 load. The JSON keeps Python types that JSON alone would lose (tuples, dataclasses, int dict keys,
 numpy arrays, networks, nested results) as tagged objects, so that the round trip is exact.
+
+Result files are data. A tagged object is decoded only if its tag is one of the codec's data tags
+or the name of a type registered with :func:`drivetrain.stored.stored_type` (the package's own
+dataclasses and element types, registered where they are defined), and ``result_class`` only if it
+names a registered result class. Nothing the file names is imported, looked up by attribute or
+called: an unknown name is a :class:`~drivetrain.errors.ResultFileError` naming the file and the
+tag.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path, PurePath
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from drivetrain.errors import ParameterError
+from drivetrain import stored
+from drivetrain.errors import ParameterError, ResultFileError
 
 if TYPE_CHECKING:  # xarray is heavy: imported by the analyses that build datasets
     import xarray as xr
@@ -155,8 +163,8 @@ class DatasetResult:
         for name in cls._state_attrs:
             key = name.lstrip("_")
             if key not in state:
-                raise ParameterError(f"the saved {cls.__name__} lacks its state",
-                                     key=STATE_PREFIX + key, expected="a JSON attribute")
+                raise ResultFileError(f"the saved {cls.__name__} lacks its state",
+                                      key=STATE_PREFIX + key, expected="a JSON attribute")
             setattr(obj, name, state[key])
         return obj
 
@@ -201,7 +209,7 @@ def class_key(cls: type) -> str:
 
 
 def result_class(key: str, source: str | Path | None = None) -> type[DatasetResult]:
-    """The result class named ``module:QualName``, importing its module.
+    """The registered result class named ``module:QualName``.
 
     Parameters
     ----------
@@ -217,28 +225,30 @@ def result_class(key: str, source: str | Path | None = None) -> type[DatasetResu
 
     Raises
     ------
-    ParameterError
-        If ``key`` names no result class of ``drivetrain`` (other modules are never imported).
+    ResultFileError
+        If ``key`` names no registered result class. Only a module of the package's static list
+        (:data:`drivetrain.stored.MODULES`) is ever imported, never one the file names.
     """
-    if key in _REGISTRY:
-        return _REGISTRY[key]
-    module, _, name = key.partition(":")
-    if not name or not (module == "drivetrain" or module.startswith("drivetrain.")):
-        raise ParameterError("not a drivetrain result class", source=source, key=CLASS_ATTR,
-                             value=key, expected="'drivetrain.<module>:<Class>'")
-    try:
-        importlib.import_module(module)
-    except ImportError as err:
-        raise ParameterError(f"the module of the result class cannot be imported ({err})",
-                             source=source, key=CLASS_ATTR, value=key) from None
     if key not in _REGISTRY:
-        raise ParameterError("no such result class", source=source, key=CLASS_ATTR, value=key,
-                             expected="a subclass of drivetrain.results.DatasetResult")
+        try:
+            stored.import_defining_module(key)
+        except ImportError as err:  # e.g. an optional dependency of that part of the package
+            raise ResultFileError(f"the result class cannot be loaded here ({err})",
+                                  source=source, key=CLASS_ATTR, value=key, tag=key) from None
+    if key not in _REGISTRY:
+        raise ResultFileError("not a drivetrain result class", source=source, key=CLASS_ATTR,
+                              value=key, tag=key,
+                              expected="a registered result class, e.g. "
+                                       "'drivetrain.modal.analysis:ModalResult'")
     return _REGISTRY[key]
 
 
 def load_result(path: str | Path) -> DatasetResult:
     """Read a result saved with :meth:`DatasetResult.to_netcdf` back to an object of its class.
+
+    The file is data: only the codec's data tags, the registered types
+    (:mod:`drivetrain.stored`) and the registered result classes are decoded; nothing the file
+    names is imported or called.
 
     Parameters
     ----------
@@ -253,7 +263,10 @@ def load_result(path: str | Path) -> DatasetResult:
     Raises
     ------
     ParameterError
-        If the file is missing, not netCDF, or not a saved drivetrain result.
+        If the file is missing or not netCDF.
+    ResultFileError
+        If it is not a saved drivetrain result, names a class or type a result file may not
+        contain, or lacks what its result class holds (a :class:`ParameterError`).
     """
     import xarray as xr
 
@@ -266,14 +279,37 @@ def load_result(path: str | Path) -> DatasetResult:
     except (OSError, ValueError) as err:
         raise ParameterError(f"cannot read it as netCDF ({err})", source=path,
                              expected="a netCDF file written by drivetrain") from None
-    ds = _decode_attrs(ds)
-    for var in ds.variables.values():
-        var.encoding = {}
     key = ds.attrs.get(CLASS_ATTR)
     if not isinstance(key, str):
-        raise ParameterError("the file is not a saved drivetrain result", source=path,
-                             key=CLASS_ATTR, expected="the attribute naming the result class")
-    return result_class(key, path).from_dataset(ds)
+        raise ResultFileError("the file is not a saved drivetrain result", source=path,
+                              key=CLASS_ATTR, expected="the attribute naming the result class")
+    cls = result_class(key, path)
+    ds = _decode_attrs(ds, path)
+    for var in ds.variables.values():
+        var.encoding = {}
+    return _rebuilt(cls, ds, path, key)
+
+
+def _rebuilt(cls: type[DatasetResult], ds: xr.Dataset, path: Path, key: str) -> DatasetResult:
+    """``cls.from_dataset(ds)`` and its :meth:`~DatasetResult.summary` (which reads the
+    variables and attributes the class needs), any failure as one :class:`ResultFileError`."""
+    try:
+        result = cls.from_dataset(ds)
+        result.summary()
+    except ResultFileError as err:
+        raise err.located(path) from None
+    except ParameterError as err:  # e.g. a stored spec that no longer validates
+        raise ResultFileError(err.reason, source=path, key=err.key, value=err.value,
+                              expected=err.expected) from None
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
+        raise ResultFileError(
+            f"the file does not hold a complete {cls.__name__}: it lacks {_one_line(err)}"
+            if isinstance(err, KeyError) else
+            f"the file does not hold a valid {cls.__name__} ({_one_line(err)})",
+            source=path, key=CLASS_ATTR, value=key,
+            expected=f"the variables, attributes and state a saved {cls.__name__} holds",
+        ) from None
+    return result
 
 
 def split_state(dataset: xr.Dataset) -> tuple[xr.Dataset, dict[str, Any]]:
@@ -297,7 +333,11 @@ def split_state(dataset: xr.Dataset) -> tuple[xr.Dataset, dict[str, Any]]:
         if key == CLASS_ATTR:
             continue
         if key.startswith(STATE_PREFIX):
-            state[key[len(STATE_PREFIX):]] = decode_state(value)
+            try:
+                state[key[len(STATE_PREFIX):]] = decode_state(value)
+            except ResultFileError as err:
+                raise ResultFileError(err.reason, key=key, expected=err.expected,
+                                      tag=err.tag) from None
         else:
             attrs[key] = value
     data.attrs = attrs
@@ -337,17 +377,30 @@ def _encoded(attrs: dict[Any, Any]) -> dict[Any, Any]:
     return out
 
 
-def _decoded(attrs: dict[Any, Any]) -> dict[Any, Any]:
+def _decoded(attrs: dict[Any, Any], source: Path | None = None,
+             prefix: str = "") -> dict[Any, Any]:
     if JSON_ATTRS not in attrs:
         return dict(attrs)
-    coded = set(json.loads(attrs[JSON_ATTRS]))
-    return {k: decode_state(v) if k in coded else v for k, v in attrs.items() if k != JSON_ATTRS}
+    coded = _decoded_value(attrs[JSON_ATTRS], source, prefix + JSON_ATTRS)
+    if not isinstance(coded, list) or not all(isinstance(k, str) for k in coded):
+        raise ResultFileError("not a list of attribute names", source=source,
+                              key=prefix + JSON_ATTRS)
+    return {k: _decoded_value(v, source, prefix + k) if k in coded else v
+            for k, v in attrs.items() if k != JSON_ATTRS}
 
 
-def _decode_attrs(ds: xr.Dataset) -> xr.Dataset:
-    ds.attrs = _decoded(ds.attrs)
-    for var in ds.variables.values():
-        var.attrs = _decoded(var.attrs)
+def _decoded_value(text: Any, source: Path | None, key: str) -> Any:
+    try:
+        return decode_state(text)
+    except ResultFileError as err:
+        raise ResultFileError(err.reason, source=source, key=key, expected=err.expected,
+                              tag=err.tag) from None
+
+
+def _decode_attrs(ds: xr.Dataset, source: Path | None = None) -> xr.Dataset:
+    ds.attrs = _decoded(ds.attrs, source)
+    for name, var in ds.variables.items():
+        var.attrs = _decoded(var.attrs, source, f"{name}.")
     return ds
 
 
@@ -390,8 +443,21 @@ def decode_state(text: str) -> Any:
     -------
     object
         An object equal to the encoded one, of the same types.
+
+    Raises
+    ------
+    ResultFileError
+        For malformed JSON, an unknown tag or a name that is not a registered type; nothing
+        the text names is imported or called.
     """
-    return _from_json(json.loads(text))
+    if not isinstance(text, str):
+        raise _bad(f"a JSON attribute holds {type(text).__name__}, not text")
+    try:
+        return _from_json(json.loads(text))
+    except ResultFileError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, RecursionError) as err:
+        raise _bad(f"malformed stored value ({_one_line(err)})") from None
 
 
 def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
@@ -426,83 +492,125 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
         return {"__path__": str(value)}
     if isinstance(value, Network):
         return {"__network__": [_to_json(e) for e in value.elements]}
-    key = class_key(type(value))
-    if key in _OBJECT_ARGS:
-        return {"__object__": key, "args": _to_json(_OBJECT_ARGS[key](value))}
+    entry = stored.registered(type(value))
+    if entry is not None and entry.args is not None:
+        return {"__object__": entry.name, "args": _to_json(entry.args(value))}
+    if entry is not None:
+        fields = {f.name: _to_json(getattr(value, f.name))
+                  for f in dataclasses.fields(value) if f.init}
+        return {"__dataclass__": entry.name, "fields": fields}
     if isinstance(value, DatasetResult):
         ds = value.stored_dataset()
         return {"__result__": class_key(type(value)),
                 "dataset": _to_json(ds.to_dict(data="array", encoding=False))}
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        fields = {f.name: _to_json(getattr(value, f.name))
-                  for f in dataclasses.fields(value) if f.init}
-        return {"__dataclass__": class_key(type(value)), "fields": fields}
-    raise TypeError(f"cannot store {type(value).__name__} in a result file")
+    raise TypeError(f"cannot store {class_key(type(value))} in a result file: not a registered "
+                    "type (see drivetrain.stored.stored_type)")
 
 
-def _model_args(model: Any) -> dict[str, Any]:
-    return {"network": model.network, "torque_node": model.torque_node,
-            "wheel_nodes": model.wheel_nodes, "tire": model.tire, "vehicle": model.vehicle,
-            "wheel_radius": model.radius, "slip_speed_floor": model.floor, "attrs": model.attrs}
+# -- decoding: data only ---------------------------------------------------------------------------
+_ARRAY_KINDS = "biufcUSMm"
+"""numpy dtype kinds a stored array may have (no objects, no raw void records)."""
 
 
-_OBJECT_ARGS = {
-    # classes that are no dataclasses: the keyword arguments that rebuild an equal object
-    "drivetrain.simulation.model:DrivetrainModel": _model_args,
-    # the engine is rebuilt from its parameters (a non-default ``cell_length`` is not kept)
-    "drivetrain.engine.model:Engine": lambda engine: {"parameters": engine.parameters},
+def _bad(reason: str, tag: str | None = None) -> ResultFileError:
+    return ResultFileError(reason, tag=tag, expected="data written by drivetrain; result files "
+                           "are data, nothing they name is imported or run")
+
+
+def _entry(value: dict[str, Any], name: str, kind: type | tuple[type, ...]) -> Any:
+    item = value.get(name)
+    if not isinstance(item, kind):
+        raise _bad(f"a tagged object lacks its '{name}' entry")
+    return item
+
+
+def _dtype(value: dict[str, Any]) -> np.dtype[Any]:
+    try:
+        dtype = np.dtype(_entry(value, "dtype", str))
+    except TypeError:
+        raise _bad(f"unknown array type {value['dtype']!r}") from None
+    if dtype.kind not in _ARRAY_KINDS:
+        raise _bad(f"arrays of type {dtype.str!r} are not stored in result files")
+    return dtype
+
+
+def _array(value: dict[str, Any]) -> np.ndarray:
+    data = np.array(_from_json(value["__ndarray__"]), dtype=_dtype(value))
+    return data.reshape([int(n) for n in _entry(value, "shape", list)])
+
+
+def _complex_array(value: dict[str, Any]) -> np.ndarray:
+    real, imag = (np.asarray(_from_json(v), dtype=float)
+                  for v in _entry(value, "__complex_ndarray__", list))
+    return (real + 1j * imag).astype(_dtype(value))
+
+
+def _network(value: dict[str, Any]) -> Any:
+    from drivetrain.network import Network
+
+    return Network([_from_json(e) for e in _entry(value, "__network__", list)])
+
+
+def _nested_result(value: dict[str, Any]) -> DatasetResult:
+    import xarray as xr
+
+    cls = result_class(_entry(value, "__result__", str))
+    ds = xr.Dataset.from_dict(_from_json(_entry(value, "dataset", dict)))
+    return cls.from_dataset(ds)
+
+
+def _registered(value: dict[str, Any], tag: str, entry_name: str) -> Any:
+    name = _entry(value, tag, str)
+    entry = stored.lookup(name)
+    if entry is None or (entry.args is None) != (tag == "__dataclass__"):
+        raise _bad(f"{tag} names {name!r}, which is not a type a result file may contain",
+                   tag=name)
+    args = _entry(value, entry_name, dict)
+    kwargs = {str(k): _from_json(v) for k, v in args.items()}
+    try:
+        return entry.cls(**kwargs)  # the registered class, nothing else, with decoded data
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError, ArithmeticError) as err:
+        if isinstance(err, ResultFileError):
+            raise
+        raise _bad(f"cannot rebuild {name} from the stored values ({_one_line(err)})",
+                   tag=name) from None
+
+
+_DECODERS: dict[str, Callable[[dict[str, Any]], Any]] = {
+    "__float__": lambda v: float(_entry(v, "__float__", str)),
+    "__complex__": lambda v: complex(*(float(_from_json(x))
+                                       for x in _entry(v, "__complex__", list))),
+    "__complex_ndarray__": _complex_array,
+    "__tuple__": lambda v: tuple(_from_json(x) for x in _entry(v, "__tuple__", list)),
+    "__ndarray__": _array,
+    "__proxy__": lambda v: MappingProxyType(_from_json(_entry(v, "__proxy__", dict))),
+    "__items__": lambda v: {_from_json(k): _from_json(x)
+                            for k, x in _entry(v, "__items__", list)},
+    "__path__": lambda v: Path(_entry(v, "__path__", str)),
+    "__network__": _network,
+    "__result__": _nested_result,
+    "__object__": lambda v: _registered(v, "__object__", "args"),
+    "__dataclass__": lambda v: _registered(v, "__dataclass__", "fields"),
 }
+"""Decoder of each tag: data types of the codec, and registered types by name only."""
 
 
-def _import(key: str) -> Any:
-    module, _, name = key.partition(":")
-    if not (module == "drivetrain" or module.startswith("drivetrain.")):
-        raise ParameterError("refusing to import a class outside drivetrain", key="state",
-                             value=key)
-    obj: Any = importlib.import_module(module)
-    for part in name.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
-def _from_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per tag
+def _from_json(value: Any) -> Any:
     if isinstance(value, list):
         return [_from_json(v) for v in value]
     if not isinstance(value, dict):
         return value
-    if "__float__" in value:
-        return float(value["__float__"])
-    if "__complex__" in value:
-        return complex(*(_from_json(v) for v in value["__complex__"]))
-    if "__complex_ndarray__" in value:
-        real, imag = (_from_json(v) for v in value["__complex_ndarray__"])
-        return (real + 1j * imag).astype(np.dtype(value["dtype"]))
-    if "__tuple__" in value:
-        return tuple(_from_json(v) for v in value["__tuple__"])
-    if "__ndarray__" in value:
-        data = np.array(_from_json(value["__ndarray__"]), dtype=np.dtype(value["dtype"]))
-        return data.reshape(value["shape"])
-    if "__proxy__" in value:
-        return MappingProxyType(_from_json(value["__proxy__"]))
-    if "__items__" in value:
-        return {_from_json(k): _from_json(v) for k, v in value["__items__"]}
-    if "__path__" in value:
-        return Path(value["__path__"])
-    if "__network__" in value:
-        from drivetrain.network import Network
+    tags = [k for k in value if k.startswith("__")]
+    if not tags:
+        return {k: _from_json(v) for k, v in value.items()}
+    if len(tags) != 1 or tags[0] not in _DECODERS:
+        raise _bad(f"unknown tag {', '.join(map(repr, tags))}", tag=tags[0])
+    return _DECODERS[tags[0]](value)
 
-        return Network([_from_json(e) for e in value["__network__"]])
-    if "__result__" in value:
-        import xarray as xr
 
-        ds = xr.Dataset.from_dict(_from_json(value["dataset"]))
-        return result_class(value["__result__"]).from_dataset(ds)
-    if "__object__" in value:
-        return _import(value["__object__"])(**_from_json(value["args"]))
-    if "__dataclass__" in value:
-        cls = _import(value["__dataclass__"])
-        return cls(**{k: _from_json(v) for k, v in value["fields"].items()})
-    return {k: _from_json(v) for k, v in value.items()}
+def _one_line(err: BaseException) -> str:
+    text = err.args[0] if isinstance(err, KeyError) and err.args else str(err)
+    return " ".join(str(text).split()) or type(err).__name__
 
 
 def json_ready(value: Any) -> Any:

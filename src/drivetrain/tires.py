@@ -45,9 +45,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drivetrain.stored import stored_type
+
 __all__ = ["MagicFormula", "regularised_slip", "slip_derivatives"]
 
 
+@stored_type
 @dataclass(frozen=True)
 class MagicFormula:
     """The Pacejka-Bakker longitudinal magic formula with coefficients ``b0..b12``.

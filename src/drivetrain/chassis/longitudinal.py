@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 
 if TYPE_CHECKING:
     from drivetrain.vehicles.vehicle import Chassis
@@ -53,6 +54,7 @@ if TYPE_CHECKING:
 __all__ = ["LongitudinalVehicle"]
 
 
+@stored_type
 @dataclass(frozen=True)
 class LongitudinalVehicle:
     """Longitudinal vehicle data in SI units (see the module docstring for the equations).

@@ -29,7 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drivetrain.stored import stored_type
 
+
+@stored_type
 @dataclass(frozen=True)
 class Wiebe:
     """Wiebe burn law: start ``start`` [deg after firing TDC, may be negative], duration [deg],

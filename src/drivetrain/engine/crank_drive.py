@@ -29,7 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drivetrain.stored import stored_type
 
+
+@stored_type
 @dataclass(frozen=True)
 class CrankDrive:
     """Geometry of one cylinder's slider crank.

@@ -43,6 +43,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drivetrain.stored import stored_type
+
 R_UNIVERSAL = 8.314462618
 """Molar gas constant [J/(mol K)] (CODATA 2018, exact)."""
 
@@ -183,6 +185,7 @@ def arrays_equal(a: object, b: object) -> bool:
     return True
 
 
+@stored_type
 @dataclass(frozen=True, eq=False)
 class GasModel:
     """Two-component (air / stoichiometric products) ideal-gas model with NASA-7 properties.

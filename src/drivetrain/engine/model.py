@@ -32,6 +32,7 @@ from drivetrain.engine.parameters import EngineParameters, load_parameters
 from drivetrain.engine.parameters import derive_three_cylinder as _derive_parameters
 from drivetrain.engine.result import EngineResult, build_dataset
 from drivetrain.errors import SimulationError
+from drivetrain.stored import stored_type
 
 STATUS_TEXT = {K.ST_PIPE: "pipe cell", K.ST_VOLUME: "volume", K.ST_CYLINDER: "cylinder",
                K.ST_TURBO: "turbocharger"}
@@ -52,6 +53,8 @@ class RawRun:
     state: EngineState
 
 
+@stored_type(args=lambda engine: {"parameters": engine.parameters})
+# a result file rebuilds the engine from its parameters (a non-default cell_length is not kept)
 class Engine:
     """A thermodynamic engine model (paper §2.1) built from :class:`EngineParameters`.
 

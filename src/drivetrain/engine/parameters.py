@@ -34,6 +34,7 @@ from drivetrain.engine.turbocharger import BoostController, CompressorMap, Turbi
 from drivetrain.engine.valves import ValveSet
 from drivetrain.errors import ParameterError
 from drivetrain.io.toml_files import Registry, read_toml, translate
+from drivetrain.stored import stored_type
 
 __all__ = ["EngineParameters", "builtin_engines", "derive_three_cylinder", "engine_from_dict",
            "load_parameters"]
@@ -54,6 +55,7 @@ _PARSED: dict[tuple[str, int, int], EngineParameters] = {}
 # ------------------------------------------------------------------------------------------------
 
 
+@stored_type
 @dataclass(frozen=True)
 class PipeSpec:
     """A constant-area pipe. ``heat_transfer`` and ``friction`` multiply the correlations;
@@ -80,6 +82,7 @@ class PipeSpec:
         return replace(self, diameter=self.diameter * math.sqrt(factor))
 
 
+@stored_type
 @dataclass(frozen=True)
 class CombustionSpec:
     wiebe: Wiebe
@@ -88,6 +91,7 @@ class CombustionSpec:
     air_fuel_equivalence: float
 
 
+@stored_type
 @dataclass(frozen=True)
 class WallHeatSpec:
     head_area_factor: float
@@ -99,6 +103,7 @@ class WallHeatSpec:
     multiplier: float
 
 
+@stored_type
 @dataclass(frozen=True)
 class IntercoolerSpec:
     effectiveness: float
@@ -114,6 +119,7 @@ class IntercoolerSpec:
                                                     * self.pressure_loss)
 
 
+@stored_type
 @dataclass(frozen=True)
 class NumericsSpec:
     cell_length: float
@@ -123,6 +129,7 @@ class NumericsSpec:
     limiter: str
 
 
+@stored_type
 @dataclass(frozen=True)
 class EngineParameters:
     """All parameters of the engine system (SI units; angles in rad unless named ``_deg``)."""

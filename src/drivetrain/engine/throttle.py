@@ -17,7 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drivetrain.stored import stored_type
 
+
+@stored_type
 @dataclass(frozen=True)
 class Throttle:
     """Butterfly throttle.

@@ -48,6 +48,7 @@ import numpy as np
 from drivetrain.engine.gas import arrays_equal
 from drivetrain.engine.orifice import orifice_mass_flow
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 from drivetrain.units import parse_quantity
 
 COMPRESSOR_COLUMNS = ("speed_corrected_rpm", "mass_flow_corrected_kg_s", "pressure_ratio",
@@ -143,6 +144,7 @@ def _pad(lines: list[np.ndarray], column: int) -> np.ndarray:
     return out
 
 
+@stored_type
 @dataclass(frozen=True, eq=False)
 class CompressorMap:
     """Compressor map as speed lines (arrays padded to a common width, ``counts`` valid points).
@@ -240,6 +242,7 @@ def isentropic_velocity_reduced(expansion_ratio, gamma: float, gas_constant: flo
     return np.sqrt(2.0 * cp * (1.0 - er ** (-(gamma - 1.0) / gamma)))
 
 
+@stored_type
 @dataclass(frozen=True, eq=False)
 class TurbineMap:
     """Turbine map as equivalent-nozzle areas and efficiencies on reduced-speed lines."""
@@ -364,6 +367,7 @@ class TurbineMap:
                 np.ascontiguousarray(self.counts), refs)
 
 
+@stored_type
 @dataclass(frozen=True)
 class BoostController:
     """PI control of the charge pressure (before the throttle) with the wastegate.
@@ -390,6 +394,7 @@ class BoostController:
         return ambient_pressure + (full - ambient_pressure) * ramp
 
 
+@stored_type
 @dataclass(frozen=True)
 class Turbocharger:
     """Compressor, turbine, shaft and wastegate of the engine."""

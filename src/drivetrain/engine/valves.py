@@ -24,9 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drivetrain.stored import stored_type
+
 TWO_CYCLES_DEG = 720.0
 
 
+@stored_type
 @dataclass(frozen=True)
 class ValveSet:
     """The intake (or exhaust) valves of one cylinder.

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 from drivetrain.vehicles import Vehicle
 
 __all__ = [
@@ -32,6 +33,7 @@ Ties = str | Sequence[Sequence[str]]
 _KINDS = ("inertia", "stiffness")
 
 
+@stored_type
 @dataclass(frozen=True)
 class ParameterGroup:
     """Parameters varied together by one factor (all of one kind)."""

@@ -39,6 +39,7 @@ from drivetrain.methodology.groups import ParameterGroup, Ties, make_groups
 from drivetrain.methodology.sensitivities import UseCaseSensitivities, use_case_sensitivities
 from drivetrain.results import DatasetResult
 from drivetrain.sensitivity.prediction import predict_frequencies
+from drivetrain.stored import stored_type
 from drivetrain.vehicles import UseCase, Vehicle
 
 __all__ = [
@@ -116,6 +117,7 @@ def balanced_step(gains: np.ndarray) -> tuple[float, np.ndarray]:
     return values[best], candidates[best]
 
 
+@stored_type
 @dataclass(frozen=True)
 class Measure:
     """A single parameter or a pair, at its nominal size, with the first-order (eq. (19)) and

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from drivetrain.errors import ParameterError
 from drivetrain.modal import ModalResult, modal_analysis
+from drivetrain.stored import stored_type
 from drivetrain.vehicles import UseCase, Vehicle
 
 __all__ = [
@@ -37,6 +38,7 @@ _SPEC = re.compile(r"^\s*(?P<name>[A-Za-z_][A-Za-z0-9_]*)\s*=\s*(?P<gear>[^:]+?)
 _FORMAT = "'name=gear:mode:objective', e.g. 'shuffle=1:1:raise' or 'boom=5:DMF:lower'"
 
 
+@stored_type
 @dataclass(frozen=True)
 class ResolvedUseCase:
     """A use case bound to a vehicle: its mode found, its frequency known.

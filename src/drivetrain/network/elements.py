@@ -19,10 +19,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from drivetrain.stored import stored_type
+
 GROUND = "ground"
 """Name of the node that is always fixed to the inertial frame."""
 
 
+@stored_type
 @dataclass(frozen=True)
 class Inertia:
     """A rotational inertia ``inertia`` [kg*m^2] on ``node`` (default: the element's name).
@@ -49,6 +52,7 @@ class Inertia:
             object.__setattr__(self, "node", self.name)
 
 
+@stored_type
 @dataclass(frozen=True)
 class Friction:
     """A Coulomb slider of a :class:`Spring`: with the spring in series (a Jenkins element:
@@ -90,6 +94,7 @@ class Friction:
     speed_node: str = ""
 
 
+@stored_type
 @dataclass(frozen=True)
 class Spring:
     """A torsional spring-damper between nodes ``a`` and ``b``.
@@ -156,6 +161,7 @@ class Spring:
         return ", ".join(parts) or "linear"
 
 
+@stored_type
 @dataclass(frozen=True)
 class Gear:
     """An ideal, massless, rigid gear stage: ``phi_input = ratio * phi_output``.
@@ -192,6 +198,7 @@ class Gear:
     housing: str = ""
 
 
+@stored_type
 @dataclass(frozen=True)
 class Differential:
     """An ideal open differential, paper eq. (7): ``2 phi_carrier = phi_left + phi_right``.
@@ -219,6 +226,7 @@ class Differential:
     title: str = ""
 
 
+@stored_type
 @dataclass(frozen=True)
 class Ground:
     """Fix ``node`` to the inertial frame.

@@ -35,10 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 
 __all__ = ["DampingModel", "modal_damping_derivative", "modal_damping_matrix", "parse_damping"]
 
 
+@stored_type
 @dataclass(frozen=True)
 class DampingModel:
     """Which damping acts in the forced response (the matrices of all parts add).

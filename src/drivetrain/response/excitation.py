@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 
 __all__ = ["EngineExcitation", "Excitation", "FlatExcitation", "TableExcitation",
            "order_coefficients", "parse_excitation"]
@@ -40,6 +41,7 @@ class Excitation:
         return type(self).__name__
 
 
+@stored_type
 @dataclass(frozen=True)
 class FlatExcitation(Excitation):
     """The same real amplitude (phase 0) for every order and speed.
@@ -59,6 +61,7 @@ class FlatExcitation(Excitation):
         return f"{self.amplitude:g} N*m on every order"
 
 
+@stored_type
 @dataclass(frozen=True)
 class TableExcitation(Excitation):
     """Order amplitude and phase over engine speed, interpolated linearly in speed.
@@ -304,6 +307,7 @@ def order_coefficients(crank_angle: np.ndarray, torque: np.ndarray, orders: Sequ
     return out
 
 
+@stored_type
 @dataclass
 class EngineExcitation(Excitation):
     """The engine model's order coefficients over a speed grid at a fixed pedal.

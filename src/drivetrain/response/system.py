@@ -28,6 +28,7 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.network import Network
 from drivetrain.response.damping import DampingModel, modal_damping_matrix, parse_damping
+from drivetrain.stored import stored_type
 
 if TYPE_CHECKING:
     from drivetrain.vehicles import Vehicle
@@ -68,6 +69,7 @@ def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> 
     return d
 
 
+@stored_type
 @dataclass(frozen=True)
 class ChainSystem:
     """``M q'' + D q' + C q = k_e T(t)`` on the simplified chain.
@@ -200,6 +202,7 @@ def chain_system(system: Vehicle | Network, gear: int | None = None,
                        labels=labels, zetas=zetas, attrs=attrs)
 
 
+@stored_type
 @dataclass(frozen=True)
 class StateSpaceSystem:
     """The full model linearised about steady driving, ``dy/dt = A(n) y + b T``.

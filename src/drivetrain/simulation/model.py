@@ -34,6 +34,7 @@ import numpy as np
 from drivetrain.chassis import LongitudinalVehicle
 from drivetrain.errors import ParameterError
 from drivetrain.network import Network
+from drivetrain.stored import stored_type
 from drivetrain.tires import MagicFormula
 
 if TYPE_CHECKING:
@@ -62,6 +63,14 @@ def _csr(matrix: np.ndarray) -> _Csr:
                 np.array(val, dtype=float))
 
 
+def _model_args(model: DrivetrainModel) -> dict[str, Any]:
+    """The keyword arguments that rebuild an equal model (how a result file stores it)."""
+    return {"network": model.network, "torque_node": model.torque_node,
+            "wheel_nodes": model.wheel_nodes, "tire": model.tire, "vehicle": model.vehicle,
+            "wheel_radius": model.radius, "slip_speed_floor": model.floor, "attrs": model.attrs}
+
+
+@stored_type(args=_model_args)
 class DrivetrainModel:
     """A torsional network with engine torque, tires on the rims and a longitudinal vehicle.
 

@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from drivetrain.sweep.spec import (
     positive_finite,
     quantity,
 )
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles.embedded import EmbeddedVehicle
 
 __all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for", "warm_worker",
            "worker_task"]
@@ -69,11 +72,15 @@ def _use_case_text(text: str) -> str:
 class Problem:
     """A sweep spec bound to its vehicle: groups, design, evaluations and outputs."""
 
-    def __init__(self, spec: SweepSpec) -> None:
+    def __init__(self, spec: SweepSpec, embedded: EmbeddedVehicle | None = None) -> None:
         from drivetrain.vehicles import load_vehicle
+        from drivetrain.vehicles.embedded import EmbeddedVehicle
 
         self.spec = spec
-        vehicle = load_vehicle(spec.vehicle)
+        # the vehicle the spec names, with the hash of its file (``embedded``: the one a saved
+        # result was computed with, instead of reading the path again)
+        self.embedded = embedded or EmbeddedVehicle.of(load_vehicle(spec.vehicle))
+        vehicle = self.embedded.vehicle
         self.vehicle = vehicle.modify(spec.modify) if spec.modify else vehicle
         self.scatters: list[Scatter] = bind_parameters(spec, self.vehicle)
         d = spec.design

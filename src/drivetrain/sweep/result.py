@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     import xarray as xr
 
     from drivetrain.sweep.evaluate import Problem
+    from drivetrain.vehicles.embedded import EmbeddedVehicle
 
 __all__ = ["SweepResult"]
 
@@ -41,7 +42,8 @@ class SweepResult(DatasetResult):
     A result read from a Zarr store is lazy (dask arrays): an output is loaded when used.
     """
 
-    _state_attrs = ("spec", "errors")  # saved as JSON; the problem is rebuilt from the spec
+    # saved as JSON; the problem is rebuilt from the spec and the vehicle it was computed with
+    _state_attrs = ("spec", "errors", "embedded_vehicle")
 
     def __init__(self, dataset: xr.Dataset, problem: Problem,
                  errors: dict[int, str] | None = None) -> None:
@@ -55,20 +57,32 @@ class SweepResult(DatasetResult):
         """The sweep spec as plain data (its canonical JSON form)."""
         return self.problem.spec.model_dump(mode="json")
 
+    @property
+    def embedded_vehicle(self) -> EmbeddedVehicle:
+        """The vehicle the sweep was computed with (values, file path and the file's hash)."""
+        return self.problem.embedded
+
     @classmethod
     def from_dataset(cls, dataset: xr.Dataset) -> SweepResult:
-        """Rebuild a saved sweep: its data, its spec (and so its problem) and its errors."""
+        """Rebuild a saved sweep: its data, its spec and vehicle (and so its problem) and its
+        errors. The vehicle is the one stored in the file (a file saved before it was stored:
+        the one the spec names); a warning says if the vehicle file now differs."""
+        from drivetrain.errors import ResultFileError
         from drivetrain.results import split_state
         from drivetrain.sweep.evaluate import Problem
         from drivetrain.sweep.spec import load_spec
+        from drivetrain.vehicles.embedded import EmbeddedVehicle
 
         data, state = split_state(dataset)
         if "spec" not in state or "errors" not in state:
-            from drivetrain.errors import ParameterError
-
-            raise ParameterError("the saved SweepResult lacks its state", key="state_spec",
-                                 expected="a JSON attribute")
-        return cls(data, Problem(load_spec(state["spec"])), state["errors"])
+            raise ResultFileError("the saved SweepResult lacks its state", key="state_spec",
+                                  expected="a JSON attribute")
+        embedded = state.get("embedded_vehicle")
+        if embedded is not None and not isinstance(embedded, EmbeddedVehicle):
+            raise ResultFileError("not a stored vehicle", key="state_embedded_vehicle")
+        if embedded is not None:
+            embedded.checked()  # warns if the file now differs
+        return cls(data, Problem(load_spec(state["spec"]), embedded), state["errors"])
 
     @classmethod
     def from_arrays(cls, problem: Problem, x: np.ndarray, values: dict[str, np.ndarray],

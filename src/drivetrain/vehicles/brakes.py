@@ -34,6 +34,7 @@ import numpy as np
 
 from drivetrain.errors import ParameterError
 from drivetrain.network import GROUND, Friction, Network, Spring
+from drivetrain.stored import stored_type
 
 if TYPE_CHECKING:
     from drivetrain.simulation.model import DrivetrainModel
@@ -44,6 +45,7 @@ _KEYS = ("max_torque", "pad_stiffness", "pad_damping", "static_to_kinetic", "rim
          "source")
 
 
+@stored_type
 @dataclass(frozen=True)
 class Brakes:
     """The wheel brakes (SI values; module docstring).

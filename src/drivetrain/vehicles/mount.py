@@ -39,6 +39,7 @@ import numpy as np
 
 from drivetrain.errors import ParameterError
 from drivetrain.network import GROUND, Gear, Inertia, Network, Spring
+from drivetrain.stored import stored_type
 
 if TYPE_CHECKING:
     from drivetrain.network.elements import Element
@@ -51,6 +52,7 @@ _KEYS = ("block_inertia", "roll_stiffness", "roll_damping", "housed", "node", "s
          "source")
 
 
+@stored_type
 @dataclass(frozen=True)
 class Mount:
     """The powertrain block on its mounts (SI values; module docstring).

@@ -40,6 +40,7 @@ from drivetrain.network import (
     Network,
     Spring,
 )
+from drivetrain.stored import stored_type
 from drivetrain.vehicles.limits import check_range
 
 if TYPE_CHECKING:
@@ -58,6 +59,7 @@ __all__ = [
 Value = float | tuple[float, ...]
 
 
+@stored_type
 @dataclass(frozen=True)
 class ParameterInfo:
     """What a named parameter is: its kind, SI unit, title and whether it is per gear."""
@@ -73,6 +75,7 @@ class ParameterInfo:
     positive: bool = True
 
 
+@stored_type
 @dataclass(frozen=True)
 class EngineData:
     """Engine data of the drivetrain analysis: cylinders (firing order ``z/2`` for a
@@ -119,6 +122,7 @@ class EngineData:
         return self.max_speed * 30.0 / math.pi
 
 
+@stored_type
 @dataclass(frozen=True)
 class UseCase:
     """An operating case of the methodology: a gear, a mode and the wanted direction.
@@ -144,6 +148,7 @@ class UseCase:
     title: str = ""
 
 
+@stored_type
 @dataclass(frozen=True)
 class Chassis:
     """Longitudinal vehicle data (paper Figure 2, eq. (5)), SI units.
@@ -189,6 +194,7 @@ class Chassis:
         return self.cg_to_front_axle + self.cg_to_rear_axle
 
 
+@stored_type
 @dataclass(frozen=True)
 class Tire:
     """Pacejka & Bakker magic-formula coefficients (see :class:`~.schema.TireSection`).
@@ -219,6 +225,7 @@ _CHASSIS_UNITS = {
 }
 
 
+@stored_type
 @dataclass(frozen=True)
 class _Topology:
     """Which element joins which nodes; fixed for a vehicle, values live elsewhere."""
@@ -245,6 +252,7 @@ def _restore(cls: type, state: dict) -> object:
     return cls(**frozen)
 
 
+@stored_type
 @dataclass(frozen=True)
 class Vehicle:
     """A vehicle parameter set.
