@@ -336,8 +336,8 @@ def split_state(dataset: xr.Dataset) -> tuple[xr.Dataset, dict[str, Any]]:
             try:
                 state[key[len(STATE_PREFIX):]] = decode_state(value)
             except ResultFileError as err:
-                raise ResultFileError(err.reason, key=key, expected=err.expected,
-                                      tag=err.tag) from None
+                raise ResultFileError(err.reason, key=key, value=err.value,
+                                      expected=err.expected, tag=err.tag) from None
         else:
             attrs[key] = value
     data.attrs = attrs
@@ -393,8 +393,8 @@ def _decoded_value(text: Any, source: Path | None, key: str) -> Any:
     try:
         return decode_state(text)
     except ResultFileError as err:
-        raise ResultFileError(err.reason, source=source, key=key, expected=err.expected,
-                              tag=err.tag) from None
+        raise ResultFileError(err.reason, source=source, key=key, value=err.value,
+                              expected=err.expected, tag=err.tag) from None
 
 
 def _decode_attrs(ds: xr.Dataset, source: Path | None = None) -> xr.Dataset:
@@ -508,8 +508,8 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
 
 
 # -- decoding: data only ---------------------------------------------------------------------------
-_ARRAY_KINDS = "biufcUSMm"
-"""numpy dtype kinds a stored array may have (no objects, no raw void records)."""
+_ARRAY_KINDS = "biufcUSMmO"
+"""numpy dtype kinds a stored array may have (objects: of decoded values; no raw void records)."""
 
 
 def _bad(reason: str, tag: str | None = None) -> ResultFileError:
