@@ -36,8 +36,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from drivetrain import stored
 from drivetrain.errors import ParameterError, ResultFileError
+from drivetrain.stored import import_defining_module, lookup, registered
 
 if TYPE_CHECKING:  # xarray is heavy: imported by the analyses that build datasets
     import xarray as xr
@@ -231,7 +231,7 @@ def result_class(key: str, source: str | Path | None = None) -> type[DatasetResu
     """
     if key not in _REGISTRY:
         try:
-            stored.import_defining_module(key)
+            import_defining_module(key)
         except ImportError as err:  # e.g. an optional dependency of that part of the package
             raise ResultFileError(f"the result class cannot be loaded here ({err})",
                                   source=source, key=CLASS_ATTR, value=key, tag=key) from None
@@ -492,7 +492,7 @@ def _to_json(value: Any) -> Any:  # noqa: PLR0911 - one branch per type
         return {"__path__": str(value)}
     if isinstance(value, Network):
         return {"__network__": [_to_json(e) for e in value.elements]}
-    entry = stored.registered(type(value))
+    entry = registered(type(value))
     if entry is not None and entry.args is not None:
         return {"__object__": entry.name, "args": _to_json(entry.args(value))}
     if entry is not None:
@@ -561,7 +561,7 @@ def _nested_result(value: dict[str, Any]) -> DatasetResult:
 
 def _registered(value: dict[str, Any], tag: str, entry_name: str) -> Any:
     name = _entry(value, tag, str)
-    entry = stored.lookup(name)
+    entry = lookup(name)
     if entry is None or (entry.args is None) != (tag == "__dataclass__"):
         raise _bad(f"{tag} names {name!r}, which is not a type a result file may contain",
                    tag=name)
