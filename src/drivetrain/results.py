@@ -456,7 +456,8 @@ def decode_state(text: str) -> Any:
         return _from_json(json.loads(text))
     except ResultFileError:
         raise
-    except (ValueError, TypeError, KeyError, IndexError, RecursionError) as err:
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError, ArithmeticError,
+            RecursionError) as err:
         raise _bad(f"malformed stored value ({_one_line(err)})") from None
 
 

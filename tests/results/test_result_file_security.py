@@ -328,3 +328,51 @@ def test_foreign_variables_name_what_is_missing(tmp_path):
                ).to_netcdf(path)
     with pytest.raises(ResultFileError, match=r"modes\.nc.*CampbellResult: it lacks"):
         drivetrain.load_result(path)
+
+
+# -- any JSON: data or one ResultFileError -------------------------------------------------------
+def _json_values():
+    from hypothesis import strategies as st
+
+    names = st.sampled_from(EVIL_TAGS + ["drivetrain.network.elements:Inertia",
+                                         "drivetrain.engine.model:Engine",
+                                         "drivetrain.modal.analysis:ModalResult"])
+    tags = st.sampled_from(["__object__", "__dataclass__", "__result__", "__float__",
+                            "__ndarray__", "__items__", "__tuple__", "__path__", "__proxy__",
+                            "__network__", "__complex__", "__x__", "dtype", "shape", "args",
+                            "fields", "dataset"])
+    leaves = (st.none() | st.booleans() | st.integers(-3, 3) | st.floats(allow_nan=False)
+              | st.text(max_size=4) | names)
+    return st.recursive(leaves, lambda inner: st.lists(inner, max_size=3)
+                        | st.dictionaries(tags | st.text(max_size=3), inner, max_size=3),
+                        max_leaves=10)
+
+
+def test_any_json_decodes_to_data_or_one_result_file_error():
+    """Invariant (hypothesis): whatever JSON an attribute holds, decoding returns data or raises
+    one ResultFileError line, and nothing is called."""
+    from hypothesis import HealthCheck, example, given, settings
+
+    _all_modules()
+    calls: list[str] = []
+    real = os.system, subprocess.run, subprocess.Popen
+
+    @given(value=_json_values())
+    @example(value={"__network__": [1]})
+    @example(value={"__ndarray__": [1], "dtype": "<f8", "shape": [1e300]})
+    @example(value={"__result__": "drivetrain.modal.analysis:ModalResult", "dataset": {}})
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    def check(value):
+        try:
+            decode_state(json.dumps(value))
+        except ResultFileError as err:
+            assert "\n" not in str(err)
+
+    os.system = lambda *a, **k: calls.append("os.system")  # type: ignore[assignment]
+    subprocess.run = lambda *a, **k: calls.append("run")  # type: ignore[assignment]
+    subprocess.Popen = lambda *a, **k: calls.append("Popen")  # type: ignore[assignment,misc]
+    try:
+        check()
+    finally:
+        os.system, subprocess.run, subprocess.Popen = real
+    assert not calls
