@@ -12,9 +12,10 @@ analysis (``drivetrain.modal``), eigenfrequency sensitivities (``drivetrain.sens
 """
 
 from drivetrain._version import __version__
-from drivetrain.errors import DrivetrainError, ModificationError, ParameterError
+from drivetrain.errors import DrivetrainError, ModificationError, ParameterError, ResultFileError
 
-__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "__version__", "load_result"]
+__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "ResultFileError",
+           "__version__", "load_result"]
 
 
 def __getattr__(name: str) -> object:

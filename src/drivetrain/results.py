@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from drivetrain.errors import ParameterError, ResultFileError
-from drivetrain.stored import import_defining_module, lookup, registered
+from drivetrain.stored import import_defining_module, lookup, registered, type_name
 
 if TYPE_CHECKING:  # xarray is heavy: imported by the analyses that build datasets
     import xarray as xr
@@ -205,7 +205,7 @@ def class_key(cls: type) -> str:
     str
         E.g. ``"drivetrain.modal.analysis:ModalResult"``.
     """
-    return f"{cls.__module__}:{cls.__qualname__}"
+    return type_name(cls)
 
 
 def result_class(key: str, source: str | Path | None = None) -> type[DatasetResult]:
