@@ -28,6 +28,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path, PurePath
@@ -303,7 +304,7 @@ def _rebuilt(cls: type[DatasetResult], ds: xr.Dataset, path: Path, key: str) -> 
                               expected=err.expected) from None
     except (KeyError, IndexError, TypeError, ValueError, AttributeError) as err:
         raise ResultFileError(
-            f"the file does not hold a complete {cls.__name__}: it lacks {_one_line(err)}"
+            f"the file does not hold a complete {cls.__name__}: it lacks {_missing(err)}"
             if isinstance(err, KeyError) else
             f"the file does not hold a valid {cls.__name__} ({_one_line(err)})",
             source=path, key=CLASS_ATTR, value=key,
@@ -607,6 +608,13 @@ def _from_json(value: Any) -> Any:
     if len(tags) != 1 or tags[0] not in _DECODERS:
         raise _bad(f"unknown tag {', '.join(map(repr, tags))}", tag=tags[0])
     return _DECODERS[tags[0]](value)
+
+
+def _missing(err: KeyError) -> str:
+    """The name a ``KeyError`` is about, quoted (xarray's ``No variable named 'x'. ...``: x)."""
+    text = _one_line(err)
+    found = re.match(r"No variable named '([^']*)'", text)
+    return repr(found.group(1) if found else text)
 
 
 def _one_line(err: BaseException) -> str:

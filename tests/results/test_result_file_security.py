@@ -326,7 +326,7 @@ def test_foreign_variables_name_what_is_missing(tmp_path):
     xr.Dataset({"foo": ("x", np.arange(3.0))},
                attrs={"result_class": "drivetrain.methodology.campbell:CampbellResult"}
                ).to_netcdf(path)
-    with pytest.raises(ResultFileError, match=r"modes\.nc.*CampbellResult: it lacks"):
+    with pytest.raises(ResultFileError, match=r"modes\.nc.*CampbellResult: it lacks 'variant'"):
         drivetrain.load_result(path)
 
 
