@@ -15,6 +15,7 @@ import sys
 from typing import Any
 
 import typer
+from typer.core import TyperGroup
 
 COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.modal_cmd",
@@ -30,8 +31,55 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.sweep_cmd",
 )
 
+
+# click's UsageError and NoArgsIsHelpError as typer raises them: typer >= 0.25 carries its own copy
+# of click (typer._click), older versions use click; typer.BadParameter derives from either
+UsageError: type[Exception] = next(c for c in typer.BadParameter.__mro__
+                                   if c.__name__ == "UsageError")
+_NoArgsIsHelp: tuple[type, ...] = tuple(
+    c for c in [getattr(sys.modules[UsageError.__module__], "NoArgsIsHelpError", None)]
+    if c is not None)
+
+
+class OneLineUsageError(UsageError):  # type: ignore[misc,valid-type]
+    """A usage error (unknown option or command, missing argument, bad choice) shown as one
+    line, ``error: COMMAND: MESSAGE; see 'COMMAND --help'``, exit code 2, like every other
+    input error (click prints the usage, a hint and the message on three lines)."""
+
+    def show(self, file: Any = None) -> None:
+        from drivetrain.cli._common import print_error
+
+        where = self.ctx.command_path if self.ctx is not None else "drivetrain"
+        message = " ".join(self.format_message().split()).rstrip(".")
+        print_error(f"{where}: {message}; see '{where} --help'")
+
+
+def _one_line(exc: Any) -> Any:
+    if isinstance(exc, (OneLineUsageError, *_NoArgsIsHelp)):
+        return exc  # the help text of a bare group stays the help text
+    return OneLineUsageError(exc.format_message(), exc.ctx)
+
+
+class OneLineGroup(TyperGroup):
+    """The root group: every usage error below it becomes a :class:`OneLineUsageError`."""
+
+    def make_context(self, info_name: str | None, args: list[str], parent: Any = None,
+                     **extra: Any) -> Any:
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except UsageError as exc:
+            raise _one_line(exc) from None
+
+    def invoke(self, ctx: Any) -> Any:
+        try:
+            return super().invoke(ctx)
+        except UsageError as exc:
+            raise _one_line(exc) from None
+
+
 app = typer.Typer(
     name="drivetrain",
+    cls=OneLineGroup,
     help="Vehicle drivetrain oscillation analysis: shuffle versus cyclic irregularity.",
     no_args_is_help=True,
     add_completion=False,

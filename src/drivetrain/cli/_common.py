@@ -103,6 +103,25 @@ def flag_errors(flag: str, value: object) -> Iterator[None]:
         raise ParameterError(reason, key=flag, value=value, expected=exc.expected) from None
 
 
+@contextlib.contextmanager
+def as_flags(flags: dict[str, tuple[str, object]]) -> Iterator[None]:
+    """Name the flags the user typed, not the API's arguments.
+
+    An input error the API raises about its argument ``key`` (without a file: an error in a
+    file the flag named keeps the file and its key) is re-raised naming ``flags[key] = (flag,
+    value as typed)``; a typed value of ``None`` keeps the API's value.
+    """
+    try:
+        yield
+    except ParameterError as exc:
+        hit = flags.get(str(exc.key)) if exc.source is None else None
+        if hit is None:
+            raise
+        flag, value = hit
+        raise ParameterError(exc.reason, key=flag, value=exc.value if value is None else value,
+                             expected=exc.expected) from None
+
+
 def check_gear_flag(vehicle: Vehicle, gear: int, flag: str = "--gear",
                     value: object = None) -> int:
     """``gear`` exists in ``vehicle``, else an error naming the flag (and its ``value``)."""

@@ -103,6 +103,9 @@ def measures(
     from drivetrain.methodology.tradeoff import best_tradeoff, variation_for_targets
 
     with user_errors():
+        if top < 1:
+            raise ParameterError("must be at least 1: the rows of each ranking to print",
+                                 key="--top", value=top, expected="an integer >= 1")
         car = base_vehicle(vehicle, modify)
         fig_formats = parse_formats(formats)
         check_use_case_flags(car, use_case)

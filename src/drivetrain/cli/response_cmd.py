@@ -10,6 +10,8 @@ import typer
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
     ForceOpt,
+    as_flags,
+    check_gear_flag,
     check_out_dir,
     console,
     print_json,
@@ -40,7 +42,8 @@ def response(
                                 "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08' "
                                 "(modal), 'rayleigh=ALPHA,BETA'.")] = "elements",
     rpm: Annotated[str, typer.Option(
-        "--rpm", help="Engine speeds START:STOP:STEP [rpm]; peaks are refined.")] =
+        "--rpm", help="Engine speeds START:STOP:STEP [rpm], at most 100000 speeds; peaks are "
+                      "refined.")] =
     "600:7000:12.8",
     element: Annotated[list[str] | None, typer.Option(
         "--element", help="Springs to report (repeatable); default all.")] = None,
@@ -65,11 +68,23 @@ def response(
     """
     from drivetrain.response import forced_response
 
+    flags = {"rpm": ("--rpm", rpm), "orders": ("--order", None),
+             "excitation": ("--excitation", excitation), "damping": ("--damping", damping),
+             "boundary": ("--boundary", boundary)}
     with user_errors():
         car = vehicle_from_cli(vehicle, modify)
-        result = forced_response(car, gear or [5], orders=order, excitation=excitation,
-                                 damping=damping, rpm=rpm, boundary=boundary,
-                                 refine=not no_refine)
+        gears = list(gear) if gear else [5]
+        for g in gears:
+            check_gear_flag(car, g)
+        if len(set(gears)) < len(gears):
+            from drivetrain.errors import ParameterError
+
+            twice = next(g for g in gears if gears.count(g) > 1)
+            raise ParameterError(f"gear {twice} is given twice", key="--gear", value=gears)
+        with as_flags(flags):
+            result = forced_response(car, gears, orders=order, excitation=excitation,
+                                     damping=damping, rpm=rpm, boundary=boundary,
+                                     refine=not no_refine)
         springs = list(element) if element else None
         if springs:
             known = [str(s) for s in result.dataset["spring"].values]

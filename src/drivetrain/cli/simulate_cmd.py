@@ -13,6 +13,7 @@ import typer
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
     ForceOpt,
+    as_flags,
     check_gear_flag,
     check_out_dir,
     check_out_file,
@@ -38,6 +39,10 @@ NonlinearOpt = Annotated[str | None, typer.Option(
         "relaxation): 'all', or a comma-separated subset, e.g. '--nonlinear c6,tire'."))]
 
 
+DURATION_HELP = ("Simulated time [s]; refused when the result would exceed 1 GiB (about 1600 s "
+                 "of the reference vehicle at the 1 kHz output rate).")
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(simulate_app, name="simulate")
 
@@ -54,6 +59,14 @@ def _nonlinear(car, spec: str | None):
         raise ParameterError(exc.reason, key="--nonlinear", value=spec,
                              expected="all, or some of " + ", ".join(car.available_nonlinear)
                              ) from None
+
+
+def _check_spring(car, gear: int, spring: str) -> None:
+    """``--spring`` names a spring of ``car`` in ``gear``, else one line listing them."""
+    names = list(car.network(gear).spring_names)
+    if spring not in names:
+        raise ParameterError(f"no such spring; springs: {', '.join(names)}", key="--spring",
+                             value=spring)
 
 
 def _metrics_table(title: str, metrics: dict, units: dict[str, str]) -> None:
@@ -109,7 +122,7 @@ def tip_in(
                               "number is N*m); default: the level-road load.")] = None,
     t_tip: Annotated[float, typer.Option("--t-tip", help="Tip-in time [s].")] = 0.5,
     rise_time: Annotated[float, typer.Option("--rise-time", help="Ramp time [s].")] = 0.02,
-    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
+    duration: Annotated[float, typer.Option("--duration", help=DURATION_HELP)] = 3.0,
     rtol: Annotated[float, typer.Option("--rtol")] = 1e-6,
     modify: ModifyOpt = None,
     nonlinear: NonlinearOpt = None,
@@ -144,7 +157,9 @@ def tip_in(
                                                               "--base-torque", bare="N*m")
         man = TipIn(gear=gear, vehicle_speed=v, engine_speed=om, torque=trace, base_torque=base,
                     t_tip=t_tip, rise_time=rise_time, duration=duration)
-        result = simulate(car, man, CompiledSolver(rtol=rtol))
+        with as_flags({"t_tip": ("--t-tip", t_tip), "rise_time": ("--rise-time", rise_time),
+                       "duration": ("--duration", duration), "rtol": ("--rtol", rtol)}):
+            result = simulate(car, man, CompiledSolver(rtol=rtol))
         try:
             metrics = result.shuffle().to_dict()
         except ParameterError as exc:
@@ -214,8 +229,9 @@ def steady(
                     raise ParameterError("expected ORDER=AMPLITUDE", key="--order",
                                          value=spec) from None
             tq = TorqueInput.harmonic(mean, om, orders)
-        result = simulate(car, SteadyPeriodic(gear=gear, engine_speed=om, torque=tq,
-                                              duration=duration, settle=settle))
+        with as_flags({"duration": ("--duration", duration), "settle": ("--settle", settle)}):
+            result = simulate(car, SteadyPeriodic(gear=gear, engine_speed=om, torque=tq,
+                                                  duration=duration, settle=settle))
         amp = result.amplitude("spring_torque")
         metrics = {f"amplitude_{s}": float(amp.sel(spring=s)) for s in amp["spring"].values}
         if out is not None:
@@ -243,7 +259,7 @@ def launch_cmd(
     governor: Annotated[bool, typer.Option(
         "--governor/--no-governor", help="Idle-speed governor (PI on the engine speed).")] =
     True,
-    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
+    duration: Annotated[float, typer.Option("--duration", help=DURATION_HELP)] = 3.0,
     modify: ModifyOpt = None,
     nonlinear: NonlinearOpt = None,
     out: OutOpt = None,
@@ -260,16 +276,27 @@ def launch_cmd(
     \b
     drivetrain simulate launch --gear 1 --engage-time 0.8 --duration 2
     """
-    from drivetrain.analysis.drivability import LaunchMetrics
+    from drivetrain.analysis.drivability import JUDDER_BAND_HZ, LaunchMetrics
     from drivetrain.simulation import Launch
 
     with user_errors():
         car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
         check_gear_flag(car, gear)
-        torque = flag_quantity(pedal, "N*m", "--pedal", bare="N*m")
-        run = Launch(gear=gear, engage_time=engage_time, t_engage=t_engage,
-                     pedal_torque=torque, governor=governor, duration=duration).run(car)
-        metrics = {**run.metrics().to_dict(), "time_to_lock": run.time_to_lock}
+        torque = flag_quantity(pedal, "N*m", "--pedal", bare="N*m", positive=True)
+        window = 2.0 / JUDDER_BAND_HZ[0]  # the judder window ends this long before the end
+        if not duration > t_engage + window:
+            raise ParameterError(
+                f"too short for the launch metrics: the judder window ends {window:g} s before "
+                f"the end and starts after the engagement at {t_engage:g} s", key="--duration",
+                value=duration, expected=f"> {t_engage + window:g} s")
+        flags = {"pedal_torque": ("--pedal", pedal), "duration": ("--duration", duration),
+                 "t_engage": ("--t-engage", t_engage),
+                 "engage_time": ("--engage-time", engage_time),
+                 "t_settle": ("--duration", duration)}
+        with as_flags(flags):
+            run = Launch(gear=gear, engage_time=engage_time, t_engage=t_engage,
+                         pedal_torque=torque, governor=governor, duration=duration).run(car)
+            metrics = {**run.metrics().to_dict(), "time_to_lock": run.time_to_lock}
         if out is not None:
             _write(out, run.result, metrics, plot)
     if as_json:
@@ -292,7 +319,7 @@ def shift_cmd(
     rev_match: Annotated[bool, typer.Option(
         "--rev-match/--no-rev-match", help="Bring the engine to the synchronous speed in "
                                            "neutral.")] = True,
-    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 3.0,
+    duration: Annotated[float, typer.Option("--duration", help=DURATION_HELP)] = 3.0,
     spring: Annotated[str, typer.Option(
         "--spring", help="Spring whose torque gives the shift time (the propshaft).")] = "c5",
     modify: ModifyOpt = None,
@@ -319,8 +346,10 @@ def shift_cmd(
         check_gear_flag(car, to_gear, "--to-gear", str(to_gear))
         v = flag_quantity(speed, "m/s", "--speed", bare="km/h", positive=True)
         after = flag_quantity(torque_after, "N*m", "--torque-after", bare="N*m")
-        run = GearShift(from_gear=from_gear, to_gear=to_gear, vehicle_speed=v,
-                        torque_after=after, rev_match=rev_match, duration=duration).run(car)
+        _check_spring(car, from_gear, spring)
+        with as_flags({"duration": ("--duration", duration), "to_gear": ("--to-gear", to_gear)}):
+            run = GearShift(from_gear=from_gear, to_gear=to_gear, vehicle_speed=v,
+                            torque_after=after, rev_match=rev_match, duration=duration).run(car)
         metrics = {**shift_of(run.result, spring).to_dict(),
                    "engagement_energy_lost_J": float(sum(s.energy_lost for s in run.switches))}
         if out is not None:
@@ -343,7 +372,7 @@ def tip_out_cmd(
         "--torque-before", help="Drive torque before (a bare number is N*m).")] = "100 N*m",
     torque: Annotated[str, typer.Option(
         "--torque", help="Torque after the tip-out (a bare number is N*m).")] = "-45 N*m",
-    duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 2.0,
+    duration: Annotated[float, typer.Option("--duration", help=DURATION_HELP)] = 2.0,
     spring: Annotated[str, typer.Option(
         "--spring", help="Spring whose torque gives the clunk (the propshaft).")] = "c5",
     modify: ModifyOpt = None,
@@ -369,8 +398,10 @@ def tip_out_cmd(
         v = flag_quantity(speed, "m/s", "--speed", bare="km/h", positive=True)
         before = flag_quantity(torque_before, "N*m", "--torque-before", bare="N*m")
         after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
-        result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
-                                      torque=after, duration=duration))
+        _check_spring(car, gear, spring)
+        with as_flags({"duration": ("--duration", duration)}):
+            result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
+                                          torque=after, duration=duration))
         metrics: dict[str, float | str]
         try:
             metrics = dict(clunk_of(result, spring).to_dict())

@@ -391,12 +391,14 @@ def load_measurement(path: str | Path, channels: Sequence[str] | None = None, *,
 
 
 def load_channel(path: str | Path, channel: str | None = None, *, time_column: str | None = None,
-                 unit: str | None = None, default_names: Sequence[str] = ()
-                 ) -> tuple[np.ndarray, np.ndarray, str]:
+                 unit: str | None = None, default_names: Sequence[str] = (),
+                 require_unit: bool = False) -> tuple[np.ndarray, np.ndarray, str]:
     """One channel as ``(t, values, unit)``, converted to ``unit`` if given.
 
     Without ``channel`` the first of ``default_names`` present is taken, else the only
-    non-time channel. A channel without a unit is taken to be in ``unit``.
+    non-time channel. A channel without a unit is taken to be in ``unit``, or refused with
+    ``require_unit`` (an input whose scale a guess would change, such as a torque: N*m or
+    kN*m).
     """
     path = Path(path)
     all_ch = load_measurement(path, None, time_column=time_column)
@@ -413,6 +415,10 @@ def load_channel(path: str | Path, channel: str | None = None, *, time_column: s
         raise ParameterError(f"no channel '{channel}'; channels are {', '.join(all_ch)}",
                              source=path, key="channel", value=channel)
     ch = all_ch[channel]
+    if require_unit and not ch.unit:
+        example = f"'{channel} [{unit}]'" if unit else f"'{channel} [unit]'"
+        raise ParameterError(f"states no unit: write it in the header, e.g. {example}",
+                             source=path, key=channel, expected=unit)
     if unit is not None:
         ch = ch.to(unit)
     return ch.time, ch.values, ch.unit

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drivetrain.errors import ParameterError
+from drivetrain.errors import ParameterError, plain
 from drivetrain.response.damping import DampingModel, parse_damping
 from drivetrain.response.excitation import Excitation, parse_excitation
 from drivetrain.response.harmonic import evaluate, peak_to_peak, refine_peaks
@@ -18,10 +18,16 @@ if TYPE_CHECKING:
     from drivetrain.response.result import ForcedResponse
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["DEFAULT_RPM", "build_system", "forced_response"]
+__all__ = ["DEFAULT_RPM", "MAX_SPEEDS", "build_system", "forced_response"]
 
 DEFAULT_RPM = np.linspace(600.0, 7000.0, 500)
 """Default engine-speed grid [rpm]: 600-7000 rpm, 500 speeds (before peak refinement)."""
+
+MAX_SPEEDS = 100_000
+"""Largest engine-speed grid [speeds] :func:`forced_response` accepts (before peak refinement):
+a 0.064 rpm step over 600-7000 rpm. Every speed holds a complex amplitude per order, spring and
+gear (and the superposed peak-to-peak), so a grid of 10^9 speeds would need tens of GB; the
+limit refuses such a grid before anything is allocated."""
 
 
 def build_system(vehicle: Vehicle | Network, gear: int | None, damping: DampingModel,
@@ -52,6 +58,8 @@ def build_system(vehicle: Vehicle | Network, gear: int | None, damping: DampingM
 
 
 def _grid(rpm: Any) -> np.ndarray:
+    """The engine speeds [rpm] of ``rpm`` (``None``, ``"START:STOP[:STEP]"`` or numbers),
+    checked (finite, positive, at most :data:`MAX_SPEEDS`) before any array is built."""
     if rpm is None:
         return DEFAULT_RPM.copy()
     if isinstance(rpm, str):
@@ -63,14 +71,30 @@ def _grid(rpm: Any) -> np.ndarray:
                                  value=rpm) from None
         if len(values) == 2:
             values.append(10.0)
-        if len(values) != 3 or values[2] <= 0 or values[1] < values[0]:
-            raise ParameterError("expected START:STOP:STEP with STOP >= START, STEP > 0",
-                                 key="rpm", value=rpm)
+        if len(values) != 3:
+            raise ParameterError("expected START:STOP:STEP or START:STOP [rpm]", key="rpm",
+                                 value=rpm)
+        if not all(math.isfinite(v) for v in values):
+            raise ParameterError("START, STOP and STEP must be finite numbers", key="rpm",
+                                 value=rpm, expected="START:STOP:STEP [rpm]")
+        if not (values[2] > 0 and values[1] >= values[0] and values[0] > 0):
+            raise ParameterError("expected START:STOP:STEP with 0 < START <= STOP, STEP > 0",
+                                 key="rpm", value=rpm, expected="rpm")
         start, stop, step = values
-        count = int(math.floor((stop - start) / step + 1e-9)) + 1
-        grid = start + step * np.arange(count)
+        intervals = math.floor((stop - start) / step + 1e-9)
+        if intervals + 1 > MAX_SPEEDS:
+            least = (stop - start) / (MAX_SPEEDS - 1)
+            raise ParameterError(
+                f"the grid would hold {int(intervals) + 1:,} speeds, above the limit of "
+                f"{MAX_SPEEDS} speeds: use a STEP of at least {least:.3g} rpm", key="rpm",
+                value=rpm, expected=f"at most {MAX_SPEEDS} speeds")
+        grid = start + step * np.arange(int(intervals) + 1)
     else:
         grid = np.atleast_1d(np.asarray(rpm, dtype=float))
+        if grid.size > MAX_SPEEDS:
+            raise ParameterError(f"the grid holds {grid.size} speeds, above the limit of "
+                                 f"{MAX_SPEEDS} speeds", key="rpm", value=f"{grid.size} speeds",
+                                 expected=f"at most {MAX_SPEEDS} speeds")
     if grid.size == 0 or not np.all(np.isfinite(grid)) or np.any(grid <= 0.0):
         raise ParameterError("engine speeds must be finite and positive", key="rpm",
                              value=rpm, expected="rpm > 0")
@@ -147,7 +171,15 @@ def forced_response(
         if isinstance(vehicle, Network):  # is_network
             raise ParameterError("give the orders for a network", key="orders")
         orders = [vehicle.engine.firing_order, *vehicle.engine.extra_orders]
-    order_list = sorted({float(o) for o in np.atleast_1d(orders)})
+        order_list = sorted({float(o) for o in orders})  # the firing order may be extra too
+    else:
+        given = [float(o) for o in np.atleast_1d(orders)]
+        order_list = sorted(set(given))
+        if len(order_list) < len(given):
+            twice = next(o for o in given if given.count(o) > 1)
+            raise ParameterError(f"order {twice:g} is given twice", key="orders",
+                                 value=plain(list(np.atleast_1d(orders))),
+                                 expected="distinct orders [1/rev]")
     if not order_list or any(not (math.isfinite(o) and o > 0) for o in order_list):
         raise ParameterError("orders must be positive", key="orders", value=orders,
                              expected="order > 0 [1/rev]")

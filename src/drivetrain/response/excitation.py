@@ -373,6 +373,9 @@ def parse_excitation(text: str | float | Excitation) -> Excitation:
     if isinstance(text, Excitation):
         return text
     if isinstance(text, int | float):
+        if isinstance(text, bool) or not (math.isfinite(text) and text > 0):
+            raise ParameterError("must be positive: a zero excitation has a zero response",
+                                 key="excitation", value=text, expected="N*m > 0")
         return FlatExcitation(float(text))
     s = str(text).strip()
     if s.lower().startswith("engine:"):
@@ -392,4 +395,8 @@ def parse_excitation(text: str | float | Excitation) -> Excitation:
         return TableExcitation.from_file(s)
     from drivetrain.units import parse_quantity
 
-    return FlatExcitation(parse_quantity(s, "N*m", key="excitation", nonnegative=True))
+    amplitude = parse_quantity(s, "N*m", key="excitation", nonnegative=True)
+    if amplitude == 0.0:  # every response amplitude would be 0: nothing to report
+        raise ParameterError("must be positive: a zero excitation has a zero response",
+                             key="excitation", value=text, expected="N*m > 0")
+    return FlatExcitation(amplitude)

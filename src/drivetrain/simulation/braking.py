@@ -106,6 +106,7 @@ class BrakeStop:
         if not (math.isfinite(self.vehicle_speed) and self.vehicle_speed > 0):
             raise ParameterError("must be positive", key="vehicle_speed",
                                  value=self.vehicle_speed, expected="m/s")
+        _times(self.duration, self.sample_rate, model)  # refused before the steady state
         steady = steady_state(model, vehicle_speed=self.vehicle_speed)
         t_f, f = self.application_table()
         braked = braked_model(steady.model, brakes, t_f, f)
@@ -120,5 +121,6 @@ class BrakeStop:
         attrs = {"manoeuvre": "brake-stop", "initial_vehicle_speed_mps": self.vehicle_speed,
                  "brake_max_torque_Nm": brakes.max_torque, "t_brake_s": self.t_brake,
                  "base_torque_Nm": steady.torque}
-        return Prepared(braked, y0, torque, _times(self.duration, self.sample_rate), steady,
+        return Prepared(braked, y0, torque, _times(self.duration, self.sample_rate, braked),
+                        steady,
                         attrs)

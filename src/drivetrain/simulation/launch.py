@@ -283,6 +283,19 @@ class Launch:
         if not self.drag_torque < self.max_torque:
             raise ParameterError("the drag torque must lie below the maximum", key="drag_torque",
                                  value=self.drag_torque, expected=f"< {self.max_torque} N*m")
+        if not (math.isfinite(self.pedal_torque) and 0.0 <= self.pedal_torque):
+            raise ParameterError("must not be negative: the driver's demand is a drive torque "
+                                 "(the engine's drag is the lower limit)", key="pedal_torque",
+                                 value=self.pedal_torque, expected=f"0 .. {self.max_torque:g} N*m")
+        if self.pedal_torque > self.max_torque:
+            raise ParameterError(f"exceeds the engine's full-load torque of {self.max_torque:g} "
+                                 "N*m: the engine cannot deliver it", key="pedal_torque",
+                                 value=self.pedal_torque, expected=f"0 .. {self.max_torque:g} N*m")
+        if self.engagement is None and not self.t_engage < self.duration:
+            raise ParameterError(f"the engagement starts at {self.t_engage:g} s, after the end of "
+                                 "the simulated time: nothing of the launch would be simulated",
+                                 key="duration", value=self.duration,
+                                 expected=f"> {self.t_engage:g} s")
 
     def pedal(self, t: float) -> float:
         """Driver demand [N*m]: 0 before ``t_pedal``, a linear ramp of ``pedal_ramp`` (0: a step
@@ -375,10 +388,12 @@ class Launch:
 
     def run(self, system: System, solver: CompiledSolver | None = None) -> LaunchRun:
         """Simulate the launch of ``system`` (a vehicle or a model with the clutch spring)."""
+        from drivetrain.simulation.limits import output_times
         from drivetrain.simulation.result import SimulationResult
         from drivetrain.simulation.solvers import CompiledSolver
 
         model = self.model(system)
+        t_eval = output_times(self.duration, self.sample_rate, model)
         idle = self.idle_rad_s(system)
         y0 = self.start_state(model, idle)
         anchor = model.wheel_nodes[0] if model.wheel_nodes else model.network.springs[-1].b
@@ -387,8 +402,6 @@ class Launch:
         gov = IdleGovernor(idle, kp, ki, self.pedal, float(self.drag_torque),
                            float(self.max_torque))
         solver = replace(solver or CompiledSolver(), coupling_step=float(self.control_period))
-        n = int(round(self.duration * self.sample_rate))
-        t_eval = np.arange(n + 1) / self.sample_rate
         out = solver.solve(model, y0, TorqueInput.from_callable(gov), t_eval)
         t_c, e_c = self.engagement_table()
         attrs = {"manoeuvre": "launch", "gear": int(self.gear), "clutch": self.clutch,

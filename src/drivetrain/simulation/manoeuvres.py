@@ -49,14 +49,22 @@ def _model_for(system: System, gear: int, grade: float) -> DrivetrainModel:
     return DrivetrainModel.from_vehicle(system, gear, grade=grade)
 
 
-def _times(duration: float, sample_rate: float) -> np.ndarray:
-    if not duration > 0.0:
-        raise ParameterError("must be positive", key="duration", value=duration, expected="s")
-    if not sample_rate > 0.0:
-        raise ParameterError("must be positive", key="sample_rate", value=sample_rate,
-                             expected="Hz")
-    n = int(round(duration * sample_rate))
-    return np.arange(n + 1) / sample_rate
+def _times(duration: float, sample_rate: float, model: DrivetrainModel) -> np.ndarray:
+    """The output times, refused before any computation when the result would not fit
+    (:func:`drivetrain.simulation.limits.output_times`)."""
+    from drivetrain.simulation.limits import output_times
+
+    return output_times(duration, sample_rate, model)
+
+
+def check_event_time(t_event: float, duration: float, key: str) -> None:
+    """The event (tip-in, tip-out) at ``t_event`` [s] lies in ``[0, duration)``: a run that ends
+    before its event shows nothing of it."""
+    if not (math.isfinite(t_event) and 0.0 <= t_event < duration):
+        why = ("must not be negative" if math.isfinite(t_event) and t_event < 0.0 else
+               f"lies after the end of the simulated time ({duration:g} s): nothing of the "
+               "event would be simulated")
+        raise ParameterError(why, key=key, value=t_event, expected=f"0 <= time < {duration:g} s")
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,8 @@ class TipIn:
 
     def prepare(self, system: System) -> Prepared:
         model = _model_for(system, self.gear, self.grade)
+        t_eval = _times(self.duration, self.sample_rate, model)
+        check_event_time(self.t_tip, self.duration, "t_tip")
         trace = self.torque if isinstance(self.torque, TorqueInput) else None
         base = self.base_torque
         if trace is not None and base is None and trace.is_table:
@@ -116,8 +126,7 @@ class TipIn:
         if trace is None:
             attrs |= {"final_torque_Nm": float(cast(float, self.torque)),
                       "rise_time_s": self.rise_time}
-        return Prepared(steady.model, steady.y, torque, _times(self.duration, self.sample_rate),
-                        steady, attrs)
+        return Prepared(steady.model, steady.y, torque, t_eval, steady, attrs)
 
 
 def _callable_base(model: DrivetrainModel, trace: TorqueInput, v: float | None,
@@ -164,11 +173,11 @@ class SteadyPeriodic:
             raise ParameterError("needs a periodic torque table (TorqueInput with a period)",
                                  key="torque", value=self.torque)
         model = _model_for(system, self.gear, 0.0)
+        t_eval = _times(self.duration, self.sample_rate, model)
         tt, tv, period = self.torque.kernel_table()
         mean = float(np.trapezoid(tv, tt) / period)
         steady = steady_state(model, engine_speed=self.engine_speed, torque=mean)
         attrs = {"manoeuvre": "steady-periodic", "mean_torque_Nm": mean, "period_s": period,
                  "engine_speed_rpm": self.engine_speed * 30.0 / math.pi, "settle_s": self.settle,
                  "grade_rad": steady.grade, "torque_source": self.torque.source}
-        return Prepared(steady.model, steady.y, self.torque,
-                        _times(self.duration, self.sample_rate), steady, attrs)
+        return Prepared(steady.model, steady.y, self.torque, t_eval, steady, attrs)

@@ -41,7 +41,7 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.network import Gear, Network, NetworkError
 from drivetrain.simulation.initial import SteadyState, steady_state
-from drivetrain.simulation.manoeuvres import Prepared, _model_for, _times
+from drivetrain.simulation.manoeuvres import Prepared, _model_for, _times, check_event_time
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.phases import Phase, PhasedRun, simulate_phases, with_network
 from drivetrain.simulation.torque import TorqueInput
@@ -188,12 +188,14 @@ class GearShift:
 
     def phases(self, vehicle: Vehicle) -> tuple[list[Phase], np.ndarray, dict[str, Any]]:
         """The three phases, the start state and the attributes for ``vehicle``."""
+        from drivetrain.simulation.limits import check_output_size
+
         self._check()
         vehicle.check_gear(self.from_gear)
         vehicle.check_gear(self.to_gear)
-        steady = _steady(DrivetrainModel.from_vehicle(vehicle, self.from_gear),
-                         self.vehicle_speed,
-                         self.torque)
+        start = DrivetrainModel.from_vehicle(vehicle, self.from_gear)
+        check_output_size(self.duration, self.sample_rate, start)  # before any computation
+        steady = _steady(start, self.vehicle_speed, self.torque)
         # the steady model carries the solved grade; with_network keeps a mount's reaction
         model_a = with_network(steady.model, steady.model.network)
         grade = steady.grade
@@ -320,11 +322,12 @@ class TipOut:
             model = _model_for(system, self.gear, 0.0)
         else:  # a vehicle: with a mount, the engine torque reacts on the block
             model = DrivetrainModel.from_vehicle(system, self.gear)
+        t_eval = _times(self.duration, self.sample_rate, model)
+        check_event_time(self.t_tip, self.duration, "t_tip")
         steady = _steady(model, self.vehicle_speed, self.torque_before)
         torque = TorqueInput.step(self.t_tip, steady.torque, float(self.torque), self.fall_time)
         attrs = {"manoeuvre": "tip-out", "t_tip_s": self.t_tip, "base_torque_Nm": steady.torque,
                  "final_torque_Nm": float(self.torque), "fall_time_s": self.fall_time,
                  "initial_vehicle_speed_mps": steady.vehicle_speed, "grade_rad": steady.grade,
                  "torque_source": torque.source}
-        return Prepared(steady.model, steady.y, torque, _times(self.duration, self.sample_rate),
-                        steady, attrs)
+        return Prepared(steady.model, steady.y, torque, t_eval, steady, attrs)

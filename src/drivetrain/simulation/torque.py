@@ -149,11 +149,17 @@ class TorqueInput:
     @classmethod
     def from_file(cls, path: str | Path, channel: str | None = None, *,
                   time_column: str | None = None, period: float | None = None) -> TorqueInput:
-        """A torque trace from a CSV file (with a time column) or an MDF4 channel."""
+        """A torque trace from a CSV file (with a time column) or an MDF4 channel.
+
+        The torque must state its unit (``torque [N*m]`` in a CSV header, the channel unit in
+        MDF4): a bare column is refused, since N*m and kN*m differ by a factor of 1000. A time
+        column without a unit is in seconds (see :mod:`drivetrain.io.measurements`).
+        """
         from drivetrain.io.measurements import load_channel
 
         t, v, _unit = load_channel(path, channel, time_column=time_column, unit="N*m",
-                                   default_names=("torque", "engine_torque", "T_eng", "Teng"))
+                                   default_names=("torque", "engine_torque", "T_eng", "Teng"),
+                                   require_unit=True)
         return cls.table(t, v, period=period, source=str(path))
 
     @classmethod

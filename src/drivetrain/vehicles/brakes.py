@@ -111,7 +111,8 @@ def braked_model(model: DrivetrainModel, brakes: Brakes,
 
 
 def parse_brakes(section: Mapping[str, Any] | None, source: str | Path | None = None, *,
-                 nodes: Iterable[str] = ()) -> Brakes | None:
+                 nodes: Iterable[str] = (), wheels: Iterable[str] | None = None
+                 ) -> Brakes | None:
     """The :class:`Brakes` of a vehicle file's ``[brakes]`` section (``None`` without one).
 
     Parameters
@@ -122,6 +123,9 @@ def parse_brakes(section: Mapping[str, Any] | None, source: str | Path | None = 
         The file, for error messages.
     nodes
         Inertia nodes of the file (``rims`` must name some of them).
+    wheels
+        The rims of the file (inertias with ``wheel = ...``); given, ``rims`` must name some of
+        them: a brake acts between a rim and the body, never on a shaft or the crankshaft.
 
     Raises
     ------
@@ -153,6 +157,17 @@ def parse_brakes(section: Mapping[str, Any] | None, source: str | Path | None = 
         if known and rim not in known:
             raise ParameterError(f"names no inertia node; nodes: {', '.join(sorted(known))}",
                                  source=source, key="brakes.rims", value=rim)
+    if wheels is not None:
+        rim_nodes = list(wheels)
+        for rim in rims:
+            if rim not in rim_nodes:
+                where = (f"the rims are {', '.join(rim_nodes)}" if rim_nodes else
+                         "the file marks no inertia as a rim")
+                raise ParameterError(
+                    f"is no rim: a brake acts between a wheel's rim and the body, on the "
+                    f"inertias marked with wheel = \"...\"; {where}", source=source,
+                    key="brakes.rims", value=rim,
+                    expected="rim nodes" + (f", e.g. {rim_nodes[0]!r}" if rim_nodes else ""))
     text = {k: section.get(k, "") for k in ("title", "source")}
     for key, value in text.items():
         if not isinstance(value, str):

@@ -290,7 +290,9 @@ def vehicle_from_dict(data: Mapping[str, Any], source: Path | str | None = None)
         driven_axle=spec.chassis.driven_axle if spec.chassis else "rear",
         modifications=MappingProxyType(modifications), use_cases=MappingProxyType(use_cases),
         path=path, free=spec.free, limits=MappingProxyType(limits),
-        mount=mount, brakes=parse_brakes(spec.brakes, path, nodes=spec.inertias),
+        mount=mount, brakes=parse_brakes(spec.brakes, path, nodes=spec.inertias,
+                                                wheels=[name for name, entry in
+                                                        spec.inertias.items() if entry.wheel]),
         available_nonlinear=MappingProxyType(nonlinear))
     _check_consistency(vehicle, path)
     return vehicle
