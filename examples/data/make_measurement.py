@@ -14,13 +14,21 @@ Both are synthetic, made here so that every documented command runs as printed:
     ``a_ss = dT u3 u6 / (r m)`` of the reference vehicle (rotating inertias neglected) and white
     noise of 0.005 m/s^2 (seeded). It is not a recording of a real car.
 
-Run:  python examples/data/make_measurement.py [FOLDER]   (default: the current folder)
+Run:  python examples/data/make_measurement.py [[-o] FOLDER]   (default: the current folder)
+
+It never replaces a file: a file of that name that already holds the same data is left as it
+is ("up to date"), any other refuses the run with one line (exit 2) before anything is written.
+Each file is written beside its place and linked into it, so an interrupted run leaves no
+half-written file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -50,24 +58,128 @@ def acceleration(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return a_ss * step + rng.normal(0.0, 0.005, t.size)
 
 
+class Refused(Exception):
+    """A file of the same name exists and holds other data: nothing is written."""
+
+
+def _trace_text() -> str:
+    t = np.round(np.arange(0.0, 3.0 + 5e-4, 1e-3), 6)
+    rows = "".join(f"{ti:.3f},{ti_q:.6g}\n" for ti, ti_q in zip(t, torque_trace(t), strict=True))
+    return "time [s],torque [N*m]\n" + rows
+
+
+def _measurement() -> tuple[np.ndarray, np.ndarray]:
+    tm = np.round(np.arange(0.0, 3.0 + 1e-3, 2e-3), 6)
+    return tm, acceleration(tm, np.random.default_rng(8))
+
+
+def _same_measurement(path: Path, tm: np.ndarray, acc: np.ndarray) -> bool:
+    """``path`` is an MDF file whose acceleration channel holds exactly ``tm``, ``acc``."""
+    from asammdf import MDF
+
+    try:
+        with MDF(str(path)) as mdf:
+            sig = mdf.get("acceleration")
+            return (np.array_equal(sig.timestamps, tm) and np.array_equal(sig.samples, acc)
+                    and str(sig.unit) == "m/s^2")
+    except Exception:  # noqa: BLE001 - not an MDF file or no such channel: other data
+        return False
+
+
+def _link_new(tmp: Path, path: Path) -> None:
+    """Move the finished ``tmp`` to ``path`` unless ``path`` exists (no replacement, ever)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # a normally created file, not mkstemp's owner-only mode
+    try:
+        os.link(tmp, path)  # fails if path exists: atomic and never clobbers
+    except FileExistsError:
+        raise Refused(f"{path} appeared while writing; it was kept") from None
+    except OSError:  # a file system without hard links
+        if path.exists():
+            raise Refused(f"{path} appeared while writing; it was kept") from None
+        os.rename(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
 def write(folder: Path) -> list[Path]:
-    """Write trace.csv and run.mf4 into ``folder``; return their paths."""
+    """Write trace.csv and run.mf4 into ``folder``; return the paths written.
+
+    A file that already holds the same data is left untouched (and not returned).
+
+    Raises
+    ------
+    Refused
+        If a file of either name holds other data (checked for both before writing).
+    """
     from asammdf import MDF, Signal
 
     folder.mkdir(parents=True, exist_ok=True)
-    t = np.round(np.arange(0.0, 3.0 + 5e-4, 1e-3), 6)
-    csv = folder / "trace.csv"
-    rows = "".join(f"{ti:.3f},{ti_q:.6g}\n" for ti, ti_q in zip(t, torque_trace(t), strict=True))
-    csv.write_text("time [s],torque [N*m]\n" + rows, encoding="utf-8")
-    tm = np.round(np.arange(0.0, 3.0 + 1e-3, 2e-3), 6)
-    mdf = MDF()
-    mdf.append([Signal(acceleration(tm, np.random.default_rng(8)), tm, name="acceleration",
-                       unit="m/s^2", comment="synthetic: see make_measurement.py")])
-    mf4 = folder / "run.mf4"
-    mdf.save(mf4, overwrite=True)
-    return [csv, mf4]
+    csv, mf4 = folder / "trace.csv", folder / "run.mf4"
+    text = _trace_text()
+    tm, acc = _measurement()
+    up_to_date = {csv: csv.is_file() and csv.read_bytes() == text.encode("utf-8"),
+                  mf4: mf4.is_file() and _same_measurement(mf4, tm, acc)}
+    for path, same in up_to_date.items():
+        if (path.exists() or path.is_symlink()) and not same:
+            raise Refused(f"{path} exists and holds other data: it is kept and nothing is "
+                          "written; give another folder (python examples/data/"
+                          "make_measurement.py FOLDER)")
+    written = []
+    if not up_to_date[csv]:
+        fd, tmp = tempfile.mkstemp(prefix=".trace.csv.", suffix=".tmp", dir=folder)
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+        _link_new(Path(tmp), csv)
+        written.append(csv)
+    if not up_to_date[mf4]:
+        fd, tmp = tempfile.mkstemp(prefix=".run.mf4.", suffix=".tmp.mf4", dir=folder)
+        os.close(fd)
+        mdf = MDF()
+        mdf.append([Signal(acc, tm, name="acceleration", unit="m/s^2",
+                           comment="synthetic: see make_measurement.py")])
+        try:
+            saved = Path(mdf.save(tmp, overwrite=True))
+        finally:
+            mdf.close()
+        _link_new(saved, mf4)
+        if saved != Path(tmp):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        written.append(mf4)
+    return written
+
+
+def main(argv: list[str]) -> int:
+    """Command line: ``[[-o] FOLDER]``; one line and exit code 2 on bad use or a refusal."""
+    args = list(argv)
+    if args[:1] in (["-o"], ["--out"]):
+        args = args[1:]
+        if not args:
+            print("error: -o needs a folder", file=sys.stderr)
+            return 2
+    if len(args) > 1 or (args and args[0].startswith("-")):
+        print(f"error: unexpected argument(s) {' '.join(argv)!r}; usage: python "
+              "examples/data/make_measurement.py [[-o] FOLDER]", file=sys.stderr)
+        return 2
+    folder = Path(args[0]) if args else Path.cwd()
+    if folder.exists() and not folder.is_dir():
+        print(f"error: {folder} is a file, not a folder", file=sys.stderr)
+        return 2
+    try:
+        written = write(folder)
+    except Refused as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(f"wrote {path}")
+    for path in (folder / "trace.csv", folder / "run.mf4"):
+        if path not in written:
+            print(f"up to date: {path}")
+    return 0
 
 
 if __name__ == "__main__":
-    for path in write(Path(sys.argv[1]) if len(sys.argv) > 1 else Path.cwd()):
-        print(f"wrote {path}")
+    sys.exit(main(sys.argv[1:]))
