@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -80,3 +82,96 @@ def test_bad_manoeuvre_values(vehicle):
         TipIn(gear=9, vehicle_speed=5.0).prepare(vehicle)
     with pytest.raises(ParameterError, match="rise_time"):
         TorqueInput.step(0.5, 10.0, 100.0, rise_time=0.0)
+
+
+# -- issue 17: refused before any computation --------------------------------------------------
+
+@pytest.mark.parametrize("nonlinear", [(), ("c2", "c3", "c6", "tire")])
+def test_result_size_estimate_counts_every_stored_value(vehicle, nonlinear):
+    # the estimate behind the --duration limit is exact: per output sample the dataset holds
+    # its variables and the time, the solver the state vector
+    from drivetrain.simulation.limits import output_bytes, values_per_sample
+
+    car = vehicle.with_nonlinear_elements(*nonlinear) if nonlinear else vehicle
+    result = simulate(car, TipIn(gear=1, vehicle_speed=5.0, duration=0.05))
+    ds = result.dataset
+    n = ds.sizes["time"]
+    stored = sum(v.size for v in ds.data_vars.values() if "time" in v.dims) / n
+    model = DrivetrainModel.from_vehicle(car, 1)
+    assert values_per_sample(model) == stored + 1 + model.ny
+    assert output_bytes(0.05, 1000.0, model) == n * values_per_sample(model) * 8
+
+
+def test_a_result_above_the_limit_is_refused_with_the_estimate(vehicle):
+    from drivetrain.simulation.limits import MAX_OUTPUT_BYTES, output_times, values_per_sample
+
+    model = DrivetrainModel.from_vehicle(vehicle, 1)
+    longest = MAX_OUTPUT_BYTES / (values_per_sample(model) * 8.0 * 1000.0)
+    assert output_times(0.9 * longest, 1000.0, model).size == round(0.9 * longest * 1000) + 1
+    with pytest.raises(ParameterError, match=r"key 'duration' = 1000000000.0: the result "
+                                             r"would need about [0-9.]+ TiB.*limit of 1 GiB"):
+        output_times(1e9, 1000.0, model)
+    with pytest.raises(ParameterError, match="duration"):
+        output_times(math.inf, 1000.0, model)
+
+
+def test_manoeuvres_refuse_a_huge_duration_before_computing(vehicle, monkeypatch):
+    from drivetrain.simulation import GearShift, Launch, TipOut, manoeuvres, shifts, solvers
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("computation started")
+
+    monkeypatch.setattr(solvers.CompiledSolver, "solve", refuse)
+    monkeypatch.setattr(manoeuvres, "steady_state", refuse)
+    monkeypatch.setattr(shifts, "_steady", refuse)
+    for run in (lambda: TipIn(gear=1, vehicle_speed=5.0, duration=1e9).prepare(vehicle),
+                lambda: TipOut(duration=1e9).prepare(vehicle),
+                lambda: GearShift(duration=1e9).run(vehicle),
+                lambda: Launch(duration=1e9).run(vehicle)):
+        with pytest.raises(ParameterError, match="TiB"):
+            run()
+
+
+def test_a_tip_out_after_the_end_is_refused(vehicle):
+    from drivetrain.simulation import TipOut
+
+    with pytest.raises(ParameterError, match=r"key 't_tip' = 5.0: lies after the end of the "
+                                             r"simulated time \(1 s\)"):
+        TipOut(t_tip=5.0, duration=1.0).prepare(vehicle)
+    with pytest.raises(ParameterError, match="t_tip.*negative"):
+        TipOut(t_tip=-1.0).prepare(vehicle)
+
+
+@pytest.mark.parametrize("pedal, why", [(-80.0, "must not be negative"),
+                                        (1e6, "full-load torque of 400 N\\*m"),
+                                        (math.nan, "must not be negative")])
+def test_launch_pedal_outside_the_engine_range_is_refused(vehicle, pedal, why):
+    from drivetrain.simulation import Launch
+
+    with pytest.raises(ParameterError, match=f"pedal_torque.*{why}"):
+        Launch(pedal_torque=pedal).run(vehicle)
+
+
+def test_a_launch_that_ends_before_the_engagement_is_refused(vehicle):
+    from drivetrain.simulation import Launch
+
+    with pytest.raises(ParameterError, match="engagement starts at 2 s"):
+        Launch(t_engage=2.0, duration=1.0).run(vehicle)
+
+
+def test_spring_torque_of_an_unknown_spring_names_the_springs(tip_in):
+    with pytest.raises(ParameterError, match="'c99'.*c1, c2"):
+        tip_in.spring_torque("c99")
+
+
+@pytest.mark.parametrize("header", ["time,torque", "time [s],torque", "time;torque"])
+def test_a_torque_trace_without_unit_is_refused(tmp_path, header):
+    # N*m or kN*m: a factor of 1000 that a guess must not decide
+    path = tmp_path / "trace.csv"
+    sep = ";" if ";" in header else ","
+    path.write_text(header + "\n" + "\n".join(f"{t}{sep}{q}" for t, q in
+                                              [(0, 4), (0.5, 4), (0.52, 150), (3, 150)]))
+    with pytest.raises(ParameterError, match=r"key 'torque': states no unit: write it in the "
+                                             r"header, e.g. 'torque \[N\*m\]'") as info:
+        TorqueInput.from_file(path)
+    assert str(path) in str(info.value)

@@ -130,3 +130,19 @@ def test_bad_input(braked_car, tmp_path):
         BrakeStop().prepare(load_vehicle("reference-6cyl"))
     with pytest.raises(ParameterError, match="application"):
         braked_car.brakes.springs(["j9"], [0.0, 1.0], [0.0, 2.0])
+
+
+@pytest.mark.parametrize("rim", ["j2", "j8"])
+def test_a_brake_on_a_node_that_is_no_rim_is_refused(tmp_path, rim):
+    # a brake acts between a wheel's rim and the body: on the crankshaft (j2) or a sideshaft
+    # end (j8) it would be a torque the car does not have
+    path = tmp_path / "car.toml"
+    path.write_text(REFERENCE.read_text(encoding="utf-8") + BRAKES.replace(
+        "[brakes]", f'[brakes]\nrims = ["{rim}"]'), encoding="utf-8")
+    with pytest.raises(ParameterError, match=f"key 'brakes.rims' = '{rim}': is no rim.*the "
+                                             "rims are j9, j10") as info:
+        load_vehicle(path)
+    assert str(path) in str(info.value)
+    ok = path.read_text(encoding="utf-8").replace(f'rims = ["{rim}"]', 'rims = ["j9"]')
+    path.write_text(ok, encoding="utf-8")
+    assert load_vehicle(path).brakes.rims == ("j9",)

@@ -143,6 +143,7 @@ def tip_in(
     from rich.table import Table
 
     from drivetrain.simulation import CompiledSolver, TipIn, TorqueInput, simulate
+    from drivetrain.simulation.manoeuvres import check_event_time
 
     with user_errors():
         car = _nonlinear(vehicle_from_cli(vehicle, modify), nonlinear)
@@ -155,6 +156,9 @@ def tip_in(
                  else flag_quantity(step, "N*m", "--step", bare="N*m"))
         base = None if base_torque is None else flag_quantity(base_torque, "N*m",
                                                               "--base-torque", bare="N*m")
+        if duration > 0:  # (a duration <= 0 is refused by TipIn itself)
+            with as_flags({"t_tip": ("--t-tip", t_tip)}):
+                check_event_time(t_tip, duration, "t_tip")  # the shuffle follows the tip-in
         man = TipIn(gear=gear, vehicle_speed=v, engine_speed=om, torque=trace, base_torque=base,
                     t_tip=t_tip, rise_time=rise_time, duration=duration)
         with as_flags({"t_tip": ("--t-tip", t_tip), "rise_time": ("--rise-time", rise_time),

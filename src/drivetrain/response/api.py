@@ -155,6 +155,9 @@ def forced_response(
     from drivetrain.network import Network
     from drivetrain.response.result import ForcedResponse, build_dataset
 
+    if boundary not in ("chain", "linearised"):
+        raise ParameterError("unknown boundary", key="boundary", value=boundary,
+                             expected="'chain' or 'linearised'")
     model = parse_damping(damping)
     exc = parse_excitation(excitation)
     grid = _grid(rpm)

@@ -103,8 +103,9 @@ class TipIn:
 
     def prepare(self, system: System) -> Prepared:
         model = _model_for(system, self.gear, self.grade)
+        # a run that ends before t_tip is steady driving (a check of the steady state, a warm-up):
+        # allowed here; the tip-in command, whose output is the shuffle after it, refuses it
         t_eval = _times(self.duration, self.sample_rate, model)
-        check_event_time(self.t_tip, self.duration, "t_tip")
         trace = self.torque if isinstance(self.torque, TorqueInput) else None
         base = self.base_torque
         if trace is not None and base is None and trace.is_table:

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from drivetrain.errors import ParameterError
 from drivetrain.results import DatasetResult
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.torque import TorqueInput
@@ -146,6 +147,11 @@ class SimulationResult(DatasetResult):
         return self.dataset["time"].values
 
     def spring_torque(self, spring: str) -> np.ndarray:
+        """Torque [N*m] of ``spring`` per sample."""
+        names = [str(s) for s in self.dataset["spring"].values]
+        if spring not in names:
+            raise ParameterError(f"no such spring; springs: {', '.join(names)}", key="spring",
+                                 value=spring)
         return self.dataset["spring_torque"].sel(spring=spring).values
 
     def shuffle(self, **kwargs: Any) -> Any:
@@ -168,7 +174,6 @@ class SimulationResult(DatasetResult):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the attributes and the shuffle metrics (or a note why there are none)
         (``drivetrain simulate tip-in --json``)."""
-        from drivetrain.errors import ParameterError
         from drivetrain.results import json_ready
 
         try:
