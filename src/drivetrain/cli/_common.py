@@ -11,7 +11,7 @@ import contextlib
 import json
 import re
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -104,7 +104,7 @@ def flag_errors(flag: str, value: object) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def as_flags(flags: dict[str, tuple[str, object]]) -> Iterator[None]:
+def as_flags(flags: Mapping[str, tuple[str, object]]) -> Iterator[None]:
     """Name the flags the user typed, not the API's arguments.
 
     An input error the API raises about its argument ``key`` (without a file: an error in a
