@@ -79,6 +79,8 @@ CLI_CASES = [
     (["simulate", "launch", "--duration", "0.5"], ["'--duration' = 0.5", "> 0.6 s"]),
     (["simulate", "tip-in", "--t-tip", "5", "--duration", "1"], ["'--t-tip' = 5.0",
                                                                  "after the end"]),
+    (["simulate", "tip-out", "--duration", "0.3"], ["'--duration' = 0.3", "> 0.5 s"]),
+    (["simulate", "shift", "--from-gear", "2", "--to-gear", "2"], ["'--to-gear' = 2"]),
     # drivetrain measures
     (["measures", "--top", "0"], ["'--top' = 0", ">= 1"]),
 ]

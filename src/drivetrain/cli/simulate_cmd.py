@@ -403,6 +403,10 @@ def tip_out_cmd(
         before = flag_quantity(torque_before, "N*m", "--torque-before", bare="N*m")
         after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
         _check_spring(car, gear, spring)
+        t_tip = TipOut.t_tip  # the command's tip-out time (the dataclass default)
+        if math.isfinite(duration) and 0.0 < duration <= t_tip:
+            raise ParameterError(f"ends before the tip-out at {t_tip:g} s", key="--duration",
+                                 value=duration, expected=f"> {t_tip:g} s")
         with as_flags({"duration": ("--duration", duration)}):
             result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
                                           torque=after, duration=duration))
