@@ -90,15 +90,20 @@ def test_two_dof_cramer():
 
 
 def test_two_dof_undamped_antiresonance():
-    """Without damping the driven inertia stands still at w^2 = (c1 + c2) / j2."""
+    """Nearly without damping the driven inertia stands still at w^2 = (c1 + c2) / j2 (an
+    undamped chain is refused: its resonances are unbounded; dampers of 1e-9 N m s/rad move the
+    antiresonance amplitudes by O(w d / c) ~ 1e-11)."""
     j1, j2, c1, c2 = 0.3, 0.1, 8e3, 2e4
     w = math.sqrt((c1 + c2) / j2)
-    res = forced_response(two_dof(j1, j2, c1, c2, 0.0, 0.0), orders=[1.0], excitation=1.0,
-                          rpm=[w / RPM], damping="none", refine=False)
+    res = forced_response(two_dof(j1, j2, c1, c2, 1e-9, 1e-9), orders=[1.0], excitation=1.0,
+                          rpm=[w / RPM], damping="elements", refine=False)
     ds = res.dataset.isel(gear=0, order=0, rpm=0)
     x2 = 1.0 / (-c1)  # x1 = 0: the spring c1 holds the torque, c1 (x1 - x2) = -F
     assert float(ds["angle_amplitude"].sel(body="j1")) < 1e-12
     assert float(ds["angle_amplitude"].sel(body="j2")) == pytest.approx(abs(x2), rel=1e-9)
+    with pytest.raises(ParameterError, match="undamped"):
+        forced_response(two_dof(j1, j2, c1, c2, 0.0, 0.0), orders=[1.0], excitation=1.0,
+                        rpm=[w / RPM], damping="elements", refine=False)
 
 
 def test_one_dof_modal_and_rayleigh_damping():
@@ -127,20 +132,42 @@ def test_modal_damping_gives_each_mode_its_ratio():
 
 
 def test_modal_damping_by_label_on_the_reference():
+    """Labels match exactly (number > whole label > phenomenon after ' / ' > leading group),
+    never by substring; the modes not named take ``rest``, and without it are refused."""
     from drivetrain.vehicles import load_vehicle
 
     car = load_vehicle("reference-6cyl")
-    system = chain_system(car, 5, "shuffle=0.1, DMF=0.08")
-    labels = system.labels
-    shuffle = [i for i, lab in enumerate(labels) if "shuffle" in lab.lower()]
-    dmf = [i for i, lab in enumerate(labels) if "dmf" in lab.lower()]
-    assert shuffle and dmf
-    assert all(system.zetas[i] == 0.1 for i in shuffle if i not in dmf)
-    assert all(system.zetas[i] == 0.08 for i in dmf)
+    for gear in (1, 5, 6):
+        system = chain_system(car, gear, "shuffle=0.1, DMF=0.08, rest=0.02")
+        labels = system.labels
+        expect = []
+        for lab in labels:  # by hand, from the documented rule
+            groups, _, name = lab.partition(" / ")
+            expect.append(0.1 if name == "shuffle" else
+                          0.08 if groups.split(" + ")[0] == "DMF" else 0.02)
+        np.testing.assert_array_equal(system.zetas, expect)
+    # 5th gear: mode 1 is 'sideshafts + DMF / shuffle' and gets the shuffle ratio, not DMF's
+    five = chain_system(car, 5, "shuffle=0.1, DMF=0.08, rest=0.02")
+    assert five.labels[0] == "sideshafts + DMF / shuffle" and five.zetas[0] == 0.1
+    assert five.labels[1] == "DMF" and five.zetas[1] == 0.08
+    # the whole label outranks its parts; a mode number outranks everything
+    whole = chain_system(car, 5, "sideshafts + DMF / shuffle=0.3, shuffle=0.1, 2=0.2, rest=0.02")
+    assert whole.zetas[0] == 0.3 and whole.zetas[1] == 0.2
+    with pytest.raises(ParameterError, match="rest=Z") as err:
+        chain_system(car, 5, "shuffle=0.1, DMF=0.08")
+    assert "'rubber joint + sideshafts'" in str(err.value)
+    with pytest.raises(ParameterError, match="labelled"):
+        chain_system(car, 5, "shuff=0.1, rest=0.02")  # no substring match
+    # each mode has exactly its ratio (Caughey): v_i^T D v_i = 2 zeta_i omega_i
+    from drivetrain.modal.solve import eigh_generalized
+
+    _, v = eigh_generalized(five.stiffness, five.mass)
+    np.testing.assert_allclose(np.diag(v.T @ five.damping_matrix @ v),
+                               2 * five.zetas * five.omega, rtol=1e-9)
     # the chain is the simplified one of paper §4.1 (same M and C)
     simple = car.simplified(5)
-    np.testing.assert_array_equal(system.mass, simple.mass_matrix())
-    np.testing.assert_array_equal(system.stiffness, simple.stiffness_matrix())
+    np.testing.assert_array_equal(five.mass, simple.mass_matrix())
+    np.testing.assert_array_equal(five.stiffness, simple.stiffness_matrix())
 
 
 def test_damping_parser_errors():
@@ -237,7 +264,7 @@ def test_compiled_solve_equals_numpy():
     from drivetrain.vehicles import load_vehicle
 
     car = load_vehicle("reference-6cyl")
-    for damping in ("elements", "zeta=0.05", "none"):
+    for damping in ("elements", "zeta=0.05", "rayleigh=0.5,1e-5"):
         system = chain_system(car, 3, damping)
         w = np.linspace(1.0, 800.0, 301)
         f = np.exp(1j * w / 50.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -37,8 +39,10 @@ def response(
                                    "(the engine model's order spectrum, cached).")] = "100 N*m",
     damping: Annotated[str, typer.Option(
         "--damping", "-d", help="Damping that acts, comma-separated: 'elements' (dampers of "
-                                "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08' "
-                                "(modal), 'rayleigh=ALPHA,BETA'.")] = "elements",
+                                "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08, "
+                                "rest=0.02' (modal; labels match exactly: the whole label, "
+                                "the name after ' / ' or the leading group), "
+                                "'rayleigh=ALPHA,BETA'.")] = "elements",
     rpm: Annotated[str, typer.Option(
         "--rpm", help="Engine speeds START:STOP:STEP [rpm]; peaks are refined.")] =
     "600:7000:12.8",
@@ -63,13 +67,16 @@ def response(
     Solves (C - Omega^2 M + i Omega D) x = F for every order and speed, Omega = order 2 pi n/60,
     with the excitation on the engine node. Prints the peaks (speed, amplitude, mode).
     """
-    from drivetrain.response import forced_response
+    from drivetrain.response import forced_response, parse_damping
 
     with user_errors():
+        with _damping_errors(damping):
+            model = parse_damping(damping)
         car = vehicle_from_cli(vehicle, modify)
-        result = forced_response(car, gear or [5], orders=order, excitation=excitation,
-                                 damping=damping, rpm=rpm, boundary=boundary,
-                                 refine=not no_refine)
+        with _damping_errors(damping):  # a label no mode has, modes left undamped
+            result = forced_response(car, gear or [5], orders=order, excitation=excitation,
+                                     damping=model, rpm=rpm, boundary=boundary,
+                                     refine=not no_refine)
         springs = list(element) if element else None
         if springs:
             known = [str(s) for s in result.dataset["spring"].values]
@@ -86,6 +93,20 @@ def response(
         print_json(data)
         return
     _print(result, data)
+
+
+@contextlib.contextmanager
+def _damping_errors(text: str) -> Iterator[None]:
+    """An error of the damping against the vehicle's modes names ``--damping`` and its text."""
+    from drivetrain.errors import ParameterError
+
+    try:
+        yield
+    except ParameterError as exc:
+        if exc.key != "damping":
+            raise
+        raise ParameterError(exc.reason, key="--damping", value=text,
+                             expected=exc.expected) from None
 
 
 def _write(out: Path, result, data: dict, springs: list[str] | None) -> None:

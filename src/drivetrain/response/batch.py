@@ -118,6 +118,8 @@ def batch_response(system: Any, gear: int | None = None, *,
         mv = mass @ shapes
         h = 2.0 * zetas * np.sqrt(np.maximum(omega2, 0.0))
         damp = damp + np.einsum("vim,vm,vjm->vij", mv, h, mv)
+    # the damper across each spring in its torque: d_k + beta c_k (system.spring_dampers)
+    d_out = d_el + (model.rayleigh[1] * c if model.rayleigh is not None else 0.0)
     if model.rayleigh is not None:
         damp = damp + model.rayleigh[0] * mass + model.rayleigh[1] * stiff
     if backend == "numba":
@@ -125,13 +127,13 @@ def batch_response(system: Any, gear: int | None = None, *,
 
         amp = harmonic_batch(np.ascontiguousarray(mass), np.ascontiguousarray(stiff),
                              np.ascontiguousarray(damp), base.force, twist,
-                             np.ascontiguousarray(c[:, idx]), np.ascontiguousarray(d_el[:, idx]),
+                             np.ascontiguousarray(c[:, idx]), np.ascontiguousarray(d_out[:, idx]),
                              omega, torque, bandwidth(mass, stiff, damp))
         return amp.reshape(shape)
     if backend != "numpy":
         raise ParameterError("unknown backend", key="backend", value=backend,
                              expected="'numba' or 'numpy'")
-    return _reference(mass, stiff, damp, base.force, twist, c[:, idx], d_el[:, idx], omega,
+    return _reference(mass, stiff, damp, base.force, twist, c[:, idx], d_out[:, idx], omega,
                       torque).reshape(shape)
 
 

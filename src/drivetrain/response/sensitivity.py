@@ -158,11 +158,15 @@ def torque_derivatives(system: ChainSystem, element: str, omega: np.ndarray,
     dzq = (np.einsum("pij,sj->spi", dc, q) - (w**2)[:, None, None] * np.einsum(
         "pij,sj->spi", dm, q) + 1j * w[:, None, None] * np.einsum("pij,sj->spi", dd, q))
     dt = -np.einsum("si,spi->sp", lam, dzq)
+    beta = system.damping.rayleigh[1] if system.damping.rayleigh is not None else 0.0
     for p, name in enumerate(names):
+        # explicit terms of T = (c_k + i Omega (d_k + beta c_k)) g_k^T q (system.spring_dampers)
         if name == element:
-            dt[:, p] += twist
+            dt[:, p] += (1.0 + 1j * w * beta) * twist
         elif name == f"{element}.damping":
             dt[:, p] += 1j * w * twist
+        elif name == "rayleigh.beta":
+            dt[:, p] += 1j * w * net.stiffness[k] * twist
     return names, kinds, values, torque, dt
 
 
@@ -232,8 +236,10 @@ def state_space_torque_derivatives(system: Any, element: str, omega: np.ndarray,
         if np.any(extra):
             da_y[:, ws] -= y[:, ws] @ (minv @ extra).T
         dt = np.einsum("si,si->s", lam, da_y)
-        if i == k:
+        if i == k:  # explicit terms of T = c_k z_k + (d_k + beta c_k) g_k^T w
             dt = dt + y[:, zs.start + i]
+            if ray is not None:
+                dt = dt + ray[1] * (y[:, ws] @ net.twist_map[i])
         names.append(spring.name)
         kinds.append("stiffness")
         values.append(spring.stiffness)

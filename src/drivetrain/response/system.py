@@ -68,6 +68,45 @@ def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> 
     return d
 
 
+def spring_dampers(network: Network, model: DampingModel, element: np.ndarray) -> np.ndarray:
+    """The damper in parallel with every spring, ``d_k + beta c_k`` [N*m*s/rad].
+
+    Convention: the torque transmitted through spring ``k`` is ``(c_k + i Omega d'_k) g_k^T q``
+    with every damping that acts across the spring: the element damper ``d_k`` and the
+    stiffness-proportional Rayleigh part, since ``beta C = sum_k beta c_k g_k g_k^T`` is
+    exactly a damper ``beta c_k`` across each spring. The mass-proportional Rayleigh part
+    ``alpha M`` and modal damping act on the absolute motion of the inertias (a modal damping
+    matrix is not a sum over springs): they change every amplitude but transmit no torque
+    through a spring.
+    """
+    d = np.asarray(element, dtype=float).copy()
+    if model.rayleigh is not None:
+        d = d + model.rayleigh[1] * network.stiffness
+    return d
+
+
+def _check_damped(network: Network, damping: np.ndarray, labels: list[str],
+                  omega: np.ndarray, model: DampingModel) -> None:
+    """Refuse damping that leaves an undamped mode undamped: with ``D`` positive semidefinite,
+    ``v^T D v = 0`` means ``D v = 0``, so ``v`` stays an undamped mode of the damped chain and
+    its resonance amplitude is unbounded."""
+    from drivetrain.modal.solve import eigh_generalized
+
+    if not labels:
+        return
+    mass = network.mass_matrix()
+    _, shapes = eigh_generalized(network.stiffness_matrix(), mass, network.rigid_body_modes)
+    # modal damping ratio of the diagonal term, v^T D v / (2 omega), v mass-normalised; 1e-12
+    # lies far above the round-off of this projection (~1e-16 of the largest 2 zeta omega)
+    ratio = np.einsum("ji,jk,ki->i", shapes, damping, shapes) / (2.0 * np.maximum(omega, 1e-300))
+    bad = [f"{i + 1} {labels[i]!r} ({omega[i] / (2 * math.pi):.4g} Hz)"
+           for i in range(len(labels)) if omega[i] > 0.0 and not ratio[i] > 1e-12]
+    if bad:
+        raise ParameterError(f"mode {', '.join(bad)} is undamped under this damping (unbounded "
+                             "amplitude at resonance): add a damping that acts on it",
+                             key="damping", value=model.describe())
+
+
 @dataclass(frozen=True)
 class ChainSystem:
     """``M q'' + D q' + C q = k_e T(t)`` on the simplified chain.
@@ -85,8 +124,8 @@ class ChainSystem:
     force
         ``k_e``: generalised force of a unit torque at :attr:`node`.
     spring_damping
-        ``d_k`` of the springs as they act (zero without ``elements``): the damper part of the
-        spring torque.
+        The damper across every spring, ``d_k`` (with ``elements``) plus ``beta c_k`` (Rayleigh;
+        see :func:`spring_dampers`): the damper part of the spring torque.
     omega, labels, zetas
         Undamped natural frequencies [rad/s], labels and modal damping ratios of the chain.
     attrs
@@ -194,9 +233,11 @@ def chain_system(system: Vehicle | Network, gear: int | None = None,
     d_el = network.damping if model.elements else np.zeros(len(network.springs))
     d = network.damping_matrix(d_el) + _extra_damping(network, model, labels)
     zetas = model.mode_zetas(labels) if model.modal else np.zeros(len(labels))
+    _check_damped(network, d, labels, omega, model)
     return ChainSystem(network=network, node=node, damping=model,
                        mass=network.mass_matrix(), stiffness=network.stiffness_matrix(),
-                       damping_matrix=d, force=force, spring_damping=d_el, omega=omega,
+                       damping_matrix=d, force=force,
+                       spring_damping=spring_dampers(network, model, d_el), omega=omega,
                        labels=labels, zetas=zetas, attrs=attrs)
 
 
@@ -223,7 +264,8 @@ class StateSpaceSystem:
     input
         ``b``: the state derivative of a unit torque at :attr:`node`.
     spring_damping
-        ``d_k`` of the springs as they act (the damper part of the spring torque).
+        The damper across every spring (see :func:`spring_dampers`): the damper part of the
+        spring torque.
     omega, labels, zetas
         Natural frequencies [rad/s], labels and damping ratios of the modes at the first
         operating point.
@@ -345,6 +387,7 @@ def linearised_system(vehicle: Vehicle, gear: int, damping: str | DampingModel |
              "assumed_states": assumed, "not_linearisable": "; ".join(cannot) or "none"}
     return StateSpaceSystem(model=model, node=node, damping=model_spec, rpm_nodes=nodes,
                             jacobians=np.array(jacs), input=b,
-                            spring_damping=free.damping if model_spec.elements
-                            else np.zeros(len(free.springs)),
+                            spring_damping=spring_dampers(
+                                free, model_spec, free.damping if model_spec.elements
+                                else np.zeros(len(free.springs))),
                             omega=omega, labels=labels, zetas=zetas, attrs=attrs)
