@@ -26,10 +26,11 @@ def test_cli_json_keys_and_values():
                               "--element", "c7", "--json"])
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout)
-    assert {"rpm", "order", "gear", "amplitude_nm", "peaks"} <= set(data)
-    assert data["order"] == 1.5 and data["gear"] == 5
-    assert list(data["amplitude_nm"]) == ["c7"]
-    assert len(data["amplitude_nm"]["c7"]) == len(data["rpm"])
+    assert {"rpm", "orders", "gears", "response", "peaks"} <= set(data)
+    assert data["orders"] == [1.5] and data["gears"] == [5]
+    amp = data["response"]["5"]["1.5"]["amplitude_nm"]
+    assert list(amp) == ["c7"]
+    assert len(amp["c7"]) == len(data["rpm"])
     assert data["rpm"][0] == 600.0 and data["rpm"][-1] == 6000.0
     assert all(set(p) >= {"element", "rpm", "amplitude_nm", "mode_label"} for p in data["peaks"])
     # the highest peak is the DMF resonance crossed by the 1.5th order: 60 f / 1.5 rpm
@@ -55,7 +56,8 @@ def test_cli_pure_modal_amplitude_is_the_stiffness_torque():
                         100.0 * system.force)
     c7 = system.network.spring_names.index("c7")
     expect = system.network.stiffness[c7] * abs(system.network.twist_map[c7] @ q)
-    assert data["amplitude_nm"]["c7"][0] == pytest.approx(expect, rel=1e-12)
+    assert data["response"]["5"]["1.5"]["amplitude_nm"]["c7"][0] == pytest.approx(expect,
+                                                                                 rel=1e-12)
 
 
 def test_cli_writes_files(tmp_path):
@@ -178,7 +180,10 @@ def test_cli_linearised_boundary_and_modification():
     mod1 = json.loads(runner.invoke(app, [*args, "--modify", "mod1"]).stdout)
     assert orig["boundary"] == "linearised"
     # paper mod1 lowers the 1000 rpm sideshaft torque of the 1.5th order (§4.5, Figure 14)
-    assert mod1["amplitude_nm"]["c7"][0] < 0.8 * orig["amplitude_nm"]["c7"][0]
+    def c7(data):
+        return data["response"]["5"]["1.5"]["amplitude_nm"]["c7"][0]
+
+    assert c7(mod1) < 0.8 * c7(orig)
 
 
 def test_engine_excitation_from_text():

@@ -193,11 +193,13 @@ def test_refined_peaks_within_one_percent_of_a_fine_grid():
             for peak in res.peaks([spring]):
                 if peak["order"] != order:
                     continue
-                fine = np.linspace(peak["rpm"] * 0.97, peak["rpm"] * 1.03, 6001)
+                # the window stays on the grid (an edge maximum is a maximum on the grid)
+                fine = np.linspace(max(peak["rpm"] * 0.97, res.rpm[0]),
+                                   min(peak["rpm"] * 1.03, res.rpm[-1]), 6001)
                 ev = evaluate(system, [order], fine, exc)
                 k = list(system.network.spring_names).index(spring)
                 fine_max = np.max(np.abs(ev["stiffness_torque"] + ev["damper_torque"])[0, :, k])
-                grid_max = np.max(amp[(res.rpm > fine[0]) & (res.rpm < fine[-1])])
+                grid_max = np.max(amp[(res.rpm >= fine[0]) & (res.rpm <= fine[-1])])
                 assert grid_max == pytest.approx(fine_max, rel=0.01)
                 assert grid_max <= fine_max * (1 + 1e-9)
 

@@ -65,7 +65,13 @@ def response(
     """Forced response: torque amplitude of every shaft over engine speed, per order and gear.
 
     Solves (C - Omega^2 M + i Omega D) x = F for every order and speed, Omega = order 2 pi n/60,
-    with the excitation on the engine node. Prints the peaks (speed, amplitude, mode).
+    with the excitation on the engine node. Prints the peaks (speed, amplitude, mode; a maximum
+    at the first or last speed is marked "edge"). --json nests the amplitudes and phases by gear
+    and order. Examples:
+
+    \b
+    drivetrain response --gear 5 --order 1.5 --damping "shuffle=0.1, DMF=0.08, rest=0.02"
+    drivetrain response --gear 1 --gear 5 --order 1.5 --order 3 --element c7 --json
     """
     from drivetrain.response import forced_response, parse_damping
 
@@ -134,6 +140,7 @@ def _print(result, data: dict) -> None:
     for col in ("gear", "order", "element", "rpm", "amplitude [N m]", "mode"):
         table.add_column(col, justify="left" if col in ("element", "mode") else "right")
     for p in data["peaks"]:
-        table.add_row(str(p["gear"]), f"{p['order']:g}", p["element"], f"{p['rpm']:.0f}",
+        where = f"{p['rpm']:.0f}" + (" (edge)" if p.get("edge") else "")
+        table.add_row(str(p["gear"]), f"{p['order']:g}", p["element"], where,
                       f"{p['amplitude_nm']:.4g}", p["mode_label"])
     console.print(table)

@@ -23,7 +23,8 @@ from drivetrain._numba_cache import install as _install_cache
 
 _install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
 
-__all__ = ["harmonic_batch", "harmonic_batch_modal", "harmonic_solve", "peak_to_peak_kernel"]
+__all__ = ["harmonic_batch", "harmonic_batch_modal", "harmonic_solve", "harmonic_solve_slope",
+           "peak_to_peak_kernel"]
 
 
 @njit(cache=True)
@@ -392,6 +393,142 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                 for i in range(n):
                     out[s0 + s, i] = b[i]
     return out
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _band_resolve(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray,
+                  bi: np.ndarray, pr: np.ndarray, pi: np.ndarray) -> None:
+    """Solve with the factors :func:`_band_block` left (``L`` below the diagonal of ``zr``,
+    ``zi``; reciprocal pivots ``pr``, ``pi``) for new right-hand sides ``br + i bi``, in place:
+    ``L y = b``, then ``x = D^-1 y - L^T x`` from the last row up."""
+    n = br.shape[0]
+    for k in range(n):
+        xr = br[k]
+        xi = bi[k]
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                yr[s] -= lr[s] * xr[s] - li[s] * xi[s]
+                yi[s] -= lr[s] * xi[s] + li[s] * xr[s]
+    for k in range(n - 1, -1, -1):
+        ur = pr[k]
+        ui = pi[k]
+        xr = br[k]
+        xi = bi[k]
+        for s in range(nb):
+            t = xr[s] * ur[s] - xi[s] * ui[s]
+            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
+            xr[s] = t
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
+                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                         force: np.ndarray, omega: np.ndarray, domega: np.ndarray,
+                         torque: np.ndarray, dtorque: np.ndarray, bandwidth: int
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Phasors ``q`` and their engine-speed derivatives ``dq/dn``, each shape ``(S, n)``.
+
+    ``Z q = k_e F`` as :func:`harmonic_solve`; differentiating in the engine speed ``n``
+    (``Omega' = dOmega/dn``, ``F' = dF/dn``), ``Z q' = k_e F' - Omega' (-2 Omega M + i D) q``,
+    solved with the same factors (one extra forward and back substitution per speed).
+    """
+    n = mass.shape[0]
+    n_s = omega.size
+    bw = bandwidth
+    out = np.empty((n_s, n), dtype=np.complex128)
+    dout = np.empty((n_s, n), dtype=np.complex128)
+    mb = np.zeros((n, bw + 1))
+    cb = np.zeros((n, bw + 1))
+    db = np.zeros((n, bw + 1))
+    _to_band(mass, bw, mb)
+    _to_band(stiffness, bw, cb)
+    _to_band(damping, bw, db)
+    zr = np.empty((n, bw + 1, BLOCK))
+    zi = np.empty((n, bw + 1, BLOCK))
+    br = np.empty((n, BLOCK))
+    bi = np.empty((n, BLOCK))
+    cr = np.empty((n, BLOCK))
+    ci = np.empty((n, BLOCK))
+    pr = np.empty((n, BLOCK))
+    pi = np.empty((n, BLOCK))
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    fr = np.empty(BLOCK)
+    fi = np.empty(BLOCK)
+    gr = np.empty(BLOCK)
+    gi = np.empty(BLOCK)
+    tol = np.empty(BLOCK)
+    z = np.empty((n, n), dtype=np.complex128)
+    b = np.empty(n, dtype=np.complex128)
+    for s0 in range(0, n_s, BLOCK):
+        nb = min(BLOCK, n_s - s0)
+        w = omega[s0:s0 + nb]
+        for s in range(nb):
+            fr[s] = torque[s0 + s].real
+            fi[s] = torque[s0 + s].imag
+        for i in range(n):
+            fe = force[i]
+            for s in range(nb):
+                br[i, s] = fe * fr[s]
+                bi[i, s] = fe * fi[s]
+        _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+        for s in range(nb):
+            if not ok[s]:
+                _pivoted_at(mass, stiffness, damping, force, w[s], torque[s0 + s], z, b)
+                for i in range(n):
+                    br[i, s] = b[i].real
+                    bi[i, s] = b[i].imag
+        # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q
+        for i in range(n):
+            fe = force[i]
+            for s in range(nb):
+                sr = 0.0
+                si = 0.0
+                for j in range(n):
+                    mij = -2.0 * w[s] * mass[i, j]
+                    dij = damping[i, j]
+                    sr += mij * br[j, s] - dij * bi[j, s]
+                    si += mij * bi[j, s] + dij * br[j, s]
+                dw = domega[s0 + s]
+                cr[i, s] = fe * dtorque[s0 + s].real - dw * sr
+                ci[i, s] = fe * dtorque[s0 + s].imag - dw * si
+        _band_resolve(bw, nb, zr, zi, cr, ci, pr, pi)
+        for s in range(nb):
+            if ok[s]:
+                for i in range(n):
+                    out[s0 + s, i] = complex(br[i, s], bi[i, s])
+                    dout[s0 + s, i] = complex(cr[i, s], ci[i, s])
+            else:
+                w2 = w[s] * w[s]
+                for i in range(n):
+                    out[s0 + s, i] = complex(br[i, s], bi[i, s])
+                # the factors are invalid here: rebuild b = rhs and solve densely
+                for i in range(n):
+                    acc = complex(force[i] * dtorque[s0 + s].real,
+                                  force[i] * dtorque[s0 + s].imag)
+                    for j in range(n):
+                        acc -= domega[s0 + s] * complex(-2.0 * w[s] * mass[i, j],
+                                                        damping[i, j]) * out[s0 + s, j]
+                    b[i] = acc
+                    for j in range(n):
+                        z[i, j] = complex(stiffness[i, j] - w2 * mass[i, j],
+                                          w[s] * damping[i, j])
+                _solve_pivoted(z, b)
+                for i in range(n):
+                    dout[s0 + s, i] = b[i]
+    return out, dout
 
 
 _COS_TAYLOR = np.array([1.0 / ((2 * n) * (2 * n - 1)) for n in range(8, 0, -1)])

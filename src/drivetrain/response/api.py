@@ -115,8 +115,9 @@ def forced_response(
     node
         Excitation node; default the engine torque node of the vehicle file.
     refine
-        Add the exact peak speed of every spring torque near every resonance to the grid
-        (golden-section search; see :func:`~drivetrain.response.harmonic.refine_peaks`).
+        Add the exact peak speed of every spring torque to the grid wherever its slope turns
+        from rising to falling between two speeds, the first and last interval included (see
+        :func:`~drivetrain.response.harmonic.refine_peaks`).
     operating_torque, operating_rpm
         Linearised boundary: mean engine torque of the operating point [N*m] (default road
         load) and the speeds at which the model is linearised (default every 250 rpm).
@@ -154,11 +155,9 @@ def forced_response(
     systems = {g: build_system(vehicle, None if is_network else g, model, boundary, node, grid,
                                operating_torque, operating_rpm) for g in gears}
     extra: list[np.ndarray] = []
-    if refine and grid.size >= 3:
+    if refine and grid.size >= 2:
         for system in systems.values():
-            res = evaluate(system, order_list, grid, exc)
-            amp = np.abs(res["stiffness_torque"] + res["damper_torque"])
-            extra.append(refine_peaks(system, order_list, grid, amp, exc))
+            extra.append(refine_peaks(system, order_list, grid, exc))
     refined = np.concatenate(extra) if extra else np.empty(0)
     full = np.unique(np.concatenate([grid, refined]))
     # drop refined points closer than 1e-9 relative to a neighbour (duplicates of a grid point)

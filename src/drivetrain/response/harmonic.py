@@ -22,10 +22,7 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.response.excitation import Excitation
 
-__all__ = ["evaluate", "peak_to_peak", "refine_peaks", "rpm_to_omega"]
-
-GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-
+__all__ = ["amplitude_slope", "evaluate", "peak_to_peak", "refine_peaks", "rpm_to_omega"]
 
 def rpm_to_omega(orders: Sequence[float], rpm: np.ndarray) -> np.ndarray:
     """``Omega = k 2 pi n / 60`` [rad/s], shape ``(n_orders, n_rpm)``."""
@@ -68,28 +65,71 @@ def evaluate(system: Any, orders: Sequence[float], rpm: np.ndarray,
     return out
 
 
-def _torque_amplitude(system: Any, order: np.ndarray, rpm: np.ndarray,
-                      excitation: Excitation, orders: Sequence[float]) -> np.ndarray:
-    """``|T|`` of every spring at pairs (order index, rpm), shape ``(P, m)``."""
-    out = np.empty((rpm.size, len(system.network.springs)))
-    for i, o in enumerate(orders):
-        sel = order == i
-        if not np.any(sel):
-            continue
-        res = evaluate(system, [o], rpm[sel], excitation)
-        out[sel] = np.abs(res["stiffness_torque"][0] + res["damper_torque"][0])
-    return out
+def amplitude_slope(system: Any, orders: np.ndarray | Sequence[float], rpm: np.ndarray,
+                    excitation: Excitation) -> tuple[np.ndarray, np.ndarray]:
+    """Torque amplitude ``|T|`` of every spring and its slope ``d|T|/dn`` [N*m/rpm] at pairs
+    (order, engine speed), shapes ``(P, m)``.
+
+    Chain: exact, ``d|T|/dn = Re(conj(T) T') / |T|`` with ``T = (c_k + i Omega d_k) g_k^T q``,
+    ``T' = i Omega' d_k g_k^T q + (c_k + i Omega d_k) g_k^T q'`` and ``q'`` from the same
+    factorisation (:func:`~drivetrain.response._kernels.harmonic_solve_slope`); the excitation's
+    own slope ``dF/dn`` by a central difference of its phasors (exact for a flat or linearly
+    interpolated one between its knots). Linearised boundary: central differences of ``|T|``
+    (step ``1e-6 n``).
+    """
+    order = np.asarray(orders, dtype=float)
+    rpm = np.asarray(rpm, dtype=float)
+    uniq, inv = np.unique(order, return_inverse=True)
+
+    def phasors(x: np.ndarray) -> np.ndarray:
+        out = np.empty(x.size, dtype=complex)
+        for i, o in enumerate(uniq):
+            sel = inv == i
+            out[sel] = excitation.phasors([float(o)], x[sel])[0]
+        return out
+
+    h = 1e-6 * np.maximum(rpm, 1.0)
+    f = phasors(rpm)
+    w = order * rpm * (math.pi / 30.0)
+    dw = order * (math.pi / 30.0)
+    if system.boundary != "chain":
+        def amp(x: np.ndarray) -> np.ndarray:
+            wx = order * x * (math.pi / 30.0)
+            stiff, damp = system.spring_parts(wx, system.solve(wx, phasors(x), x))
+            return np.abs(stiff + damp)
+
+        return amp(rpm), (amp(rpm + h) - amp(rpm - h)) / (2.0 * h)[:, None]
+    df = (phasors(rpm + h) - phasors(rpm - h)) / (2.0 * h)
+    from drivetrain.response._kernels import harmonic_solve_slope
+
+    q, dq = harmonic_solve_slope(system.mass, system.stiffness, system.damping_matrix,
+                                 system.force, np.ascontiguousarray(w),
+                                 np.ascontiguousarray(dw), f, df, system.bandwidth)
+    g = system.network.twist_map
+    c = system.network.stiffness
+    d = system.spring_damping
+    tw, dtw = q @ g.T, dq @ g.T
+    coef = c + 1j * w[:, None] * d
+    t = coef * tw
+    dt = 1j * dw[:, None] * d * tw + coef * dtw
+    a = np.abs(t)
+    slope = np.real(np.conj(t) * dt) / np.where(a > 0.0, a, 1.0)
+    return a, slope
 
 
-def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray, amplitude: np.ndarray,
-                 excitation: Excitation, *, iterations: int = 48) -> np.ndarray:
-    """Engine speeds of the peaks of every spring torque, located by golden-section search.
+def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray,
+                 excitation: Excitation, *, rtol: float = 1e-10,
+                 iterations: int = 60) -> np.ndarray:
+    """Engine speeds of the peaks of every spring torque between grid speeds.
 
-    Candidates: every interior local maximum of ``amplitude`` (K, R, m) on the grid and every
-    Campbell crossing ``n = 60 f_i / k`` of an undamped natural frequency inside the grid (a
-    peak narrower than the grid spacing is found there). Each candidate is bracketed by its grid
-    neighbours and maximised per spring (``iterations`` golden-section steps shrink the bracket
-    by ``0.618**48 ~ 1e-10``), all brackets at once.
+    The slope ``d|T|/dn`` (:func:`amplitude_slope`) is evaluated on the grid and at every
+    Campbell crossing ``n = 60 f_i / k`` of an undamped natural frequency inside it (so that a
+    peak narrower than the grid spacing is bracketed too). Wherever it changes sign from
+    positive to negative between two neighbouring speeds, the first and last grid intervals
+    included, a maximum lies in between: its speed is the root of the slope, found by the
+    Illinois variant of regula falsi (superlinear, the bracket kept), all brackets at once, to
+    ``rtol`` relative. A maximum on the grid's edge needs no refinement: the amplitude is largest
+    at the edge itself (:meth:`ForcedResponse.peaks` flags it).
 
     Returns
     -------
@@ -97,54 +137,49 @@ def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray, amplitud
         The peak speeds [rpm] (unsorted, possibly repeated).
     """
     rpm = np.asarray(rpm, dtype=float)
-    if rpm.size < 3:
+    if rpm.size < 2:
         return np.empty(0)
-    lo_list, hi_list, order_list, spring_list = [], [], [], []
-    m = amplitude.shape[2]
-    for ki, order in enumerate(orders):
-        for s in range(m):
-            a = amplitude[ki, :, s]
-            idx = np.flatnonzero((a[1:-1] >= a[:-2]) & (a[1:-1] >= a[2:]) & (a[1:-1] > 0)) + 1
-            for i in idx:
-                lo_list.append(rpm[i - 1])
-                hi_list.append(rpm[i + 1])
-                order_list.append(ki)
-                spring_list.append(s)
+    pts = [rpm]
+    for order in orders:
         crossings = 60.0 * system.omega / (2.0 * math.pi) / order
-        for c in crossings[(crossings > rpm[0]) & (crossings < rpm[-1])]:
-            j = int(np.searchsorted(rpm, c))
-            for s in range(m):
-                lo_list.append(rpm[max(j - 1, 0)])
-                hi_list.append(rpm[min(j, rpm.size - 1)] if rpm[min(j, rpm.size - 1)] > c
-                               else rpm[min(j + 1, rpm.size - 1)])
-                order_list.append(ki)
-                spring_list.append(s)
-    if not lo_list:
+        pts.append(crossings[(crossings > rpm[0]) & (crossings < rpm[-1])])
+    grid = np.unique(np.concatenate(pts))
+    k = len(orders)
+    order_of = np.repeat(np.asarray(orders, dtype=float), grid.size)
+    _, slope = amplitude_slope(system, order_of, np.tile(grid, k), excitation)
+    slope = slope.reshape(k, grid.size, -1)
+    ki, ii, si = np.nonzero((slope[:, :-1, :] > 0.0) & (slope[:, 1:, :] < 0.0))
+    if ki.size == 0:
         return np.empty(0)
-    lo = np.array(lo_list)
-    hi = np.array(hi_list)
-    oi = np.array(order_list)
-    si = np.array(spring_list)
-    rows = np.arange(lo.size)
-
-    def value(x: np.ndarray) -> np.ndarray:
-        return _torque_amplitude(system, oi, x, excitation, orders)[rows, si]
-
-    x1 = hi - GOLDEN * (hi - lo)
-    x2 = lo + GOLDEN * (hi - lo)
-    f1, f2 = value(x1), value(x2)
+    lo, hi = grid[ii], grid[ii + 1]
+    s_lo, s_hi = slope[ki, ii, si], slope[ki, ii + 1, si]
+    o = np.asarray(orders, dtype=float)[ki]
+    rows = np.arange(ki.size)
+    side = np.zeros(ki.size, dtype=np.int8)  # which end moved last: -1 lo, +1 hi
+    x = 0.5 * (lo + hi)
+    active = np.ones(ki.size, dtype=bool)
     for _ in range(iterations):
-        left = f1 >= f2  # the maximum lies in [lo, x2]
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        new_x1 = np.where(left, hi - GOLDEN * (hi - lo), x2)
-        new_x2 = np.where(left, x1, lo + GOLDEN * (hi - lo))
-        x1, x2 = new_x1, new_x2
-        fresh = np.where(left, x1, x2)
-        f_new = value(fresh)
-        f1, f2 = np.where(left, f_new, f2), np.where(left, f1, f_new)
-    best = 0.5 * (lo + hi)
-    return best
+        sel = np.flatnonzero(active)
+        if sel.size == 0:
+            break
+        x_new = lo[sel] - s_lo[sel] * (hi[sel] - lo[sel]) / (s_hi[sel] - s_lo[sel])
+        x_new = np.clip(x_new, lo[sel], hi[sel])
+        _, sl = amplitude_slope(system, o[sel], x_new, excitation)
+        s_new = sl[rows[: sel.size], si[sel]]
+        up = s_new > 0.0
+        # Illinois: halve the stale end's slope when the same end moved twice
+        stale_hi = up & (side[sel] == -1)
+        stale_lo = ~up & (side[sel] == 1)
+        s_hi[sel[stale_hi]] *= 0.5
+        s_lo[sel[stale_lo]] *= 0.5
+        lo[sel[up]], s_lo[sel[up]] = x_new[up], s_new[up]
+        hi[sel[~up]], s_hi[sel[~up]] = x_new[~up], s_new[~up]
+        side[sel] = np.where(up, -1, 1)
+        done = (np.abs(x_new - x[sel]) <= rtol * x_new) | (s_new == 0.0) | (
+            hi[sel] - lo[sel] <= rtol * x_new)
+        x[sel] = x_new
+        active[sel[done]] = False
+    return x
 
 
 def _base_order(orders: Sequence[float]) -> Fraction:

@@ -14,7 +14,14 @@ from drivetrain.response.damping import DampingModel
 from drivetrain.response.excitation import Excitation
 from drivetrain.results import DatasetResult, split_state
 
-__all__ = ["ForcedResponse", "build_dataset"]
+__all__ = ["SPRING_TORQUE", "ForcedResponse", "build_dataset"]
+
+SPRING_TORQUE = ("torque through spring k = (c_k + i Omega (d_k + beta c_k)) g_k^T q: stiffness, "
+                 "element damper and Rayleigh beta C (a damper beta c_k across each spring); "
+                 "Rayleigh alpha M and modal damping act on the absolute motion, not through "
+                 "the springs")
+"""The convention of ``torque_amplitude`` (see :func:`drivetrain.response.system.spring_dampers`),
+stored in every result's attributes."""
 
 
 def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarray]],
@@ -59,7 +66,8 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
                                        "long_name": "|c_k g_k^T q|"}),
         "stiffness_torque_phase": (dims_s, np.angle(stiff), {"units": "rad"}),
         "damper_torque_amplitude": (dims_s, np.abs(damp), {"units": "N*m",
-                                    "long_name": "|i Omega d_k g_k^T q| (element dampers)"}),
+                                    "long_name": "|i Omega (d_k + beta c_k) g_k^T q| (element "
+                                    "dampers and Rayleigh beta C)"}),
         "damper_torque_phase": (dims_s, np.angle(damp), {"units": "rad"}),
         "angle_amplitude": (dims_b, np.abs(angle), {"units": "rad"}),
         "angle_phase": (dims_b, np.angle(angle), {"units": "rad"}),
@@ -85,6 +93,7 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
         data["vehicle_acceleration_amplitude"] = (("gear", "order", "rpm"),
                                                   np.abs(v) * omega[None], {"units": "m/s^2"})
     attrs = {"boundary": boundary, "damping": damping.describe(),
+             "spring_torque": SPRING_TORQUE,
              "excitation": excitation.describe(), "node": first.node,
              **{k: v for k, v in first.attrs.items() if k != "gear"
                 and isinstance(v, int | float | str)}}
@@ -164,7 +173,12 @@ class ForcedResponse(DatasetResult):
 
     def peaks(self, springs: Sequence[str] | None = None) -> list[dict[str, Any]]:
         """Local maxima of every spring torque over engine speed, each with the label of the
-        mode whose natural frequency is nearest to the excitation frequency there."""
+        mode whose natural frequency is nearest to the excitation frequency there.
+
+        A maximum at the first or last speed (the amplitude falls into the grid from there) is
+        listed with ``edge=True``: the grid cuts it off, the true peak may lie outside; interior
+        maxima have ``edge=False``.
+        """
         d = self.dataset
         springs = list(springs) if springs is not None else [str(s) for s in d["spring"].values]
         out = []
@@ -172,42 +186,56 @@ class ForcedResponse(DatasetResult):
         for g in d["gear"].values:
             nat = d["natural_frequency"].sel(gear=g).values
             labels = d["mode_label"].sel(gear=g).values
+            valid = np.isfinite(nat) & (nat > 0)
             for o in d["order"].values:
                 for s in springs:
                     a = d["torque_amplitude"].sel(gear=g, order=o, spring=s).values
-                    if a.size < 3:
+                    if a.size < 2:
                         continue
-                    idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
-                    for i in idx:
+                    idx = list(np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1)
+                    edges = [i for i, j in ((0, 1), (a.size - 1, a.size - 2)) if a[i] > a[j]]
+                    for i in sorted({*idx, *edges}):
                         f = float(float(o) * rpm[i] / 60.0)
-                        valid = np.isfinite(nat) & (nat > 0)
                         j = int(np.argmin(np.where(valid, np.abs(np.log(f / np.where(
                             valid, nat, 1.0))), np.inf)))
                         out.append({"element": s, "gear": int(g), "order": float(o),
                                     "rpm": float(rpm[i]), "frequency_hz": f,
-                                    "amplitude_nm": float(a[i]), "mode_label": str(labels[j])})
+                                    "amplitude_nm": float(a[i]), "mode_label": str(labels[j]),
+                                    "edge": bool(i in edges)})
         return out
 
     def to_dict(self, springs: Sequence[str] | None = None) -> dict[str, Any]:
-        """JSON-ready: ``rpm``, ``order``, ``gear``, ``amplitude_nm`` (spring -> list over
-        ``rpm``; first gear and order when several), ``peaks``, and the damping, boundary and
-        excitation."""
+        """JSON-ready, nested by gear and order.
+
+        ``rpm`` (the speeds, refined peaks included), ``gears``, ``orders``, ``response``:
+        ``{gear: {order: {"amplitude_nm": {spring: [...]}, "phase_rad": {spring: [...]}}}}``
+        (keys as text, e.g. ``"5"`` and ``"1.5"``; the phase of ``Re(T e^{i k theta})``),
+        ``peaks`` (each with ``edge``: a maximum at the first or last speed of the grid, where
+        the true peak may lie outside it), the damping, boundary, excitation and the spring
+        torque convention.
+        """
         d = self.dataset
-        g = self._gear(None)
-        o = self._order(None)
         springs = list(springs) if springs is not None else [str(s) for s in d["spring"].values]
-        amp = {s: [float(v) for v in self.amplitude(s, o, g)] for s in springs}
         orders = [float(v) for v in d["order"].values]
         gears = [int(v) for v in d["gear"].values]
-        return {"rpm": [float(r) for r in self.rpm],
-                "order": orders[0] if len(orders) == 1 else orders,
-                "gear": gears[0] if len(gears) == 1 else gears,
-                "amplitude_nm": amp,
-                "peaks": [{k: p[k] for k in ("element", "rpm", "amplitude_nm", "mode_label",
-                                            "gear", "order")}
+        amp = d["torque_amplitude"].sel(spring=springs).values
+        phase = d["torque_phase"].sel(spring=springs).values
+        response = {
+            str(g): {f"{o:g}": {
+                "amplitude_nm": {s: [float(v) for v in amp[gi, oi, :, si]]
+                                 for si, s in enumerate(springs)},
+                "phase_rad": {s: [float(v) for v in phase[gi, oi, :, si]]
+                              for si, s in enumerate(springs)}}
+                for oi, o in enumerate(orders)}
+            for gi, g in enumerate(gears)}
+        return {"rpm": [float(r) for r in self.rpm], "gears": gears, "orders": orders,
+                "response": response,
+                "peaks": [{k: p[k] for k in ("element", "gear", "order", "rpm", "amplitude_nm",
+                                            "mode_label", "edge")}
                           for p in self.peaks(springs)],
                 "damping": d.attrs.get("damping", ""), "boundary": d.attrs.get("boundary", ""),
-                "excitation": d.attrs.get("excitation", "")}
+                "excitation": d.attrs.get("excitation", ""),
+                "spring_torque": d.attrs.get("spring_torque", "")}
 
     def summary(self) -> list[str]:
         d = self.dataset
