@@ -192,3 +192,25 @@ def test_readme_label_example_is_finite_and_sensible():
         h = 1.0 / (w2[None, :] - w[:, None] ** 2 + 2j * zeta * np.sqrt(w2) * w[:, None])
         np.testing.assert_allclose(amp.sel(gear=gear, order=1.5).values,
                                    np.abs(h @ part.T), rtol=1e-8)
+
+
+def test_readme_mod1_numbers():
+    """README: the ranking's scaled mod1 pair (c2 x0.529, c7 = c8 x2) gives -40 %, the exact
+    mod1 of eq. (22) -43.3 % (c7 torque, order 1.5, 900-1500 rpm, 5th gear)."""
+    import re
+    from pathlib import Path
+
+    from drivetrain.response.sensitivity import AmplitudeTarget
+
+    text = " ".join(Path(__file__).resolve().parents[2].joinpath("README.md").read_text()
+                    .split())
+    m = re.search(r"\(c2 x0\.529, c7 = c8 x2\) gives (-\d+) %, the exact mod1 of eq\. \(22\) "
+                  r"\(c2 x0\.5, c7 = c8 x2\) (-[\d.]+) %", text)
+    assert m, "the README sentence changed"
+    target = AmplitudeTarget("c7", 1.5, 5, (900.0, 1500.0))
+    orig = target.value(CAR)[0]
+    scaled = target.value(CAR.modify("c2*=0.529, c7*=2, c8=c7"))[0] / orig - 1
+    exact = target.value(CAR.modify("mod1"))[0] / orig - 1
+    assert CAR.modifications["mod1"][0] == "c2*=0.5, c7*=2, c8=c7"
+    assert 100 * scaled == pytest.approx(float(m.group(1)), abs=0.5)
+    assert 100 * exact == pytest.approx(float(m.group(2)), abs=0.05)
