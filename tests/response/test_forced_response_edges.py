@@ -214,3 +214,35 @@ def test_readme_mod1_numbers():
     assert CAR.modifications["mod1"][0] == "c2*=0.5, c7*=2, c8=c7"
     assert 100 * scaled == pytest.approx(float(m.group(1)), abs=0.5)
     assert 100 * exact == pytest.approx(float(m.group(2)), abs=0.05)
+
+
+@pytest.mark.parametrize("damping", ["elements", "elements, zeta=0.02", "rayleigh=0.5,1e-4"])
+def test_full_order_response_equals_a_stacked_numpy_solve(damping):
+    """The benchmark's work (6 gears x 3 orders, peaks refined by the compiled kernel): every
+    spring torque (amplitude and phase) equals np.linalg.solve on the assembled matrices at the
+    same speeds to 1e-11, and the compiled refinement finds the same peaks as the Python one."""
+    from drivetrain.response import harmonic
+    from drivetrain.response.excitation import FlatExcitation
+
+    orders = [1.5, 3.0, 4.5]
+    res = forced_response(CAR, orders=orders, damping=damping, rpm=np.linspace(600, 7000, 500))
+    for gear, system in res.systems.items():
+        w = np.asarray(orders)[:, None] * res.rpm[None, :] * RPM
+        z = (system.stiffness - w[..., None, None] ** 2 * system.mass
+             + 1j * w[..., None, None] * system.damping_matrix)
+        q = np.linalg.solve(z, np.broadcast_to(100.0 * system.force, w.shape + (8,))[..., None]
+                            )[..., 0]
+        net = system.network
+        t = (net.stiffness + 1j * w[..., None] * system.spring_damping) * (q @ net.twist_map.T)
+        sel = res.dataset.sel(gear=gear)
+        got = sel["torque_amplitude"].values * np.exp(1j * sel["torque_phase"].values)
+        np.testing.assert_allclose(got, t, rtol=1e-11, atol=0)
+        compiled = np.sort(harmonic.refine_peaks(system, orders, np.linspace(600, 7000, 500),
+                                                 FlatExcitation(100.0)))
+
+        class Table(FlatExcitation):  # the same excitation, not taking the compiled path
+            pass
+
+        python = np.sort(harmonic.refine_peaks(system, orders, np.linspace(600, 7000, 500),
+                                               Table(100.0)))
+        np.testing.assert_allclose(compiled, python, rtol=1e-9)

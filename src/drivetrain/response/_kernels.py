@@ -24,7 +24,7 @@ from drivetrain._numba_cache import install as _install_cache
 _install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
 
 __all__ = ["harmonic_batch", "harmonic_batch_modal", "harmonic_solve", "harmonic_solve_slope",
-           "peak_to_peak_kernel"]
+           "peak_to_peak_kernel", "refine_chain"]
 
 
 @njit(cache=True)
@@ -529,6 +529,138 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
                 for i in range(n):
                     dout[s0 + s, i] = b[i]
     return out, dout
+
+
+@njit(cache=True)
+def _slopes(q: np.ndarray, dq: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
+            w: np.ndarray, dw: np.ndarray, spring: int, out: np.ndarray) -> None:
+    """``d|T_k|/dn`` from ``q``, ``q'`` (see :func:`drivetrain.response.harmonic.amplitude_slope`)
+    of every spring (``spring < 0``, ``out`` shape ``(S, m)``) or of one (``out`` ``(S, 1)``)."""
+    n_s, n = q.shape
+    m = twist.shape[0]
+    for s in range(n_s):
+        for k in range(m):
+            if spring >= 0 and k != spring:
+                continue
+            tw = 0.0 + 0.0j
+            dtw = 0.0 + 0.0j
+            for i in range(n):
+                g = twist[k, i]
+                if g != 0.0:
+                    tw += g * q[s, i]
+                    dtw += g * dq[s, i]
+            coef = complex(c[k], w[s] * d[k])
+            t = coef * tw
+            dt = complex(0.0, dw[s] * d[k]) * tw + coef * dtw
+            a = abs(t)
+            val = (t.real * dt.real + t.imag * dt.imag) / a if a > 0.0 else 0.0
+            out[s, 0 if spring >= 0 else k] = val
+
+
+@njit(cache=True)
+def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                 force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
+                 order: np.ndarray, rpm: np.ndarray, torque: np.ndarray, bandwidth: int,
+                 rtol: float, iterations: int) -> np.ndarray:
+    """Peak speeds of every spring torque of the chain under an excitation constant in speed
+    (the compiled :func:`drivetrain.response.harmonic.refine_peaks`).
+
+    Parameters
+    ----------
+    order, rpm, torque
+        Per point: the order [1/rev], the engine speed [rpm] (ascending within each order, the
+        points of one order contiguous) and the excitation phasor of that order [N*m].
+    c, d
+        Stiffness and damper across every spring (``d_k + beta c_k``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The root of ``d|T_k|/dn`` in every interval between neighbouring points of one order
+        where it turns from positive to negative (Illinois regula falsi to ``rtol``).
+    """
+    n_p = rpm.size
+    m = twist.shape[0]
+    k30 = np.pi / 30.0
+    w = order * rpm * k30
+    dw = order * k30
+    zero = np.zeros(n_p, dtype=np.complex128)
+    q, dq = harmonic_solve_slope(mass, stiffness, damping, force, w, dw, torque, zero,
+                                 bandwidth)
+    slope = np.empty((n_p, m))
+    _slopes(q, dq, twist, c, d, w, dw, -1, slope)
+    count = 0
+    for p in range(n_p - 1):
+        if order[p + 1] == order[p]:
+            for k in range(m):
+                if slope[p, k] > 0.0 and slope[p + 1, k] < 0.0:
+                    count += 1
+    lo = np.empty(count)
+    hi = np.empty(count)
+    s_lo = np.empty(count)
+    s_hi = np.empty(count)
+    spring = np.empty(count, dtype=np.int64)
+    point = np.empty(count, dtype=np.int64)
+    j = 0
+    for p in range(n_p - 1):
+        if order[p + 1] == order[p]:
+            for k in range(m):
+                if slope[p, k] > 0.0 and slope[p + 1, k] < 0.0:
+                    lo[j] = rpm[p]
+                    hi[j] = rpm[p + 1]
+                    s_lo[j] = slope[p, k]
+                    s_hi[j] = slope[p + 1, k]
+                    spring[j] = k
+                    point[j] = p
+                    j += 1
+    x = 0.5 * (lo + hi)
+    side = np.zeros(count, dtype=np.int8)
+    active = np.ones(count, dtype=np.bool_)
+    sel = np.empty(count, dtype=np.int64)
+    one_row = np.empty((1, 1))
+    wq = np.empty(count)
+    dwq = np.empty(count)
+    tq = np.empty(count, dtype=np.complex128)
+    xq = np.empty(count)
+    for _ in range(iterations):
+        n_a = 0
+        for b in range(count):  # the active brackets, solved together
+            if active[b]:
+                p = point[b]
+                xn = lo[b] - s_lo[b] * (hi[b] - lo[b]) / (s_hi[b] - s_lo[b])
+                xn = min(max(xn, lo[b]), hi[b])
+                sel[n_a] = b
+                xq[n_a] = xn
+                wq[n_a] = order[p] * xn * k30
+                dwq[n_a] = dw[p]
+                tq[n_a] = torque[p]
+                n_a += 1
+        if n_a == 0:
+            break
+        qb, dqb = harmonic_solve_slope(mass, stiffness, damping, force, wq[:n_a], dwq[:n_a],
+                                       tq[:n_a], zero[:n_a], bandwidth)
+        for a in range(n_a):
+            b = sel[a]
+            xn = xq[a]
+            _slopes(qb[a:a + 1], dqb[a:a + 1], twist, c, d, wq[a:a + 1], dwq[a:a + 1],
+                    spring[b], one_row)
+            sn = one_row[0, 0]
+            if sn > 0.0:
+                if side[b] == -1:
+                    s_hi[b] *= 0.5  # Illinois: the same end moved twice
+                lo[b] = xn
+                s_lo[b] = sn
+                side[b] = -1
+            else:
+                if side[b] == 1:
+                    s_lo[b] *= 0.5
+                hi[b] = xn
+                s_hi[b] = sn
+                side[b] = 1
+            if abs(xn - x[b]) <= rtol * xn or sn == 0.0 or hi[b] - lo[b] <= rtol * xn:
+                active[b] = False
+            x[b] = xn
+    return x
 
 
 _COS_TAYLOR = np.array([1.0 / ((2 * n) * (2 * n - 1)) for n in range(8, 0, -1)])

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from drivetrain.errors import ParameterError
-from drivetrain.response.excitation import Excitation
+from drivetrain.response.excitation import Excitation, FlatExcitation
 
 __all__ = ["amplitude_slope", "evaluate", "peak_to_peak", "refine_peaks", "rpm_to_omega"]
 
@@ -146,6 +146,14 @@ def refine_peaks(system: Any, orders: Sequence[float], rpm: np.ndarray,
     grid = np.unique(np.concatenate(pts))
     k = len(orders)
     order_of = np.repeat(np.asarray(orders, dtype=float), grid.size)
+    if system.boundary == "chain" and type(excitation) is FlatExcitation:  # exact: F constant
+        from drivetrain.response._kernels import refine_chain
+
+        return refine_chain(system.mass, system.stiffness, system.damping_matrix, system.force,
+                            system.network.twist_map, system.network.stiffness,
+                            system.spring_damping, order_of, np.tile(grid, k),
+                            np.full(order_of.size, complex(excitation.amplitude)),
+                            system.bandwidth, rtol, iterations)
     _, slope = amplitude_slope(system, order_of, np.tile(grid, k), excitation)
     slope = slope.reshape(k, grid.size, -1)
     ki, ii, si = np.nonzero((slope[:, :-1, :] > 0.0) & (slope[:, 1:, :] < 0.0))

@@ -40,6 +40,13 @@ RPM = math.pi / 30.0
 def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[str]]:
     """Undamped natural frequencies [rad/s] and energy-based labels (as
     :func:`drivetrain.modal.modal_analysis`, without building its dataset)."""
+    omega, labels, _ = _modes(network, groups)
+    return omega, labels
+
+
+def _modes(network: Network, groups: dict[str, str]
+           ) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """:func:`_labels` and the mass-normalised undamped mode shapes (columns)."""
     from drivetrain.modal.labels import mode_labels
     from drivetrain.modal.solve import eigh_generalized
     from drivetrain.sensitivity.coefficients import energy_fractions
@@ -52,7 +59,7 @@ def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[
     frequency = np.sqrt(omega2) / (2.0 * math.pi)
     labels = mode_labels(frequency, phi, kappa, network.spring_names, network.inertia_names,
                          groups)
-    return 2.0 * math.pi * frequency, list(labels)
+    return 2.0 * math.pi * frequency, list(labels), shapes
 
 
 def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> np.ndarray:
@@ -85,17 +92,13 @@ def spring_dampers(network: Network, model: DampingModel, element: np.ndarray) -
     return d
 
 
-def _check_damped(network: Network, damping: np.ndarray, labels: list[str],
+def _check_damped(shapes: np.ndarray, damping: np.ndarray, labels: list[str],
                   omega: np.ndarray, model: DampingModel) -> None:
     """Refuse damping that leaves an undamped mode undamped: with ``D`` positive semidefinite,
     ``v^T D v = 0`` means ``D v = 0``, so ``v`` stays an undamped mode of the damped chain and
     its resonance amplitude is unbounded."""
-    from drivetrain.modal.solve import eigh_generalized
-
     if not labels:
         return
-    mass = network.mass_matrix()
-    _, shapes = eigh_generalized(network.stiffness_matrix(), mass, network.rigid_body_modes)
     # modal damping ratio of the diagonal term, v^T D v / (2 omega), v mass-normalised; 1e-12
     # lies far above the round-off of this projection (~1e-16 of the largest 2 zeta omega)
     ratio = np.einsum("ji,jk,ki->i", shapes, damping, shapes) / (2.0 * np.maximum(omega, 1e-300))
@@ -229,11 +232,11 @@ def chain_system(system: Vehicle | Network, gear: int | None = None,
     force = network.node_map(node)
     if not np.any(force):
         raise ParameterError("the excitation node is fixed", key="node", value=node)
-    omega, labels = _labels(network, groups)
+    omega, labels, shapes = _modes(network, groups)
     d_el = network.damping if model.elements else np.zeros(len(network.springs))
     d = network.damping_matrix(d_el) + _extra_damping(network, model, labels)
     zetas = model.mode_zetas(labels) if model.modal else np.zeros(len(labels))
-    _check_damped(network, d, labels, omega, model)
+    _check_damped(shapes, d, labels, omega, model)
     return ChainSystem(network=network, node=node, damping=model,
                        mass=network.mass_matrix(), stiffness=network.stiffness_matrix(),
                        damping_matrix=d, force=force,

@@ -1,0 +1,93 @@
+"""Benchmark (issue 21): the full order response against numpy doing the same work stacked.
+
+Work: the reference chain, 6 gears x 3 orders (1.5, 3, 4.5) x 500 speeds (600-7000 rpm),
+``damping="elements"``, flat 100 N m excitation.
+
+* ``drivetrain``: :func:`drivetrain.response.forced_response` with every output (all spring
+  torques, stiffness and damper parts, angles, speeds, accelerations, phases, the superposed
+  peak-to-peak) and the peaks refined (:func:`~drivetrain.response.harmonic.refine_peaks`),
+  the linear systems built inside the call;
+* ``numpy``: on the unrefined grid, from the assembled ``M``, ``C``, ``D`` of the six chains:
+  build the 9000 complex 8x8 ``Z = C - Omega^2 M + i Omega D``, one stacked
+  :func:`numpy.linalg.solve`, amplitude and phase of every spring torque.
+
+Prints the median of ``repeats`` runs of each (interleaved, one core) and their ratio
+``drivetrain / numpy`` (1.0: as fast as numpy's unrefined stacked solve), with the load
+average, since the machine may be shared. Usage::
+
+    python benchmarks/bench_forced_response_ratio.py [REPEATS]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core, before numpy/numba load
+
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from drivetrain.response import chain_system, forced_response  # noqa: E402
+from drivetrain.vehicles import load_vehicle  # noqa: E402
+
+ORDERS = [1.5, 3.0, 4.5]
+RPM = np.linspace(600.0, 7000.0, 500)
+GEARS = list(range(1, 7))
+
+
+def numpy_work(mass, stiff, damp, force, twist, c, d, omega):
+    """The stacked numpy solve of all gears, orders and speeds, and amplitude and phase of every
+    spring torque ``(c_k + i Omega d_k) g_k^T q``."""
+    w = omega[None, :, None, None]
+    z = stiff[:, None] - w**2 * mass[:, None] + 1j * w * damp[:, None]
+    rhs = np.broadcast_to(100.0 * force[:, None, :, None], z.shape[:-1] + (1,))
+    q = np.linalg.solve(z.reshape(-1, *z.shape[-2:]), rhs.reshape(-1, rhs.shape[-2], 1))
+    q = q.reshape(z.shape[:-1])
+    t = (c[:, None, :] + 1j * omega[None, :, None] * d[:, None, :]) * (q @ twist.T)
+    return np.abs(t), np.angle(t)
+
+
+def main(repeats: int = 3) -> float:
+    car = load_vehicle("reference-6cyl")
+    systems = [chain_system(car, g) for g in GEARS]
+    mass = np.stack([s.mass for s in systems])
+    stiff = np.stack([s.stiffness for s in systems])
+    damp = np.stack([s.damping_matrix for s in systems])
+    force = np.stack([s.force for s in systems])
+    c = np.stack([s.network.stiffness for s in systems])
+    d = np.stack([s.spring_damping for s in systems])
+    twist = systems[0].network.twist_map
+    omega = (np.asarray(ORDERS)[:, None] * RPM[None, :] * np.pi / 30.0).ravel()
+
+    def ours():
+        return forced_response(car, GEARS, orders=ORDERS, rpm=RPM)
+
+    def theirs():
+        return numpy_work(mass, stiff, damp, force, twist, c, d, omega)
+
+    ours()
+    theirs()  # warm (compiled kernels, caches)
+    t_ours, t_np = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ours()
+        t_ours.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        theirs()
+        t_np.append(time.perf_counter() - t0)
+    a, b = statistics.median(t_ours), statistics.median(t_np)
+    uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    print(f"uptime: {uptime}")
+    print(f"forced_response (6 gears x 3 orders x 500 speeds, all outputs, peaks refined): "
+          f"{1e3 * a:.1f} ms; numpy stacked solve of the unrefined grid + amplitude and phase: "
+          f"{1e3 * b:.1f} ms; ratio {a / b:.2f}x (median of {repeats})")
+    return a / b
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3)
