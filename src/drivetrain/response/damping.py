@@ -8,8 +8,8 @@ Three models, combinable (the damping matrices add):
 
   .. math::  D_m = M V \\operatorname{diag}(2 \\zeta_i \\omega_i) V^T M , \\qquad V^T M V = I ,
 
-  with one ``zeta`` for every mode or one per mode label (``shuffle=0.1, DMF=0.08, rest=0.02``; labels match exactly, see
-  :meth:`DampingModel.mode_zetas`); because
+  with one ``zeta`` for every mode or one per mode label (``shuffle=0.1, DMF=0.08,
+  rest=0.02``; labels match exactly, see :meth:`DampingModel.mode_zetas`); because
   ``V V^T = M^{-1}`` the mode ``i`` of the undamped chain then has exactly the damping ratio
   ``zeta_i`` (Caughey's classical damping);
 * Rayleigh damping :math:`D_r = \\alpha M + \\beta C`.
@@ -223,8 +223,8 @@ def parse_damping(text: str | DampingModel | None) -> DampingModel:
         name = key.lower()
         if name in seen or (name in ("zeta", "rest") and zeta_key):
             raise bad(f"{key!r} is given twice" if name in seen else
-                              f"{zeta_key!r} and {key!r} both give the ratio of every "
-                              "mode not named")
+                      f"{zeta_key!r} and {key!r} both give the ratio of every "
+                      "mode not named")
         if not sep and name == "elements":
             elements = True
             seen.add(name)
@@ -233,20 +233,20 @@ def parse_damping(text: str | DampingModel | None) -> DampingModel:
             raise bad("an undamped system has no finite amplitude at resonance")
         if not sep or not key:
             raise bad("expected 'elements', 'zeta=Z', 'LABEL=Z' with 'rest=Z', or "
-                              "'rayleigh=ALPHA,BETA'")
+                      "'rayleigh=ALPHA,BETA'")
         if name == "rayleigh":
             raise bad("rayleigh needs two numbers: rayleigh=ALPHA,BETA "
-                              "(alpha [1/s], beta [s])")
+                      "(alpha [1/s], beta [s])")
         try:
             z = float(value)
         except ValueError:
             raise bad(f"the damping ratio of {key!r} must be a number",
-                              "0 < zeta < 1")
+                      "0 < zeta < 1") from None
         if not (math.isfinite(z) and 0.0 < z < 1.0):
             why = ("zero leaves the modes undamped (unbounded amplitude at resonance)"
                    if z == 0.0 else "out of range")
             raise bad(f"the damping ratio of {key!r} must lie in (0, 1): {why}",
-                              "0 < zeta < 1")
+                      "0 < zeta < 1")
         seen.add(name)
         if name in ("zeta", "rest"):
             zeta, zeta_key = z, key
@@ -254,11 +254,11 @@ def parse_damping(text: str | DampingModel | None) -> DampingModel:
             by_label.append((key, z))
     if not (elements or zeta is not None or by_label or rayleigh is not None):
         raise bad("no damping named: an undamped system has no finite amplitude at "
-                          "resonance", "'elements', 'zeta=Z', 'LABEL=Z, rest=Z' or "
-                          "'rayleigh=ALPHA,BETA'")
+                  "resonance", "'elements', 'zeta=Z', 'LABEL=Z, rest=Z' or "
+                  "'rayleigh=ALPHA,BETA'")
     if rayleigh is not None and not (all(math.isfinite(v) and v >= 0.0 for v in rayleigh)):
         raise bad("Rayleigh coefficients must be finite and >= 0",
-                          "alpha [1/s] >= 0, beta [s] >= 0")
+                  "alpha [1/s] >= 0, beta [s] >= 0")
     try:
         return DampingModel(elements=elements, zeta=zeta, zeta_by_label=tuple(by_label),
                             rayleigh=rayleigh)

@@ -192,7 +192,8 @@ class ForcedResponse(DatasetResult):
                     a = d["torque_amplitude"].sel(gear=g, order=o, spring=s).values
                     if a.size < 2:
                         continue
-                    idx = list(np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1)
+                    idx = [int(i) for i in
+                           np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1]
                     edges = [i for i, j in ((0, 1), (a.size - 1, a.size - 2)) if a[i] > a[j]]
                     for i in sorted({*idx, *edges}):
                         f = float(float(o) * rpm[i] / 60.0)
