@@ -43,6 +43,7 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
     damp = stack("damper_torque")
     total = stiff + damp
     angle = stack("angle")
+    angle_amp = np.abs(angle)
     omega = results[gears[0]]["omega"]
     force = results[gears[0]]["force"]
     w = omega[None, :, :, None]
@@ -69,10 +70,10 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
                                     "long_name": "|i Omega (d_k + beta c_k) g_k^T q| (element "
                                     "dampers and Rayleigh beta C)"}),
         "damper_torque_phase": (dims_s, np.angle(damp), {"units": "rad"}),
-        "angle_amplitude": (dims_b, np.abs(angle), {"units": "rad"}),
+        "angle_amplitude": (dims_b, angle_amp, {"units": "rad"}),
         "angle_phase": (dims_b, np.angle(angle), {"units": "rad"}),
-        "speed_amplitude": (dims_b, np.abs(angle) * w, {"units": "rad/s"}),
-        "acceleration_amplitude": (dims_b, np.abs(angle) * w**2, {"units": "rad/s^2"}),
+        "speed_amplitude": (dims_b, angle_amp * w, {"units": "rad/s"}),
+        "acceleration_amplitude": (dims_b, angle_amp * w**2, {"units": "rad/s^2"}),
         "excitation_amplitude": (("order", "rpm"), np.abs(force), {"units": "N*m"}),
         "excitation_phase": (("order", "rpm"), np.angle(force), {"units": "rad"}),
         "frequency": (("order", "rpm"), omega / (2 * math.pi), {"units": "Hz"}),
