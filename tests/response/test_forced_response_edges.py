@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from drivetrain.cli import app
@@ -246,3 +248,18 @@ def test_full_order_response_equals_a_stacked_numpy_solve(damping):
         python = np.sort(harmonic.refine_peaks(system, orders, np.linspace(600, 7000, 500),
                                                Table(100.0)))
         np.testing.assert_allclose(compiled, python, rtol=1e-9)
+
+
+@settings(max_examples=12, deadline=None)
+@given(start=st.floats(560.0, 601.0), step=st.floats(3.0, 40.0))
+def test_the_refined_peak_does_not_depend_on_the_grid(start, step):
+    """Wherever the grid starts (before the DMF peak, possibly in its first interval) and
+    whatever its spacing, the refined c7 peak is the same speed and height (invariant)."""
+    ref = forced_response(CAR, 1, orders=1.5, damping="elements, zeta=0.02",
+                          rpm=np.linspace(560.0, 700.0, 8))
+    expect = [p for p in ref.peaks(["c7"]) if not p["edge"]][0]
+    res = forced_response(CAR, 1, orders=1.5, damping="elements, zeta=0.02",
+                          rpm=start + step * np.arange(int(100.0 / step) + 2))
+    got = [p for p in res.peaks(["c7"]) if not p["edge"]][0]
+    assert got["rpm"] == pytest.approx(expect["rpm"], rel=1e-8)
+    assert got["amplitude_nm"] == pytest.approx(expect["amplitude_nm"], rel=1e-12)

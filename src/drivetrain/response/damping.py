@@ -89,7 +89,8 @@ class DampingModel:
         4. the leading group of the ``" + "`` list before it, the group holding the largest
         share of the strain energy (``"DMF"`` names ``"DMF + sideshafts"``, not
         ``"sideshafts + DMF / shuffle"``). Substrings never match. A mode that no key names
-        gets :attr:`zeta` (``rest=Z``); without it the modes left unnamed are an error.
+        gets :attr:`zeta` (``rest=Z``); without it the modes left unnamed are an error (a
+        rigid-body mode needs no ratio: modal damping ``2 zeta omega`` is zero there).
         """
         zetas = np.full(len(labels), np.nan if self.zeta is None else float(self.zeta))
         rank = np.full(len(labels), 99)
@@ -110,6 +111,8 @@ class DampingModel:
                 if r < rank[i]:
                     rank[i] = r
                     zetas[i] = value
+        rigid = np.array([lab == "rigid body" for lab in labels], dtype=bool)
+        zetas[rigid & np.isnan(zetas)] = 0.0  # no modal damping acts on a rigid-body mode
         unnamed = [f"{i + 1} {lab!r}" for i, lab in enumerate(labels) if np.isnan(zetas[i])]
         if unnamed:
             raise ParameterError(f"modes not named would be undamped: {', '.join(unnamed)}; "
