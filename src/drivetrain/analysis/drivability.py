@@ -61,6 +61,7 @@ __all__ = [
     "ShiftMetrics",
     "clunk_metrics",
     "clunk_of",
+    "clunk_spring",
     "damping_ratio_from_decrement",
     "decay_metrics",
     "first_peak_to_peak",
@@ -176,7 +177,9 @@ class ClunkMetrics(_Metrics):
     peak_torque, peak_torque_time
         Extreme torque after the closing (signed) [N*m], and when [s].
     torque_rate
-        ``dT/dt`` at the closing [N*m/s] (secant over the sample interval holding it).
+        ``dT/dt`` just after the closing [N*m/s] (:func:`clunk_of`: from the model's
+        right-hand side; :func:`clunk_metrics` on signals: the secant over the sample interval
+        holding it).
     """
 
     UNITS: ClassVar[dict[str, str]] = {
@@ -673,19 +676,140 @@ def shift_metrics(t: Any, torque: Any, acceleration: Any, t_start: float, *,
 
 
 # -- from simulation results --------------------------------------------------------------------
-def clunk_of(result: SimulationResult, spring: str, **kwargs: Any) -> ClunkMetrics:
-    """:func:`clunk_metrics` of a result: its acceleration and the torque of ``spring``.
+def clunk_spring(result: SimulationResult, t_event: float | None = None) -> str:
+    """The lashed element whose clunk :func:`clunk_of` measures by default.
+
+    Rule: of the run's springs with backlash, those whose gap is crossed after ``t_event`` (the
+    contact changes flank); of these the one that closes *last* - the driveline carries torque
+    again only when its last gap has closed, and that closing is the clunk. A spring whose gap
+    is not crossed is never chosen (a torque reversal without a closing has no clunk).
+
+    Parameters
+    ----------
+    result
+        A simulation result with its model.
+    t_event
+        Look for crossings after this time [s] (default: the attribute ``t_tip_s``).
+
+    Raises
+    ------
+    ParameterError
+        If no spring of the run has backlash, or no gap is crossed.
+    """
+    model = getattr(result, "model", None)
+    lashed = tuple(model.lash_springs) if model is not None else ()
+    if not lashed:
+        raise ParameterError("no element of this run has backlash: there is no clunk to "
+                             "measure", key="spring", value="(none with lash)")
+    t0 = float(result.dataset.attrs.get("t_tip_s", result.time[0]) if t_event is None
+               else t_event)
+    flow = result.flow()
+    closes = {}
+    for name in lashed:
+        try:
+            closes[name] = flow.lash_crossing(name, t0).t_close
+        except ParameterError:
+            continue
+    if not closes:
+        raise ParameterError("the backlash gap is not crossed after the load step: no clunk",
+                             key="spring", value=", ".join(lashed))
+    return max(closes, key=lambda n: closes[n])
+
+
+def _clunk_from_flow(result: SimulationResult, spring: str, t_event: float,
+                     window: float) -> ClunkMetrics:
+    """:class:`ClunkMetrics` from the model's right-hand side (:class:`drivetrain.simulation.
+    rates.Flow`): opening and closing of the gap located with the integrator's event functions,
+    the torque rate and the jerk along the flow on the nodes of the local solution over the
+    window (:meth:`~drivetrain.simulation.rates.Flow.window`), their peaks refined by a
+    parabola through the neighbouring nodes."""
+    window = _positive(window, "window", "s")
+    flow = result.flow()
+    cross = flow.lash_crossing(spring, t_event)
+    k_sp = result.model.network.spring_names.index(spring)  # type: ignore[union-attr]
+    tc = cross.t_close
+    ts, ys, ms = flow.window(tc, cross.y_close, cross.modes_close, tc + window)
+    rate, _ = flow.rates(ts[:1], ys[:1], ms[:1])
+    fs, taus = flow.evaluate(ts, ys, ms)
+    tau = taus[:, k_sp]
+
+    def peak(values: np.ndarray, of_state: Any) -> tuple[float, float]:
+        """The extreme node, refined on the cubic Hermite interpolant of the state between
+        its neighbours (same modes, no event between) by a bounded scalar search."""
+        from scipy.optimize import minimize_scalar
+
+        i = int(np.argmax(np.abs(values)))
+        if not (0 < i < ts.size - 1 and ts[i - 1] < ts[i] < ts[i + 1]
+                and np.array_equal(ms[i - 1], ms[i]) and np.array_equal(ms[i], ms[i + 1])):
+            return float(ts[i]), float(values[i])
+
+        def state(s: float) -> np.ndarray:
+            j = i - 1 if s < ts[i] else i
+            h = ts[j + 1] - ts[j]
+            u = (s - ts[j]) / h
+            return ((1 + 2 * u) * (1 - u) ** 2 * ys[j] + u * (1 - u) ** 2 * h * fs[j]
+                    + u * u * (3 - 2 * u) * ys[j + 1] + u * u * (u - 1) * h * fs[j + 1])
+
+        sign = 1.0 if values[i] >= 0 else -1.0
+        best = minimize_scalar(lambda s: -sign * of_state(s, state(s), ms[i]),
+                               bounds=(float(ts[i - 1]), float(ts[i + 1])), method="bounded",
+                               options={"xatol": 1e-12 * max(1.0, float(ts[i]))})
+        value = float(of_state(float(best.x), state(float(best.x)), ms[i]))
+        return (float(best.x), value) if abs(value) >= abs(values[i]) else (
+            float(ts[i]), float(values[i]))
+
+    def torque_at(s: float, y: np.ndarray, md: np.ndarray) -> float:
+        return float(flow.evaluate(np.array([s]), y[None, :], md[None, :])[1][0, k_sp])
+
+    def jerk_at(s: float, y: np.ndarray, md: np.ndarray) -> float:
+        return float(flow.rates(np.array([s]), y[None, :], md[None, :])[1][0])
+
+    jt = jv = math.nan
+    if result.model.has_vehicle:  # type: ignore[union-attr]
+        jt, jv = peak(flow.rates(ts, ys, ms)[1], jerk_at)
+    pt, pv = peak(tau, torque_at)
+    return ClunkMetrics(t_reversal=cross.t_open, t_closing=tc, gap_time=tc - cross.t_open,
+                        peak_jerk=jv, peak_jerk_time=jt, peak_torque=pv, peak_torque_time=pt,
+                        torque_rate=float(rate[0, k_sp]))
+
+
+def clunk_of(result: SimulationResult, spring: str | None = None, **kwargs: Any
+             ) -> ClunkMetrics:
+    """The clunk of a result: the load reversal across the backlash of ``spring``.
+
+    For a spring with backlash in the run (and the default arguments otherwise) everything comes
+    from the model, not from differences of the output samples, so the numbers do not depend on
+    the sample rate: the contact opening (``t_reversal``) and the closing on the other flank
+    (``t_closing``) are located on the local solution with the integrator's event functions, the
+    torque rate at the closing is ``dT/dt = c dz/dt + d d2z/dt2`` just after it and the jerk is
+    ``da/dt`` along the flow (:mod:`drivetrain.simulation.rates`); the peaks in ``window`` after
+    the closing are refined on the local solution. For any other spring (or with
+    ``t_closing``, ``contact_threshold`` or ``lowpass_hz`` given) the signals go to
+    :func:`clunk_metrics`.
 
     Parameters
     ----------
     result
         A simulation result with an acceleration.
     spring
-        The lashed spring (its torque).
+        The lashed spring (its torque). Default: :func:`clunk_spring` (the lashed spring whose
+        gap is crossed and closes last).
     **kwargs
         Passed on; ``t_event`` defaults to the attribute ``t_tip_s`` (the load step).
+
+    Raises
+    ------
+    ParameterError
+        Without a spring given, if no spring of the run has backlash or no gap is crossed.
     """
     kwargs.setdefault("t_event", float(result.dataset.attrs.get("t_tip_s", result.time[0])))
+    if spring is None:
+        spring = clunk_spring(result, kwargs["t_event"])
+    model = getattr(result, "model", None)
+    signal_only = {"t_closing", "contact_threshold", "lowpass_hz"} & set(kwargs)
+    if model is not None and spring in model.lash_springs and not signal_only:
+        return _clunk_from_flow(result, spring, float(kwargs["t_event"]),
+                                float(kwargs.get("window", 0.05)))
     return clunk_metrics(result.time, result["acceleration"].values,
                          result.spring_torque(spring), **kwargs)
 

@@ -344,8 +344,9 @@ def tip_out_cmd(
     torque: Annotated[str, typer.Option(
         "--torque", help="Torque after the tip-out (a bare number is N*m).")] = "-45 N*m",
     duration: Annotated[float, typer.Option("--duration", help="Simulated time [s].")] = 2.0,
-    spring: Annotated[str, typer.Option(
-        "--spring", help="Spring whose torque gives the clunk (the propshaft).")] = "c5",
+    spring: Annotated[str | None, typer.Option(
+        "--spring", help="Lashed spring whose clunk is measured (default: of the springs with "
+        "backlash, the one whose gap is crossed and closes last).")] = None,
     modify: ModifyOpt = None,
     nonlinear: NonlinearOpt = None,
     out: OutOpt = None,
@@ -353,14 +354,16 @@ def tip_out_cmd(
     as_json: Annotated[bool, typer.Option("--json")] = False,
     force: ForceOpt = False,
 ) -> None:
-    """Tip-out (load reversal): the clunk of the backlash crossing.
+    """Tip-out (load reversal): the clunk of the backlash crossing. The free flight, the torque
+    rate at the closing and the jerk come from the model's right-hand side (independent of the
+    output sample rate); without an active backlash element (--nonlinear) the metrics say so.
 
     Example:
 
     \b
     drivetrain simulate tip-out --gear 1 --nonlinear c6 --duration 1.5
     """
-    from drivetrain.analysis.drivability import ClunkMetrics, clunk_of
+    from drivetrain.analysis.drivability import ClunkMetrics, clunk_of, clunk_spring
     from drivetrain.simulation import TipOut, simulate
 
     with user_errors():
@@ -371,11 +374,19 @@ def tip_out_cmd(
         after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
         result = simulate(car, TipOut(gear=gear, vehicle_speed=v, torque_before=before,
                                       torque=after, duration=duration))
+        if spring is not None and spring not in car.network(gear).spring_names:
+            raise ParameterError("not a spring of the vehicle", key="--spring", value=spring,
+                                 expected="one of " + ", ".join(car.network(gear).spring_names))
         metrics: dict[str, float | str]
         try:
-            metrics = dict(clunk_of(result, spring).to_dict())
+            metrics = {"spring": spring or clunk_spring(result)}
+            metrics |= clunk_of(result, str(metrics["spring"])).to_dict()
         except ParameterError as exc:
-            metrics = {"note": str(exc)}
+            lashed = [n for n, law in car.available_nonlinear.items() if law.get("lash")]
+            hint = (f" (activate the backlash with --nonlinear {','.join(lashed)})"
+                    if lashed and result.model is not None
+                    and not result.model.lash_springs else "")
+            metrics = {"note": exc.reason + hint}
         if out is not None:
             _write(out, result, metrics, plot)
     if as_json:

@@ -38,6 +38,7 @@ class SimulationResult(DatasetResult):
     def __init__(self, dataset: xr.Dataset, model: DrivetrainModel | None = None) -> None:
         super().__init__(dataset)
         self.model = model
+        self._solution: tuple[np.ndarray, np.ndarray, TorqueInput] | None = None
 
     @classmethod
     def from_solution(cls, model: DrivetrainModel, t: np.ndarray, y: np.ndarray,
@@ -138,7 +139,9 @@ class SimulationResult(DatasetResult):
         clean = {k: (v if isinstance(v, int | float | str) else str(v))
                  for k, v in {**model.attrs, **attrs}.items()}
         clean = {k: (int(v) if isinstance(v, bool) else v) for k, v in clean.items()}
-        return cls(xr.Dataset(data, coords=coords, attrs=clean), model)
+        out = cls(xr.Dataset(data, coords=coords, attrs=clean), model)
+        out._solution = (y, modes, torque)  # in memory only: the states rates need
+        return out
 
     # -- access ---------------------------------------------------------------------------------
     @property
@@ -147,6 +150,40 @@ class SimulationResult(DatasetResult):
 
     def spring_torque(self, spring: str) -> np.ndarray:
         return self.dataset["spring_torque"].sel(spring=spring).values
+
+    def flow(self) -> Any:
+        """The model's right-hand side around the samples
+        (:class:`drivetrain.simulation.rates.Flow`): rates from the model, not from differences
+        of samples. The full states come from the run (this process) or, for a saved result of
+        a model without tire relaxation and friction elements, from the dataset.
+
+        Raises
+        ------
+        ParameterError
+            Without the model, or when the saved dataset does not hold every state.
+        """
+        from drivetrain.errors import ParameterError
+        from drivetrain.simulation.rates import Flow
+
+        model = self.model
+        if model is None:
+            raise ParameterError("the result has no model to evaluate", key="model")
+        ds = self.dataset
+        torque: TorqueInput | None = None
+        modes: np.ndarray | None
+        if self._solution is not None:
+            y, modes, torque = self._solution
+        elif model.nu == 0 and model.n_fric == 0:
+            parts = [ds["twist"].values, ds["speed"].values,
+                     (ds["vehicle_speed"].values[:, None] if "vehicle_speed" in ds
+                      else np.zeros((self.time.size, 1)))]
+            y = np.concatenate(parts, axis=1)
+            modes = (ds["lash_contact"].values.astype(np.int64) if "lash_contact" in ds
+                     else None)
+        else:
+            raise ParameterError("the saved result lacks the tread and friction states",
+                                 key="model")
+        return Flow(model, self.time, y, modes, torque, ds["engine_torque"].values)
 
     def shuffle(self, **kwargs: Any) -> Any:
         """Shuffle metrics of the longitudinal acceleration
