@@ -9,8 +9,9 @@ import json
 import pytest
 from typer.testing import CliRunner
 
+from drivetrain.analysis.drivability import clunk_of
 from drivetrain.cli import app
-from drivetrain.simulation import GearShift, Launch
+from drivetrain.simulation import GearShift, Launch, TipOut, simulate
 from drivetrain.vehicles import load_vehicle
 
 runner = CliRunner()
@@ -47,6 +48,18 @@ def test_shift_json_uses_the_clutch_with_nonlinear():
 def test_tip_out_with_backlash_reports_the_clunk():
     metrics = _json(["simulate", "tip-out", "--nonlinear", "c6", "--duration", "1.5", "--json"])
     assert metrics["gap_time"] > 0.0 and metrics["peak_torque"] < 0.0
+    # the default element is the final-drive lash (the gap that closes), not the propshaft c5
+    assert metrics["spring"] == "c6"
+    api = clunk_of(simulate(load_vehicle("reference-6cyl").with_nonlinear_elements("c6"),
+                            TipOut(gear=1, vehicle_speed=5.0, torque_before=100.0,
+                                   torque=-45.0, duration=1.5)), "c6")
+    assert metrics["torque_rate"] == pytest.approx(api.torque_rate, rel=1e-12)
+
+
+def test_tip_out_without_backlash_says_so():
+    metrics = _json(["simulate", "tip-out", "--duration", "0.8", "--json"])
+    assert set(metrics) == {"note"} and "no element of this run has backlash" in metrics["note"]
+    assert "--nonlinear c6" in metrics["note"]
 
 
 @pytest.mark.parametrize("command", [["tip-in"], ["steady"], ["launch"], ["shift"],
