@@ -227,7 +227,7 @@ def test_numbers_have_the_same_significant_digits_down_a_column(written):
     # shown as given: the paper's published values, the user's targets, the engine orders
     as_given = {(f"table-{t.name}", t.header(c)) for s in study.sections for t in s.tables
                 for c, d in t.digits.items() if d == 0}
-    assert {h for _, h in as_given} == {"paper [Hz]", "paper [N m]", "target [Hz]", "order"}
+    assert {h for _, h in as_given} == {"paper [Hz]", "paper [N*m]", "target [Hz]", "order"}
     as_given.add(("", "paper [Hz]"))  # the table at a glance on top repeats paper_comparison
     checked = 0
     for name, headers, rows, classes in _tables(page):

@@ -49,8 +49,9 @@ def sweep(
     """Sample the scattered parameters of a sweep file and evaluate every sample.
 
     Prints mean and 5/50/95 % quantiles of every output, the share outside its band, and with
-    the saltelli design first-order and total Sobol indices (bootstrap confidence), with the
-    morris design the elementary effects. Example (the spec is examples/sweeps/ of the
+    the saltelli design first-order and total Sobol indices (bootstrap confidence; of ln of an
+    output that is positive, such as a frequency), with the morris design the elementary
+    effects. Example (the spec is examples/sweeps/ of the
     repository):
 
     \b
@@ -84,7 +85,8 @@ def sweep(
                           markup=False)
         for key in ("sobol", "morris"):
             if key in entry:
-                _print_indices(name, key, entry[key])
+                _print_indices(entry.get("sobol_of", name) if key == "sobol" else name, key,
+                               entry[key])
     if out is not None:
         console.print(f"wrote {out}", markup=False)
 
@@ -137,7 +139,8 @@ def _print_indices(name: str, key: str, indices: dict) -> None:
 
     columns = (["S1", "S1_conf", "ST", "ST_conf"] if key == "sobol"
                else ["mu_star", "mu_star_conf", "sigma"])
-    table = Table(title=f"{name}: {'Sobol indices' if key == 'sobol' else 'Morris screening'}")
+    table = Table(title=(f"Sobol indices of {name}" if key == "sobol"
+                         else f"{name}: Morris screening"))
     table.add_column("parameter")
     for c in columns:
         table.add_column(c, justify="right")

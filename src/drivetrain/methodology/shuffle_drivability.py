@@ -259,17 +259,17 @@ def explain(metrics: dict[str, dict[str, float]], vehicles: dict[str, Vehicle],
             if math.isfinite(s1):
                 why.append(f"the arc-spring friction slips {100 * s1:.0f} % of the time after "
                            f"the tip-in ({base}: {100 * s0:.0f} %) at a limit of "
-                           f"{m['dmf_friction_limit']:.1f} N m")
+                           f"{m['dmf_friction_limit']:.1f} N*m")
         clutch = springs["clutch"]
         if clutch and math.isfinite(m["clutch_peak_torque"]):
             locked = m["clutch_slipping"] == 0.0
             why.append(f"the clutch {clutch} " + (
-                f"stays locked (peak {m['clutch_peak_torque']:.0f} N m below its static "
-                f"capacity {m['clutch_static_capacity']:.0f} N m), so it does not shape the "
+                f"stays locked (peak {m['clutch_peak_torque']:.0f} N*m below its static "
+                f"capacity {m['clutch_static_capacity']:.0f} N*m), so it does not shape the "
                 "tip-in" if locked else
                 f"slips {100 * m['clutch_slipping']:.0f} % of the time (peak "
-                f"{m['clutch_peak_torque']:.0f} N m, capacity "
-                f"{m['clutch_static_capacity']:.0f} N m): it limits the transmitted torque"))
+                f"{m['clutch_peak_torque']:.0f} N*m, capacity "
+                f"{m['clutch_static_capacity']:.0f} N*m): it limits the transmitted torque"))
         nonlinear_changed = [c for c in changed
                              if c.split(".")[0] in vehicles[name].nonlinear]
         if not nonlinear_changed:

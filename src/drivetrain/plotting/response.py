@@ -10,7 +10,8 @@ import numpy as np
 
 from drivetrain.plotting.style import color, figure_axes, linestyle, mode_color, new_figure, style
 
-__all__ = ["measure_bars", "order_cuts", "response_map", "sensitivity_bars", "variant_cuts"]
+__all__ = ["MEASURE_BARS", "measure_bars", "order_cuts", "response_map", "sensitivity_bars",
+           "strongest_measures", "variant_cuts", "variant_line"]
 
 
 def order_cuts(result: Any, springs: Sequence[str] | None = None, gear: int | None = None,
@@ -44,7 +45,7 @@ def order_cuts(result: Any, springs: Sequence[str] | None = None, gear: int | No
                                 color=mode_color(m))
         ax.set_yscale("log")
         ax.set_xlabel("engine speed [rpm]")
-        ax.set_ylabel("torque amplitude [N m]")
+        ax.set_ylabel("torque amplitude [N*m]")
         ax.set_title(f"{d.attrs.get('vehicle', '')} gear {g}: {d.attrs.get('damping', '')}, "
                      f"{d.attrs.get('boundary', '')}", fontsize="small")
         ax.legend(fontsize="x-small", ncol=2)
@@ -88,7 +89,7 @@ def response_map(result: Any, spring: str, gear: int | None = None, ax: Any = No
         ax.set_ylabel("excitation frequency [Hz]")
         ax.set_title(f"{spring} torque amplitude, gear {g}", fontsize="small")
         if line is not None:
-            fig.colorbar(line, ax=ax, label="torque amplitude [N m]")
+            fig.colorbar(line, ax=ax, label="torque amplitude [N*m]")
     return fig
 
 
@@ -108,31 +109,96 @@ def sensitivity_bars(sens: Any, ax: Any = None, top: int = 12) -> Any:
     return fig
 
 
-def measure_bars(ranking: Any, ax: Any = None) -> Any:
-    """Exact relative amplitude change of every measure, beside its first-order prediction."""
+MEASURE_BARS = 10
+"""Measures shown each way by :func:`measure_bars` (the strongest reductions and increases)."""
+
+
+def strongest_measures(change: Sequence[float], top: int = MEASURE_BARS
+                       ) -> tuple[list[int], list[int]]:
+    """Indices of the ``top`` largest reductions (most negative change first) and the ``top``
+    largest increases (largest first) of ``change``; zero and NaN changes are neither."""
+    values = np.asarray(change, dtype=float)
+    down = [int(i) for i in np.argsort(values, kind="stable") if values[i] < 0][:top]
+    up = [int(i) for i in np.argsort(-values, kind="stable") if values[i] > 0][:top]
+    return down, up
+
+
+def measure_bars(ranking: Any, ax: Any = None, top: int = MEASURE_BARS, note: str = "") -> Any:
+    """The exact change [%] of the amplitude target's band maximum by the ``top`` strongest
+    reductions (left panel) and increases (right panel), each beside its first-order
+    prediction; each panel has its own scale, so a large increase does not squash the
+    reductions. ``note`` goes under the panels (e.g. where the whole ranking is). With ``ax``
+    both sets go into that one axes."""
     d = ranking.dataset
-    n = d.sizes["measure"]
+    exact = 100.0 * np.asarray(d["change"].values, dtype=float)
+    first = 100.0 * np.asarray(d["predicted_change"].values, dtype=float)
+    names = [f"{e}  (frequency rank {int(r)})" for e, r in
+             zip(d["expression"].values, d["frequency_rank"].values, strict=True)]
+    down, up = strongest_measures(exact / 100.0, top)
+    panels = [(idx, title) for idx, title in ((down, "largest reductions"),
+                                              (up, "largest increases")) if idx]
     with style():
-        fig, ax = figure_axes(ax, 7.0, 0.3 * n + 1.2)
-        y = np.arange(n)[::-1]
-        ax.barh(y + 0.2, 100 * d["change"].values, height=0.4, color=color(0), label="exact")
-        ax.barh(y - 0.2, 100 * d["predicted_change"].values, height=0.4, color=color(2),
-                label="first order")
-        ax.set_yticks(y, [f"{e} (freq. rank {r})" for e, r in
-                          zip(d["expression"].values, d["frequency_rank"].values, strict=True)],
-                      fontsize="x-small")
-        ax.axvline(0.0, color="k", linewidth=0.6)
-        ax.set_xlabel("amplitude change [%]")
-        ax.set_title(d.attrs["target"], fontsize="small")
-        ax.legend(fontsize="x-small")
+        rows = max([len(idx) for idx, _ in panels] or [1])
+        if ax is not None:
+            fig, axes = ax.figure, [ax]
+            panels = [(down + up, "measures")] if panels else []
+        else:
+            fig = new_figure(11.0 if len(panels) > 1 else 6.5, 0.34 * rows + 1.9)
+            axes = list(np.atleast_1d(fig.subplots(1, max(len(panels), 1))))
+        for axis, (idx, title) in zip(axes, panels, strict=False):
+            y = np.arange(len(idx))[::-1]
+            bars = axis.barh(y + 0.2, exact[idx], height=0.4, color=color(0), label="exact",
+                             zorder=3)
+            axis.barh(y - 0.2, first[idx], height=0.4, color=color(2), label="first order",
+                      zorder=3)
+            axis.bar_label(bars, labels=[f"{v:+.1f} %" for v in exact[idx]], padding=2,
+                           fontsize="x-small")
+            axis.set_yticks(y, [names[i] for i in idx], fontsize="x-small")
+            axis.axvline(0.0, color="k", linewidth=0.6)
+            lo = min(0.0, float(np.nanmin(np.r_[exact[idx], first[idx]])))
+            hi = max(0.0, float(np.nanmax(np.r_[exact[idx], first[idx]])))
+            pad = 0.18 * (hi - lo or 1.0)
+            axis.set_xlim(lo - (pad if lo < 0 else 0.0), hi + (pad if hi > 0 else 0.0))
+            axis.set_xlabel("change of the band maximum [%]")
+            axis.set_title(title, fontsize="small")
+        if panels:
+            handles, labels = axes[0].get_legend_handles_labels()
+            if ax is None:
+                fig.legend(handles, labels, loc="outside upper right", ncol=2,
+                           fontsize="x-small")
+            else:
+                ax.legend(fontsize="x-small")
+        head = f"{d.attrs['target']}"
+        if "original" in d.attrs:
+            head += f"; original amplitude {float(d.attrs['original']):.4g} N*m"
+        fig.suptitle(head, fontsize="small")
+        if note:
+            fig.supxlabel(note, fontsize="x-small")
     return fig
 
 
+VARIANT_MARKERS = ("", "o", "s", "^", "D", "v")
+"""Markers of the variants (the first, the original, has none)."""
+
+
+def variant_line(i: int, n: int) -> dict[str, Any]:
+    """Line properties of variant ``i`` of ``n`` so that coinciding curves stay visible: the
+    first is the widest and lowest, each later one narrower, drawn above it, with hollow
+    markers at staggered positions (a variant equal to the original shows as markers on its
+    wide line)."""
+    width = 1.0 + 1.2 * (n - 1 - i) / max(n - 1, 1)
+    props: dict[str, Any] = {"color": color(i), "linewidth": width, "zorder": 2 + i}
+    marker = VARIANT_MARKERS[i % len(VARIANT_MARKERS)]
+    if marker:
+        props |= {"marker": marker, "markersize": 3.5, "markerfacecolor": "none",
+                  "markeredgewidth": 0.8, "markevery": (0.03 * i, 0.09)}
+    return props
 
 
 def variant_cuts(results: dict[str, Any], springs: Sequence[str], gears: Sequence[int]) -> Any:
-    """A grid of order cuts: rows ``gears``, columns ``springs``; line colour the variant,
-    line style the order; the first variant's Campbell crossings dotted."""
+    """A grid of order cuts: rows ``gears``, columns ``springs``; colour, width, drawing order
+    and markers the variant (:func:`variant_line`), line style the order; the first variant's
+    Campbell crossings dotted."""
     with style():
         fig = new_figure(4.0 * len(springs), 3.0 * len(gears))
         axes = fig.subplots(len(gears), len(springs), squeeze=False)
@@ -144,8 +210,8 @@ def variant_cuts(results: dict[str, Any], springs: Sequence[str], gears: Sequenc
                     d = res.dataset
                     for j, o in enumerate(d["order"].values):
                         ax.plot(res.rpm, d["torque_amplitude"].sel(gear=g, order=o, spring=s),
-                                color=color(i), linestyle=linestyle(j), linewidth=1.0,
-                                label=f"{name}, order {float(o):g}")
+                                label=f"{name}, order {float(o):g}",
+                                **variant_line(i, len(results)), linestyle=linestyle(j))
                 d0 = first.dataset
                 for m, f in enumerate(d0["natural_frequency"].sel(gear=g).values):
                     for o in d0["order"].values:
@@ -155,6 +221,6 @@ def variant_cuts(results: dict[str, Any], springs: Sequence[str], gears: Sequenc
                 ax.set_yscale("log")
                 ax.set_title(f"{s}, gear {g}", fontsize="small")
                 ax.set_xlabel("engine speed [rpm]")
-                ax.set_ylabel("torque amplitude [N m]")
+                ax.set_ylabel("torque amplitude [N*m]")
         axes[0][0].legend(fontsize="xx-small", ncol=2)
     return fig

@@ -17,7 +17,7 @@ from drivetrain.plotting.style import color, legend_outside, new_figure, style
 if TYPE_CHECKING:
     from drivetrain.methodology.sensitivities import UseCaseSensitivities
 
-__all__ = ["KIND_TITLES", "element_tick", "sensitivity_bars", "use_case_legend"]
+__all__ = ["KIND_TITLES", "element_tick", "sensitivity_bars", "sobol_bars", "use_case_legend"]
 
 KIND_TITLES = {
     "inertia": ("Sensitivity of inertias", "inertia coefficient $\\kappa_{li}$ (eq. 21)"),
@@ -96,4 +96,41 @@ def sensitivity_bars(sens: UseCaseSensitivities, kind: str = "stiffness", *, ax:
         ax.set_title(f"{title}: {', '.join(c.name.replace('_', ' ') for c in sens.use_cases)}")
         legend_outside(ax, "below", ncol=min(n, 2))
         ax.grid(axis="x", visible=False)
+    return fig
+
+
+def sobol_bars(labels: list[str], indices: dict[str, dict[str, Any]],
+               local: dict[str, float] | None = None, *, of: str = "ln f",
+               ax: Any = None) -> Any:
+    """First-order (S1) and total (ST) Sobol indices with their bootstrap half-widths, beside
+    the local prediction (eq. (19)) when given, one group of bars per parameter.
+
+    Parameters
+    ----------
+    labels
+        The parameters, in order.
+    indices
+        Parameter -> ``S1``, ``S1_conf``, ``ST``, ``ST_conf`` (clip the estimator noise first:
+        :func:`drivetrain.sweep.analysis.clipped_sobol`).
+    local
+        Parameter -> the local first-order prediction, or None.
+    of
+        What the indices are of (the y label: "share of var(<of>)").
+    """
+    from drivetrain.plotting.style import figure_axes
+
+    with style():
+        fig, ax = figure_axes(ax, 7.0, 4.0)
+        pos = np.arange(len(labels))
+        ax.bar(pos - 0.27, [indices[k]["S1"] for k in labels], 0.27, color=color(0),
+               yerr=[indices[k]["S1_conf"] for k in labels], label="S1 (first order)")
+        ax.bar(pos, [indices[k]["ST"] for k in labels], 0.27, color=color(1),
+               yerr=[indices[k]["ST_conf"] for k in labels], label="ST (total)")
+        if local is not None:
+            ax.bar(pos + 0.27, [local[k] for k in labels], 0.27, color=color(2),
+                   label="local (phi, kappa; eq. 19)")
+        ax.set_xticks(pos, labels)
+        ax.set_ylim(bottom=0.0)
+        ax.set_ylabel(f"share of var({of})")
+        ax.legend(fontsize="small")
     return fig

@@ -30,7 +30,7 @@ def engine_torque_figure(result: ShuffleVerification, ax: Any = None) -> Any:
         ax.plot(d["time"].values, d["engine_torque"].values, color=color(0),
                 label=f"driving the drivetrain ({d.attrs['torque']})", gid="torque:drive")
         ax.set_xlabel("time [s]")
-        ax.set_ylabel("engine torque [N m]")
+        ax.set_ylabel("engine torque [N*m]")
         ax.set_title(f"Tip-in, engine '{d.attrs['engine']}'")
         legend_outside(ax, "below")
     return fig
@@ -66,10 +66,10 @@ def cyclic_irregularity_figure(result: CyclicIrregularityVerification, ax: Any =
         for i, name in enumerate(d["variant"].values):
             amp = float(d["amplitude"].sel(variant=name, spring=result.shaft))
             ax.plot(t - t[0], d["shaft_torque"].values[i], color=color(i),
-                    linestyle=linestyle(i), label=f"{name}: amplitude {amp:.0f} N m",
+                    linestyle=linestyle(i), label=f"{name}: amplitude {amp:.0f} N*m",
                     gid=f"shaft:{name}")
         ax.set_xlabel("time [s]")
-        ax.set_ylabel(f"torque of {result.shaft} [N m]")
+        ax.set_ylabel(f"torque of {result.shaft} [N*m]")
         ax.set_title(f"Cyclic irregularity at {d.attrs['engine_speed_rpm']:.0f} rpm, "
                      f"gear {d.attrs['gear']}")
         legend_outside(ax)
@@ -94,7 +94,7 @@ def amplitude_bars(result: CyclicIrregularityVerification, ax: Any = None) -> An
             for bar, spring in zip(bars, springs, strict=True):
                 bar.set_gid(f"amplitude:{name}:{spring}")
         ax.set_xticks(x, springs)
-        ax.set_ylabel("torque amplitude [N m]")
+        ax.set_ylabel("torque amplitude [N*m]")
         ax.set_title("Torque oscillation of every shaft")
         legend_outside(ax)
     return fig
@@ -135,7 +135,7 @@ def drivability_figure(result: ShuffleVerification) -> Any:
         if lash:
             bottom = axes[1, 0]
             bottom.axhline(0.0, color="0.6", linewidth=0.6)
-            bottom.set_ylabel(f"torque of {lash} [N m]")
+            bottom.set_ylabel(f"torque of {lash} [N*m]")
             bottom.set_xlabel("time [s] (circles: backlash closed on the drive flank)")
         else:
             top.set_xlabel("time [s]")

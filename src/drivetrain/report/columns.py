@@ -37,12 +37,14 @@ __all__ = [
 ]
 
 UNITS: dict[str, str] = {
-    "hz": "Hz", "rpm": "rpm", "nm": "N m", "s": "s", "ms": "ms", "m_s2": "m/s^2",
-    "m_s3": "m/s^3", "pct": "%", "kg_m2": "kg m^2", "nm_rad": "N m/rad", "deg": "deg",
+    "hz": "Hz", "rpm": "rpm", "nm": "N*m", "s": "s", "ms": "ms", "m_s2": "m/s^2",
+    "m_s3": "m/s^3", "pct": "%", "kg_m2": "kg*m^2", "nm_rad": "N*m/rad", "deg": "deg",
 }
 """Unit token of a machine name -> the unit as shown."""
 
 _SLUGS = {unit.lower(): token for token, unit in UNITS.items()} | {"n*m": "nm", "n m": "nm",
+                                                                     "n m/rad": "nm_rad",
+                                                                     "kg m^2": "kg_m2",
                                                                      "m/s²": "m_s2"}
 
 HEADERS: dict[str, str] = {
@@ -53,8 +55,8 @@ HEADERS: dict[str, str] = {
     "paper_hz": "paper [Hz]",
     "ours_hz": "ours [Hz]",
     "difference_hz": "ours - paper [Hz]",
-    "paper_nm": "paper [N m]",
-    "ours_nm": "ours [N m]",
+    "paper_nm": "paper [N*m]",
+    "ours_nm": "ours [N*m]",
     "all_wanted_exact": "all wanted (exact)",
     "first_order_agrees": "eq. (19) agrees",
     "lever_for": "lever for",

@@ -1,7 +1,7 @@
 """Report section "Forced response": how large the oscillation is at every engine speed.
 
 Order cuts of the sideshaft and DMF spring torques in the use cases' gears for every variant
-(simplified chain with the vehicle file's dampers, 100 N m per order on the engine node), the
+(simplified chain with the vehicle file's dampers, 100 N*m per order on the engine node), the
 palliation measures ranked by the exact change of an amplitude target beside their
 frequency-based rank, and the comparison of the linearised full model's forced response with
 the time simulation of §4.5 (when it ran).
@@ -33,6 +33,27 @@ def _shafts(context: StudyContext) -> list[str]:
     return [side, dmf]
 
 
+_MEASURE_COLUMNS = {
+    "label": "measure", "expression": "expression", "kind": "kind",
+    "frequency_rank": "rank by frequency", "frequency_score": "frequency score",
+    "amplitude": "amplitude [N*m]", "change": "change [%]",
+    "predicted_change": "first-order change [%]", "stored_as": "stored as",
+}
+"""Columns of the amplitude ranking -> the report's words and units (changes in percent)."""
+
+
+def _measure_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    """The amplitude ranking with the report's columns: changes in percent, ranks as integers,
+    readable headers (:data:`_MEASURE_COLUMNS`)."""
+    out = frame[[c for c in _MEASURE_COLUMNS if c in frame.columns]].copy()
+    for c in ("change", "predicted_change"):
+        if c in out:
+            out[c] = 100.0 * out[c].astype(float)
+    if "frequency_rank" in out:
+        out["frequency_rank"] = out["frequency_rank"].astype("Int64")
+    return out.rename(columns=_MEASURE_COLUMNS)
+
+
 class ForcedResponseSection:
     """Forced response: order cuts, amplitude-based measure ranking, §4.5 comparison."""
 
@@ -40,7 +61,7 @@ class ForcedResponseSection:
     title = "Forced response: torque amplitude over engine speed"
 
     def run(self, context: StudyContext) -> SectionResult:
-        from drivetrain.plotting.response import measure_bars, variant_cuts
+        from drivetrain.plotting.response import measure_bars, strongest_measures, variant_cuts
         from drivetrain.response import forced_response
         from drivetrain.response.sensitivity import AmplitudeTarget, rank_by_amplitude
 
@@ -56,8 +77,11 @@ class ForcedResponseSection:
                               "Order cuts of the shaft torques",
                               f"Torque amplitude of {', '.join(shafts)} per engine order over "
                               f"engine speed ({EXCITATION} per order on the engine node, the "
-                              "vehicle file's dampers, simplified chain); dotted: Campbell "
-                              "crossings of the original's modes.")]
+                              "vehicle file's dampers, simplified chain). Colour, width and "
+                              "markers: the variant (the original widest and drawn first, so a "
+                              "variant that coincides with it shows as markers on its line); "
+                              "line style: the order; dotted verticals: Campbell crossings of "
+                              "the original's modes.")]
         peak_rows = []
         for name, res in results.items():
             for p in res.peaks(shafts):
@@ -65,7 +89,7 @@ class ForcedResponseSection:
         tables = [TableItem("forced_response_peaks", pd.DataFrame(peak_rows),
                             "Resonance peaks of the shaft torques",
                             "Engine speed [rpm], excitation frequency [Hz] and torque amplitude "
-                            "[N m] of every local maximum, with the label of the nearest mode.")]
+                            "[N*m] of every local maximum, with the label of the nearest mode.")]
         notes: list[str] = []
         paragraphs = [
             "The steady response to each engine order solves (C - Omega^2 M + i Omega D) q = "
@@ -79,26 +103,43 @@ class ForcedResponseSection:
             target = AmplitudeTarget(shafts[0], order, case.gear, (lo, max(lo, 1500.0)),
                                      damping=DAMPING, excitation=EXCITATION, points=31)
             amp_rank = rank_by_amplitude(car, target, ranking=ranking)
-            frame = amp_rank.table().reset_index(drop=True)
+            full = _measure_frame(amp_rank.table().reset_index(drop=True))
+            down, up = strongest_measures(full["change [%]"].to_numpy() / 100.0)
+            shown = full.iloc[down + up].reset_index(drop=True)
+            n_all = len(full)
             tables.append(TableItem(
-                "forced_response_measures", frame,
+                "forced_response_measures", shown,
                 f"Measures ranked by the amplitude target: {amp_rank.dataset.attrs['target']}",
-                "change: exact relative change of the band maximum; predicted_change: first "
-                "order from the exact amplitude sensitivities; frequency_rank: rank in the "
-                "frequency-based ranking of §4.4."))
-            figures.append(FigureItem("forced-response-measures", measure_bars(amp_rank),
-                                      "Measures by amplitude change"))
-            best = frame.iloc[0]
+                f"The {len(down)} largest reductions and {len(up)} largest increases of the "
+                f"{n_all} measures (all in forced_response_measures.csv). Amplitude: the band "
+                f"maximum of the {target.element} torque under {EXCITATION} per order; change: "
+                "exact relative change of that maximum; first-order change: predicted from the "
+                "exact amplitude sensitivities; rank by frequency: the measure's rank in the "
+                "frequency-based ranking of §4.4.", full=full))
+            figures.append(FigureItem(
+                "forced-response-measures",
+                measure_bars(amp_rank, note=f"{n_all} measures in all: "
+                             "forced_response_measures.csv"),
+                "Measures by amplitude change",
+                f"Exact change of the band maximum of the {target.element} torque (order "
+                f"{order:g}, {target.rpm[0]:.0f}-{target.rpm[1]:.0f} rpm, "
+                f"{context.gear_name(case.gear)}) by the {len(down)} strongest reductions and "
+                f"{len(up)} strongest increases, beside the first-order prediction; each panel "
+                "has its own scale."))
+            best = full.iloc[0]
             notes.append(f"forced response: best measure for {target.element} "
                          f"(order {order:g}, {target.rpm[0]:.0f}-{target.rpm[1]:.0f} rpm, "
                          f"{context.gear_name(case.gear)}): {best['expression']} "
-                         f"{100 * best['change']:+.0f} % (frequency rank "
-                         f"{int(best['frequency_rank'])})")
+                         f"{best['change [%]']:+.0f} % (frequency rank "
+                         f"{int(best['rank by frequency'])})")
         comparison = self._time_comparison(context)
         if comparison is not None:
             tables.append(TableItem("forced_response_vs_time", comparison.table(),
                                     "Forced response of the linearised full model beside the "
-                                    "time simulation (§4.5)", paper="§4.5, Figure 14"))
+                                    "time simulation (§4.5)",
+                                    "Torque amplitude of the firing order from the linearised "
+                                    "model beside the time simulation's, every variant.",
+                                    paper="§4.5, Figure 14"))
             for line in comparison.summary()[1:]:
                 notes.append(f"forced response vs time simulation, {line}")
             paragraphs.append(

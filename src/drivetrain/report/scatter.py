@@ -29,6 +29,7 @@ import pandas as pd
 
 from drivetrain.report.context import StudyContext
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
+from drivetrain.sweep.analysis import clipped_sobol
 
 __all__ = ["DEFAULT_TOLERANCES", "ProductionScatterSection", "default_tolerances"]
 
@@ -88,30 +89,37 @@ class ProductionScatterSection:
                              "class": _class_of(context, n), "tolerance [%]": 100 * t,
                              "sd of ln p": t / 2} for n, t in tolerances.items()])
         rows, index_rows, figures, notes = [], [], [], []
+        n_clipped = 0
         for case in context.resolved:
             f0 = case.frequency_hz
             q = result.quantiles(case.name)
             share = result.share_outside(case.name, f0 * (1 - BAND), f0 * (1 + BAND))
             rows.append({"use case": case.name, "nominal [Hz]": f0,
-                         "mean [Hz]": result.mean(case.name), "5 % [Hz]": q["0.05"],
-                         "median [Hz]": q["0.5"], "95 % [Hz]": q["0.95"],
-                         f"outside +-{100 * BAND:.0f} % [%]": 100 * share})
-            si = result.sobol(case.name, log=True)
+                         "mean [Hz]": result.mean(case.name), "q05 [Hz]": q["0.05"],
+                         "median [Hz]": q["0.5"], "q95 [Hz]": q["0.95"],
+                         "outside_band_pct": 100 * share})
+            si = clipped_sobol(result.sobol(case.name, log=True))
             local = result.local_prediction(case.name) or {}
             for name, v in si.items():
-                index_rows.append({"use case": case.name, "element": name, **v,
-                                   "local (eq. 19)": local.get(name, float("nan"))})
+                n_clipped += bool(v["clipped"])
+                index_rows.append({"use case": case.name, "element": name,
+                                   "s1": v["S1"], "st": v["ST"], "s1_conf": v["S1_conf"],
+                                   "st_conf": v["ST_conf"],
+                                   "local_eq_19": local.get(name, float("nan")),
+                                   "clipped": v["clipped"]})
             top = max(si, key=lambda k: si[k]["S1"])
             notes.append(f"production scatter: {case.name} 5-95 % {q['0.05']:.3f}-"
                          f"{q['0.95']:.3f} Hz, {100 * share:.1f} % outside +-"
-                         f"{100 * BAND:.0f} %; largest share of the variance: {top} "
+                         f"{100 * BAND:.0f} %; largest share of the variance of ln f: {top} "
                          f"(S1 {si[top]['S1']:.2f})")
             figures.append(FigureItem(f"scatter-sobol-{case.name}",
                                       _sobol_figure(result, case.name),
                                       f"Sobol indices of ln f, {case.name}",
-                                      "First-order (S1) and total (ST) indices with 95 % "
-                                      "bootstrap intervals beside the local prediction from "
-                                      "phi and kappa (eq. (19))."))
+                                      "First-order (S1) and total (ST) indices of ln f with "
+                                      "95 % bootstrap intervals beside the local prediction "
+                                      "from phi and kappa (eq. (19)); estimator noise clipped "
+                                      "(0 <= S1 <= ST)."))
+        band = f"+-{100 * BAND:.0f} %"
         tables = [
             TableItem("scatter_tolerances", tol, "Assumed production tolerances",
                       "Log-normal, independent; tolerance = 2 standard deviations of ln p. "
@@ -119,11 +127,19 @@ class ProductionScatterSection:
             TableItem("scatter_frequencies", pd.DataFrame(rows),
                       "Scatter of the use cases' frequencies",
                       f"Saltelli design, {result.dataset.sizes['sample']} evaluations of the "
-                      "exact eigenproblem (eq. (8))."),
+                      "exact eigenproblem (eq. (8)); q05, q95: the 5 % and 95 % quantiles; "
+                      f"outside: the share of the samples outside {band} of the nominal "
+                      "frequency.",
+                      headers={"outside_band_pct": f"outside {band} [%]"}),
             TableItem("scatter_sobol", pd.DataFrame(index_rows),
                       "Sobol indices of ln f and their local prediction",
-                      "S1/ST with 95 % bootstrap half-widths (SALib); local: (s sigma)^2 / "
-                      "sum (s sigma)^2, s = phi/2 or -kappa/2."),
+                      "S1/ST of ln f with 95 % bootstrap half-widths (SALib); local: (s sigma)^2 "
+                      "/ sum (s sigma)^2, s = phi/2 or -kappa/2. Estimator noise is not data: "
+                      "a negative S1 is shown as 0 and an ST below S1 as S1 (clipped: the raw "
+                      f"estimate and its half-width; {n_clipped} entries).",
+                      headers={"s1": "S1", "st": "ST", "s1_conf": "S1 +- (95 %)",
+                               "st_conf": "ST +- (95 %)", "local_eq_19": "local (eq. 19)",
+                               "clipped": "clipped (raw estimate)"}),
         ]
         paragraphs = [
             "Every stiffness and inertia of the chain scatters independently within an assumed "

@@ -87,8 +87,12 @@ class EigenfrequencySection:
             paragraphs=["The undamped chain of paper eq. (8)-(10): rims fixed to the inertial "
                         "frame, tires, vehicle mass and damping dropped (§4.1). Modes are named "
                         "after the element groups holding most of their strain energy."],
-            tables=[TableItem("frequencies", pd.DataFrame(rows), "Eigenfrequencies [Hz]"),
-                    TableItem("mode_labels", pd.DataFrame(label_rows), "Mode labels")],
+            tables=[TableItem("frequencies", pd.DataFrame(rows), "Eigenfrequencies [Hz]",
+                              "Undamped simplified chain (rims fixed), every variant and "
+                              "gear; modes in ascending order."),
+                    TableItem("mode_labels", pd.DataFrame(label_rows), "Mode labels",
+                              "The element groups that hold most of each mode's strain energy "
+                              "(original vehicle).")],
             notes=notes)
 
 
@@ -453,6 +457,8 @@ class CampbellSection:
             "n = 60 f / k."]
         return SectionResult(self.key, self.title, paragraphs,
                              [TableItem("campbell_crossings", crossings, "Resonance speeds",
+                                        "Engine speed n = 60 f / k at which order k excites "
+                                        "each mode of frequency f.",
                                         digits={"order": 0})],
                              figures, notes)
 
@@ -476,6 +482,7 @@ class PaperComparisonSection:
             rows.append({"variant": variant, "use_case": case_name, "paper_hz": paper,
                          "ours_hz": ours, "difference_hz": ours - paper})
         tables = [TableItem("paper_comparison", pd.DataFrame(rows), "Eigenfrequencies",
+                            "The paper's published frequencies (as printed) beside ours.",
                             paper="§3, §4.3, §4.4", digits={"paper_hz": 0})]
         sens = context.shared.get("sensitivities")
         if sens is not None:
@@ -493,7 +500,10 @@ class PaperComparisonSection:
                                                         for n, v in ranked[:len(names)]),
                                "agree": set(ours_names) == set(names)})
             tables.append(TableItem("paper_sensitivity_claims", pd.DataFrame(claims),
-                                    "Most sensitive elements", paper="§4.3, Figures 7-10"))
+                                    "Most sensitive elements",
+                                    "The elements the paper names as most sensitive beside our "
+                                    "largest coefficients of the same kind.",
+                                    paper="§4.3, Figures 7-10"))
         ranking: MeasureRanking | None = context.shared.get("ranking")
         if ranking is not None:
             measures = []
@@ -509,7 +519,9 @@ class PaperComparisonSection:
                     "our_score": found.score if found else np.nan})
             frame = pd.DataFrame(measures).astype({"our_rank": "Int64"})
             tables.append(TableItem("paper_measures", frame,
-                                    "The paper's measures in our ranking", paper="§4.4"))
+                                    "The paper's measures in our ranking",
+                                    "Rank of the paper's mod1/mod2 directions among our ranked "
+                                    "pairs (empty: not among them).", paper="§4.4"))
         from drivetrain.report.verification import paper_amplitude_table
 
         amplitudes = paper_amplitude_table(context)

@@ -102,9 +102,13 @@ class ShuffleVerificationSection:
                               "decrement; decay time 1/(2 pi f zeta).",
                               paper="§4.5, Figures 13, 15")],
             figures=[FigureItem("verification-torque", engine_torque_figure(result),
-                                "Engine torque of the tip-in (Figure 12)"),
+                                "Engine torque of the tip-in (Figure 12)",
+                                "Crank-angle resolved torque of the thermodynamic engine (grey) "
+                                "and the torque that drives every variant."),
                      FigureItem("verification-shuffle", shuffle_figure(result),
-                                "Vehicle acceleration after the tip-in (Figures 13, 15)")],
+                                "Vehicle acceleration after the tip-in (Figures 13, 15)",
+                                "Longitudinal acceleration of every variant under the same "
+                                "engine torque.")],
             notes=[f"tip-in {row.variant}: shuffle {row.frequency:.2f} Hz, first "
                    f"peak-to-peak {100 * row.peak_to_peak_relative:.0f} % of the mean, decay "
                    f"time {row.decay_time:.2f} s" for row in metrics.itertuples()])
@@ -123,16 +127,42 @@ DRIVABILITY_PASSES = 4
 """Cap of the engine-drivetrain coupling passes (the non-linear original converges in 3 to a
 crank-speed change of 5e-4)."""
 
-_DRIVABILITY_COLUMNS = {
-    "frequency": "frequency [Hz]", "first_peak_to_peak": "first_peak_to_peak [m/s^2]",
-    "decay_ratio": "decay_ratio", "equivalent_damping_ratio": "equivalent_damping_ratio",
-    "clunk_jerk": "clunk_jerk [m/s^3]", "clunk_torque": "clunk_torque [N m]",
-    "first_contact_time": "first_contact_time [s]", "impacts": "impacts",
-    "dmf_max_twist": "dmf_max_twist [deg]", "dmf_stage": "dmf_stage",
-    "dmf_friction_slipping": "dmf_friction_slipping",
-    "clutch_peak_torque": "clutch_peak_torque [N m]",
+_DRIVABILITY_COLUMNS: dict[str, tuple[str, str, float]] = {
+    # metric: (CSV name, page header, scale)
+    "frequency": ("frequency_hz", "shuffle frequency [Hz]", 1.0),
+    "first_peak_to_peak": ("first_peak_to_peak_m_s2", "first peak-to-peak [m/s^2]", 1.0),
+    "decay_ratio": ("decay_ratio", "decay ratio x2/x1", 1.0),
+    "equivalent_damping_ratio": ("equivalent_damping_ratio_pct",
+                                 "equivalent damping ratio [%]", 100.0),
+    "clunk_jerk": ("clunk_jerk_m_s3", "clunk: peak jerk [m/s^3]", 1.0),
+    "clunk_torque": ("clunk_torque_nm", "clunk: contact torque [N*m]", 1.0),
+    "first_contact_time": ("first_contact_time_s", "first contact, drive flank [s]", 1.0),
+    "impacts": ("impacts", "flank impacts in 50 ms", 1.0),
+    "dmf_max_twist": ("dmf_max_twist_deg", "DMF largest twist [deg]", 1.0),
+    "dmf_stage": ("dmf_stage", "DMF stage reached", 1.0),
+    "dmf_friction_slipping": ("dmf_friction_slipping_pct", "DMF friction slipping [% of time]",
+                              100.0),
+    "clutch_peak_torque": ("clutch_peak_torque_nm", "clutch peak torque [N*m]", 1.0),
 }
-"""Table columns (metric -> header with unit) of the drivability section."""
+"""Table columns of the drivability section: metric -> (CSV name with its unit token, the
+header shown, the factor to that unit: shares and damping ratios in percent)."""
+
+_DRIVABILITY_COUNTS = ("impacts", "dmf_stage")
+"""Metrics that count (shown as integers)."""
+
+
+def drivability_table(table: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
+    """``(frame, headers)``: the drivability metrics (:meth:`ShuffleVerification.drivability`)
+    with their CSV names, counts as integers, shares and damping ratios in percent, and the
+    page header of every column."""
+    out = table[["variant", "elements"]].copy()
+    headers = {"variant": "variant", "elements": "active elements"}
+    for metric, (name, header, scale) in _DRIVABILITY_COLUMNS.items():
+        values = table[metric].astype(float) * scale
+        out[name] = (values.round().astype("Int64") if metric in _DRIVABILITY_COUNTS
+                     else values)
+        headers[name] = header
+    return out, headers
 
 
 class DrivabilitySection:
@@ -160,9 +190,7 @@ class DrivabilitySection:
                                 max_passes=DRIVABILITY_PASSES)
         context.shared["verification_drivability"] = result
         d = result.dataset
-        table = result.drivability()
-        table = table[["variant", "elements", *_DRIVABILITY_COLUMNS]].rename(
-            columns=_DRIVABILITY_COLUMNS)
+        table, headers = drivability_table(result.drivability())
         paragraphs = [
             f"Engine '{engine.name}' at {d.attrs['engine_speed_rpm']:.0f} rpm in "
             f"{context.gear_name(case.gear)}, pedal from 0 (overrun: the engine's drag torque, "
@@ -183,15 +211,19 @@ class DrivabilitySection:
             self.key, self.title, paragraphs=paragraphs,
             tables=[TableItem("verification_drivability", table,
                               "Drivability metrics of the tip-in from overrun",
-                              "non-linear: the vehicle file's elements active; linear: every "
-                              "spring linear, same engine torque.")],
+                              "Non-linear: the vehicle file's elements active; linear: every "
+                              "spring linear, same engine torque. Clunk: the largest jerk and "
+                              "contact torque in 50 ms after the backlash closing; impacts: "
+                              "contact entries on the drive flank in that window; DMF friction "
+                              "slipping: share of the time after the tip-in; empty: the metric "
+                              "does not apply to the run.", headers=headers)],
             figures=[FigureItem("verification-drivability", drivability_figure(result),
                                 "Tip-in from overrun with the non-linear elements",
                                 "Vehicle acceleration and final-drive torque; circles: the "
                                 "backlash closed on the drive flank.")],
             notes=[f"drivability {row.variant}: first peak-to-peak "
                    f"{row.first_peak_to_peak_m_s2:.3f} m/s^2, {row.frequency_hz:.2f} Hz"
-                   for row in TableItem("x", table).frame.itertuples()])
+                   for row in table.itertuples()])
 
 
 class CyclicIrregularitySection:
@@ -226,25 +258,29 @@ class CyclicIrregularitySection:
             f"Figure 14/16 show the shaft {result.shaft} "
             f"({context.vehicle.info[result.shaft].title}); the table lists every shaft."]
         notes = [f"cyclic irregularity {name}: {result.shaft} amplitude "
-                 f"{float(d['amplitude'].sel(variant=name, spring=result.shaft)):.0f} N m"
+                 f"{float(d['amplitude'].sel(variant=name, spring=result.shaft)):.0f} N*m"
                  for name in d["variant"].values]
         return SectionResult(
             self.key, self.title, paragraphs=paragraphs,
             tables=[TableItem("verification_cyclic_irregularity",
                               amplitudes.rename(columns=lambda c: c if c in ("variant", "index")
-                                                else f"{c} [N m]"),
-                              "Torque amplitude of every shaft [N m]",
+                                                else f"{c} [N*m]"),
+                              "Torque amplitude of every shaft [N*m]",
+                              "Half the peak-to-peak torque after settling, every variant.",
                               paper="§4.5, Figures 14, 16")],
             figures=[FigureItem("verification-cyclic-irregularity",
                                 cyclic_irregularity_figure(result),
-                                f"Torque of {result.shaft} at 1000 rpm (Figures 14, 16)"),
+                                f"Torque of {result.shaft} at 1000 rpm (Figures 14, 16)",
+                                "The last engine cycles at steady speed, every variant, with its "
+                                "amplitude in the legend."),
                      FigureItem("verification-amplitudes", amplitude_bars(result),
-                                "Torque amplitude of every shaft")],
+                                "Torque amplitude of every shaft",
+                                "Half the peak-to-peak torque of each shaft, every variant.")],
             notes=notes)
 
 
 def paper_amplitude_table(context: StudyContext) -> TableItem | None:
-    """The paper's 70 -> 30 N m (Figure 14) beside ours, if the verification ran."""
+    """The paper's 70 -> 30 N*m (Figure 14) beside ours, if the verification ran."""
     result = context.shared.get("verification_cyclic_irregularity")
     if result is None:
         return None
@@ -257,8 +293,10 @@ def paper_amplitude_table(context: StudyContext) -> TableItem | None:
                      "ours_nm": ours})
     frame = pd.DataFrame(rows)
     if len(frame) == 2:
-        frame["paper_reduction"] = 1.0 - frame["paper_nm"] / frame["paper_nm"].iloc[0]
-        frame["ours_reduction"] = 1.0 - frame["ours_nm"] / frame["ours_nm"].iloc[0]
+        for who in ("paper", "ours"):
+            amp = frame[f"{who}_nm"]
+            frame[f"{who} reduction [%]"] = 100.0 * (1.0 - amp / amp.iloc[0])
     return TableItem("paper_cyclic_irregularity", frame,
                      "Torque oscillation at 1000 rpm (paper: a drivetrain shaft, Figure 14)",
-                     paper="§4.5, Figure 14", digits={"paper_nm": 0})
+                     "Amplitude: half the peak-to-peak torque; reduction: against the original, "
+                     "in percent.", paper="§4.5, Figure 14", digits={"paper_nm": 0})

@@ -22,6 +22,7 @@ import numpy as np
 
 __all__ = [
     "QUANTILES",
+    "clipped_sobol",
     "local_first_order",
     "local_slopes",
     "morris_indices",
@@ -83,6 +84,32 @@ def sobol_indices(problem: dict, values: np.ndarray, *, conf_level: float = 0.95
             full = np.where(np.isnan(s2), s2.T, s2)
             for i, n in enumerate(names):
                 out[n][k] = {m: float(full[i, j]) for j, m in enumerate(names) if j != i}
+    return out
+
+
+def clipped_sobol(indices: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The first and total indices cut to what they can be: ``0 <= S1 <= ST <= 1``.
+
+    The estimators (SALib's Saltelli / Jansen) return small negative ``S1`` and ``ST`` a bit
+    below ``S1`` for parameters that hardly matter; that is sampling noise, not data. Each entry
+    gets ``S1`` and ``ST`` clipped (``S1`` to ``[0, 1]``, then ``ST`` to ``[S1, 1]``), the
+    confidence half-widths kept, and ``clipped``: the raw estimates that were moved, e.g.
+    ``"S1 -0.0013 (+- 0.0041)"``, or ``""``; ``noise``: whether every moved estimate lay
+    within its confidence half-width of the bound it was moved to.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for name, v in indices.items():
+        s1, st = float(v["S1"]), float(v["ST"])
+        c1, ct = float(v.get("S1_conf", math.nan)), float(v.get("ST_conf", math.nan))
+        new1 = min(max(s1, 0.0), 1.0) if math.isfinite(s1) else s1
+        newt = min(max(st, new1), 1.0) if math.isfinite(st) and math.isfinite(new1) else st
+        moved, noise = [], True
+        for key, raw, new, conf in (("S1", s1, new1, c1), ("ST", st, newt, ct)):
+            if raw != new:
+                moved.append(f"{key} {raw:.2g} (+- {conf:.2g})")
+                noise = noise and abs(raw - new) <= (conf if math.isfinite(conf) else 0.0)
+        out[name] = {**v, "S1": new1, "ST": newt, "clipped": "; ".join(moved),
+                     "noise": noise}
     return out
 
 

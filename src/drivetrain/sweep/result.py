@@ -13,6 +13,7 @@ from drivetrain.sweep.analysis import (
     local_slopes,
     morris_indices,
     quantiles,
+    clipped_sobol,
     share_outside,
     sobol_indices,
 )
@@ -138,6 +139,14 @@ class SweepResult(DatasetResult):
                              resamples=d.resamples, seed=self.problem.spec.seed,
                              second_order=d.second_order)
 
+    def sobol_of_log(self, name: str) -> bool:
+        """Whether the summary, the tables and the figure give the Sobol indices of ``ln`` of
+        output ``name`` (every value positive: frequencies, amplitudes; the local prediction
+        of eq. (19) is of ``ln f``) rather than of the output itself."""
+        y = self.values(name)
+        y = y[np.isfinite(y)]
+        return bool(y.size) and bool(np.all(y > 0))
+
     def morris(self, name: str) -> dict[str, dict[str, float]]:
         """Morris elementary effects on the quantile scale (Morris design)."""
         d = self.problem.spec.design
@@ -164,7 +173,8 @@ class SweepResult(DatasetResult):
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON summary: per output mean, quantiles (Hz outputs: ``mean_hz``,
-        ``quantiles_hz``), share outside its band, Sobol or Morris indices."""
+        ``quantiles_hz``), share outside its band, Sobol indices (of ``ln`` of a positive
+        output, ``sobol_of`` says which: :meth:`sobol_of_log`) or Morris indices."""
         outputs: dict[str, Any] = {}
         method = self.problem.spec.design.method
         for o in self.problem.outputs:
@@ -174,7 +184,9 @@ class SweepResult(DatasetResult):
             if o.band is not None:
                 entry["share_outside"] = self.share_outside(o.name, *o.band)
             if method == "saltelli":
-                entry["sobol"] = self.sobol(o.name)
+                log = self.sobol_of_log(o.name)
+                entry["sobol_of"] = f"ln {o.name}" if log else o.name
+                entry["sobol"] = self.sobol(o.name, log=log)
             elif method == "morris":
                 entry["morris"] = self.morris(o.name)
             outputs[o.name] = entry
@@ -226,20 +238,10 @@ class SweepResult(DatasetResult):
             fig.tight_layout()
             return fig
         if kind == "sobol":
-            fig, ax = figure_axes(ax)
-            si = self.sobol(name, log=True)
-            labels = self.problem.labels
-            pos = np.arange(len(labels))
-            ax.bar(pos - 0.27, [si[k]["S1"] for k in labels], 0.27,
-                   yerr=[si[k]["S1_conf"] for k in labels], label="S1 (global)")
-            ax.bar(pos, [si[k]["ST"] for k in labels], 0.27,
-                   yerr=[si[k]["ST_conf"] for k in labels], label="ST (global)")
-            local = self.local_prediction(name)
-            if local is not None:
-                ax.bar(pos + 0.27, [local[k] for k in labels], 0.27,
-                       label="local (phi, kappa; eq. 19)")
-            ax.set_xticks(pos, labels)
-            ax.set_ylabel(f"share of var(ln {name})")
-            ax.legend(fontsize="small")
-            return fig
+            from drivetrain.plotting.sensitivity import sobol_bars
+
+            log = self.sobol_of_log(name)
+            si = clipped_sobol(self.sobol(name, log=log))
+            return sobol_bars(list(self.problem.labels), si, self.local_prediction(name),
+                              of=f"ln {name}" if log else name, ax=ax)
         raise ValueError(f"unknown plot kind {kind!r}: histogram, scatter or sobol")
