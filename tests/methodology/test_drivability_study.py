@@ -141,7 +141,8 @@ def test_the_section_renders_and_its_csv_round_trips(tmp_path):
     for column in ("frequency_hz", "first_peak_to_peak_m_s2", "clunk_jerk_m_s3",
                    "clunk_torque_nm", "first_contact_time_s", "dmf_max_twist_deg"):
         assert column in table.data.columns
-    assert table.header("first_peak_to_peak_m_s2") == "first peak to peak [m/s^2]"
+    assert table.header("first_peak_to_peak_m_s2") == "first peak-to-peak [m/s^2]"
+    assert table.data["impacts"].dtype.name == "Int64"
     folder = study.write(tmp_path / "report")
     back = pd.read_csv(folder / "verification_drivability.csv")
     assert list(back.columns) == list(table.data.columns)
@@ -149,6 +150,10 @@ def test_the_section_renders_and_its_csv_round_trips(tmp_path):
         if table.data[column].dtype.kind == "f":
             np.testing.assert_allclose(back[column].values, table.data[column].values,
                                        rtol=1e-5, equal_nan=True)
+        elif table.data[column].dtype.name == "Int64":  # counts: integers, empty for NA
+            np.testing.assert_array_equal(back[column].to_numpy(dtype=float),
+                                          table.data[column].to_numpy(dtype=float,
+                                                                      na_value=np.nan))
         else:
             assert list(back[column]) == list(table.data[column])
     assert (folder / "fig-verification-drivability.png").stat().st_size > 1000

@@ -28,7 +28,9 @@ def test_issue_file_json_structure(tmp_path):
     assert list(data) == ["outputs"]
     assert list(data["outputs"]) == ["shuffle"]
     shuffle = data["outputs"]["shuffle"]
-    assert list(shuffle) == ["mean_hz", "quantiles_hz", "sobol"]
+    # the indices of ln f, as the report, the figure and the README give them
+    assert list(shuffle) == ["mean_hz", "quantiles_hz", "sobol_of", "sobol"]
+    assert shuffle["sobol_of"] == "ln shuffle"
     assert list(shuffle["quantiles_hz"]) == ["0.05", "0.5", "0.95"]
     assert list(shuffle["sobol"]) == ["c4", "c7+c8", "j2", "j3"]
     for entry in shuffle["sobol"].values():

@@ -31,3 +31,22 @@ def test_section_runs_and_writes(tmp_path):
     assert len(big) >= 2
     assert ((big["s1"] - big["local_eq_19"]).abs() < 3 * big["s1_conf"] + 0.01).all()
     assert any(n.startswith("production scatter: shuffle") for n in study.notes)
+    # estimator noise is not shown as data: 0 <= S1 <= ST <= 1, what was moved is named
+    assert (sobol["s1"] >= 0).all() and (sobol["st"] >= sobol["s1"]).all()
+    assert (sobol["st"] <= 1).all()
+    moved = sobol["clipped"].fillna("")
+    assert moved.str.len().gt(0).any()
+    section = study.section("production_scatter")
+    index = next(t for t in section.tables if t.name == "scatter_sobol")
+    assert "ln f" in index.title and "clipped" in index.caption
+    freq = next(t for t in section.tables if t.name == "scatter_frequencies")
+    headers = [freq.header(c) for c in freq.frame.columns]
+    assert {"q05 [Hz]", "q95 [Hz]", "outside +-5 % [%]"} <= set(headers)
+    back = pd.read_csv(tmp_path / "r" / "scatter_frequencies.csv")
+    assert {"q05_hz", "q95_hz", "outside_band_pct"} <= set(back.columns)
+    assert not {"5_hz", "95_hz", "outside_+_5_pct"} & set(back.columns)
+    # one convention: the table, the figure and the note are all of ln f
+    for fig in section.figures:
+        assert "ln f" in fig.title and "ln f" in fig.caption
+        assert fig.figure.axes[0].get_ylabel().startswith("share of var(ln ")
+        assert fig.figure.axes[0].get_ylim()[0] == 0.0

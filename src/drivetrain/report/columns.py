@@ -100,6 +100,7 @@ def human_header(column: Any) -> str:
     match = _BRACKET.match(text)
     if match is not None:
         name, unit = match.groups()
+        unit = UNITS.get(_SLUGS.get(unit.strip().lower(), ""), unit)  # one style: "N*m"
     else:
         name, unit = text, ""
         for token in sorted(UNITS, key=len, reverse=True):

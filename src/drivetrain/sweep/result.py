@@ -9,11 +9,11 @@ import numpy as np
 
 from drivetrain.results import DatasetResult
 from drivetrain.sweep.analysis import (
+    clipped_sobol,
     local_first_order,
     local_slopes,
     morris_indices,
     quantiles,
-    clipped_sobol,
     share_outside,
     sobol_indices,
 )
