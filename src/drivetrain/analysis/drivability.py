@@ -219,6 +219,8 @@ def clunk_metrics(
     window: float = 0.05,
     contact_threshold: float = 1.0,
     lowpass_hz: float | None = None,
+    jerk_signal: Any | None = None,
+    torque_rate_signal: Any | None = None,
 ) -> ClunkMetrics:
     """Peak jerk and contact torque at the backlash closing of a load reversal.
 
@@ -239,6 +241,11 @@ def clunk_metrics(
         ``|T|`` [N*m] that counts as contact after the zero crossing.
     lowpass_hz
         Optional zero-phase low-pass cutoff [Hz] of the acceleration before differentiating.
+    jerk_signal, torque_rate_signal
+        The jerk [m/s^3] and the torque rate [N*m/s] at the samples when known (from the
+        model's right-hand side: :meth:`drivetrain.simulation.rates.Flow.sample_rates`); then
+        the jerk is not differentiated and the torque rate at the closing is interpolated
+        linearly between the samples instead of the secant.
 
     Raises
     ------
@@ -247,7 +254,8 @@ def clunk_metrics(
     """
     t, a = _series(t, acceleration, "acceleration")
     window = _positive(window, "window", "s")
-    j = jerk(t, a, lowpass_hz=lowpass_hz)
+    j = (jerk(t, a, lowpass_hz=lowpass_hz) if jerk_signal is None
+         else _series(t, jerk_signal, "jerk_signal")[1])
     t0 = float(t[0]) if t_event is None else float(t_event)
     tau = None
     if torque is not None:
@@ -292,7 +300,11 @@ def clunk_metrics(
         # secant slope of the sample interval holding the closing (one-sided: the torque has a
         # kink at the contact, a central difference would straddle it)
         kc = min(max(int(np.searchsorted(t, t_closing, side="right")) - 1, 0), t.size - 2)
-        rate = float((tau[kc + 1] - tau[kc]) / (t[kc + 1] - t[kc]))
+        if torque_rate_signal is None:
+            rate = float((tau[kc + 1] - tau[kc]) / (t[kc + 1] - t[kc]))
+        else:
+            rate = float(np.interp(t_closing, t, _series(t, torque_rate_signal,
+                                                          "torque_rate_signal")[1]))
     else:
         peak_t = peak_tau = rate = math.nan
     return ClunkMetrics(t_reversal=t_rev, t_closing=t_closing, gap_time=t_closing - t_rev,
@@ -785,7 +797,8 @@ def clunk_of(result: SimulationResult, spring: str | None = None, **kwargs: Any
     ``da/dt`` along the flow (:mod:`drivetrain.simulation.rates`); the peaks in ``window`` after
     the closing are refined on the local solution. For any other spring (or with
     ``t_closing``, ``contact_threshold`` or ``lowpass_hz`` given) the signals go to
-    :func:`clunk_metrics`.
+    :func:`clunk_metrics`, with the jerk and the torque rate at the samples from the
+    right-hand side where the result has its model (not with ``lowpass_hz``).
 
     Parameters
     ----------
@@ -810,6 +823,19 @@ def clunk_of(result: SimulationResult, spring: str | None = None, **kwargs: Any
     if model is not None and spring in model.lash_springs and not signal_only:
         return _clunk_from_flow(result, spring, float(kwargs["t_event"]),
                                 float(kwargs.get("window", 0.05)))
+    if model is not None and "lowpass_hz" not in kwargs:
+        # a spring without backlash: the signals, with the rates from the right-hand side at
+        # the samples (a saved result without every state: differences of the samples)
+        try:
+            flow = result.flow()
+        except ParameterError:
+            flow = None
+        if flow is not None:
+            tau_rate, jerk_rhs = flow.sample_rates()
+            kwargs.setdefault("torque_rate_signal",
+                              tau_rate[:, model.network.spring_names.index(spring)])
+            if model.has_vehicle:
+                kwargs.setdefault("jerk_signal", jerk_rhs)
     return clunk_metrics(result.time, result["acceleration"].values,
                          result.spring_torque(spring), **kwargs)
 

@@ -13,8 +13,9 @@ Per run (:func:`run_metrics`), all from the simulation result, nothing assumed:
   the engine torque still rises with the turbocharger, so a constant level would bias the
   decrement) (:func:`drivetrain.analysis.drivability.decay_metrics`);
 * clunk at the torque reversal of the lashed spring (:func:`drivetrain.analysis.drivability.
-  clunk_metrics`: peak jerk and contact torque in 50 ms after the closing); for a run without
-  backlash the same numbers at the same torque reversal (no gap: the closing is the reversal);
+  clunk_of`: peak jerk and contact torque in 50 ms after the closing, from the model's
+  right-hand side); for a run without backlash the same numbers at the same torque reversal
+  (no gap: the closing is the reversal; the jerk along the flow at the samples);
 * first contact on the new flank (``lash_contact`` changes sign) and the number of contact
   entries on it in the clunk window (impacts: the flank bounces);
 * the DMF curve: the largest twist against the first knee of the curve (stage reached);
@@ -87,7 +88,7 @@ def run_metrics(result: SimulationResult, vehicle: Vehicle, t_tip: float,
                 springs: dict[str, str]) -> dict[str, float]:
     """The metrics of :data:`METRIC_UNITS` of one tip-in run (module docstring); NaN where a
     metric does not apply (no such element, no lash crossing, too few maxima)."""
-    from drivetrain.analysis.drivability import clunk_metrics, decay_metrics, first_peak_to_peak
+    from drivetrain.analysis.drivability import clunk_of, decay_metrics, first_peak_to_peak
 
     out = dict.fromkeys(METRIC_UNITS, math.nan)
     d = result.dataset
@@ -114,11 +115,15 @@ def run_metrics(result: SimulationResult, vehicle: Vehicle, t_tip: float,
             pass
     lash = springs["lash"]
     if lash:
-        torque = result.spring_torque(lash)
+        closing = math.nan
         try:
-            clunk = clunk_metrics(t, a, torque, t_event=t_tip, window=CLUNK_WINDOW)
+            # from the model's right-hand side: the lashed run's gap located with the event
+            # functions, the linear run's jerk along the flow at the same torque reversal
+            clunk = clunk_of(result, lash, t_event=t_tip, window=CLUNK_WINDOW)
             out["clunk_jerk"] = clunk.peak_jerk
             out["clunk_torque"] = clunk.peak_torque
+            if result.model is not None and lash in result.model.lash_springs:
+                closing = clunk.t_closing  # located with the integrator's event functions
         except ParameterError:
             pass
         if "lash_contact" in d and lash in d["lash_spring"].values:
@@ -127,7 +132,8 @@ def run_metrics(result: SimulationResult, vehicle: Vehicle, t_tip: float,
             if start_flank != 0:
                 new = np.flatnonzero(after & (contact == -start_flank))
                 if new.size:
-                    out["first_contact_time"] = float(t[new[0]])
+                    out["first_contact_time"] = (closing if t[new[0] - 1] <= closing
+                                                 <= t[new[0]] else float(t[new[0]]))
                     window = (t >= t[new[0]]) & (t <= t[new[0]] + CLUNK_WINDOW)
                     flank = (contact == -start_flank).astype(int)
                     entries = np.flatnonzero(np.diff(flank) == 1) + 1

@@ -130,7 +130,9 @@ class Flow:
         without a vehicle."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         y = np.atleast_2d(np.asarray(y, dtype=float))
-        modes = np.asarray(modes, dtype=np.int64).reshape(-1, self.model.n_modes)
+        nm = self.model.n_modes
+        modes = (np.asarray(modes, dtype=np.int64).reshape(-1, nm) if nm
+                 else np.zeros((t.size, 0), dtype=np.int64))
         if modes.shape[0] == 1 and t.size > 1:
             modes = np.repeat(modes, t.size, axis=0)
         f, _ = self.evaluate(t, y, modes)
