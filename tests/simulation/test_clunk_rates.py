@@ -133,3 +133,16 @@ def test_rhs_jerk_matches_finite_differences_of_dense_output(tip_outs):
     _, jerk = flow.sample_rates(idx)
     fd = (a[idx + 1] - a[idx - 1]) / (t[idx + 1] - t[idx - 1])
     np.testing.assert_allclose(jerk, fd, atol=2e-3 * np.max(np.abs(jerk)))
+
+
+@pytest.mark.slow
+def test_a_saved_result_gives_the_same_clunk(tip_outs, tmp_path):
+    # the saved dataset holds every state of this model (no tread or friction states); the
+    # engine torque between the samples is then the sampled one (the step's knots are samples)
+    import drivetrain
+
+    result = tip_outs[1000.0]
+    loaded = drivetrain.load_result(result.to_netcdf(tmp_path / "tip-out.nc"))
+    a, b = clunk_of(result), clunk_of(loaded)
+    for key, value in a.to_dict().items():
+        assert getattr(b, key) == pytest.approx(value, rel=1e-9, abs=1e-12), key

@@ -34,11 +34,14 @@ class SimulationResult(DatasetResult):
     """
 
     _state_attrs = ("model",)
+    _solution: tuple[np.ndarray, np.ndarray, TorqueInput] | None = None
+    """The states, modes and torque input of the run (in memory only; a loaded result has
+    none)."""
 
     def __init__(self, dataset: xr.Dataset, model: DrivetrainModel | None = None) -> None:
         super().__init__(dataset)
         self.model = model
-        self._solution: tuple[np.ndarray, np.ndarray, TorqueInput] | None = None
+        self._solution = None
 
     @classmethod
     def from_solution(cls, model: DrivetrainModel, t: np.ndarray, y: np.ndarray,
@@ -173,7 +176,8 @@ class SimulationResult(DatasetResult):
         modes: np.ndarray | None
         if self._solution is not None:
             y, modes, torque = self._solution
-        elif model.nu == 0 and model.n_fric == 0:
+        elif (model.nu == 0 and model.n_fric == 0 and "gear" not in ds.data_vars
+              and ds["twist"].shape[1] == model.m and ds["speed"].shape[1] == model.n):
             parts = [ds["twist"].values, ds["speed"].values,
                      (ds["vehicle_speed"].values[:, None] if "vehicle_speed" in ds
                       else np.zeros((self.time.size, 1)))]
@@ -181,7 +185,8 @@ class SimulationResult(DatasetResult):
             modes = (ds["lash_contact"].values.astype(np.int64) if "lash_contact" in ds
                      else None)
         else:
-            raise ParameterError("the saved result lacks the tread and friction states",
+            raise ParameterError("the saved result does not hold every state of one model "
+                                 "(tread or friction states, or phases of several models)",
                                  key="model")
         return Flow(model, self.time, y, modes, torque, ds["engine_torque"].values)
 
