@@ -32,6 +32,16 @@ _METRIC_UNITS = {
 """Units of the shuffle metrics (:meth:`ShuffleVerification.metrics`) for the table headers."""
 
 
+def _percent(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The shuffle metrics with the relative peak-to-peak and the damping ratio in percent."""
+    out = metrics.copy()
+    for name in ("peak_to_peak_relative", "damping_ratio"):
+        if name in out:
+            out[name] = 100.0 * out[name].astype(float)
+    return out.rename(columns={"peak_to_peak_relative": "peak-to-peak / mean rise [%]",
+                               "damping_ratio": "damping ratio [%]"})
+
+
 def study_engine(context: StudyContext):  # -> Engine | None
     """The engine of the verification (loaded once per study), or ``None`` to skip it."""
     if "engine" in context.shared:
@@ -95,9 +105,10 @@ class ShuffleVerificationSection:
             "falls to 1/e: what the driver feels as a quick decline (§3)."]
         return SectionResult(
             self.key, self.title, paragraphs=paragraphs,
-            tables=[TableItem("verification_shuffle", metrics.rename(columns=_METRIC_UNITS),
+            tables=[TableItem("verification_shuffle", _percent(metrics).rename(
+                columns=_METRIC_UNITS),
                               "Shuffle metrics of the tip-in",
-                              "peak-to-peak of the first oscillation, also relative to the "
+                              "peak-to-peak of the first oscillation, also in percent of the "
                               "mean acceleration rise; damping ratio from the logarithmic "
                               "decrement; decay time 1/(2 pi f zeta).",
                               paper="§4.5, Figures 13, 15")],
