@@ -370,15 +370,3 @@ class Flow:
         new_modes[e] = -before
         return LashCrossing(spring, before, -before, t_open, t_close, y_close, new_modes)
 
-
-def lashed_springs_crossed(flow: Flow, t_event: float) -> list[LashCrossing]:
-    """The crossings of every lashed spring of the run after ``t_event`` (springs whose gap is
-    not crossed are left out), in the order of the springs."""
-    out = []
-    for name in flow.model.lash_springs:
-        try:
-            out.append(flow.lash_crossing(name, t_event))
-        except ParameterError:
-            continue
-    return out
-
