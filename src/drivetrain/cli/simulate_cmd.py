@@ -377,8 +377,9 @@ def tip_out_cmd(
     torque: Annotated[str, typer.Option(
         "--torque", help="Torque after the tip-out (a bare number is N*m).")] = "-45 N*m",
     duration: Annotated[float, typer.Option("--duration", help=DURATION_HELP)] = 2.0,
-    spring: Annotated[str, typer.Option(
-        "--spring", help="Spring whose torque gives the clunk (the propshaft).")] = "c5",
+    spring: Annotated[str | None, typer.Option(
+        "--spring", help="Lashed spring whose clunk is measured (default: of the springs with "
+        "backlash, the one whose gap is crossed and closes last).")] = None,
     modify: ModifyOpt = None,
     nonlinear: NonlinearOpt = None,
     out: OutOpt = None,
@@ -386,14 +387,16 @@ def tip_out_cmd(
     as_json: Annotated[bool, typer.Option("--json")] = False,
     force: ForceOpt = False,
 ) -> None:
-    """Tip-out (load reversal): the clunk of the backlash crossing.
+    """Tip-out (load reversal): the clunk of the backlash crossing. The free flight, the torque
+    rate at the closing and the jerk come from the model's right-hand side (independent of the
+    output sample rate); without an active backlash element (--nonlinear) the metrics say so.
 
     Example:
 
     \b
     drivetrain simulate tip-out --gear 1 --nonlinear c6 --duration 1.5
     """
-    from drivetrain.analysis.drivability import ClunkMetrics, clunk_of
+    from drivetrain.analysis.drivability import ClunkMetrics, clunk_of, clunk_spring
     from drivetrain.simulation import TipOut, simulate
 
     with user_errors():
@@ -402,7 +405,8 @@ def tip_out_cmd(
         v = flag_quantity(speed, "m/s", "--speed", bare="km/h", positive=True)
         before = flag_quantity(torque_before, "N*m", "--torque-before", bare="N*m")
         after = flag_quantity(torque, "N*m", "--torque", bare="N*m")
-        _check_spring(car, gear, spring)
+        if spring is not None:
+            _check_spring(car, gear, spring)
         t_tip = TipOut.t_tip  # the command's tip-out time (the dataclass default)
         if math.isfinite(duration) and 0.0 < duration <= t_tip:
             raise ParameterError(f"ends before the tip-out at {t_tip:g} s", key="--duration",
@@ -412,9 +416,14 @@ def tip_out_cmd(
                                           torque=after, duration=duration))
         metrics: dict[str, float | str]
         try:
-            metrics = dict(clunk_of(result, spring).to_dict())
+            metrics = {"spring": spring or clunk_spring(result)}
+            metrics |= clunk_of(result, str(metrics["spring"])).to_dict()
         except ParameterError as exc:
-            metrics = {"note": str(exc)}
+            lashed = [n for n, law in car.available_nonlinear.items() if law.get("lash")]
+            hint = (f" (activate the backlash with --nonlinear {','.join(lashed)})"
+                    if lashed and result.model is not None
+                    and not result.model.lash_springs else "")
+            metrics = {"note": exc.reason + hint}
         if out is not None:
             _write(out, result, metrics, plot)
     if as_json:
