@@ -14,7 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from drivetrain.sweep.spec import (
     quantity,
 )
 from drivetrain.sweep.vehicle_source import VehicleSource
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles.embedded import EmbeddedVehicle
 
 __all__ = ["BlockResult", "Output", "Problem", "evaluate_task", "problem_for", "warm_worker",
            "worker_task"]
@@ -74,21 +77,40 @@ class Problem:
     ----------
     spec
         The sweep.
+    embedded
+        The vehicle a saved result was computed with (its values; the file is not read).
     vehicle
-        The vehicle's content; ``None``: read ``spec.vehicle`` now (in this process).
+        The vehicle's content as it travels to a worker; ``None`` (and no ``embedded``): read
+        ``spec.vehicle`` now, in this process.
     """
 
-    def __init__(self, spec: SweepSpec, vehicle: VehicleSource | None = None) -> None:
+    def __init__(self, spec: SweepSpec, embedded: EmbeddedVehicle | None = None,
+                 vehicle: VehicleSource | None = None) -> None:
+        from pathlib import Path
+
+        from drivetrain.vehicles.embedded import EmbeddedVehicle
+
         self.spec = spec
-        try:
-            self.vehicle_source = vehicle or VehicleSource.read(spec.vehicle)
-            loaded = self.vehicle_source.load()
-        except ParameterError as exc:
-            if exc.key is not None and exc.key != "vehicle":
-                raise  # an entry of the vehicle file: names that file
-            raise ParameterError(exc.reason, key="vehicle", value=spec.vehicle,
-                                 expected="a built-in vehicle or the path of a TOML file"
-                                 ) from None
+        if embedded is not None:  # a saved result: its own values, whatever the file is now
+            self.vehicle_source = vehicle or VehicleSource(spec.vehicle,
+                                                           embedded.sha256 or "unknown")
+            loaded = embedded.vehicle
+        else:
+            try:
+                self.vehicle_source = vehicle or VehicleSource.read(spec.vehicle)
+                loaded = self.vehicle_source.load()
+            except ParameterError as exc:
+                if exc.key is not None and exc.key != "vehicle":
+                    raise  # an entry of the vehicle file: names that file
+                raise ParameterError(exc.reason, key="vehicle", value=spec.vehicle,
+                                     expected="a built-in vehicle or the path of a TOML file"
+                                     ) from None
+            source = self.vehicle_source
+            path = (str(Path(source.name).absolute()) if source.text is not None
+                    else (str(loaded.path) if loaded.path is not None else None))
+            embedded = EmbeddedVehicle(loaded, path, source.sha256)
+        # the vehicle with the hash of its file, stored in a saved result
+        self.embedded = embedded
         self.vehicle = loaded.modify(spec.modify) if spec.modify else loaded
         self.scatters: list[Scatter] = bind_parameters(spec, self.vehicle)
         d = spec.design
@@ -501,7 +523,7 @@ def problem_for(spec: SweepSpec | dict[str, Any]) -> Problem:
     key = f"{spec.digest()}:{vehicle.sha256}"
     if key not in _PROBLEMS:
         _PROBLEMS.clear()
-        _PROBLEMS[key] = Problem(spec, vehicle)
+        _PROBLEMS[key] = Problem(spec, vehicle=vehicle)
     return _PROBLEMS[key]
 
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from drivetrain.results import DatasetResult
 from drivetrain.sweep.analysis import (
+    clipped_sobol,
     json_safe,
     local_first_order,
     local_slopes,
@@ -23,6 +24,7 @@ if TYPE_CHECKING:
     import xarray as xr
 
     from drivetrain.sweep.evaluate import Problem
+    from drivetrain.vehicles.embedded import EmbeddedVehicle
 
 __all__ = ["SweepResult"]
 
@@ -43,7 +45,8 @@ class SweepResult(DatasetResult):
     A result read from a Zarr store is lazy (dask arrays): an output is loaded when used.
     """
 
-    _state_attrs = ("spec", "errors")  # saved as JSON; the problem is rebuilt from the spec
+    # saved as JSON; the problem is rebuilt from the spec and the vehicle it was computed with
+    _state_attrs = ("spec", "errors", "embedded_vehicle")
 
     def __init__(self, dataset: xr.Dataset, problem: Problem,
                  errors: dict[int, str] | None = None) -> None:
@@ -57,20 +60,32 @@ class SweepResult(DatasetResult):
         """The sweep spec as plain data (its canonical JSON form)."""
         return self.problem.spec.model_dump(mode="json")
 
+    @property
+    def embedded_vehicle(self) -> EmbeddedVehicle:
+        """The vehicle the sweep was computed with (values, file path and the file's hash)."""
+        return self.problem.embedded
+
     @classmethod
     def from_dataset(cls, dataset: xr.Dataset) -> SweepResult:
-        """Rebuild a saved sweep: its data, its spec (and so its problem) and its errors."""
+        """Rebuild a saved sweep: its data, its spec and vehicle (and so its problem) and its
+        errors. The vehicle is the one stored in the file (a file saved before it was stored:
+        the one the spec names); a warning says if the vehicle file now differs."""
+        from drivetrain.errors import ResultFileError
         from drivetrain.results import split_state
         from drivetrain.sweep.evaluate import Problem
         from drivetrain.sweep.spec import load_spec
+        from drivetrain.vehicles.embedded import EmbeddedVehicle
 
         data, state = split_state(dataset)
         if "spec" not in state or "errors" not in state:
-            from drivetrain.errors import ParameterError
-
-            raise ParameterError("the saved SweepResult lacks its state", key="state_spec",
-                                 expected="a JSON attribute")
-        return cls(data, Problem(load_spec(state["spec"])), state["errors"])
+            raise ResultFileError("the saved SweepResult lacks its state", key="state_spec",
+                                  expected="a JSON attribute")
+        embedded = state.get("embedded_vehicle")
+        if embedded is not None and not isinstance(embedded, EmbeddedVehicle):
+            raise ResultFileError("not a stored vehicle", key="state_embedded_vehicle")
+        if embedded is not None:
+            embedded.checked()  # warns if the file now differs
+        return cls(data, Problem(load_spec(state["spec"]), embedded), state["errors"])
 
     @classmethod
     def from_arrays(cls, problem: Problem, x: np.ndarray, values: dict[str, np.ndarray],
@@ -140,6 +155,14 @@ class SweepResult(DatasetResult):
                              resamples=d.resamples, seed=self.problem.spec.seed,
                              second_order=d.second_order)
 
+    def sobol_of_log(self, name: str) -> bool:
+        """Whether the summary, the tables and the figure give the Sobol indices of ``ln`` of
+        output ``name`` (every value positive: frequencies, amplitudes; the local prediction
+        of eq. (19) is of ``ln f``) rather than of the output itself."""
+        y = self.values(name)
+        y = y[np.isfinite(y)]
+        return bool(y.size) and bool(np.all(y > 0))
+
     def morris(self, name: str) -> dict[str, dict[str, float]]:
         """Morris elementary effects on the quantile scale (Morris design)."""
         d = self.problem.spec.design
@@ -166,8 +189,9 @@ class SweepResult(DatasetResult):
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON summary: per output mean, quantiles (Hz outputs: ``mean_hz``,
-        ``quantiles_hz``), share outside its band, Sobol or Morris indices. Strict JSON: a
-        value that is not defined is ``None``, with the reason (``reason`` for the statistics
+        ``quantiles_hz``), share outside its band, Sobol indices (of ``ln`` of a positive
+        output, ``sobol_of`` says which: :meth:`sobol_of_log`) or Morris indices. Strict JSON:
+        a value that is not defined is ``None``, with the reason (``reason`` for the statistics
         when no sample succeeded, ``sobol_reason`` / ``morris_reason`` for the indices)."""
         outputs: dict[str, Any] = {}
         method = self.problem.spec.design.method
@@ -179,13 +203,16 @@ class SweepResult(DatasetResult):
                 entry["reason"] = "no sample succeeded (see the failed samples' errors)"
             if o.band is not None:
                 entry["share_outside"] = self.share_outside(o.name, *o.band)
-            for key, wanted, what in (("sobol", "saltelli", "Sobol indices"),
-                                      ("morris", "morris", "Morris effects")):
-                if method == wanted:
-                    entry[key] = self.sobol(o.name) if key == "sobol" else self.morris(o.name)
-                    if json_safe(entry[key]) != entry[key]:  # NaN somewhere: say why
-                        entry[f"{key}_reason"] = (why_undefined(self.values(o.name), what)
-                                                  or f"the {what} estimator gave no value")
+            if method == "saltelli":
+                log = self.sobol_of_log(o.name)
+                entry["sobol_of"] = f"ln {o.name}" if log else o.name
+                entry["sobol"] = self.sobol(o.name, log=log)
+            elif method == "morris":
+                entry["morris"] = self.morris(o.name)
+            for key, what in (("sobol", "Sobol indices"), ("morris", "Morris effects")):
+                if key in entry and json_safe(entry[key]) != entry[key]:  # NaN: say why
+                    entry[f"{key}_reason"] = (why_undefined(self.values(o.name), what)
+                                              or f"the {what} estimator gave no value")
             outputs[o.name] = entry
         out: dict[str, Any] = {"outputs": outputs}
         failed = int(self.dataset.attrs.get("n_failed", 0))
@@ -238,20 +265,10 @@ class SweepResult(DatasetResult):
             fig.tight_layout()
             return fig
         if kind == "sobol":
-            fig, ax = figure_axes(ax)
-            si = self.sobol(name, log=True)
-            labels = self.problem.labels
-            pos = np.arange(len(labels))
-            ax.bar(pos - 0.27, [si[k]["S1"] for k in labels], 0.27,
-                   yerr=[si[k]["S1_conf"] for k in labels], label="S1 (global)")
-            ax.bar(pos, [si[k]["ST"] for k in labels], 0.27,
-                   yerr=[si[k]["ST_conf"] for k in labels], label="ST (global)")
-            local = self.local_prediction(name)
-            if local is not None:
-                ax.bar(pos + 0.27, [local[k] for k in labels], 0.27,
-                       label="local (phi, kappa; eq. 19)")
-            ax.set_xticks(pos, labels)
-            ax.set_ylabel(f"share of var(ln {name})")
-            ax.legend(fontsize="small")
-            return fig
+            from drivetrain.plotting.sensitivity import sobol_bars
+
+            log = self.sobol_of_log(name)
+            si = clipped_sobol(self.sobol(name, log=log))
+            return sobol_bars(list(self.problem.labels), si, self.local_prediction(name),
+                              of=f"ln {name}" if log else name, ax=ax)
         raise ValueError(f"unknown plot kind {kind!r}: histogram, scatter or sobol")
