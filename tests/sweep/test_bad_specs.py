@@ -68,7 +68,7 @@ CASES = {
     "response element = c99": ({"evaluate": _response('element = "c99"')},
                                "evaluate.0.element", "'c99'", "no such spring"),
     "response rpm = 1500:900:20": ({"evaluate": _response('rpm = "1500:900:20"')},
-                                   "evaluate.0.rpm", "'1500:900:20'", "STOP >= START"),
+                                   "evaluate.0.rpm", "'1500:900:20'", "START:STOP:STEP"),
     "response damping = zeta=-1": ({"evaluate": _response('damping = "zeta=-1"')},
                                    "evaluate.0.damping", "'zeta=-1'", "damping ratio"),
     "response gear = 9": ({"evaluate": _response("gear = 9")}, "evaluate.0.gear", "9",
