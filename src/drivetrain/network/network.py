@@ -149,8 +149,12 @@ class Network:
            [-100.,  150.]])
     """
 
-    def __init__(self, elements: Iterable[Element]) -> None:
+    def __init__(self, elements: Iterable[Element], *, driven: Iterable[str] = ()) -> None:
         self.elements: tuple[Element, ...] = tuple(elements)
+        self.driven = tuple(driven)
+        """Fixed nodes whose motion a simulation imposes (a rig's driver,
+        :class:`drivetrain.simulation.driver.PrescribedMotion`): their springs may have no twist
+        from the generalised coordinates alone."""
         self._check_names()
         self.inertias = tuple(e for e in self.elements if isinstance(e, Inertia))
         self.springs = tuple(e for e in self.elements if isinstance(e, Spring))
@@ -337,7 +341,8 @@ class Network:
     def _check_springs_connected(self) -> None:
         if not self.springs:
             return
-        idle = np.flatnonzero(~self.twist_map.any(axis=1))
+        idle = [k for k in np.flatnonzero(~self.twist_map.any(axis=1))
+                if not {self.springs[int(k)].a, self.springs[int(k)].b} & set(self.driven)]
         if len(idle):
             spring = self.springs[int(idle[0])]
             raise NetworkError(
@@ -554,7 +559,7 @@ class Network:
                 raise NetworkError(f"unknown node '{node}'")
         fixed = set(nodes)
         kept = [e for e in self.elements if not (isinstance(e, Inertia) and e.node in fixed)]
-        return Network([*kept, *(Ground(n) for n in nodes)])
+        return Network([*kept, *(Ground(n) for n in nodes)], driven=self.driven)
 
     def without_damping(self) -> Network:
         """A copy with every damper removed (paper §4.1: damping neglected)."""

@@ -180,17 +180,22 @@ O_VEH = O_TIRE + len(TIRE_FIELDS)
 O_WHEEL = O_VEH + len(VEHICLE_FIELDS)
 (W_RADIUS, W_SLIP_SPEED_FLOOR, W_RELAXATION_LENGTH, W_LOW_SPEED_DAMPING,
  W_LOW_SPEED) = range(O_WHEEL, O_WHEEL + len(WHEEL_FIELDS))
-FP_FIXED = O_WHEEL + len(WHEEL_FIELDS)
+DRIVE_FIELDS = ("drive_period",)
+"""The period [s] of the prescribed-speed table of a driven node (0: not periodic)."""
+O_DRIVE = O_WHEEL + len(WHEEL_FIELDS)
+(D_DRIVE_PERIOD,) = range(O_DRIVE, O_DRIVE + len(DRIVE_FIELDS))
+FP_FIXED = O_DRIVE + len(DRIVE_FIELDS)
 """Length of the fixed block of ``fp``; the variable blocks follow."""
 
 # ip = [header | variable integer blocks]. The header holds the sizes and the start of every
 # variable block (of ip itself or of fp), so no kernel computes an offset.
 IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w", "n_lash", "n_fric",
-            "n_char", "n_cap", "n_curve", "nu")
+            "n_char", "n_cap", "n_curve", "nu", "n_led", "n_drv")
 """Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
 entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulated springs,
 entries of the capacity tables, entries of the torque-angle curves; tread deflection states
-(``nw`` with tire relaxation, else 0)."""
+(``nw`` with tire relaxation, else 0); the energy-ledger states (:data:`LEDGER`; 0 or
+``3 + 2 n_fric``); the entries of the prescribed-speed table of a driven node (0: none)."""
 IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
              "fr_dof", "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
@@ -203,20 +208,22 @@ each), the capacity tables as CSR (n_fric + 1), the curves as CSR
 (n_char + 1) and the friction element in parallel with each curve (-1: none; n_char)."""
 FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val",
              "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "cap_t", "cap_v",
-             "ch_angle", "ch_torque")
+             "ch_angle", "ch_torque", "drv_t", "drv_v", "drv_map")
 """Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
 k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w).
 Then half the backlash ``b = lash / 2`` (n_lash); per friction element the series stiffness and
 damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` (referred to the speed
 of the coordinate ``fr_dof``; n_fric each); the capacity
-tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each)."""
+tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each); the
+prescribed-speed table of the driven node (times, speeds; n_drv each) and ``d_k = dz_k /
+dphi_p`` of every spring (m, when there is a driven node): ``dz/dt = G w + d omega_p(t)``."""
 (IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
- IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU,
+ IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU, IP_N_LED, IP_N_DRV,
  IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
  IP_FR_DOF, IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
  IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_CAP_T,
- IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+ IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE, IP_DRV_T, IP_DRV_V, IP_DRV_MAP) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
 LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
 """Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
 element (the spring in series with a Coulomb slider: clutch, brake); a tabulated torque-angle
@@ -229,6 +236,7 @@ def _check_names() -> None:
     """The constants above are the field names in capitals (checked at import)."""
     g = globals()
     groups = [("V_", VEHICLE_FIELDS, O_VEH), ("W_", WHEEL_FIELDS, O_WHEEL),
+              ("D_", DRIVE_FIELDS, O_DRIVE),
               ("IP_", IP_SIZES + IP_BLOCKS + FP_BLOCKS, 0)]
     for prefix, names, start in groups:
         for i, name in enumerate(names):
@@ -243,6 +251,7 @@ def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
     m, n, nw, nnz, nnz_w = (sizes[k] for k in ("m", "n", "nw", "nnz", "nnz_w"))
     nl, nf, nc, ncap, ncur = (sizes[k] for k in ("n_lash", "n_fric", "n_char", "n_cap",
                                                  "n_curve"))
+    ndrv = sizes["n_drv"]
     return {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
             "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "fr_dof": nf,
             "cap_ptr": nf + 1,
@@ -251,7 +260,7 @@ def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
             "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w,
             "lash_half": nl, "fr_k": nf, "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf,
             "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
-            "ch_torque": ncur}
+            "ch_torque": ncur, "drv_t": ndrv, "drv_v": ndrv, "drv_map": m if ndrv else 0}
 
 
 def pack(sizes: dict[str, int], fixed: dict[str, float],
@@ -259,7 +268,7 @@ def pack(sizes: dict[str, int], fixed: dict[str, float],
     """``(ip, fp)`` from the sizes (:data:`IP_SIZES`), the fixed parameters by name
     (:data:`TIRE_FIELDS`, :data:`VEHICLE_FIELDS`, :data:`WHEEL_FIELDS`) and the blocks by name
     (:data:`IP_BLOCKS`, :data:`FP_BLOCKS`; flattened row major). Every name exactly once."""
-    fixed_names = TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS
+    fixed_names = TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS + DRIVE_FIELDS
     for what, given, expected in (("sizes", sizes, IP_SIZES), ("fixed", fixed, fixed_names),
                                   ("blocks", blocks, IP_BLOCKS + FP_BLOCKS)):
         if set(given) != set(expected):
@@ -290,7 +299,8 @@ def unpack(ip: np.ndarray, fp: np.ndarray) -> tuple[dict[str, int], dict[str, fl
                                                        dict[str, np.ndarray]]:
     """The inverse of :func:`pack`: ``(sizes, fixed, blocks)`` by name (blocks flat)."""
     sizes = {k: int(ip[i]) for i, k in enumerate(IP_SIZES)}
-    fixed = {k: float(fp[i]) for i, k in enumerate(TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS)}
+    fixed = {k: float(fp[i]) for i, k in enumerate(TIRE_FIELDS + VEHICLE_FIELDS + WHEEL_FIELDS
+                                                   + DRIVE_FIELDS)}
     lengths = _block_sizes(sizes)
     blocks = {}
     for i, name in enumerate(IP_BLOCKS):
@@ -495,19 +505,46 @@ def tire_forces(y, ip, fp, work):
 # non-linear spring laws (backlash, Jenkins friction, torque-angle curve) and their events
 #
 # The discrete state of these elements is the integer array ``modes`` (one entry per backlash
-# spring, then one per friction element), frozen during a step and changed only at events
-# (:func:`apply_events`); the deflections ``e`` of the friction elements' series springs sit at
-# the end of ``y`` (``de/dt = dz/dt`` stuck, 0 slipping; the slip angle is ``z - e``, which no
-# law depends on, so the twist of a slipping clutch may grow without bound).
+# spring, then one per friction element, then one per torque-angle curve), frozen during a step
+# and changed only at events (:func:`apply_events`): inside a step every law is smooth, and the
+# event functions (:func:`margins`) are located on the dense output. The deflections ``e`` of
+# the friction elements' series springs sit after the tread states of ``y``; the slider
+# position is ``z - e`` (no law depends on it, so the twist of a slipping clutch may grow
+# without bound).
 # Backlash modes: 0 in the gap, +1 / -1 in contact on the positive / negative flank.
 # Friction modes: 0 stuck, +1 / -1 slipping forward / backward.
+# Curve modes: the segment (0 .. points - 2) whose line is the law, extended beyond its knees,
+# so that a step that overshoots a knee stays smooth until the event cuts it there.
 ZENO_EVENTS = 64
 """Consecutive events closer than the step floor after which a run stops (Zeno pile-up)."""
+CASCADE = 16
+"""Rounds of switching at one instant (a new mode whose margin is already negative switches
+again at once) after which the modes are left as they are."""
+EV_CLOSE, EV_OPEN, EV_STICK, EV_SLIP, EV_KNEE = 1, 2, 3, 4, 5
+"""Kinds of the logged events: a backlash contact closes / opens, a friction element sticks /
+starts to slip (or reverses), a curve passes a knee."""
+LEDGER = ("work_input", "dissipation_dampers", "dissipation_external")
+"""The energy-ledger states [J] after the friction deflections (with any non-linear element or
+a driven node): the work of the engine torque and of the driven node, the dissipation of the
+dampers of every spring but the friction elements' series dampers, the work taken by the tires
+and the road (slip, drag, rolling, climbing); then per friction element the dissipation of its
+slider (the breakaway jumps included) and of its series damper (:func:`ledger_rates`)."""
+
+
+@njit(cache=True, inline="always")
+def drive_speed(t, ip, fp):
+    """``omega_p(t)`` [rad/s] of the driven node (its prescribed-speed table; 0 without)."""
+    nd = ip[IP_N_DRV]
+    if nd == 0:
+        return 0.0
+    o_t = ip[IP_DRV_T]
+    o_v = ip[IP_DRV_V]
+    return torque_at(t, fp[o_t:o_t + nd], fp[o_v:o_v + nd], fp[D_DRIVE_PERIOD])
 
 
 @njit(cache=True)
-def twist_rate(k, y, ip, fp):
-    """``dz_k/dt = (G w)_k`` of spring ``k``."""
+def twist_rate(k, y, ip, fp, wp):
+    """``dz_k/dt = (G w)_k + d_k omega_p`` of spring ``k`` (``wp`` = :func:`drive_speed`)."""
     m = ip[IP_M]
     p_ptr = ip[IP_G_PTR]
     p_idx = ip[IP_G_IDX]
@@ -515,6 +552,8 @@ def twist_rate(k, y, ip, fp):
     rate = 0.0
     for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
         rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+    if ip[IP_N_DRV] > 0:
+        rate += fp[ip[IP_DRV_MAP] + k] * wp
     return rate
 
 
@@ -540,14 +579,50 @@ def capacity(j, t, y, ip, fp):
 
 
 @njit(cache=True)
+def capacity_rate(j, t, y, domega, ip, fp):
+    """``dT_k/dt`` [N*m/s] of friction element ``j``: the slope of its table at ``t`` (the
+    right-hand slope at a knot, 0 beyond the ends) plus ``2 kappa omega domega/dt``."""
+    lo = ip[ip[IP_CAP_PTR] + j] + ip[IP_CAP_T]
+    hi = ip[ip[IP_CAP_PTR] + j + 1] + ip[IP_CAP_T] - 1
+    dv = ip[IP_CAP_V] - ip[IP_CAP_T]
+    slope = 0.0
+    if hi > lo and fp[lo] <= t < fp[hi]:
+        i = lo
+        while fp[i + 1] <= t:
+            i += 1
+        slope = (fp[i + 1 + dv] - fp[i + dv]) / (fp[i + 1] - fp[i])
+    om = y[ip[IP_M] + ip[ip[IP_FR_DOF] + j]]
+    return slope + 2.0 * fp[ip[IP_FR_KAPPA] + j] * om * domega
+
+
+@njit(cache=True)
 def friction_torque(j, t, y, rate, modes, ip, fp):
-    """Torque of Jenkins element ``j``: stuck ``k_f e + d_f dz/dt``, slipping
-    ``s T_k(t, omega)``."""
+    """Torque of Jenkins element ``j``: stuck ``k_f e + d_f dz/dt`` (the slider holds, the
+    series spring and damper carry it), slipping ``s T_k(t, omega)``."""
     md = modes[ip[IP_N_LASH] + j]
     if md == 0:
         e = y[ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU] + j]
         return fp[ip[IP_FR_K] + j] * e + fp[ip[IP_FR_D] + j] * rate
     return md * capacity(j, t, y, ip, fp)
+
+
+@njit(cache=True)
+def deflection_rate(j, t, y, rate, domega, md, ip, fp):
+    """``de/dt`` of the series spring of friction element ``j`` in mode ``md``.
+
+    Stuck: ``dz/dt`` (the slider holds). Slipping, the slider moves so that the element torque
+    is the kinetic capacity: with a series damper ``k_f e + d_f de/dt = s T_k`` gives
+    ``de/dt = (s T_k - k_f e) / d_f``; without one ``e = s T_k / k_f`` and ``de/dt = s
+    (dT_k/dt) / k_f`` (:func:`capacity_rate`, ``domega`` the acceleration of the coordinate
+    whose speed sets ``kappa omega^2``)."""
+    if md == 0:
+        return rate
+    kf = fp[ip[IP_FR_K] + j]
+    df = fp[ip[IP_FR_D] + j]
+    if df > 0.0:
+        e = y[ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU] + j]
+        return (md * capacity(j, t, y, ip, fp) - kf * e) / df
+    return md * capacity_rate(j, t, y, domega, ip, fp) / kf
 
 
 @njit(cache=True)
@@ -557,10 +632,10 @@ def spring_torque(k, kind, t, y, rate, modes, ip, fp):
     Backlash (Modelica ``ElastoBacklash2``, no tension in contact): ``c (z - b) + d dz/dt`` on the
     positive flank, ``c (z + b) + d dz/dt`` on the negative one, zero in the gap; the contact
     ends when that torque reaches zero (:func:`margins`). Clutch: :func:`friction_torque`.
-    Curve: ``T_s(z)`` piecewise linear through the points, extended with the end slopes (the end
-    stop is the last, steep segment), plus ``d dz/dt`` plus the parallel friction element. The
-    friction law is written out here rather than calling :func:`friction_torque` (each call of
-    a compiled function with array arguments costs reference counting on the hot path)."""
+    Curve: the line of the segment of its mode (the knees are events), plus ``d dz/dt`` plus the
+    parallel friction element. The friction law is written out here rather than calling
+    :func:`friction_torque` (each call of a compiled function with array arguments costs
+    reference counting on the hot path)."""
     e = ip[ip[IP_REF] + k]
     z = y[k]
     if kind == LAW_LASH:
@@ -569,37 +644,23 @@ def spring_torque(k, kind, t, y, rate, modes, ip, fp):
             return 0.0
         b = fp[ip[IP_LASH_HALF] + e]
         return fp[ip[IP_STIFFNESS] + k] * (z - md * b) + fp[ip[IP_DAMPING] + k] * rate
+    nl = ip[IP_N_LASH]
     o_e = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
     if kind == LAW_CLUTCH:
-        md = modes[ip[IP_N_LASH] + e]
+        md = modes[nl + e]
         if md == 0:
             return fp[ip[IP_FR_K] + e] * y[o_e + e] + fp[ip[IP_FR_D] + e] * rate
         return md * capacity(e, t, y, ip, fp)
-    # the curve: binary search of the segment, extended with the end slopes
-    lo = ip[ip[IP_CH_PTR] + e]
-    hi = ip[ip[IP_CH_PTR] + e + 1] - 1
+    i = ip[ip[IP_CH_PTR] + e] + modes[nl + ip[IP_N_FRIC] + e]
     o_a = ip[IP_CH_ANGLE]
     o_t = ip[IP_CH_TORQUE]
-    if z <= fp[o_a + lo]:
-        i = lo
-    elif z >= fp[o_a + hi]:
-        i = hi - 1
-    else:
-        i = lo
-        j = hi
-        while j - i > 1:
-            mid = (i + j) // 2
-            if fp[o_a + mid] <= z:
-                i = mid
-            else:
-                j = mid
     a0 = fp[o_a + i]
     t0 = fp[o_t + i]
     tau = (t0 + (fp[o_t + i + 1] - t0) * (z - a0) / (fp[o_a + i + 1] - a0)
            + fp[ip[IP_DAMPING] + k] * rate)
     j = ip[ip[IP_CH_FRIC] + e]
     if j >= 0:
-        md = modes[ip[IP_N_LASH] + j]
+        md = modes[nl + j]
         if md == 0:
             tau += fp[ip[IP_FR_K] + j] * y[o_e + j] + fp[ip[IP_FR_D] + j] * rate
         else:
@@ -620,66 +681,103 @@ def _lash_gaps(k, e, y, rate, ip, fp):
 
 
 @njit(cache=True)
-def margins(t, y, modes, ip, fp, g):
-    """Event functions ``g`` of every mode (positive while the mode holds; an event is a
-    change to negative): backlash in contact ``g+`` (or ``g-``, :func:`_lash_gaps`), in the gap
-    ``-max(g+, g-)``; friction stuck ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` =
-    ratio times the kinetic one), slipping ``s dz/dt``. (Evaluated after every step: the laws
-    are written out, see :func:`spring_torque`.)"""
+def _segment_margin(e, z, seg, ip, fp):
+    """Distance [rad] of the twist ``z`` from the knees of segment ``seg`` of curve ``e``
+    (positive inside; the end segments extend to infinity)."""
+    lo = ip[ip[IP_CH_PTR] + e]
+    last = ip[ip[IP_CH_PTR] + e + 1] - 2  # the last segment
+    o_a = ip[IP_CH_ANGLE]
+    i = lo + seg
+    g = math.inf
+    if seg > 0:
+        g = z - fp[o_a + i]
+    if seg < last - lo:
+        g = min(g, fp[o_a + i + 1] - z)
+    return g
+
+
+@njit(cache=True)
+def _friction_margin(j, t, y, rate, domega, md, ip, fp):
+    """Event function of friction element ``j`` in mode ``md`` (positive while it holds).
+
+    Stuck: ``T_s - |k_f e + d_f dz/dt|`` (static capacity ``T_s`` = ratio times the kinetic
+    one). Slipping, the slider rate ``ds/dt = dz/dt - de/dt`` must keep the sign ``s``: with a
+    series damper ``s ds/dt = (s (k_f e + d_f dz/dt) - T_k) / d_f``, so the margin is ``s (k_f e
+    + d_f dz/dt) - T_k`` (the torque the element would carry stuck falls below the kinetic
+    capacity: it sticks with its torque continuous); without a damper ``s dz/dt - (dT_k/dt) /
+    k_f`` [rad/s]."""
+    kf = fp[ip[IP_FR_K] + j]
+    df = fp[ip[IP_FR_D] + j]
+    e = y[ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU] + j]
+    cap = capacity(j, t, y, ip, fp)
+    if md == 0:
+        return fp[ip[IP_FR_RATIO] + j] * cap - abs(kf * e + df * rate)
+    if df > 0.0:
+        return md * (kf * e + df * rate) - cap
+    return md * rate - capacity_rate(j, t, y, domega, ip, fp) / kf
+
+
+@njit(cache=True)
+def margins(t, y, dy, modes, ip, fp, g):
+    """Event functions ``g`` of every mode at ``(t, y)`` with ``dy = f(t, y)`` (positive while
+    the mode holds; an event is a change to negative): backlash in contact ``g+`` (or ``g-``,
+    :func:`_lash_gaps`), in the gap ``-max(g+, g-)``; friction :func:`_friction_margin`; a curve
+    the distance from the knees of its segment (:func:`_segment_margin`)."""
     nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
     m = ip[IP_M]
     o_kind = ip[IP_KIND]
     o_ref = ip[IP_REF]
-    p_ptr = ip[IP_G_PTR]
-    p_idx = ip[IP_G_IDX]
-    o_val = ip[IP_G_VAL]
+    wp = drive_speed(t, ip, fp)
     for k in range(m):
         kind = ip[o_kind + k]
         if kind == LAW_LINEAR:
             continue
-        rate = 0.0
-        for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
-            rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+        rate = twist_rate(k, y, ip, fp, wp)
         e = ip[o_ref + k]
         if kind == LAW_LASH:
-            b = fp[ip[IP_LASH_HALF] + e]
-            r = fp[ip[IP_DAMPING] + k] / fp[ip[IP_STIFFNESS] + k] * rate
-            gp = y[k] - b
-            gm = -y[k] - b
-            gp = min(gp, gp + r)
-            gm = min(gm, gm - r)
+            gp, gm = _lash_gaps(k, e, y, rate, ip, fp)
             md = modes[e]
             g[e] = gp if md > 0 else (gm if md < 0 else -max(gp, gm))
             continue
-        j = e if kind == LAW_CLUTCH else ip[ip[IP_CH_FRIC] + e]
-        if j < 0:
-            continue
-        md = modes[nl + j]
-        if md == 0:
-            tau = (fp[ip[IP_FR_K] + j] * y[m + ip[IP_N] + 1 + ip[IP_NU] + j]
-                   + fp[ip[IP_FR_D] + j] * rate)
-            g[nl + j] = fp[ip[IP_FR_RATIO] + j] * capacity(j, t, y, ip, fp) - abs(tau)
+        if kind == LAW_CURVE:
+            g[nl + nf + e] = _segment_margin(e, y[k], modes[nl + nf + e], ip, fp)
+            j = ip[ip[IP_CH_FRIC] + e]
+            if j < 0:
+                continue
         else:
-            g[nl + j] = md * rate
+            j = e
+        domega = dy[m + ip[ip[IP_FR_DOF] + j]]
+        g[nl + j] = _friction_margin(j, t, y, rate, domega, modes[nl + j], ip, fp)
 
 
 @njit(cache=True)
 def start_modes(t, y, ip, fp, modes):
     """The modes of state ``y`` at ``t``: backlash in contact where ``g+`` or ``g-`` is positive;
     friction stuck where the stuck torque is within the static capacity, else slipping in the
-    direction of the torque (of the twist rate for an open element)."""
+    direction of the torque (of the twist rate for an open element); a curve in the segment
+    of its twist."""
     nl = ip[IP_N_LASH]
     nf = ip[IP_N_FRIC]
     m = ip[IP_M]
+    wp = drive_speed(t, ip, fp)
     for k in range(m):
-        if ip[ip[IP_KIND] + k] != LAW_LASH:
-            continue
+        kind = ip[ip[IP_KIND] + k]
         e = ip[ip[IP_REF] + k]
-        gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
-        modes[e] = 1 if gp > 0.0 else (-1 if gm > 0.0 else 0)
+        if kind == LAW_LASH:
+            gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp, wp), ip, fp)
+            modes[e] = 1 if gp > 0.0 else (-1 if gm > 0.0 else 0)
+        elif kind == LAW_CURVE:
+            lo = ip[ip[IP_CH_PTR] + e]
+            hi = ip[ip[IP_CH_PTR] + e + 1] - 1
+            o_a = ip[IP_CH_ANGLE]
+            i = lo
+            while i < hi - 1 and y[k] >= fp[o_a + i + 1]:
+                i += 1
+            modes[nl + nf + e] = i - lo
     for j in range(nf):
         k = ip[ip[IP_FR_SPRING] + j]
-        rate = twist_rate(k, y, ip, fp)
+        rate = twist_rate(k, y, ip, fp, wp)
         modes[nl + j] = 0
         tau = friction_torque(j, t, y, rate, modes, ip, fp)
         cap = capacity(j, t, y, ip, fp)
@@ -689,107 +787,90 @@ def start_modes(t, y, ip, fp, modes):
 
 
 @njit(cache=True)
-def _lock_torque(k, dy, ip, fp):
-    """The torque that makes the twist acceleration of spring ``k`` zero, from the
-    accelerations ``dy`` without it: ``a_k / (g_k M^-1 g_k^T)`` (the constraint torque of a
-    rigid lock, as the stuck state of Modelica's ``PartialFriction``)."""
-    m = ip[IP_M]
-    n = ip[IP_N]
-    p_ptr = ip[IP_G_PTR]
-    p_idx = ip[IP_G_IDX]
-    o_val = ip[IP_G_VAL]
-    o_minv = ip[IP_MINV]
-    acc = 0.0
-    gmg = 0.0
-    for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
-        i = ip[p_idx + p]
-        acc += fp[o_val + p] * dy[m + i]
-        for q in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
-            gmg += fp[o_val + p] * fp[o_minv + i * n + ip[p_idx + q]] * fp[o_val + q]
-    return acc / gmg
+def _log_event(t, e, kind, log_t, log_ek, n_log):
+    if n_log < log_t.shape[0]:
+        log_t[n_log] = t
+        log_ek[n_log, 0] = e
+        log_ek[n_log, 1] = kind
+    return n_log + 1
 
 
 @njit(cache=True)
-def apply_events(t, y, modes, g, armed, ip, fp, pending):
-    """Switch every armed element whose event function ``g`` is negative at ``(t, y)``
-    (``y`` just past the located root) and set the deflections of the friction springs; returns
-    the number of friction elements that stick and wait for their locking torque
-    (:func:`finish_locks`, marked in ``pending``).
+def apply_events(t, y, modes, g, armed, every, ip, fp, log_t, log_ek, n_log):
+    """Switch every armed (``every``: every) element whose event function ``g`` is negative at
+    ``(t, y)`` (``y`` just past the located root) and log it; returns ``(switched, n_log)``.
 
-    Backlash: gap -> the flank of positive ``g``, contact -> gap. Friction: stuck -> slipping in
-    the direction of the torque, the deflection set to carry the kinetic torque,
-    ``e = s T_k / k_f`` (the torque drops from the static to the kinetic capacity); slipping ->
-    stuck (``e = 0`` until :func:`finish_locks`); an open element (``T_k = 0``) does not stick,
-    its slip direction follows the twist rate."""
+    Backlash: gap -> the flank of positive ``g``, contact -> gap. Curve: the neighbouring
+    segment on the side the twist left. Friction: stuck -> slipping in the direction of the
+    torque; a massless slider without a series damper jumps so that the spring carries the
+    kinetic capacity, ``e = s T_k / k_f``, and the spring energy released, ``k_f (e_0^2 -
+    e^2) / 2 = (T_s^2 - T_k^2) / (2 k_f)``, is booked as slider dissipation; with a series
+    damper ``e`` is continuous (the damper takes the step of the torque from ``T_s`` to
+    ``T_k``: a finite jump of the slider rate, no jump of ``e``). Slipping -> stuck with no
+    change of state (the torque is continuous through the lock); an open element (``T_k = 0``)
+    does not stick, its slip direction reverses."""
     nl = ip[IP_N_LASH]
     nf = ip[IP_N_FRIC]
     m = ip[IP_M]
     o_p = m + ip[IP_N] + 1 + ip[IP_NU]
+    o_slider = o_p + nf + 3
+    wp = drive_speed(t, ip, fp)
     count = 0
     for k in range(m):
-        if ip[ip[IP_KIND] + k] != LAW_LASH:
-            continue
+        kind = ip[ip[IP_KIND] + k]
         e = ip[ip[IP_REF] + k]
-        if not (armed[e] and g[e] < 0.0):
-            continue
-        if modes[e] != 0:
-            modes[e] = 0
-        else:
-            gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp), ip, fp)
-            modes[e] = 1 if gp >= gm else -1
+        if kind == LAW_LASH:
+            if not ((armed[e] or every) and g[e] < 0.0):
+                continue
+            count += 1
+            if modes[e] != 0:
+                modes[e] = 0
+                n_log = _log_event(t, e, EV_OPEN, log_t, log_ek, n_log)
+            else:
+                gp, gm = _lash_gaps(k, e, y, twist_rate(k, y, ip, fp, wp), ip, fp)
+                modes[e] = 1 if gp >= gm else -1
+                n_log = _log_event(t, e, EV_CLOSE, log_t, log_ek, n_log)
+        elif kind == LAW_CURVE:
+            c = nl + nf + e
+            if not ((armed[c] or every) and g[c] < 0.0):
+                continue
+            count += 1
+            i = ip[ip[IP_CH_PTR] + e] + modes[c]
+            modes[c] += -1 if y[k] < fp[ip[IP_CH_ANGLE] + i] else 1
+            n_log = _log_event(t, c, EV_KNEE, log_t, log_ek, n_log)
     for j in range(nf):
-        if not (armed[nl + j] and g[nl + j] < 0.0):
+        if not ((armed[nl + j] or every) and g[nl + j] < 0.0):
             continue
+        count += 1
         k = ip[ip[IP_FR_SPRING] + j]
         kf = fp[ip[IP_FR_K] + j]
         cap = capacity(j, t, y, ip, fp)
         md = modes[nl + j]
         if md == 0:
-            tau = friction_torque(j, t, y, twist_rate(k, y, ip, fp), modes, ip, fp)
+            tau = friction_torque(j, t, y, twist_rate(k, y, ip, fp, wp), modes, ip, fp)
             s = 1 if tau >= 0.0 else -1
             modes[nl + j] = s
-            y[o_p + j] = s * cap / kf
+            if fp[ip[IP_FR_D] + j] <= 0.0:
+                e0 = y[o_p + j]
+                e1 = s * cap / kf
+                y[o_p + j] = e1
+                if ip[IP_N_LED] > 0:
+                    y[o_slider + j] += 0.5 * kf * (e0 * e0 - e1 * e1)
+            n_log = _log_event(t, nl + j, EV_SLIP, log_t, log_ek, n_log)
         elif cap > 0.0:
             modes[nl + j] = 0
-            y[o_p + j] = 0.0
-            pending[nl + j] = 1
-            count += 1
+            n_log = _log_event(t, nl + j, EV_STICK, log_t, log_ek, n_log)
         else:
             modes[nl + j] = -md
-            y[o_p + j] = 0.0
-    return count
+            n_log = _log_event(t, nl + j, EV_SLIP, log_t, log_ek, n_log)
+    return count, n_log
 
 
 @njit(cache=True)
-def finish_locks(t, y, dy, modes, pending, ip, fp):
-    """The deflection of every pending (just stuck) friction element from the locking torque
-    (:func:`_lock_torque`, ``dy`` the derivatives with those elements stuck at ``e = 0``): the
-    slip stops as a rigid lock would, without ringing of the locked compliance, if that torque
-    is within the static capacity; else the slip reverses."""
-    nl = ip[IP_N_LASH]
-    o_p = ip[IP_M] + ip[IP_N] + 1 + ip[IP_NU]
-    for j in range(ip[IP_N_FRIC]):
-        if pending[nl + j] == 0:
-            continue
-        pending[nl + j] = 0
-        k = ip[ip[IP_FR_SPRING] + j]
-        kf = fp[ip[IP_FR_K] + j]
-        cap = capacity(j, t, y, ip, fp)
-        held = _lock_torque(k, dy, ip, fp)
-        lock = held + fp[ip[IP_FR_D] + j] * twist_rate(k, y, ip, fp)
-        if abs(lock) <= fp[ip[IP_FR_RATIO] + j] * cap:
-            y[o_p + j] = held / kf
-        else:
-            s = 1 if lock >= 0.0 else -1
-            modes[nl + j] = s
-            y[o_p + j] = s * cap / kf
-
-
-@njit(cache=True)
-def _interpolate(method, theta, h, y, y_new, kk, out):
-    """Dense output at ``t + theta h``: DOPRI5's quartic (``method`` 0, stages ``kk[0..6]``) or
-    the cubic Hermite of RK4(3) (``method`` 1, ``kk[0]`` = f at the start, ``kk[1]`` at the
-    end)."""
+def _interpolate(method, theta, h, y, y_new, kk, out, dout):
+    """Dense output and its time derivative at ``t + theta h``: DOPRI5's quartic (``method``
+    0, stages ``kk[0..6]``) or the cubic Hermite of RK4(3) (``method`` 1, ``kk[0]`` = f at the
+    start, ``kk[1]`` at the end)."""
     ny = y.shape[0]
     if method == 0:
         th2 = theta * theta
@@ -797,10 +878,14 @@ def _interpolate(method, theta, h, y, y_new, kk, out):
         th4 = th3 * theta
         for i in range(ny):
             acc = 0.0
+            dacc = 0.0
             for j in range(7):
                 acc += kk[j, i] * (_P[j, 0] * theta + _P[j, 1] * th2 + _P[j, 2] * th3
                                    + _P[j, 3] * th4)
+                dacc += kk[j, i] * (_P[j, 0] + 2.0 * _P[j, 1] * theta + 3.0 * _P[j, 2] * th2
+                                    + 4.0 * _P[j, 3] * th3)
             out[i] = y[i] + h * acc
+            dout[i] = dacc
     else:
         s2 = theta * theta
         s3 = s2 * theta
@@ -808,22 +893,27 @@ def _interpolate(method, theta, h, y, y_new, kk, out):
         h10 = s3 - 2.0 * s2 + theta
         h01 = -2.0 * s3 + 3.0 * s2
         h11 = s3 - s2
+        d00 = 6.0 * s2 - 6.0 * theta
+        d10 = 3.0 * s2 - 4.0 * theta + 1.0
+        d11 = 3.0 * s2 - 2.0 * theta
         for i in range(ny):
             out[i] = h00 * y[i] + h10 * h * kk[0, i] + h01 * y_new[i] + h11 * h * kk[1, i]
+            dout[i] = (d00 * (y[i] - y_new[i])) / h + d10 * kk[0, i] + d11 * kk[1, i]
 
 
 @njit(cache=True)
-def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev, g_ev):
-    """After an accepted step ``[t, t + h]``: the event functions at its end (into ``g1``) and,
-    if an armed one (``g0 >= 0`` at the start) turned negative, the earliest root on the dense
-    output, by the Illinois variant of regula falsi (Dahlquist & Bjorck, *Numerical Methods*,
-    §6.2.2) to ``1e-12 max(1, |t|)`` in time.
+def locate_event(method, t, h, y, y_new, kk, k_end, modes, g0, g1, armed, ip, fp, y_ev, dy_ev,
+                 g_ev):
+    """After an accepted step ``[t, t + h]``: the event functions at its end (into ``g1``;
+    ``k_end`` = f there) and, if an armed one (``g0 >= 0`` at the start) turned negative, the
+    earliest root on the dense output, by the Illinois variant of regula falsi (Dahlquist &
+    Bjorck, *Numerical Methods*, §6.2.2) to ``1e-12 max(1, |t|)`` in time.
 
     Returns -1 without an event, else ``theta`` in ``(0, 1]`` of the end of the final bracket
     on the far side of the root (every switched function is negative there); ``y_ev`` and
     ``g_ev`` hold the state and the event functions at that point."""
     ne = g0.shape[0]
-    margins(t + h, y_new, modes, ip, fp, g1)
+    margins(t + h, y_new, k_end, modes, ip, fp, g1)
     found = False
     for e in range(ne):
         if armed[e] and g1[e] < 0.0:
@@ -839,8 +929,8 @@ def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev,
         tb = min(1.0, best)
         ga = g0[e]
         if tb < 1.0:  # the bracket ends at an earlier root: is this one before it?
-            _interpolate(method, tb, h, y, y_new, kk, y_ev)
-            margins(t + tb * h, y_ev, modes, ip, fp, g_ev)
+            _interpolate(method, tb, h, y, y_new, kk, y_ev, dy_ev)
+            margins(t + tb * h, y_ev, dy_ev, modes, ip, fp, g_ev)
             gb = g_ev[e]
             if gb >= 0.0:
                 continue
@@ -853,8 +943,8 @@ def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev,
             tc = (ta * gb - tb * ga) / (gb - ga)
             if not (ta < tc < tb):
                 tc = 0.5 * (ta + tb)
-            _interpolate(method, tc, h, y, y_new, kk, y_ev)
-            margins(t + tc * h, y_ev, modes, ip, fp, g_ev)
+            _interpolate(method, tc, h, y, y_new, kk, y_ev, dy_ev)
+            margins(t + tc * h, y_ev, dy_ev, modes, ip, fp, g_ev)
             gc = g_ev[e]
             if gc < 0.0:
                 tb = tc
@@ -869,27 +959,146 @@ def locate_event(method, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp, y_ev,
                     gb *= 0.5
                 side = 1
         best = tb
-    _interpolate(method, best, h, y, y_new, kk, y_ev)
-    margins(t + best * h, y_ev, modes, ip, fp, g_ev)
+    if best < 1.0:
+        _interpolate(method, best, h, y, y_new, kk, y_ev, dy_ev)
+        margins(t + best * h, y_ev, dy_ev, modes, ip, fp, g_ev)
+    else:
+        for i in range(y.shape[0]):
+            y_ev[i] = y_new[i]
+        for e in range(ne):
+            g_ev[e] = g1[e]
     return best
+
+
+@njit(cache=True)
+def switch_modes(t, y, dy, modes, g, armed, ip, fp, tt, tv, period, work, log_t, log_ek, n_log):
+    """The glue of both integrators at an event at ``(t, y)`` with the event functions ``g``
+    there: switch (:func:`apply_events`), evaluate ``dy = f(t, y)`` in the new modes and the
+    new event functions (into ``g``), and switch again at once while a new mode's function is
+    already negative (a cascade at one instant: a contact crossed within the located root's
+    tolerance, a slip that sticks at once; at most :data:`CASCADE` rounds); then arm every
+    mode whose function is not negative. Returns ``(n_rhs, n_log)``."""
+    ne = modes.shape[0]
+    n_rhs = 0
+    for rnd in range(CASCADE):
+        n_sw, n_log = apply_events(t, y, modes, g, armed, rnd > 0, ip, fp, log_t, log_ek, n_log)
+        evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes)
+        n_rhs += 1
+        margins(t, y, dy, modes, ip, fp, g)
+        again = False
+        for e in range(ne):
+            if g[e] < 0.0:
+                again = True
+        if not again or n_sw == 0:
+            break
+    for e in range(ne):
+        armed[e] = g[e] >= 0.0
+    return n_rhs, n_log
+
+
+@njit(cache=True)
+def _log_room(log_t, log_ek, n_log, need):
+    """The event log with room for ``need`` more entries (doubled when full)."""
+    if n_log + need <= log_t.shape[0]:
+        return log_t, log_ek
+    size = max(2 * log_t.shape[0], n_log + need)
+    new_t = np.empty(size)
+    new_ek = np.zeros((size, 2), dtype=np.int64)
+    for i in range(min(n_log, log_t.shape[0])):
+        new_t[i] = log_t[i]
+        new_ek[i, 0] = log_ek[i, 0]
+        new_ek[i, 1] = log_ek[i, 1]
+    return new_t, new_ek
 
 
 # --------------------------------------------------------------------------------------------
 # right-hand side
+@njit(cache=True)
+def ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist):
+    """Rates [W] of the energy-ledger states (:data:`LEDGER`) into ``dy``.
+
+    Input: ``T_eng (k_e . w) + R omega_p`` (``R`` the reaction torque of the driven node).
+    Dampers: ``d (dz/dt)^2`` of linear springs, curves and backlash in contact; in the gap of a
+    backlash spring whose twist still overlaps the flank (the dashpot pulled the contact open),
+    the strain ``c (|z| - b)^2 / 2`` the energy counts relaxes through the dashpot:
+    ``-c (|z| - b) sign(z) dz/dt`` (>= 0 there). External: ``sum_i F_i (r omega_i - v)`` of the
+    tires plus ``(F_drag + F_roll + W sin(theta)) v``. Friction element ``j``: its slider
+    ``T (dz/dt - de/dt)`` (0 stuck), its series damper ``d_f (de/dt)^2``. With ``dE/dt`` of
+    :meth:`DrivetrainModel.energy` these close ``input = dE/dt + sum of dissipations``."""
+    m = ip[IP_M]
+    n = ip[IP_N]
+    nw = ip[IP_NW]
+    nl = ip[IP_N_LASH]
+    nf = ip[IP_N_FRIC]
+    o_e = m + n + 1 + ip[IP_NU]
+    o_l = o_e + nf
+    o_ke = ip[IP_K_ENG]
+    p_in = reaction * wp
+    we = 0.0
+    for j in range(n):
+        we += fp[o_ke + j] * y[m + j]
+    p_in += t_eng * we
+    p_d = 0.0
+    o_kind = ip[IP_KIND]
+    o_d = ip[IP_DAMPING]
+    for k in range(m):
+        kind = ip[o_kind + k]
+        if kind == LAW_CLUTCH:
+            continue
+        rate = dy[k]
+        if kind == LAW_LASH:
+            e = ip[ip[IP_REF] + k]
+            if modes[e] != 0:
+                p_d += fp[o_d + k] * rate * rate
+            else:
+                over = abs(y[k]) - fp[ip[IP_LASH_HALF] + e]
+                if over > 0.0:
+                    p_d -= fp[ip[IP_STIFFNESS] + k] * over * (1.0 if y[k] > 0.0 else -1.0) * rate
+        else:
+            p_d += fp[o_d + k] * rate * rate
+    for j in range(nf):
+        k = ip[ip[IP_FR_SPRING] + j]
+        md = modes[nl + j]
+        de = dy[o_e + j]
+        dy[o_l + 3 + nf + j] = fp[ip[IP_FR_D] + j] * de * de
+        dy[o_l + 3 + j] = 0.0 if md == 0 else md * capacity(j, t, y, ip, fp) * (dy[k] - de)
+    p_x = 0.0
+    if nw > 0:
+        radius = fp[W_RADIUS]
+        p_w = ip[IP_W_PTR]
+        i_w = ip[IP_W_IDX]
+        o_w = ip[IP_W_VAL]
+        v = y[m + n]
+        for i in range(nw):
+            om = 0.0
+            for p in range(ip[p_w + i], ip[p_w + i + 1]):
+                om += fp[o_w + p] * y[m + ip[i_w + p]]
+            p_x += work[m + n + nw + i] * (radius * om - v)
+    if ip[IP_HAS_VEHICLE] != 0:
+        p_x += resist * y[m + n]
+    dy[o_l] = p_in
+    dy[o_l + 1] = p_d
+    dy[o_l + 2] = p_x
+
+
 @njit(cache=True)
 def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
     """Right-hand side ``dy = f(t, y)`` and the derived quantities, in the discrete ``modes``
     of the non-linear springs.
 
     ``work`` layout: spring torques (m), generalised forces (n), then per tire slip, force,
-    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``. The deflections
-    ``e`` of the friction springs follow ``de/dt = dz/dt`` stuck, 0 slipping.
+    dF/ds, dF/dF_z (nw each), then ``[T_eng, axle_load, total_force, dv/dt]``, the last axle
+    load, the road load, the reaction torque of the driven node. The deflections ``e`` of the
+    friction springs follow :func:`deflection_rate`; the ledger :func:`ledger_rates`.
     """
     m = ip[IP_M]
     n = ip[IP_N]
     nw = ip[IP_NW]
     w_gen = m
     w_x = m + n + 4 * nw
+    n_drv = ip[IP_N_DRV]
+    wp = drive_speed(t, ip, fp) if n_drv > 0 else 0.0
+    o_dm = ip[IP_DRV_MAP]
     # spring torques and twist rates
     p_ptr = ip[IP_G_PTR]
     p_idx = ip[IP_G_IDX]
@@ -897,20 +1106,23 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
     o_c = ip[IP_STIFFNESS]
     o_d = ip[IP_DAMPING]
     o_kind = ip[IP_KIND]
+    reaction = 0.0
     for k in range(m):
         rate = 0.0
         for p in range(ip[p_ptr + k], ip[p_ptr + k + 1]):
             rate += fp[o_val + p] * y[m + ip[p_idx + p]]
+        if n_drv > 0:
+            rate += fp[o_dm + k] * wp
         dy[k] = rate
         kind = ip[o_kind + k]
         if kind == LAW_LINEAR:
             work[k] = fp[o_c + k] * y[k] + fp[o_d + k] * rate
         else:
             work[k] = spring_torque(k, kind, t, y, rate, modes, ip, fp)
+        if n_drv > 0:
+            reaction += fp[o_dm + k] * work[k]
     nl = ip[IP_N_LASH]
     nu = ip[IP_NU]
-    for j in range(ip[IP_N_FRIC]):
-        dy[m + n + 1 + nu + j] = dy[ip[ip[IP_FR_SPRING] + j]] if modes[nl + j] == 0 else 0.0
     # generalised forces: engine torque minus G^T tau (gather over the columns of G)
     t_eng = torque_at(t, tt, tv, period)
     q_ptr = ip[IP_GT_PTR]
@@ -925,6 +1137,7 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
     load = 0.0
     total = 0.0
     acc = 0.0
+    resist = 0.0
     if nw > 0:
         load, total, _ = tire_forces(y, ip, fp, work)
         radius = fp[W_RADIUS]
@@ -958,17 +1171,32 @@ def evaluate(t, y, dy, ip, fp, tt, tv, period, work, modes):
             for j in range(n):
                 s += fp[o_minv + i * n + j] * work[w_gen + j]
             dy[m + i] = s
+    # friction deflections after the accelerations (the undamped slip rate uses d omega/dt)
+    nf = ip[IP_N_FRIC]
+    if nf > 0:
+        o_e = m + n + 1 + nu
+        for j in range(nf):
+            md = modes[nl + j]
+            rate = dy[ip[ip[IP_FR_SPRING] + j]]
+            if md == 0:
+                dy[o_e + j] = rate
+            else:
+                dy[o_e + j] = deflection_rate(j, t, y, rate, dy[m + ip[ip[IP_FR_DOF] + j]], md,
+                                              ip, fp)
+    if ip[IP_N_LED] > 0:
+        ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist)
     work[w_x] = t_eng
     work[w_x + 1] = load
     work[w_x + 2] = total
     work[w_x + 3] = acc
+    work[w_x + 6] = reaction
 
 
 @njit(cache=True)
 def work_size(ip):
     """Spring torques, generalised forces, 4 per tire, 4 extras, the last axle load, the road
-    load of the current state."""
-    return ip[IP_M] + ip[IP_N] + 4 * ip[IP_NW] + 6
+    load of the current state, the reaction torque of the driven node."""
+    return ip[IP_M] + ip[IP_N] + 4 * ip[IP_NW] + 7
 
 
 @njit(cache=True)
@@ -990,7 +1218,7 @@ def outputs(ts, ys, ip, fp, tt, tv, period, modes_out):
     """Derivatives and derived quantities at every output sample (in the modes recorded there).
 
     Returns ``dys (N, ny)``, ``tau (N, m)``, ``slip (N, nw)``, ``force (N, nw)``,
-    ``extra (N, 4)`` (``[T_eng, axle_load, total_force, dv/dt]``).
+    ``extra (N, 5)`` (``[T_eng, axle_load, total_force, dv/dt, reaction of the driven node]``).
     """
     m = ip[IP_M]
     n = ip[IP_N]
@@ -1001,7 +1229,7 @@ def outputs(ts, ys, ip, fp, tt, tv, period, modes_out):
     taus = np.empty((nt, m))
     slips = np.empty((nt, nw))
     forces = np.empty((nt, nw))
-    extras = np.empty((nt, 4))
+    extras = np.empty((nt, 5))
     dy = np.empty(ny)
     y = np.empty(ny)
     for k in range(nt):
@@ -1018,6 +1246,7 @@ def outputs(ts, ys, ip, fp, tt, tv, period, modes_out):
             forces[k, i] = work[m + n + nw + i]
         for i in range(4):
             extras[k, i] = work[m + n + 4 * nw + i]
+        extras[k, 4] = work[m + n + 4 * nw + 6]
     return dys, taus, slips, forces, extras
 
 
@@ -1033,14 +1262,25 @@ def _first_nonfinite(y):
 
 
 @njit(cache=True)
-def _error_norm(err, y0, y1, rtol, atol):
+def _error_norm(err, y0, y1, rtol, atol, n_err):
+    """RMS of ``err / (atol + rtol max(|y0|, |y1|))`` over the ``n_err`` error-controlled
+    components (an infinite ``atol``, the energy ledger, contributes nothing)."""
     s = 0.0
     ny = err.shape[0]
     for i in range(ny):
         sc = atol[i] + rtol * max(abs(y0[i]), abs(y1[i]))
         r = err[i] / sc
         s += r * r
-    return math.sqrt(s / ny)
+    return math.sqrt(s / n_err)
+
+
+@njit(cache=True)
+def _n_controlled(atol):
+    n = 0
+    for i in range(atol.shape[0]):
+        if math.isfinite(atol[i]):
+            n += 1
+    return max(n, 1)
 
 
 @njit(cache=True)
@@ -1051,10 +1291,11 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
 
     Events (non-linear springs, :func:`margins`): after an accepted step whose end turned an
     event function negative, the root is located on the dense output (:func:`locate_event`),
-    the step truncated there, the modes switched (:func:`apply_events`), and the integration
+    the step truncated there, the modes switched (:func:`switch_modes`), and the integration
     restarts with the step size of the truncated step (no collapse of the step). More than
     :data:`ZENO_EVENTS` events in a row, each advancing less than ``1e-12 max(1, |t|)``, stop
-    the run with :data:`STATUS_ZENO`.
+    the run with :data:`STATUS_ZENO`. Components with an infinite ``atol`` (the energy ledger)
+    are integrated but not error-controlled.
 
     Parameters
     ----------
@@ -1064,7 +1305,8 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     Returns
     -------
     y_out (len(t_out), ny), y_end, status, t_stop, i_bad, h_last, n_steps, n_rejected, n_rhs,
-    modes_out (len(t_out), n_modes), modes_end, n_events
+    modes_out (len(t_out), n_modes), modes_end, n_events, event_times (n_log,),
+    event_codes (n_log, 2: mode index, kind :data:`EV_CLOSE` ...)
     """
     ny = y0.shape[0]
     n_out = t_out.shape[0]
@@ -1076,8 +1318,12 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     g1 = np.empty(ne)
     g_ev = np.empty(ne)
     armed = np.zeros(ne, dtype=np.bool_)
-    pending = np.zeros(ne, dtype=np.int64)
     y_ev = np.empty(ny)
+    dy_ev = np.empty(ny)
+    log_t = np.empty(64 if ne > 0 else 0)
+    log_ek = np.zeros((log_t.shape[0], 2), dtype=np.int64)
+    n_log = 0
+    n_err = _n_controlled(atol)
     n_ev = 0
     n_zeno = 0
     k = np.zeros((7, ny))
@@ -1097,16 +1343,16 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
         for e in range(ne):
             modes_out[i_out, e] = modes[e]
         i_out += 1
-    if ne > 0:
-        margins(t, y, modes, ip, fp, g0)
-        for e in range(ne):
-            armed[e] = g0[e] >= 0.0
     evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
+    if ne > 0:
+        margins(t, y, k[0], modes, ip, fp, g0)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
     for i in range(ny):
         if not math.isfinite(k[0, i]):
             return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
-                    modes, n_ev)
+                    modes, n_ev, log_t[:0], log_ek[:0])
     # initial step (Hairer's HINIT, simplified)
     h = h_init
     if h <= 0.0:
@@ -1116,18 +1362,20 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             sc = atol[i] + rtol * abs(y[i])
             d0 += (y[i] / sc) ** 2
             d1 += (k[0, i] / sc) ** 2
-        d0 = math.sqrt(d0 / ny)
-        d1 = math.sqrt(d1 / ny)
+        d0 = math.sqrt(d0 / n_err)
+        d1 = math.sqrt(d1 / n_err)
         h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
         h = min(h, h_max, 1e-3)
     h_min = 1e-14 * max(1.0, abs(t_end))
     err_old = 1e-4
     rejected = False
     knot = next_knot(t, tt, period)
+    status = STATUS_OK
+    i_bad = -1
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
-                    modes, n_ev)
+            status = STATUS_MAX_STEPS
+            break
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -1157,22 +1405,22 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             for j in range(7):
                 acc += _E[j] * k[j, i]
             err[i] = h * acc
-        en = _error_norm(err, y, y_new, rtol, atol)
+        en = _error_norm(err, y, y_new, rtol, atol, n_err)
         if not math.isfinite(en):
             n_rej += 1
             h *= 0.1
             rejected = True
             if h < h_min:
-                bad = _first_nonfinite(y_new)
-                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
-                        modes_out, modes, n_ev)
+                status = STATUS_NONFINITE
+                i_bad = _first_nonfinite(y_new)
+                break
             continue
         if en <= 1.0:
             theta_ev = -1.0
             if ne > 0:
-                theta_ev = locate_event(0, t, h, y, y_new, k, modes, g0, g1, armed, ip, fp, y_ev,
-                                       g_ev)
-            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
+                theta_ev = locate_event(0, t, h, y, y_new, k, k[6], modes, g0, g1, armed, ip,
+                                        fp, y_ev, dy_ev, g_ev)
+            t_acc = t_new if theta_ev < 0.0 else (t_new if theta_ev >= 1.0 else t + theta_ev * h)
             # accepted: dense output, then advance
             while i_out < n_out and t_out[i_out] <= t_acc:
                 theta = (t_out[i_out] - t) / h
@@ -1193,23 +1441,21 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 # truncate the step at the event, switch, restart from there
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
                 for i in range(ny):
                     y[i] = y_ev[i]
+                for e in range(ne):
+                    g0[e] = g_ev[e]
                 t = t_acc
                 n_steps += 1
                 if n_zeno > ZENO_EVENTS:
-                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
-                            modes, n_ev)
-                for rep in range(2):  # again once the locking torques are set
-                    evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
-                    n_rhs += 1
-                    if n_lock == 0 or rep == 1:
-                        break
-                    finish_locks(t, y, k[0], modes, pending, ip, fp)
-                margins(t, y, modes, ip, fp, g0)
-                for e in range(ne):
-                    armed[e] = g0[e] >= 0.0
+                    status = STATUS_ZENO
+                    break
+                log_t, log_ek = _log_room(log_t, log_ek, n_log, CASCADE * ne)
+                n_new, n_log = switch_modes(t, y, k[0], modes, g0, armed, ip, fp, tt, tv,
+                                            period, work, log_t, log_ek, n_log)
+                n_rhs += n_new
+                if t >= knot:
+                    knot = next_knot(t, tt, period)
                 h = h_prop
                 rejected = False
                 continue
@@ -1220,13 +1466,18 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                 g0[e] = g1[e]
             t = t_new
             n_steps += 1
+            i_bad = -1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
-                            modes_out, modes, n_ev)
+                    status = STATUS_NONFINITE
+                    i_bad = i
+                    break
                 if abs(y[i]) > bound[i]:
-                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
-                            modes, n_ev)
+                    status = STATUS_BOUND
+                    i_bad = i
+                    break
+            if status != STATUS_OK:
+                break
             for e in range(ne):
                 armed[e] = g0[e] >= 0.0
             if hit:
@@ -1247,9 +1498,11 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             h *= fac
             rejected = True
             if h < h_min:
-                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
-                        modes_out, modes, n_ev)
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev
+                status = STATUS_STEP_TOO_SMALL
+                break
+    n_keep = min(n_log, log_t.shape[0])
+    return (y_out, y, status, t, i_bad, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev,
+            log_t[:n_keep].copy(), log_ek[:n_keep].copy())
 
 
 # --------------------------------------------------------------------------------------------
@@ -1281,8 +1534,12 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     g1 = np.empty(ne)
     g_ev = np.empty(ne)
     armed = np.zeros(ne, dtype=np.bool_)
-    pending = np.zeros(ne, dtype=np.int64)
     y_ev = np.empty(ny)
+    dy_ev = np.empty(ny)
+    log_t = np.empty(64 if ne > 0 else 0)
+    log_ek = np.zeros((log_t.shape[0], 2), dtype=np.int64)
+    n_log = 0
+    n_err = _n_controlled(atol)
     kk = np.empty((2, ny))
     n_ev = 0
     n_zeno = 0
@@ -1307,16 +1564,16 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
         for e in range(ne):
             modes_out[i_out, e] = modes[e]
         i_out += 1
-    if ne > 0:
-        margins(t, y, modes, ip, fp, g0)
-        for e in range(ne):
-            armed[e] = g0[e] >= 0.0
     evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
+    if ne > 0:
+        margins(t, y, k1, modes, ip, fp, g0)
+        for e in range(ne):
+            armed[e] = g0[e] >= 0.0
     for i in range(ny):
         if not math.isfinite(k1[i]):
             return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
-                    modes, n_ev)
+                    modes, n_ev, log_t[:0], log_ek[:0])
     h = h_init
     if h <= 0.0:
         d0 = 0.0
@@ -1325,17 +1582,19 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             sc = atol[i] + rtol * abs(y[i])
             d0 += (y[i] / sc) ** 2
             d1 += (k1[i] / sc) ** 2
-        d0 = math.sqrt(d0 / ny)
-        d1 = math.sqrt(d1 / ny)
+        d0 = math.sqrt(d0 / n_err)
+        d1 = math.sqrt(d1 / n_err)
         h = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
         h = min(h, h_max, 1e-3)
     h_min = 1e-14 * max(1.0, abs(t_end))
     rejected = False
     knot = next_knot(t, tt, period)
+    status = STATUS_OK
+    i_bad = -1
     while t < t_end:
         if n_steps + n_rej >= max_steps:
-            return (y_out, y, STATUS_MAX_STEPS, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
-                    modes, n_ev)
+            status = STATUS_MAX_STEPS
+            break
         if h > h_max:
             h = h_max
         t_stop = min(t_end, knot)
@@ -1365,15 +1624,15 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             e = h * d_hat * (k5[i] - k4[i])
             sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
             en += (e / sc) ** 2
-        en = math.sqrt(en / ny)
+        en = math.sqrt(en / n_err)
         if not math.isfinite(en):
             n_rej += 1
             h *= 0.1
             rejected = True
             if h < h_min:
-                bad = _first_nonfinite(y_new)
-                return (y_out, y, STATUS_NONFINITE, t, bad, h, n_steps, n_rej, n_rhs,
-                        modes_out, modes, n_ev)
+                status = STATUS_NONFINITE
+                i_bad = _first_nonfinite(y_new)
+                break
             continue
         if en <= 1.0:
             theta_ev = -1.0
@@ -1381,9 +1640,9 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                 for i in range(ny):
                     kk[0, i] = k1[i]
                     kk[1, i] = k5[i]
-                theta_ev = locate_event(1, t, h, y, y_new, kk, modes, g0, g1, armed, ip, fp,
-                                       y_ev, g_ev)
-            t_acc = t_new if theta_ev < 0.0 else t + theta_ev * h
+                theta_ev = locate_event(1, t, h, y, y_new, kk, k5, modes, g0, g1, armed, ip,
+                                        fp, y_ev, dy_ev, g_ev)
+            t_acc = t_new if theta_ev < 0.0 else (t_new if theta_ev >= 1.0 else t + theta_ev * h)
             # cubic Hermite dense output between (t, y, k1) and (t_new, y_new, k5)
             while i_out < n_out and t_out[i_out] <= t_acc:
                 s = (t_out[i_out] - t) / h
@@ -1402,23 +1661,21 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             if theta_ev >= 0.0:
                 n_ev += 1
                 n_zeno = n_zeno + 1 if t_acc - t <= 1e-12 * max(1.0, abs(t)) else 0
-                n_lock = apply_events(t_acc, y_ev, modes, g_ev, armed, ip, fp, pending)
                 for i in range(ny):
                     y[i] = y_ev[i]
+                for e in range(ne):
+                    g0[e] = g_ev[e]
                 t = t_acc
                 n_steps += 1
                 if n_zeno > ZENO_EVENTS:
-                    return (y_out, y, STATUS_ZENO, t, -1, h, n_steps, n_rej, n_rhs, modes_out,
-                            modes, n_ev)
-                for rep in range(2):  # again once the locking torques are set
-                    evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
-                    n_rhs += 1
-                    if n_lock == 0 or rep == 1:
-                        break
-                    finish_locks(t, y, k1, modes, pending, ip, fp)
-                margins(t, y, modes, ip, fp, g0)
-                for e in range(ne):
-                    armed[e] = g0[e] >= 0.0
+                    status = STATUS_ZENO
+                    break
+                log_t, log_ek = _log_room(log_t, log_ek, n_log, CASCADE * ne)
+                n_new, n_log = switch_modes(t, y, k1, modes, g0, armed, ip, fp, tt, tv,
+                                            period, work, log_t, log_ek, n_log)
+                n_rhs += n_new
+                if t >= knot:
+                    knot = next_knot(t, tt, period)
                 h = h_prop
                 rejected = False
                 continue
@@ -1431,11 +1688,15 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             n_steps += 1
             for i in range(ny):
                 if not math.isfinite(y[i]):
-                    return (y_out, y, STATUS_NONFINITE, t, i, h, n_steps, n_rej, n_rhs,
-                            modes_out, modes, n_ev)
+                    status = STATUS_NONFINITE
+                    i_bad = i
+                    break
                 if abs(y[i]) > bound[i]:
-                    return (y_out, y, STATUS_BOUND, t, i, h, n_steps, n_rej, n_rhs, modes_out,
-                            modes, n_ev)
+                    status = STATUS_BOUND
+                    i_bad = i
+                    break
+            if status != STATUS_OK:
+                break
             for e in range(ne):
                 armed[e] = g0[e] >= 0.0
             if hit:
@@ -1452,6 +1713,8 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             h *= max(0.2, 0.9 * en ** (-0.25))
             rejected = True
             if h < h_min:
-                return (y_out, y, STATUS_STEP_TOO_SMALL, t, -1, h, n_steps, n_rej, n_rhs,
-                        modes_out, modes, n_ev)
-    return y_out, y, STATUS_OK, t, -1, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev
+                status = STATUS_STEP_TOO_SMALL
+                break
+    n_keep = min(n_log, log_t.shape[0])
+    return (y_out, y, status, t, i_bad, h, n_steps, n_rej, n_rhs, modes_out, modes, n_ev,
+            log_t[:n_keep].copy(), log_ek[:n_keep].copy())

@@ -7,7 +7,9 @@ non-linear elements of paper §2.2 that are not torsional: the tires (:mod:`driv
 the longitudinal vehicle (:mod:`drivetrain.chassis`).
 
 State vector (twist coordinates): ``y = [z (m spring twists), w (n generalised speeds), v,
-e (the deflection of the series spring of every friction element)]``.
+u (tread deflections, with tire relaxation), e (the deflection of the series spring of every
+friction element), the energy ledger (with non-linear elements or a driven node:
+:data:`drivetrain.simulation._kernels.LEDGER`)]``. Build one by name with :meth:`DrivetrainModel.state`.
 The twists replace the absolute angles ``q`` (``z = G q``, ``dz/dt = G w``): the dynamics depend
 on the angles only through the twists, the absolute angles grow without bound on the road, and
 the error control then acts on the quantity that matters, the spring deflection.
@@ -37,6 +39,7 @@ from drivetrain.network import Network
 from drivetrain.tires import MagicFormula
 
 if TYPE_CHECKING:
+    from drivetrain.simulation.driver import PrescribedMotion
     from drivetrain.vehicles import Vehicle
 
 __all__ = ["DrivetrainModel"]
@@ -94,6 +97,10 @@ class DrivetrainModel:
     reaction_node
         Node that takes the engine torque's reaction (the powertrain block on its mounts,
         :mod:`drivetrain.vehicles.mount`); ``None``: the reaction goes to the inertial frame.
+    driver
+        A node whose speed is imposed (:class:`~drivetrain.simulation.driver.PrescribedMotion`,
+        a component rig); the node is fixed in the network and the twists of its springs move
+        with it; its reaction torque is reported.
 
     Examples
     --------
@@ -104,7 +111,7 @@ class DrivetrainModel:
     >>> full = DrivetrainModel.from_vehicle(
     ...     load_vehicle("reference-6cyl").with_nonlinear_elements(), gear=1)
     >>> full.ny, full.lash_springs, full.friction_springs, full.state_names[-1]
-    (23, ('c6',), ('c2', 'c3'), 'deflection_c3')
+    (31, ('c6',), ('c2', 'c3'), 'dissipation_series_damper_c3')
     """
 
     def __init__(
@@ -122,7 +129,17 @@ class DrivetrainModel:
         low_speed_damping: float = 0.04,
         low_speed: float = 1.0,
         reaction_node: str | None = None,
+        driver: PrescribedMotion | None = None,
     ) -> None:
+        self.driver = driver
+        self.drive_map = np.zeros(len(network.springs))
+        if driver is not None:
+            self.drive_map = driver.check(network)
+            from drivetrain.network import Ground, Inertia
+
+            kept = [e for e in network.elements
+                    if not (isinstance(e, Inertia | Ground) and e.node == driver.node)]
+            network = Network([*kept, Ground(driver.node)], driven=(driver.node,))
         self.network = network
         self.torque_node = torque_node
         self.reaction_node = reaction_node
@@ -153,7 +170,10 @@ class DrivetrainModel:
         self._nonlinear = _NonLinear(network)
         self.n_fric = len(self._nonlinear.friction)
         self.n_lash = len(self._nonlinear.lash)
-        self.ny = self.m + self.n + 1 + self.nu + self.n_fric
+        self.n_curve = len(self._nonlinear.curve)
+        self.n_led = (3 + 2 * self.n_fric if (self._nonlinear.any or driver is not None)
+                      else 0)
+        self.ny = self.m + self.n + 1 + self.nu + self.n_fric + self.n_led
         self.k_eng = network.node_map(torque_node)
         if not np.any(self.k_eng):
             raise ParameterError("the engine torque node is fixed", key="torque_node",
@@ -232,7 +252,8 @@ class DrivetrainModel:
                                attrs={**self.attrs, "grade_rad": float(grade)},
                                relaxation_length=self.relaxation[0],
                                low_speed_damping=self.relaxation[1],
-                               low_speed=self.relaxation[2], reaction_node=self.reaction_node)
+                               low_speed=self.relaxation[2], reaction_node=self.reaction_node,
+                               driver=self.driver)
 
     def with_network(self, network: Network, **attrs: Any) -> DrivetrainModel:
         """The same tires, road, tire relaxation, engine node and engine-torque reaction on
@@ -247,12 +268,15 @@ class DrivetrainModel:
             Attributes to add or replace.
         """
         reaction = self.reaction_node if self.reaction_node in network.nodes else None
+        driver = (self.driver if self.driver is not None and self.driver.node in network.nodes
+                  else None)
         return DrivetrainModel(network, self.torque_node, self.wheel_nodes, self.tire,
                                self.vehicle, wheel_radius=self.radius,
                                slip_speed_floor=self.floor, attrs={**self.attrs, **attrs},
                                relaxation_length=self.relaxation[0],
                                low_speed_damping=self.relaxation[1],
-                               low_speed=self.relaxation[2], reaction_node=reaction)
+                               low_speed=self.relaxation[2], reaction_node=reaction,
+                               driver=driver)
 
     # -- layout ---------------------------------------------------------------------------------
     @property
@@ -260,12 +284,26 @@ class DrivetrainModel:
         return ([f"twist_{s}" for s in self.network.spring_names]
                 + [f"speed_{d}" for d in self.network.dofs] + ["vehicle_speed"]
                 + [f"tread_{w}" for w in self.wheel_nodes[:self.nu]]
-                + [f"deflection_{self.springs[k].name}" for k in self._nonlinear.friction])
+                + [f"deflection_{self.springs[k].name}" for k in self._nonlinear.friction]
+                + self.ledger_names)
+
+    @property
+    def ledger_names(self) -> list[str]:
+        """Names of the energy-ledger states [J] (empty without non-linear elements and
+        driver): :data:`drivetrain.simulation._kernels.LEDGER`, then per friction element
+        ``dissipation_slider_<spring>`` and ``dissipation_series_damper_<spring>``."""
+        if not self.n_led:
+            return []
+        from drivetrain.simulation._kernels import LEDGER
+
+        names = self.friction_springs
+        return ([*LEDGER] + [f"dissipation_slider_{s}" for s in names]
+                + [f"dissipation_series_damper_{s}" for s in names])
 
     @property
     def state_units(self) -> list[str]:
         return (["rad"] * self.m + ["rad/s"] * self.n + ["m/s"] + ["m"] * self.nu
-                + ["rad"] * self.n_fric)
+                + ["rad"] * self.n_fric + ["J"] * self.n_led)
 
     @property
     def lash_springs(self) -> tuple[str, ...]:
@@ -281,8 +319,77 @@ class DrivetrainModel:
     @property
     def n_modes(self) -> int:
         """Entries of the discrete mode array: one per backlash spring, one per friction
-        element."""
-        return self.n_lash + self.n_fric
+        element, one per torque-angle curve (its segment)."""
+        return self.n_lash + self.n_fric + self.n_curve
+
+    @property
+    def curve_springs(self) -> tuple[str, ...]:
+        """Names of the springs with a torque-angle curve (the order of their modes)."""
+        return tuple(self.springs[k].name for k in self._nonlinear.curve)
+
+    @property
+    def mode_elements(self) -> tuple[str, ...]:
+        """The spring of every entry of the mode array (backlash, friction, curve)."""
+        return (*self.lash_springs, *self.friction_springs, *self.curve_springs)
+
+    def state(self, *, twist: dict[str, float] | None = None,
+              speed: dict[str, float] | None = None, slider: dict[str, float] | None = None,
+              deflection: dict[str, float] | None = None, vehicle_speed: float = 0.0,
+              tread: dict[str, float] | None = None) -> np.ndarray:
+        """A state vector built by name (everything not named is zero).
+
+        Parameters
+        ----------
+        twist
+            Spring name -> twist ``z`` [rad].
+        speed
+            Generalised coordinate (inertia) name -> speed [rad/s].
+        slider
+            Friction spring name -> slider position ``s`` [rad]: the series spring's
+            deflection is ``e = z - s`` (a stuck clutch from ``s = 0`` carries ``k z``).
+        deflection
+            Friction spring name -> series-spring deflection ``e`` [rad] directly (exclusive
+            with ``slider`` for the same spring).
+        vehicle_speed
+            [m/s].
+        tread
+            Wheel node -> tread deflection [m] (with tire relaxation).
+
+        Examples
+        --------
+        >>> from drivetrain.network import Friction, Inertia, Network, Spring
+        >>> net = Network([Inertia("j", 1.0), Spring("k", "j", "ground", 100.0,
+        ...                friction=Friction(capacity=(5.0,)))])
+        >>> y = DrivetrainModel(net, "j").state(twist={"k": 0.04}, speed={"j": 2.0},
+        ...                                     slider={"k": 0.01})
+        >>> [round(float(v), 6) for v in y[:4]]
+        [0.04, 2.0, 0.0, 0.03]
+        """
+        y = np.zeros(self.ny)
+        names = self.state_names
+        for group, values, prefix, keys in (
+                ("twist", twist, "twist_", self.network.spring_names),
+                ("speed", speed, "speed_", self.network.dofs),
+                ("deflection", deflection, "deflection_", self.friction_springs),
+                ("tread", tread, "tread_", self.wheel_nodes[:self.nu])):
+            for key, value in (values or {}).items():
+                if key not in keys:
+                    raise ParameterError(f"names no {group} state; expected one of "
+                                         f"{', '.join(keys) or '(none)'}", key=group, value=key)
+                y[names.index(prefix + key)] = float(value)
+        for key, value in (slider or {}).items():
+            if key not in self.friction_springs:
+                raise ParameterError("names no friction element; expected one of "
+                                     f"{', '.join(self.friction_springs) or '(none)'}",
+                                     key="slider", value=key)
+            if deflection and key in deflection:
+                raise ParameterError("give the slider position or the deflection, not both",
+                                     key="slider", value=key)
+            z = y[self.network.spring_names.index(key)]
+            y[names.index("deflection_" + key)] = z - float(value)
+        if self.has_vehicle:
+            y[self.m + self.n] = float(vehicle_speed)
+        return y
 
     def sample_modes(self, t: np.ndarray, y: np.ndarray,
                      modes: np.ndarray | None = None) -> np.ndarray:
@@ -338,8 +445,10 @@ class DrivetrainModel:
         if index <= self.m + self.n + self.nu:
             wheel = self.wheel_nodes[index - self.m - self.n - 1]
             return f"tread deflection of the tire on {wheel} [m]"
-        name = self.friction_springs[index - self.m - self.n - 1 - self.nu]
-        return f"deflection of friction element {name} [rad]"
+        k = index - self.m - self.n - 1 - self.nu
+        if k < self.n_fric:
+            return f"deflection of friction element {self.friction_springs[k]} [rad]"
+        return f"energy ledger {self.state_names[index]} [J]"
 
     def slices(self) -> tuple[slice, slice, int]:
         """``(twists, speeds, vehicle speed index)`` in ``y``."""
@@ -361,19 +470,26 @@ class DrivetrainModel:
                  "nnz": int(self.csr.val.size), "nnz_w": int(wcsr.val.size),
                  "n_lash": len(nl.lash), "n_fric": len(nl.friction), "n_char": len(nl.curve),
                  "n_cap": int(nl.blocks["cap_t"].size),
-                 "n_curve": int(nl.blocks["ch_angle"].size), "nu": self.nu}
+                 "n_curve": int(nl.blocks["ch_angle"].size), "nu": self.nu,
+                 "n_led": self.n_led,
+                 "n_drv": len(self.driver.times) if self.driver is not None else 0}
         tire = (dict(zip(TIRE_FIELDS, self.tire.b, strict=True)) if self.tire is not None
                 else dict.fromkeys(TIRE_FIELDS, 0.0))
         vehicle = (self.vehicle.kernel_parameters() if self.vehicle is not None
                    else dict.fromkeys(VEHICLE_FIELDS, 0.0))
         fixed = {**tire, **vehicle, "radius": self.radius, "slip_speed_floor": self.floor,
                  "relaxation_length": self.relaxation[0],
-                 "low_speed_damping": self.relaxation[1], "low_speed": self.relaxation[2]}
+                 "low_speed_damping": self.relaxation[1], "low_speed": self.relaxation[2],
+                 "drive_period": self.driver.period if self.driver is not None else 0.0}
+        drv = self.driver
+        drive = {"drv_t": np.asarray(drv.times if drv else (), dtype=float),
+                 "drv_v": np.asarray(drv.speeds if drv else (), dtype=float),
+                 "drv_map": self.drive_map if drv else np.zeros(0)}
         blocks = {"g_ptr": self.csr.ptr, "g_idx": self.csr.idx, "gt_ptr": csc.ptr,
                   "gt_idx": csc.idx, "w_ptr": wcsr.ptr, "w_idx": wcsr.idx,
                   "g_val": self.csr.val, "gt_val": csc.val, "stiffness": self.stiffness,
                   "damping": self.damping, "minv": self.minv, "k_eng": self.k_eng,
-                  "wheel_map": self.wheel_map, "w_val": wcsr.val, **nl.blocks}
+                  "wheel_map": self.wheel_map, "w_val": wcsr.val, **nl.blocks, **drive}
         return sizes, fixed, blocks
 
     @property
@@ -459,9 +575,10 @@ class DrivetrainModel:
         """Absolute tolerances: twists ``torque_tol / c_k`` [rad] (a spring torque to
         ``torque_tol`` N*m), speeds ``speed_tol`` [rad/s], vehicle speed ``speed_tol`` [m/s]."""
         kf = self._nonlinear.blocks["fr_k"]
+        # the ledger is integrated, not error-controlled (its rates follow from the states)
         return np.concatenate([torque_tol / self.stiffness, np.full(self.n, speed_tol),
                                [speed_tol], np.full(self.nu, 1e-3 * speed_tol),
-                               torque_tol / kf])
+                               torque_tol / kf, np.full(self.n_led, np.inf)])
 
     def bounds(self, max_speed: float = 1e5, max_twist: float = 10.0) -> np.ndarray:
         """Divergence limits of ``|y|``: twists [rad], speeds [rad/s], vehicle speed [m/s]."""
@@ -470,7 +587,8 @@ class DrivetrainModel:
             if self.springs[k].friction.series:  # type: ignore[union-attr]
                 twist[k] = np.inf  # a slipping clutch: the twist grows, its law needs only e
         return np.concatenate([twist, np.full(self.n, max_speed), [max_speed],
-                               np.full(self.nu, max_twist), np.full(self.n_fric, max_twist)])
+                               np.full(self.nu, max_twist), np.full(self.n_fric, max_twist),
+                               np.full(self.n_led, np.inf)])
 
     def __repr__(self) -> str:
         extra = f", tires on {', '.join(self.wheel_nodes)}" if self.wheel_nodes else ", rims fixed"

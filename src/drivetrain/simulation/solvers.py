@@ -55,6 +55,11 @@ class SolverOutput:
     stats: dict[str, Any] = field(default_factory=dict)
     modes: np.ndarray | None = None
     """The element modes at the output times (``(len(t), n_modes)``; None: from the states)."""
+    event_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """Times [s] of the logged events (switches of the element modes), ascending."""
+    event_codes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    """Per event the mode index (:attr:`DrivetrainModel.mode_elements`) and the kind
+    (:data:`drivetrain.simulation._kernels.EV_CLOSE` ...)."""
 
 
 def _raise_failure(model: DrivetrainModel, status: int, t_stop: float, index: int,
@@ -151,14 +156,17 @@ class CompiledSolver:
         if torque.function is None:  # is_table
             tt, tv, period = torque.kernel_table()
             (y_out, y_end, status, t_stop, bad, _h, n_steps, n_rej, n_rhs, modes_out, _m,
-             n_ev) = integrate(y, float(t0), t_end, t_eval, self.rtol, atol, 0.0, h_max,
-                               self.max_steps, bound, *model.kernel_args(tt, tv, period), modes)
+             n_ev, ev_t, ev_c) = integrate(y, float(t0), t_end, t_eval, self.rtol, atol, 0.0,
+                                           h_max, self.max_steps, bound,
+                                           *model.kernel_args(tt, tv, period), modes)
             if status != 0:
                 _raise_failure(model, status, t_stop, bad, y_end)
         else:
             y_out = np.full((t_eval.size, model.ny), np.nan)
             modes_out = np.zeros((t_eval.size, model.n_modes), dtype=np.int64)
             n_steps = n_rej = n_rhs = n_ev = 0
+            times: list[np.ndarray] = []
+            codes: list[np.ndarray] = []
             h = 0.0
             t = float(t0)
             n_seg = max(1, int(math.ceil((t_end - t) / self.coupling_step - 1e-9)))
@@ -170,9 +178,11 @@ class CompiledSolver:
                 hi = np.searchsorted(t_eval, b, side="right")
                 seg_out = np.ascontiguousarray(t_eval[lo:hi])
                 args = model.kernel_args(np.array([a]), np.array([value]), 0.0)
-                y_seg, y, status, t_stop, bad, h, s1, s2, s3, m_seg, modes, s4 = integrate(
-                    y, float(a), float(b), seg_out, self.rtol, atol, h, h_max,
-                    self.max_steps, bound, *args, modes)
+                (y_seg, y, status, t_stop, bad, h, s1, s2, s3, m_seg, modes, s4, e_t,
+                 e_c) = integrate(y, float(a), float(b), seg_out, self.rtol, atol, h, h_max,
+                                  self.max_steps, bound, *args, modes)
+                times.append(e_t)
+                codes.append(e_c)
                 if status != 0:
                     _raise_failure(model, status, t_stop, bad, y)
                 y_out[lo:hi] = y_seg
@@ -181,12 +191,15 @@ class CompiledSolver:
                 n_steps += s1
                 n_rej += s2
                 n_rhs += s3
+            ev_t = np.concatenate(times) if times else np.zeros(0)
+            ev_c = (np.concatenate(codes) if codes else np.zeros((0, 2), dtype=np.int64))
         wall = time.perf_counter() - start
         return SolverOutput(t_eval, y_out, {
             "solver": self.name, "rtol": self.rtol, "atol_torque": self.atol_torque,
             "atol_speed": self.atol_speed, "h_max": h_max, "n_steps": int(n_steps),
             "n_rejected": int(n_rej), "n_rhs": int(n_rhs), "n_events": int(n_ev),
-            "wall_time_s": wall}, modes_out)
+            "wall_time_s": wall}, modes_out, np.asarray(ev_t, dtype=float),
+            np.asarray(ev_c, dtype=np.int64).reshape(-1, 2))
 
 
 @dataclass(frozen=True)
