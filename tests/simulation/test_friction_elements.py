@@ -48,15 +48,16 @@ def test_stick_slip_phases_match_the_closed_form(method):
     model = _wangen(k_f)
     # start stuck with the spring at the static capacity minus a little: first slip at
     # t0 = (Fs - F(0)) / (k V). While stuck the locked compliance is in series with the pull
-    # spring: the force rises at V k k_f / (k + k_f), which lengthens t_stick by 8e-6 s.
-    t_stick *= (k + k_f) / k_f
+    # spring: the force rises at V k k_f / (k + k_f). The exact element sticks carrying Fk
+    # (its torque is continuous through the lock), then settles on the pull force
+    # F_0 = 2 Fk - Fs: the mass x = s + F / k_f with F = k (X_d - x) gives the next breakaway
+    # after t_stick = ((Fs - F_0) + k (Fs - Fk) / k_f) / (k V) (8e-6 - 4e-6 s beyond the rigid
+    # contact's 0.8 s).
+    f_0 = 2 * fk - fs
+    t_stick = ((fs - f_0) + k * (fs - fk) / k_f) / (k * v)
     f0 = 9.0
-    rub = model.network.spring_names.index("rub")
-    y0 = np.zeros(model.ny)
-    y0[model.network.spring_names.index("pull")] = f0 / k
-    y0[model.m + model.network.dofs.index("drive")] = v
-    y0[model.m + model.n + 1] = f0 / 1e7  # the stuck friction spring carries F(0)
-    y0[rub] = f0 / 1e7
+    y0 = model.state(twist={"pull": f0 / k, "rub": f0 / k_f}, speed={"drive": v},
+                     slider={"rub": 0.0})  # the stuck friction spring carries F(0)
     t1 = (fs - f0) / (k * v) * (k + k_f) / k_f
     starts = t1 + np.arange(3) * (t_slip + t_stick)
     t_eval = np.sort(np.concatenate([[0.0], starts - 3e-6, starts + 3e-6,
@@ -146,7 +147,9 @@ def test_the_static_characteristic_is_reproduced_point_by_point():
             slope = (torque[i + 1] - torque[i]) / (angle[i + 1] - angle[i])
             y = np.zeros(model.ny)
             y[0] = z + dz
-            dy = model.rhs(0.0, y, tt, np.array([1]))  # slipping, zero capacity: no friction
+            modes = model.start_modes(y)  # the stage of the twist
+            modes[0] = 1  # slipping, zero capacity: no friction
+            dy = model.rhs(0.0, y, tt, modes)
             # M dw = -G^T tau: the primary node alone carries -tau
             assert -dy[model.m] * 0.1 == pytest.approx(tq + slope * dz, rel=1e-12, abs=1e-9)
 
@@ -212,8 +215,9 @@ def test_kernel_and_numpy_reference_agree_for_friction_elements():
     torque = TorqueInput.constant(50.0)
     for _ in range(30):
         y = rng.standard_normal(model.ny) * np.r_[[0.3] * model.m, [50.0] * model.n, [0.0],
-                                                   [1e-3] * model.n_fric]
-        modes = rng.integers(-1, 2, model.n_modes)
+                                                   [1e-3] * model.n_fric, [1.0] * model.n_led]
+        # friction modes -1, 0, 1; the curve's stage any of its 6 segments
+        modes = np.r_[rng.integers(-1, 2, model.n_fric), rng.integers(0, 6, model.n_curve)]
         t = float(rng.uniform(0.0, 1.5))
         fast = model.rhs(t, y, torque, modes)
         slow = ReferenceRHS(model, torque, modes)(t, y)

@@ -543,6 +543,18 @@ def drive_speed(t, ip, fp):
 
 
 @njit(cache=True)
+def next_stop(t, tt, period, ip, fp):
+    """The first knot after ``t`` of the torque table or of the driven node's speed table
+    (steps end there: no step straddles a kink of the excitation)."""
+    knot = next_knot(t, tt, period)
+    nd = ip[IP_N_DRV]
+    if nd > 1:
+        o_t = ip[IP_DRV_T]
+        knot = min(knot, next_knot(t, fp[o_t:o_t + nd], fp[D_DRIVE_PERIOD]))
+    return knot
+
+
+@njit(cache=True)
 def twist_rate(k, y, ip, fp, wp):
     """``dz_k/dt = (G w)_k + d_k omega_p`` of spring ``k`` (``wp`` = :func:`drive_speed`)."""
     m = ip[IP_M]
@@ -1369,7 +1381,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     h_min = 1e-14 * max(1.0, abs(t_end))
     err_old = 1e-4
     rejected = False
-    knot = next_knot(t, tt, period)
+    knot = next_stop(t, tt, period, ip, fp)
     status = STATUS_OK
     i_bad = -1
     while t < t_end:
@@ -1455,7 +1467,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
                                             period, work, log_t, log_ek, n_log)
                 n_rhs += n_new
                 if t >= knot:
-                    knot = next_knot(t, tt, period)
+                    knot = next_stop(t, tt, period, ip, fp)
                 h = h_prop
                 rejected = False
                 continue
@@ -1481,7 +1493,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             for e in range(ne):
                 armed[e] = g0[e] >= 0.0
             if hit:
-                knot = next_knot(t, tt, period)
+                knot = next_stop(t, tt, period, ip, fp)
             # PI controller (Hairer: alpha = 0.2 - 0.75 beta, beta = 0.04)
             en_ = max(en, 1e-10)
             fac = 0.9 * en_ ** (-0.17) * err_old ** 0.04
@@ -1588,7 +1600,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
         h = min(h, h_max, 1e-3)
     h_min = 1e-14 * max(1.0, abs(t_end))
     rejected = False
-    knot = next_knot(t, tt, period)
+    knot = next_stop(t, tt, period, ip, fp)
     status = STATUS_OK
     i_bad = -1
     while t < t_end:
@@ -1675,7 +1687,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
                                             period, work, log_t, log_ek, n_log)
                 n_rhs += n_new
                 if t >= knot:
-                    knot = next_knot(t, tt, period)
+                    knot = next_stop(t, tt, period, ip, fp)
                 h = h_prop
                 rejected = False
                 continue
@@ -1700,7 +1712,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             for e in range(ne):
                 armed[e] = g0[e] >= 0.0
             if hit:
-                knot = next_knot(t, tt, period)
+                knot = next_stop(t, tt, period, ip, fp)
             fac = 0.9 * max(en, 1e-10) ** (-0.25)
             fac = min(max(fac, 0.2), 1.0 if rejected else 5.0)
             h_next = h * fac

@@ -136,7 +136,7 @@ def steady_state(
         t0 = 0.0 if torque is None else float(torque)
         tau = _preloads(model, t0, np.zeros(0))
         z, e = model.twists_from_torques(tau)
-        y = np.concatenate([z, np.zeros(model.n), [0.0], e])
+        y = np.concatenate([z, np.zeros(model.n), [0.0], e, np.zeros(model.n_led)])
         return SteadyState(model, y, t0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     if (vehicle_speed is None) == (engine_speed is None):
         raise ParameterError("give exactly one of vehicle_speed and engine_speed",
@@ -190,6 +190,6 @@ def steady_state(
     tau = _preloads(road, t_eng, forces)
     z, e = road.twists_from_torques(tau)
     u = np.full(road.nu, road.relaxation[0] * s)  # the tread deflection sigma kappa'
-    y = np.concatenate([z, om * w1, [v], u, e])
+    y = np.concatenate([z, om * w1, [v], u, e, np.zeros(road.n_led)])
     assert road.vehicle is not None  # the model has wheel nodes (above), hence a vehicle
     return SteadyState(road, y, t_eng, v, om * rho, road.vehicle.grade, s, per, load)

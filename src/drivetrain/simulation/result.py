@@ -28,7 +28,14 @@ class SimulationResult(DatasetResult):
     springs: ``lash_contact`` (dimension ``lash_spring``: -1 / +1 in contact on the negative /
     positive flank, 0 in the gap), ``friction_state`` (``friction_spring``: clutch, brake or
     DMF friction; 0 open (capacity zero), 1 slipping, 2 locked), ``slip_speed`` (rad/s, the
-    twist rate while slipping, 0 locked), ``friction_capacity`` (N*m, kinetic).
+    slider's rate ``dz/dt - de/dt`` while slipping, 0 locked), ``friction_capacity`` (N*m, kinetic),
+    ``curve_segment`` (``curve_spring``: the stage of a torque-angle curve, 0 the first). With
+    the energy ledger (any non-linear element or a driven node): ``input_work``,
+    ``damper_dissipation``, ``external_dissipation`` (tires and road) and per friction element
+    ``slider_dissipation`` (breakaway jumps included) and ``series_damper_dissipation`` (J,
+    integrated with the states). With a driven node: ``driver_reaction`` (N*m). The events
+    (dimension ``event``): ``event_time`` (s), ``event_element``, ``event_kind`` (contact
+    closes / opens, stick, slip, knee; a phased run adds phase switches).
 
     A saved result keeps the model (the arguments that rebuild it) as a JSON attribute.
     """
@@ -40,9 +47,18 @@ class SimulationResult(DatasetResult):
         self.model = model
 
     @classmethod
+    def from_output(cls, model: DrivetrainModel, out: Any, torque: TorqueInput,
+                    attrs: dict[str, Any] | None = None) -> SimulationResult:
+        """The result of a solver's raw output (:class:`~drivetrain.simulation.solvers.
+        SolverOutput`: states, modes, statistics, events) in one call."""
+        return cls.from_solution(model, out.t, out.y, torque, {**(attrs or {}), **out.stats},
+                                 modes=out.modes, events=(out.event_times, out.event_codes))
+
+    @classmethod
     def from_solution(cls, model: DrivetrainModel, t: np.ndarray, y: np.ndarray,
                       torque: TorqueInput, attrs: dict[str, Any],
-                      modes: np.ndarray | None = None) -> SimulationResult:
+                      modes: np.ndarray | None = None,
+                      events: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
         """Evaluate the derived quantities at the samples (in the element ``modes`` recorded
         there; None: the modes each state implies) and build the dataset."""
         from drivetrain.simulation import _kernels
@@ -112,7 +128,7 @@ class SimulationResult(DatasetResult):
             data["lash_contact"] = (("time", "lash_spring"), modes[:, :model.n_lash],
                                     {"units": "1", "long_name": "backlash contact (-1, 0, +1)"})
         if model.n_fric:
-            fm = modes[:, model.n_lash:]
+            fm = modes[:, model.n_lash:model.n_lash + model.n_fric]
             cap = np.empty((t.size, model.n_fric))
             for j, name in enumerate(model.friction_springs):
                 # T_k = table(t) + kappa omega^2 (as drivetrain.simulation._kernels.capacity)
@@ -123,22 +139,43 @@ class SimulationResult(DatasetResult):
                     cap[:, j] += fr.kappa * (y[:, ws] @ net.node_map(fr.speed_node)) ** 2
             state = np.where(fm == 0, 2, np.where(cap > 0.0, 1, 0))
             idx = [net.spring_names.index(s) for s in model.friction_springs]
-            rate = dy[:, idx]
+            o_e = model.m + model.n + 1 + model.nu
+            rate = dy[:, idx] - dy[:, o_e:o_e + model.n_fric]  # the slider's ds/dt
             coords["friction_spring"] = list(model.friction_springs)
             data |= {
                 "friction_state": (("time", "friction_spring"), state,
                                  {"units": "1", "long_name": "0 open, 1 slipping, 2 locked"}),
                 "slip_speed": (("time", "friction_spring"), np.where(fm == 0, 0.0, rate),
-                               {"units": "rad/s", "long_name": "slip speed"}),
+                               {"units": "rad/s", "long_name": "slip speed (of the slider)"}),
                 "friction_capacity": (("time", "friction_spring"), cap,
                                       {"units": "N*m", "long_name": "kinetic capacity"}),
             }
+        if model.n_curve:
+            coords["curve_spring"] = list(model.curve_springs)
+            data["curve_segment"] = (("time", "curve_spring"),
+                                     modes[:, model.n_lash + model.n_fric:],
+                                     {"units": "1", "long_name": "stage of the curve (0: first)"})
+        data |= _ledger_variables(model, y)
+        if model.driver is not None:
+            data["driver_reaction"] = ("time", extra[:, 4], {
+                "units": "N*m", "long_name": f"reaction torque of the driven node "
+                                             f"{model.driver.node}"})
+        data |= event_variables(model, events)
         if model.wheel_nodes:
             coords["wheel"] = list(model.wheel_nodes)
         clean = {k: (v if isinstance(v, int | float | str) else str(v))
                  for k, v in {**model.attrs, **attrs}.items()}
         clean = {k: (int(v) if isinstance(v, bool) else v) for k, v in clean.items()}
         return cls(xr.Dataset(data, coords=coords, attrs=clean), model)
+
+    def events(self) -> list[dict[str, Any]]:
+        """The events as a list of ``{"time", "element", "kind"}`` (``--json``)."""
+        ds = self.dataset
+        if "event_time" not in ds:
+            return []
+        return [{"time": float(t), "element": str(e), "kind": str(k)} for t, e, k in
+                zip(ds["event_time"].values, ds["event_element"].values,
+                    ds["event_kind"].values, strict=True)]
 
     # -- access ---------------------------------------------------------------------------------
     @property
@@ -175,7 +212,8 @@ class SimulationResult(DatasetResult):
             shuffle = self.shuffle().to_dict()
         except ParameterError as exc:
             shuffle = {"note": str(exc)}
-        return json_ready({"attrs": dict(self.dataset.attrs), "shuffle": shuffle})
+        return json_ready({"attrs": dict(self.dataset.attrs), "shuffle": shuffle,
+                           "events": self.events()})
 
     def summary(self) -> list[str]:
         a = self.dataset.attrs
@@ -249,3 +287,52 @@ class SimulationResult(DatasetResult):
             ax.plot(t, 100 * self.dataset["wheel_slip"].sel(wheel=w).values, label=str(w))
         ax.set_ylabel("wheel slip [%]")
         ax.legend(fontsize="x-small")
+
+
+EVENT_KINDS = {1: "contact closes", 2: "contact opens", 3: "stick", 4: "slip", 5: "knee",
+               6: "phase switch"}
+"""Names of the event kinds (:data:`drivetrain.simulation._kernels.EV_CLOSE` ...; 6: a phase
+switch of :func:`drivetrain.simulation.phases.simulate_phases`)."""
+
+
+def event_variables(model: DrivetrainModel,
+                    events: tuple[np.ndarray, np.ndarray] | None) -> dict[str, Any]:
+    """The dataset variables of the events (dimension ``event``; none without events)."""
+    if events is None:
+        return {}
+    times, codes = np.asarray(events[0], dtype=float), np.asarray(events[1], dtype=np.int64)
+    if times.size == 0:
+        return {}
+    names = model.mode_elements
+    element = np.array([names[int(c)] for c in codes[:, 0]], dtype=object)
+    kind = np.array([EVENT_KINDS.get(int(c), "unknown") for c in codes[:, 1]], dtype=object)
+    return {"event_time": ("event", times, {"units": "s", "long_name": "time of the event"}),
+            "event_element": ("event", element.astype(str),
+                              {"long_name": "element (spring) of the event"}),
+            "event_kind": ("event", kind.astype(str), {"long_name": "kind of the event"})}
+
+
+def _ledger_variables(model: DrivetrainModel, y: np.ndarray) -> dict[str, Any]:
+    """The energy-ledger states as dataset variables (none without a ledger)."""
+    if not model.n_led:
+        return {}
+    o = model.ny - model.n_led
+    nf = model.n_fric
+    data: dict[str, Any] = {
+        "input_work": ("time", y[:, o], {"units": "J", "long_name": (
+            "work of the engine torque and of the driven node")}),
+        "damper_dissipation": ("time", y[:, o + 1], {"units": "J", "long_name": (
+            "dissipated by the dampers (friction elements' series dampers apart)")}),
+        "external_dissipation": ("time", y[:, o + 2], {"units": "J", "long_name": (
+            "work taken by the tires and the road (slip, drag, rolling, climbing)")}),
+    }
+    if nf:
+        data |= {
+            "slider_dissipation": (("time", "friction_spring"), y[:, o + 3:o + 3 + nf], {
+                "units": "J", "long_name": "dissipated by the slider (breakaway jumps "
+                                           "included)"}),
+            "series_damper_dissipation": (("time", "friction_spring"),
+                                          y[:, o + 3 + nf:o + 3 + 2 * nf], {
+                "units": "J", "long_name": "dissipated by the series damper"}),
+        }
+    return data

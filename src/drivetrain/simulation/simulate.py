@@ -41,6 +41,9 @@ def simulate(system: System, manoeuvre: Manoeuvre, solver: Solver | None = None
     prepared = manoeuvre.prepare(system)
     solver = solver or CompiledSolver()
     out = solver.solve(prepared.model, prepared.y0, prepared.torque, prepared.t_eval)
+    if hasattr(out, "event_times"):
+        return SimulationResult.from_output(prepared.model, out, prepared.torque,
+                                            prepared.attrs)
     return SimulationResult.from_solution(prepared.model, out.t, out.y, prepared.torque,
                                           {**prepared.attrs, **out.stats},
                                           modes=getattr(out, "modes", None))
