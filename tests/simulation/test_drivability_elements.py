@@ -96,8 +96,10 @@ def test_tip_out_crosses_the_backlash_without_chattering(full, method):
     assert contact[0] == 1 and -1 in contact  # from the drive to the coast flank
     first_gap = int(np.argmax(contact == 0))
     assert first_gap > 100  # after the tip-out
-    # a handful of impacts, not a cascade of events, and no collapse of the step
-    assert out.stats["n_events"] < 60
+    # a handful of impacts, not a cascade of events, and no collapse of the step (the log
+    # names the element of every event: c6 is mode 0; the DMF's stage knees and friction
+    # switches are events too)
+    assert int(np.sum(out.event_codes[:, 0] == 0)) < 60
     assert out.stats["n_rejected"] < 0.1 * out.stats["n_steps"]
 
 

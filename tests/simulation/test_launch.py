@@ -42,9 +42,13 @@ def _engine_work(run) -> float:
 
 
 def test_clutch_energy_closes_the_energy_balance(launch_run):
-    # E_clutch = int T_c w_slip dt must equal the engine work minus the energy gained minus every
-    # other loss, each computed here from its own law: dampers d zdot^2 (linear springs, and the
-    # clutch's series damper while locked), tire slip F (r w - v), road load (drag + rolling) v
+    # E_clutch = int T_c ds/dt dt (the slider's rate) must equal the engine work minus the
+    # energy gained minus every other loss, each computed here from its own law: dampers
+    # d zdot^2 (linear springs, and the clutch's series damper while locked), tire slip
+    # F (r w - v), road load (drag + rolling) v; while slipping the clutch's series damper
+    # dissipates d (de/dt)^2 (its share from the ledger: the sampled de/dt is a fast
+    # relaxation, k/d = 4.9e4 1/s). No strain is booked at the lock: the exact element's
+    # torque is continuous there and its spring keeps its load as stored energy.
     run = launch_run
     ds = run.result.dataset
     model = run.result.model
@@ -65,21 +69,15 @@ def test_clutch_energy_closes_the_energy_balance(launch_run):
     work = _engine_work(run)
     clutch = run.metrics().clutch_energy
     assert clutch > 1000.0  # J: a real slip phase
-    # At the lock the kernel sets the series spring's deflection e so that it carries the
-    # locking torque T_lock (during slip it is frozen, here at 0: the clutch started open), so
-    # the strain 1/2 T_lock^2 / c enters the energy at the lock: the part of int T_c w_slip dt
-    # that a physical Jenkins element stores in its spring instead of the slider (the kernel's
-    # slider moves with the whole twist rate). T_lock from the first locked sample.
-    first = int(np.flatnonzero(locked)[0])
-    c = model.stiffness[k]
-    stored = 0.5 * (run.clutch_torque[first] - model.damping[k] * zdot[first, k]) ** 2 / c
-    balance = work - (energy[-1] - energy[0]) - losses
+    series = ds["series_damper_dissipation"].sel(friction_spring="c3").values
+    slipping_share = series[-1] - np.trapezoid(
+        np.where(locked, model.damping[k] * zdot[:, k] ** 2, 0.0), t)
+    balance = work - (energy[-1] - energy[0]) - losses - slipping_share
     # tolerance: the quadratures change by < 3e-3 J between 1 and 8 kHz sampling (measured);
-    # the integrator's rtol 1e-6 on 14 kJ of throughput is 1e-2 J; the lock torque is read
-    # 0.25 ms late (its drift there < 1 N*m: 6e-3 J). Without the stored term the balance is
-    # off by 0.77 J, outside the tolerance.
-    assert stored > 0.5
-    assert balance == pytest.approx(clutch - stored, abs=0.05)
+    # the integrator's rtol 1e-6 on 14 kJ of throughput is 1e-2 J. (The rigid-lock
+    # substitution of the former element loaded 0.77 J into the spring at the lock, booked
+    # as clutch energy: outside this tolerance.)
+    assert balance == pytest.approx(clutch, abs=0.05)
 
 
 def test_launch_ends_locked_and_driving_on_the_gear_ratio(car):
@@ -146,9 +144,11 @@ def test_slip_phase_of_two_inertias_matches_the_closed_form(j_e, j_v, cap, share
     slipping = t < t_star - 1e-9
     expected = w0 - rate * t[slipping]
     # to the integrator's rtol 1e-6 (the engagement's kink at 1e-12 s lies inside the first
-    # step, whose first stage sees no capacity: an offset of ~1e-7 w0)
+    # step, whose first stage sees no capacity: an offset of ~1e-7 w0); the slider's rate
+    # dz/dt - de/dt carries the series spring's deflection error amplified by k/d:
+    # (k/d) atol_e = (1e6/10) (1e-3 N*m / 1e6) = 1e-4 rad/s
     np.testing.assert_allclose(run.slip_speed[slipping], expected, rtol=1e-6,
-                               atol=1e-6 * w0)
+                               atol=1e-6 * w0 + 2e-4)
     np.testing.assert_allclose(run.clutch_torque[slipping][1:], cap, rtol=1e-12)
     assert t_star < run.time_to_lock <= t_star + 1.0 / sample_rate + 1e-12
     assert np.all(np.isfinite(run.slip_speed))  # every sample, the last one too

@@ -397,6 +397,5 @@ class Launch:
                  "engagement_times_s": str(t_c.tolist()),
                  "engagement": str(e_c.tolist()), "control_period_s": self.control_period,
                  **{k: v for k, v in out.stats.items() if isinstance(v, int | float | str)}}
-        result = SimulationResult.from_solution(model, out.t, out.y, gov.held(t_eval[-1]),
-                                                attrs, out.modes)
+        result = SimulationResult.from_output(model, out, gov.held(t_eval[-1]), attrs)
         return LaunchRun(result, self.clutch, gov if self.governor else None)

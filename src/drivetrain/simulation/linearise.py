@@ -253,7 +253,8 @@ def linear_states(model: DrivetrainModel, y: np.ndarray) -> tuple[str, str]:
               for name, md in zip(model.lash_springs, modes[:model.n_lash], strict=True)
               if md == 0]
     cannot += [f"{name} (slipping)"
-               for name, md in zip(model.friction_springs, modes[model.n_lash:], strict=True)
+               for name, md in zip(model.friction_springs,
+                                   modes[model.n_lash:model.n_lash + model.n_fric], strict=True)
                if md != 0 and model.springs[model.network.spring_names.index(name)]
                .friction.series]  # type: ignore[union-attr]
     return assumed or "all springs linear", ", ".join(cannot) or "none"

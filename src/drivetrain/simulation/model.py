@@ -111,7 +111,7 @@ class DrivetrainModel:
     >>> full = DrivetrainModel.from_vehicle(
     ...     load_vehicle("reference-6cyl").with_nonlinear_elements(), gear=1)
     >>> full.ny, full.lash_springs, full.friction_springs, full.state_names[-1]
-    (31, ('c6',), ('c2', 'c3'), 'dissipation_series_damper_c3')
+    (30, ('c6',), ('c2', 'c3'), 'dissipation_series_damper_c3')
     """
 
     def __init__(
@@ -573,12 +573,19 @@ class DrivetrainModel:
 
     def default_atol(self, torque_tol: float = 1e-3, speed_tol: float = 1e-6) -> np.ndarray:
         """Absolute tolerances: twists ``torque_tol / c_k`` [rad] (a spring torque to
-        ``torque_tol`` N*m), speeds ``speed_tol`` [rad/s], vehicle speed ``speed_tol`` [m/s]."""
+        ``torque_tol`` N*m), speeds ``speed_tol`` [rad/s], vehicle speed ``speed_tol`` [m/s],
+        friction deflections ``torque_tol / k_f`` (with a series damper at most
+        ``speed_tol d_f / k_f``), the energy ledger not controlled (``inf``)."""
         kf = self._nonlinear.blocks["fr_k"]
+        df = self._nonlinear.blocks["fr_d"]
+        # a slipping element with a series damper moves its slider at ds/dt = dz/dt - (s T_k -
+        # k_f e) / d_f: e to speed_tol d_f / k_f keeps that rate to speed_tol
+        atol_e = np.where(df > 0.0, np.minimum(torque_tol / kf, speed_tol * df / kf),
+                          torque_tol / kf)
         # the ledger is integrated, not error-controlled (its rates follow from the states)
         return np.concatenate([torque_tol / self.stiffness, np.full(self.n, speed_tol),
                                [speed_tol], np.full(self.nu, 1e-3 * speed_tol),
-                               torque_tol / kf, np.full(self.n_led, np.inf)])
+                               atol_e, np.full(self.n_led, np.inf)])
 
     def bounds(self, max_speed: float = 1e5, max_twist: float = 10.0) -> np.ndarray:
         """Divergence limits of ``|y|``: twists [rad], speeds [rad/s], vehicle speed [m/s]."""
