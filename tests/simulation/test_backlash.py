@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from drivetrain.network import Inertia, Network, Spring
 from drivetrain.simulation import CompiledSolver, DrivetrainModel
@@ -153,3 +155,29 @@ def test_the_start_modes_follow_the_contact_rule():
     assert model.start_modes(np.array([0.11, 0.0, 0.0]))[0] == 1
     assert model.start_modes(np.array([-0.11, 0.0, 0.0]))[0] == -1
     assert model.start_modes(np.array([0.05, 5.0, 0.0]))[0] == 0
+
+
+@settings(max_examples=16, deadline=None)
+@given(lash=st.sampled_from([0.0, 1e-14, 1e-12, 1e-10]), w0=st.floats(0.5, 5.0),
+       method=st.sampled_from(METHODS), h_max=st.sampled_from([1e-2, 2e-3]))
+@example(lash=1e-12, w0=1.3, method="rk43", h_max=1e-2)  # flew through: 28 x the amplitude
+def test_a_tiny_gap_behaves_like_the_linear_spring(lash, w0, method, h_max):
+    # an undamped inertia on a backlash spring: with a gap of 1e-12 rad the contact must never
+    # be missed (an event whose new mode's margin is already negative switches again at once;
+    # formerly the body flew through the flank, 145 x the linear amplitude under rk43). Against
+    # the linear spring's closed form z = (w0 / om) sin(om t): to 1e-6 of the amplitude at
+    # tight tolerances (plus the gap's own phase shift, 2 b / w0 per crossing: < 1e-7 here)
+    j, c = 0.5, 2000.0
+    om = math.sqrt(c / j)
+    model = DrivetrainModel(Network([Inertia("j", j), Spring("k", "j", "ground", c,
+                                                             lash=lash)]), "j")
+    t = np.linspace(0.0, 0.5, 2001)
+    y0 = model.state(speed={"j": w0})
+    solver = CompiledSolver(method=method, rtol=1e-11, atol_torque=1e-10, atol_speed=1e-11,
+                            h_max=h_max)
+    out = solver.solve(model, y0, ZERO, t)
+    amp = w0 / om
+    np.testing.assert_allclose(out.y[:, 0], amp * np.sin(om * t), rtol=0, atol=1e-6 * amp)
+    # at the default tolerances: never through the flank (the amplitude to the error control)
+    out = CompiledSolver(method=method, h_max=h_max).solve(model, y0, ZERO, t)
+    assert np.max(np.abs(out.y[:, 0])) == pytest.approx(amp + 0.5 * lash, rel=1e-4)
