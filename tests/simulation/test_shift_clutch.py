@@ -59,9 +59,10 @@ def test_clutch_opens_and_reengages_slipping(clutch_shift):
 
 
 def test_no_energy_created_over_the_whole_shift(clutch_shift):
-    # engine work = energy gained + dampers + tires + road + clutch + switch losses (+ the strain
-    # loaded into the clutch's series spring at the lock, see test_launch), each computed from
-    # its own law with the network of each phase
+    # engine work = energy gained + dampers + tires + road + clutch + switch losses, each
+    # computed from its own law with the network of each phase; the clutch's series damper
+    # while slipping, d (de/dt)^2, from the ledger (de/dt relaxes at k/d = 4e4 1/s: not from
+    # samples). No strain is booked at the lock (the exact element's torque is continuous).
     shift, clutched, run = clutch_shift
     phases, _, _ = shift.phases(clutched)
     ds = run.result.dataset
@@ -90,17 +91,24 @@ def test_no_energy_created_over_the_whole_shift(clutch_shift):
     slip = ds["slip_speed"].sel(friction_spring="c3").values
     clutch = np.trapezoid(np.nan_to_num(tc * slip), t)
     switches = sum(s.energy_lost for s in run.switches)
-    state = ds["friction_state"].sel(friction_spring="c3").values
-    first = int(np.flatnonzero((state == 2) & (t > shift.t_shift + shift.ramp_down
-                                               + shift.neutral_time))[0])
-    c = phases[2].model.stiffness[phases[2].model.network.spring_names.index("c3")]
-    stored = 0.5 * tc[first] ** 2 / c
+    series = ds["series_damper_dissipation"].sel(friction_spring="c3").values
+    locked_damper = np.zeros(t.size)
+    slipping_share = 0.0
+    for k, ph in enumerate(phases):
+        sel = phase == k
+        if "c3" in ph.model.network.spring_names:
+            j = ph.model.network.spring_names.index("c3")
+            zdot = speed[sel] @ ph.model.network.twist_map.T
+            locked = ds["friction_state"].sel(friction_spring="c3").values[sel] == 2
+            locked_damper[sel] = np.where(locked, ph.model.damping[j] * zdot[:, j] ** 2, 0.0)
+            slipping_share += series[sel][-1]  # the ledger starts at 0 in each phase
+    slipping_share -= np.trapezoid(locked_damper, t)
     energy = ds["energy"].values
     losses = sum(np.trapezoid(p, t) for p in (damper, tire, road))
-    balance = work - (energy[-1] - energy[0]) - losses - switches
+    balance = work - (energy[-1] - energy[0]) - losses - switches - slipping_share
     # tolerance: the trapezoid at 4 kHz over ~3 kJ of engine work and the integrator's rtol
     # 1e-6; the energy gained never exceeds what the engine put in minus the losses
-    assert balance == pytest.approx(clutch - stored, abs=0.05)
+    assert balance == pytest.approx(clutch, abs=0.05)
     assert balance >= -0.05
 
 

@@ -284,14 +284,20 @@ def _pad_element_variables(datasets: list[Any]) -> list[Any]:
     ``lash_spring``) another phase has: a phase without the element (a clutch taken out with
     the gear in neutral) gets NaN, and -1 in the integer mode variables."""
     wanted: dict[str, Any] = {}
+    optional = {"input_work", "damper_dissipation", "external_dissipation", "driver_reaction"}
     for ds in datasets:
         for name, var in ds.data_vars.items():
-            if {"friction_spring", "lash_spring"} & set(var.dims) and name not in wanted:
+            if (({"friction_spring", "lash_spring", "curve_spring"} & set(var.dims)
+                 or name in optional) and name not in wanted):
                 wanted[name] = var
     out = []
     for ds in datasets:
         missing = {k: v for k, v in wanted.items() if k not in ds.data_vars}
         for name, var in missing.items():
+            if var.dims == ("time",):
+                ds = ds.assign({name: ("time", np.full(ds.sizes["time"], np.nan),
+                                       dict(var.attrs))})
+                continue
             dim = var.dims[1]
             labels = var[dim].values
             shape = (ds.sizes["time"], labels.size)
@@ -359,6 +365,7 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
     switches: list[Switch] = []
     stats = {"n_steps": 0, "n_rejected": 0, "n_rhs": 0, "wall_time_s": 0.0}
     previous: Phase | None = None
+    events: list[tuple[float, str, str]] = []
     for k, phase in enumerate(phases):
         if not phase.t_end > t:
             raise ParameterError(f"phase {k} ({phase.label}) ends at {phase.t_end!r} s, not "
@@ -375,8 +382,13 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
         keep = slice(0, None) if k == 0 else slice(1, None)
         modes = out.modes[keep] if out.modes is not None else None  # as integrated
         part = SimulationResult.from_solution(phase.model, out.t[keep], out.y[keep], torque, {},
-                                              modes)
-        ds = part.dataset
+                                              modes, events=(out.event_times, out.event_codes))
+        if previous is not None:
+            events.append((t, f"{previous.label or k - 1} -> {phase.label or k}",
+                           "phase switch"))
+        events.extend((e["time"], e["element"], e["kind"]) for e in part.events())
+        ds = part.dataset.drop_vars([v for v in ("event_time", "event_element", "event_kind")
+                                     if v in part.dataset])
         n = ds.sizes["time"]
         ds = ds.assign(gear=("time", np.full(n, phase.gear, dtype=np.int64),
                              {"units": "1", "long_name": "engaged gear (0: neutral)"}),
@@ -402,4 +414,12 @@ def simulate_phases(phases: Sequence[Phase], y0: np.ndarray, *, t0: float = 0.0,
              **{k: (int(v) if k != "wall_time_s" else float(v)) for k, v in stats.items()}}
     meta.pop("gear", None)  # recorded per sample
     joined.attrs = meta
+    if events:
+        joined = joined.assign(
+            event_time=("event", np.array([e[0] for e in events], dtype=float),
+                        {"units": "s", "long_name": "time of the event"}),
+            event_element=("event", np.array([e[1] for e in events], dtype=str),
+                           {"long_name": "element (spring) of the event, or the phases"}),
+            event_kind=("event", np.array([e[2] for e in events], dtype=str),
+                        {"long_name": "kind of the event"}))
     return PhasedRun(SimulationResult(joined, first), switches)
