@@ -273,7 +273,7 @@ def launch_cmd(
         if out is not None:
             _write(out, run.result, metrics, plot)
     if as_json:
-        print_json(metrics)
+        print_json({**metrics, "events": run.result.events()})
         return
     console.print(run.result)
     _metrics_table("launch metrics", metrics, {**LaunchMetrics.UNITS, "time_to_lock": "s"})
@@ -326,7 +326,7 @@ def shift_cmd(
         if out is not None:
             _write(out, run.result, metrics, plot)
     if as_json:
-        print_json(metrics)
+        print_json({**metrics, "events": run.result.events()})
         return
     console.print(run.result)
     _metrics_table("shift metrics", metrics,
@@ -379,7 +379,7 @@ def tip_out_cmd(
         if out is not None:
             _write(out, result, metrics, plot)
     if as_json:
-        print_json(metrics)
+        print_json({**metrics, "events": result.events()})
         return
     console.print(result)
     _metrics_table("clunk metrics", metrics, ClunkMetrics.UNITS)
