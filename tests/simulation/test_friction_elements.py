@@ -156,42 +156,41 @@ def test_the_static_characteristic_is_reproduced_point_by_point():
 
 @pytest.mark.parametrize("method", METHODS)
 def test_hysteresis_loop_area_equals_the_jenkins_friction_work(method):
-    # a slow twist cycle of the DMF element: a heavy driver node turns with the angle
-    # A_d sin(2 pi f t) and twists the light primary ``p`` through a stiff spring against the
-    # curve and the friction branch (quasi-static: 0.5 Hz against a 110 Hz element mode). The
-    # loop of the friction torque over the twist encloses 4 T_f (A - T_f / k_f).
-    t_f, k_f, c = 20.0, 4000.0, 844.4
+    # the DMF element on a bench: its primary side turned with the imposed angle
+    # A sin(2 pi f t) (a prescribed-motion driver), the secondary held. The loop of the
+    # element torque over the twist encloses the friction work 4 T_f (A - T_f / k_f) (the
+    # curve is conservative); the driver's work per period is that area.
+    from drivetrain.simulation.driver import PrescribedMotion
+
+    t_f, k_f, c, a, f = 20.0, 4000.0, 844.4, 0.05, 0.5
     angle = (-0.6, 0.6)
-    k_drive = 1e5
-    net = Network([Inertia("p", 1e-1), Inertia("d", 1e6),
-                   Spring("c2", "p", "ground", c, 0.0, curve_angle=angle,
+    net = Network([Inertia("x", 1.0), Spring("s", "x", "ground", 100.0), Inertia("d", 1.0),
+                   Spring("c2", "d", "ground", c, 0.0, curve_angle=angle,
                           curve_torque=(-c * 0.6, c * 0.6),
-                          friction=Friction(capacity=(t_f,), series=False, stiffness=k_f)),
-                   Spring("drive", "d", "p", k_drive, 20.0)])
-    model = DrivetrainModel(net, "d")
-    f = 0.5
+                          friction=Friction(capacity=(t_f,), series=False, stiffness=k_f))])
+    model = DrivetrainModel(net, "x", driver=PrescribedMotion.sinusoid("d", a, f,
+                                                                      points=20001))
     period = 1.0 / f
-    om = 2 * math.pi * f
-    w_d = om * 0.05  # driver angle amplitude 0.05 rad
-    tt = np.linspace(0.0, period, 2001)[:-1]
-    torque = TorqueInput.table(tt, -1e6 * om * w_d * np.sin(om * tt), period=period)
-    y0 = np.zeros(model.ny)
-    y0[model.m + model.network.dofs.index("d")] = w_d
     t = np.linspace(0.0, 2 * period, 40001)
-    out = _tight(method).solve(model, y0, torque, t)
-    res = SimulationResult.from_solution(model, out.t, out.y, torque, {}, modes=out.modes)
-    z = out.y[:, 0]
-    e = out.y[:, model.m + model.n + 1]
+    out = _tight(method).solve(model, model.state(), TorqueInput.constant(0.0), t)
+    res = SimulationResult.from_output(model, out, TorqueInput.constant(0.0))
+    k = model.network.spring_names.index("c2")
+    z = out.y[:, k]
+    e = out.y[:, model.state_names.index("deflection_c2")]
     fm = out.modes[:, 0]
     tau_f = np.where(fm == 0, k_f * e, fm * t_f)
-    # the element torque minus the curve is the friction branch
+    # the element torque minus the curve is the friction branch; the driver reacts it
     np.testing.assert_allclose(res.spring_torque("c2") - c * z, tau_f, atol=1e-6)
+    np.testing.assert_allclose(res["driver_reaction"].values, res.spring_torque("c2"),
+                               rtol=1e-12, atol=1e-12)
     assert set(np.unique(fm)) == {-1, 0, 1}
+    work = res["input_work"].values
+    area = 4 * t_f * (a - t_f / k_f)
+    assert work[-1] - work[20000] == pytest.approx(area, rel=1e-6)
+    # the same from the sampled loop (trapezoid over 20000 samples per period)
     second = t >= period
     zz, tf = z[second], tau_f[second]
-    area = abs(np.sum(0.5 * (tf[1:] + tf[:-1]) * np.diff(zz)))
-    a = 0.5 * (zz.max() - zz.min())
-    assert area == pytest.approx(4 * t_f * (a - t_f / k_f), rel=2e-3)
+    assert abs(np.sum(0.5 * (tf[1:] + tf[:-1]) * np.diff(zz))) == pytest.approx(area, rel=1e-4)
 
 
 def test_centrifugal_friction_grows_with_the_primary_speed_squared():
