@@ -7,7 +7,8 @@ import importlib
 
 import pytest
 
-MODULES = ["drivetrain.tires", "drivetrain.simulation.model", "drivetrain.simulation.simulate"]
+MODULES = ["drivetrain.tires", "drivetrain.simulation.model", "drivetrain.simulation.simulate",
+           "drivetrain.simulation.driver"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -126,6 +126,10 @@ class Network:
     elements
         The elements; names must be unique. Nodes are created by naming them. The node
         ``"ground"`` is fixed.
+    driven
+        Fixed nodes whose motion a simulation imposes (a rig's driver,
+        :class:`drivetrain.simulation.driver.PrescribedMotion`): a spring between them and
+        other fixed nodes is allowed (its twist is the imposed motion).
 
     Attributes
     ----------
@@ -152,9 +156,6 @@ class Network:
     def __init__(self, elements: Iterable[Element], *, driven: Iterable[str] = ()) -> None:
         self.elements: tuple[Element, ...] = tuple(elements)
         self.driven = tuple(driven)
-        """Fixed nodes whose motion a simulation imposes (a rig's driver,
-        :class:`drivetrain.simulation.driver.PrescribedMotion`): their springs may have no twist
-        from the generalised coordinates alone."""
         self._check_names()
         self.inertias = tuple(e for e in self.elements if isinstance(e, Inertia))
         self.springs = tuple(e for e in self.elements if isinstance(e, Spring))

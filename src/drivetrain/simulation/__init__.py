@@ -16,13 +16,14 @@ _WHERE = {
     "SimulationResult": "result", "SteadyPeriodic": "manoeuvres", "SteadyState": "initial",
     "TipIn": "manoeuvres", "TorqueInput": "torque", "simulate": "simulate",
     "steady_state": "initial", "GearShift": "shifts", "TipOut": "shifts", "Phase": "phases",
-    "simulate_phases": "phases", "Launch": "launch",
+    "simulate_phases": "phases", "Launch": "launch", "PrescribedMotion": "driver",
 }
 """Public name -> submodule, imported on first use (xarray and scipy.optimize only when a
 result or a steady state is made; the compiled kernels import without either)."""
 
 if TYPE_CHECKING:
     from drivetrain.simulation.initial import SteadyState, steady_state
+    from drivetrain.simulation.driver import PrescribedMotion
     from drivetrain.simulation.launch import Launch
     from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
     from drivetrain.simulation.model import DrivetrainModel
@@ -52,6 +53,7 @@ __all__ = [
     "GearShift",
     "Launch",
     "Phase",
+    "PrescribedMotion",
     "ScipySolver",
     "SimulationResult",
     "SteadyPeriodic",

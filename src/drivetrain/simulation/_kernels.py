@@ -223,7 +223,8 @@ dphi_p`` of every spring (m, when there is a driven node): ``dz/dt = G w + d ome
  IP_FR_DOF, IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
  IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_CAP_T,
- IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE, IP_DRV_T, IP_DRV_V, IP_DRV_MAP) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+ IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE, IP_DRV_T, IP_DRV_V,
+ IP_DRV_MAP) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
 LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
 """Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
 element (the spring in series with a Coulomb slider: clutch, brake); a tabulated torque-angle

@@ -9,7 +9,8 @@ the longitudinal vehicle (:mod:`drivetrain.chassis`).
 State vector (twist coordinates): ``y = [z (m spring twists), w (n generalised speeds), v,
 u (tread deflections, with tire relaxation), e (the deflection of the series spring of every
 friction element), the energy ledger (with non-linear elements or a driven node:
-:data:`drivetrain.simulation._kernels.LEDGER`)]``. Build one by name with :meth:`DrivetrainModel.state`.
+:data:`drivetrain.simulation._kernels.LEDGER`)]``. Build one by name with
+:meth:`DrivetrainModel.state`.
 The twists replace the absolute angles ``q`` (``z = G q``, ``dz/dt = G w``): the dynamics depend
 on the angles only through the twists, the absolute angles grow without bound on the road, and
 the error control then acts on the quantity that matters, the spring deflection.
@@ -235,10 +236,13 @@ class DrivetrainModel:
                                  source=vehicle.path, key="chassis")
         road = LongitudinalVehicle.from_chassis(chassis, n_driven=len(vehicle.wheel_nodes),
                                                 grade=grade, speed_floor=tire.slip_speed_floor)
+        relax = vehicle.tire_relaxation()
         return cls(network, vehicle.engine.torque_node, vehicle.wheel_nodes,
                    MagicFormula(tire.b), road, wheel_radius=chassis.wheel_radius,
                    slip_speed_floor=tire.slip_speed_floor, attrs=attrs, reaction_node=reaction,
-                   **vehicle.tire_relaxation())
+                   relaxation_length=relax.get("relaxation_length", 0.0),
+                   low_speed_damping=relax.get("low_speed_damping", 0.04),
+                   low_speed=relax.get("low_speed", 1.0))
 
     def with_grade(self, grade: float) -> DrivetrainModel:
         """The same model on another road grade [rad]."""
