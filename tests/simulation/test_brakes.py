@@ -66,7 +66,7 @@ def test_braked_car_on_a_20_percent_grade_holds(braked_car):
     assert drift < 1e-3
     # the brakes carry the grade: the sum of the brake torques is W sin(theta) r (held car,
     # rolling resistance zero at rest), read from the pad deflections
-    e = out.y[-1, -2:]
+    e = out.y[-1, [model.state_names.index(f"deflection_{b}") for b in model.friction_springs]]
     weight = model.vehicle.weight
     assert np.sum(car.brakes.pad_stiffness * e) == pytest.approx(
         -weight * math.sin(theta) * model.radius, rel=0.02)

@@ -243,11 +243,3 @@ def _segment(angle: Any, torque: Any, seg: int, z: float) -> float:
     a = np.asarray(angle, dtype=float)
     t = np.asarray(torque, dtype=float)
     return float(t[seg] + (t[seg + 1] - t[seg]) * (z - a[seg]) / (a[seg + 1] - a[seg]))
-
-
-def _curve(angle: Any, torque: Any, z: float) -> float:
-    """Piecewise-linear ``T_s(z)`` through the points, extended with the end slopes."""
-    a = np.asarray(angle, dtype=float)
-    t = np.asarray(torque, dtype=float)
-    i = int(np.clip(np.searchsorted(a, z, side="right") - 1, 0, a.size - 2))
-    return float(t[i] + (t[i + 1] - t[i]) * (z - a[i]) / (a[i + 1] - a[i]))
