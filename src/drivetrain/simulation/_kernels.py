@@ -1026,7 +1026,7 @@ def _log_room(log_t, log_ek, n_log, need):
 
 # --------------------------------------------------------------------------------------------
 # right-hand side
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist):
     """Rates [W] of the energy-ledger states (:data:`LEDGER`) into ``dy``.
 
