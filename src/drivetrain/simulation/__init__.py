@@ -22,8 +22,8 @@ _WHERE = {
 result or a steady state is made; the compiled kernels import without either)."""
 
 if TYPE_CHECKING:
-    from drivetrain.simulation.initial import SteadyState, steady_state
     from drivetrain.simulation.driver import PrescribedMotion
+    from drivetrain.simulation.initial import SteadyState, steady_state
     from drivetrain.simulation.launch import Launch
     from drivetrain.simulation.manoeuvres import SteadyPeriodic, TipIn
     from drivetrain.simulation.model import DrivetrainModel

@@ -1010,6 +1010,26 @@ def switch_modes(t, y, dy, modes, g, armed, ip, fp, tt, tv, period, work, log_t,
 
 
 @njit(cache=True)
+def start_switch(t, y, dy, modes, g, armed, ip, fp, tt, tv, period, work, log_t, log_ek,
+                 n_log):
+    """The event functions at the start (``dy = f(t, y)`` given) and the arming of every
+    mode; a start mode whose function is already negative (an undamped slider that would move
+    against its slip direction) switches at once (:func:`switch_modes`). Returns
+    ``(n_rhs, n_log)``."""
+    ne = modes.shape[0]
+    margins(t, y, dy, modes, ip, fp, g)
+    bad = False
+    for e in range(ne):
+        armed[e] = True
+        if g[e] < 0.0:
+            bad = True
+    if not bad:
+        return 0, n_log
+    return switch_modes(t, y, dy, modes, g, armed, ip, fp, tt, tv, period, work, log_t, log_ek,
+                        n_log)
+
+
+@njit(cache=True)
 def _log_room(log_t, log_ek, n_log, need):
     """The event log with room for ``need`` more entries (doubled when full)."""
     if n_log + need <= log_t.shape[0]:
@@ -1333,7 +1353,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     armed = np.zeros(ne, dtype=np.bool_)
     y_ev = np.empty(ny)
     dy_ev = np.empty(ny)
-    log_t = np.empty(64 if ne > 0 else 0)
+    log_t = np.empty(64 + CASCADE * ne if ne > 0 else 0)
     log_ek = np.zeros((log_t.shape[0], 2), dtype=np.int64)
     n_log = 0
     n_err = _n_controlled(atol)
@@ -1359,9 +1379,9 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
     evaluate(t, y, k[0], ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     if ne > 0:
-        margins(t, y, k[0], modes, ip, fp, g0)
-        for e in range(ne):
-            armed[e] = g0[e] >= 0.0
+        n_new, n_log = start_switch(t, y, k[0], modes, g0, armed, ip, fp, tt, tv, period, work,
+                                    log_t, log_ek, n_log)
+        n_rhs += n_new
     for i in range(ny):
         if not math.isfinite(k[0, i]):
             return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
@@ -1549,7 +1569,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     armed = np.zeros(ne, dtype=np.bool_)
     y_ev = np.empty(ny)
     dy_ev = np.empty(ny)
-    log_t = np.empty(64 if ne > 0 else 0)
+    log_t = np.empty(64 + CASCADE * ne if ne > 0 else 0)
     log_ek = np.zeros((log_t.shape[0], 2), dtype=np.int64)
     n_log = 0
     n_err = _n_controlled(atol)
@@ -1580,9 +1600,9 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
     evaluate(t, y, k1, ip, fp, tt, tv, period, work, modes)
     n_rhs += 1
     if ne > 0:
-        margins(t, y, k1, modes, ip, fp, g0)
-        for e in range(ne):
-            armed[e] = g0[e] >= 0.0
+        n_new, n_log = start_switch(t, y, k1, modes, g0, armed, ip, fp, tt, tv, period, work,
+                                    log_t, log_ek, n_log)
+        n_rhs += n_new
     for i in range(ny):
         if not math.isfinite(k1[i]):
             return (y_out, y, STATUS_NONFINITE, t, i, 0.0, n_steps, n_rej, n_rhs, modes_out,
