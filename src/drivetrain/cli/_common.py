@@ -11,7 +11,7 @@ import contextlib
 import json
 import re
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -101,6 +101,25 @@ def flag_errors(flag: str, value: object) -> Iterator[None]:
         if exc.key not in (None, "gear", flag) and not str(exc.key).startswith("use case"):
             reason = f"'{exc.key}': {reason}"
         raise ParameterError(reason, key=flag, value=value, expected=exc.expected) from None
+
+
+@contextlib.contextmanager
+def as_flags(flags: Mapping[str, tuple[str, object]]) -> Iterator[None]:
+    """Name the flags the user typed, not the API's arguments.
+
+    An input error the API raises about its argument ``key`` (without a file: an error in a
+    file the flag named keeps the file and its key) is re-raised naming ``flags[key] = (flag,
+    value as typed)``; a typed value of ``None`` keeps the API's value.
+    """
+    try:
+        yield
+    except ParameterError as exc:
+        hit = flags.get(str(exc.key)) if exc.source is None else None
+        if hit is None:
+            raise
+        flag, value = hit
+        raise ParameterError(exc.reason, key=flag, value=exc.value if value is None else value,
+                             expected=exc.expected) from None
 
 
 def check_gear_flag(vehicle: Vehicle, gear: int, flag: str = "--gear",

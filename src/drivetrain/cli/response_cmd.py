@@ -10,6 +10,8 @@ import typer
 from drivetrain.cli._common import (
     DEFAULT_VEHICLE,
     ForceOpt,
+    as_flags,
+    check_gear_flag,
     check_out_dir,
     console,
     print_json,
@@ -37,10 +39,13 @@ def response(
                                    "(the engine model's order spectrum, cached).")] = "100 N*m",
     damping: Annotated[str, typer.Option(
         "--damping", "-d", help="Damping that acts, comma-separated: 'elements' (dampers of "
-                                "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08' "
-                                "(modal), 'rayleigh=ALPHA,BETA'.")] = "elements",
+                                "the vehicle file), 'zeta=0.05' or 'shuffle=0.1, DMF=0.08, "
+                                "rest=0.02' (modal; labels match exactly: the whole label, "
+                                "the name after ' / ' or the leading group), "
+                                "'rayleigh=ALPHA,BETA'.")] = "elements",
     rpm: Annotated[str, typer.Option(
-        "--rpm", help="Engine speeds START:STOP:STEP [rpm]; peaks are refined.")] =
+        "--rpm", help="Engine speeds START:STOP:STEP [rpm], at most 100000 speeds; peaks are "
+                      "refined.")] =
     "600:7000:12.8",
     element: Annotated[list[str] | None, typer.Option(
         "--element", help="Springs to report (repeatable); default all.")] = None,
@@ -61,15 +66,35 @@ def response(
     """Forced response: torque amplitude of every shaft over engine speed, per order and gear.
 
     Solves (C - Omega^2 M + i Omega D) x = F for every order and speed, Omega = order 2 pi n/60,
-    with the excitation on the engine node. Prints the peaks (speed, amplitude, mode).
-    """
-    from drivetrain.response import forced_response
+    with the excitation on the engine node. Prints the peaks (speed, amplitude, mode; a maximum
+    at the first or last speed is marked "edge"). --json nests the amplitudes and phases by gear
+    and order. Examples:
 
+    \b
+    drivetrain response --gear 5 --order 1.5 --damping "shuffle=0.1, DMF=0.08, rest=0.02"
+    drivetrain response --gear 1 --gear 5 --order 1.5 --order 3 --element c7 --json
+    """
+    from drivetrain.response import forced_response, parse_damping
+
+    flags = {"rpm": ("--rpm", rpm), "orders": ("--order", None),
+             "excitation": ("--excitation", excitation), "damping": ("--damping", damping),
+             "boundary": ("--boundary", boundary)}
     with user_errors():
+        with as_flags(flags):
+            model = parse_damping(damping)
         car = vehicle_from_cli(vehicle, modify)
-        result = forced_response(car, gear or [5], orders=order, excitation=excitation,
-                                 damping=damping, rpm=rpm, boundary=boundary,
-                                 refine=not no_refine)
+        gears = list(gear) if gear else [5]
+        for g in gears:
+            check_gear_flag(car, g)
+        if len(set(gears)) < len(gears):
+            from drivetrain.errors import ParameterError
+
+            twice = next(g for g in gears if gears.count(g) > 1)
+            raise ParameterError(f"gear {twice} is given twice", key="--gear", value=gears)
+        with as_flags(flags):  # a label no mode has, modes left undamped: named as --damping
+            result = forced_response(car, gears, orders=order, excitation=excitation,
+                                     damping=model, rpm=rpm, boundary=boundary,
+                                     refine=not no_refine)
         springs = list(element) if element else None
         if springs:
             known = [str(s) for s in result.dataset["spring"].values]
@@ -113,6 +138,7 @@ def _print(result, data: dict) -> None:
     for col in ("gear", "order", "element", "rpm", "amplitude [N m]", "mode"):
         table.add_column(col, justify="left" if col in ("element", "mode") else "right")
     for p in data["peaks"]:
-        table.add_row(str(p["gear"]), f"{p['order']:g}", p["element"], f"{p['rpm']:.0f}",
+        where = f"{p['rpm']:.0f}" + (" (edge)" if p.get("edge") else "")
+        table.add_row(str(p["gear"]), f"{p['order']:g}", p["element"], where,
                       f"{p['amplitude_nm']:.4g}", p["mode_label"])
     console.print(table)

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from drivetrain.errors import ParameterError
+from drivetrain.stored import stored_type
 
 __all__ = ["EngineExcitation", "Excitation", "FlatExcitation", "TableExcitation",
            "order_coefficients", "parse_excitation"]
@@ -40,6 +41,7 @@ class Excitation:
         return type(self).__name__
 
 
+@stored_type
 @dataclass(frozen=True)
 class FlatExcitation(Excitation):
     """The same real amplitude (phase 0) for every order and speed.
@@ -59,6 +61,7 @@ class FlatExcitation(Excitation):
         return f"{self.amplitude:g} N*m on every order"
 
 
+@stored_type
 @dataclass(frozen=True)
 class TableExcitation(Excitation):
     """Order amplitude and phase over engine speed, interpolated linearly in speed.
@@ -304,6 +307,7 @@ def order_coefficients(crank_angle: np.ndarray, torque: np.ndarray, orders: Sequ
     return out
 
 
+@stored_type
 @dataclass
 class EngineExcitation(Excitation):
     """The engine model's order coefficients over a speed grid at a fixed pedal.
@@ -373,6 +377,9 @@ def parse_excitation(text: str | float | Excitation) -> Excitation:
     if isinstance(text, Excitation):
         return text
     if isinstance(text, int | float):
+        if isinstance(text, bool) or not (math.isfinite(text) and text > 0):
+            raise ParameterError("must be positive: a zero excitation has a zero response",
+                                 key="excitation", value=text, expected="N*m > 0")
         return FlatExcitation(float(text))
     s = str(text).strip()
     if s.lower().startswith("engine:"):
@@ -392,4 +399,8 @@ def parse_excitation(text: str | float | Excitation) -> Excitation:
         return TableExcitation.from_file(s)
     from drivetrain.units import parse_quantity
 
-    return FlatExcitation(parse_quantity(s, "N*m", key="excitation", nonnegative=True))
+    amplitude = parse_quantity(s, "N*m", key="excitation", nonnegative=True)
+    if amplitude == 0.0:  # every response amplitude would be 0: nothing to report
+        raise ParameterError("must be positive: a zero excitation has a zero response",
+                             key="excitation", value=text, expected="N*m > 0")
+    return FlatExcitation(amplitude)

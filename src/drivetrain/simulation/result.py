@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from drivetrain.errors import ParameterError
 from drivetrain.results import DatasetResult
 from drivetrain.simulation.model import DrivetrainModel
 from drivetrain.simulation.torque import TorqueInput
@@ -41,10 +42,14 @@ class SimulationResult(DatasetResult):
     """
 
     _state_attrs = ("model",)
+    _solution: tuple[np.ndarray, np.ndarray, TorqueInput] | None = None
+    """The states, modes and torque input of the run (in memory only; a loaded result has
+    none)."""
 
     def __init__(self, dataset: xr.Dataset, model: DrivetrainModel | None = None) -> None:
         super().__init__(dataset)
         self.model = model
+        self._solution = None
 
     @classmethod
     def from_output(cls, model: DrivetrainModel, out: Any, torque: TorqueInput,
@@ -166,7 +171,9 @@ class SimulationResult(DatasetResult):
         clean = {k: (v if isinstance(v, int | float | str) else str(v))
                  for k, v in {**model.attrs, **attrs}.items()}
         clean = {k: (int(v) if isinstance(v, bool) else v) for k, v in clean.items()}
-        return cls(xr.Dataset(data, coords=coords, attrs=clean), model)
+        out = cls(xr.Dataset(data, coords=coords, attrs=clean), model)
+        out._solution = (y, modes, torque)  # in memory only: the states rates need
+        return out
 
     def events(self) -> list[dict[str, Any]]:
         """The events as a list of ``{"time", "element", "kind"}`` (``--json``)."""
@@ -183,7 +190,48 @@ class SimulationResult(DatasetResult):
         return self.dataset["time"].values
 
     def spring_torque(self, spring: str) -> np.ndarray:
+        """Torque [N*m] of ``spring`` per sample."""
+        names = [str(s) for s in self.dataset["spring"].values]
+        if spring not in names:
+            raise ParameterError(f"no such spring; springs: {', '.join(names)}", key="spring",
+                                 value=spring)
         return self.dataset["spring_torque"].sel(spring=spring).values
+
+    def flow(self) -> Any:
+        """The model's right-hand side around the samples
+        (:class:`drivetrain.simulation.rates.Flow`): rates from the model, not from differences
+        of samples. The full states come from the run (this process) or, for a saved result of
+        a model without tire relaxation and friction elements, from the dataset.
+
+        Raises
+        ------
+        ParameterError
+            Without the model, or when the saved dataset does not hold every state.
+        """
+        from drivetrain.errors import ParameterError
+        from drivetrain.simulation.rates import Flow
+
+        model = self.model
+        if model is None:
+            raise ParameterError("the result has no model to evaluate", key="model")
+        ds = self.dataset
+        torque: TorqueInput | None = None
+        modes: np.ndarray | None
+        if self._solution is not None:
+            y, modes, torque = self._solution
+        elif (model.nu == 0 and model.n_fric == 0 and "gear" not in ds.data_vars
+              and ds["twist"].shape[1] == model.m and ds["speed"].shape[1] == model.n):
+            parts = [ds["twist"].values, ds["speed"].values,
+                     (ds["vehicle_speed"].values[:, None] if "vehicle_speed" in ds
+                      else np.zeros((self.time.size, 1)))]
+            y = np.concatenate(parts, axis=1)
+            modes = (ds["lash_contact"].values.astype(np.int64) if "lash_contact" in ds
+                     else None)
+        else:
+            raise ParameterError("the saved result does not hold every state of one model "
+                                 "(tread or friction states, or phases of several models)",
+                                 key="model")
+        return Flow(model, self.time, y, modes, torque, ds["engine_torque"].values)
 
     def shuffle(self, **kwargs: Any) -> Any:
         """Shuffle metrics of the longitudinal acceleration
@@ -205,7 +253,6 @@ class SimulationResult(DatasetResult):
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the attributes and the shuffle metrics (or a note why there are none)
         (``drivetrain simulate tip-in --json``)."""
-        from drivetrain.errors import ParameterError
         from drivetrain.results import json_ready
 
         try:
