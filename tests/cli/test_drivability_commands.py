@@ -58,7 +58,8 @@ def test_tip_out_with_backlash_reports_the_clunk():
 
 def test_tip_out_without_backlash_says_so():
     metrics = _json(["simulate", "tip-out", "--duration", "0.8", "--json"])
-    assert set(metrics) == {"note"} and "no element of this run has backlash" in metrics["note"]
+    assert set(metrics) == {"note", "events"} and metrics["events"] == []
+    assert "no element of this run has backlash" in metrics["note"]
     assert "--nonlinear c6" in metrics["note"]
 
 

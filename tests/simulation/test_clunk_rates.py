@@ -30,7 +30,7 @@ def _two_inertias(damping: float, rate: float) -> SimulationResult:
     model = DrivetrainModel(net, "a")
     torque = TorqueInput.constant(T_DRIVE)
     t = np.arange(0.0, 0.06 + 0.5 / rate, 1.0 / rate)
-    y0 = np.array([0.5 * LASH + X0, W0, W0, 0.0])
+    y0 = model.state(twist={"k": 0.5 * LASH + X0}, speed={"a": W0, "b": W0})
     solver = CompiledSolver(rtol=1e-11, atol_torque=1e-9, atol_speed=1e-11)
     out = solver.solve(model, y0, torque, t)
     return SimulationResult.from_solution(model, out.t, out.y, torque, {}, out.modes)
@@ -88,7 +88,7 @@ def test_the_default_element_is_the_lashed_spring_whose_gap_closes():
     model = DrivetrainModel(linear, "a")
     torque = TorqueInput.constant(T_DRIVE)
     t = np.linspace(0.0, 0.01, 11)
-    out = CompiledSolver().solve(model, np.array([0.0, W0, W0, 0.0]), torque, t)
+    out = CompiledSolver().solve(model, model.state(speed={"a": W0, "b": W0}), torque, t)
     plain = SimulationResult.from_solution(model, out.t, out.y, torque, {}, out.modes)
     with pytest.raises(ParameterError, match="no element of this run has backlash"):
         clunk_spring(plain, 0.0)

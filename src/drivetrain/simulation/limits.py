@@ -33,12 +33,14 @@ def values_per_sample(model: DrivetrainModel) -> int:
     """Floats a result stores per output sample for ``model``: the state (as integrated), twist
     and torque of every spring, speed and acceleration of every degree of freedom, the speed of
     every node, slip, force and load of every wheel, state, slip speed and capacity of every
-    friction element, the contact of every backlash, and the scalar series (engine torque and
-    speed, energy, vehicle speed, acceleration, axle loads)."""
+    friction element, the contact of every backlash, the stage of every curve, the energy
+    ledger, the driver's reaction, and the scalar series (engine torque and speed, energy,
+    vehicle speed, acceleration, axle loads)."""
     net = model.network
     nodes = sum(1 for nd in net.nodes if nd != "ground")
     return (int(model.ny) + 2 * int(model.m) + 2 * int(model.n) + nodes
-            + 3 * len(model.wheel_nodes) + 3 * int(model.n_fric) + int(model.n_lash) + 8)
+            + 3 * len(model.wheel_nodes) + 3 * int(model.n_fric) + int(model.n_lash) + 8
+            + int(model.n_led) + int(model.n_curve) + (model.driver is not None))
 
 
 def output_bytes(duration: float, sample_rate: float, model: DrivetrainModel) -> float:
