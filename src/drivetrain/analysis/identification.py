@@ -36,21 +36,22 @@ Offset and step
 Band and decimation
     Only poles inside ``band = (lo, hi)`` Hz are modes. When ``hi`` is far below the sampling
     rate the signal is low-pass filtered by a linear-phase FIR (Hamming window, ``20 q + 1``
-    taps, cut-off at 0.8 of the new Nyquist frequency, ``2 hi``) and decimated by ``q`` (new rate about
-    ``5 hi``). An FIR filter maps a sum of exponentials to a sum of the same exponentials (only
-    the ``c_i`` change), so the poles are kept exactly; only the filter's fully overlapped
-    ("valid") samples are used. Amplitudes are fitted on the original samples.
+    taps, cut-off at 0.8 of the new Nyquist frequency, ``2 hi``) and decimated by ``q`` (new
+    rate about ``5 hi``). An FIR filter maps a sum of exponentials to a sum of the same
+    exponentials (only the ``c_i`` change), so the poles are kept exactly; only the filter's
+    fully overlapped ("valid") samples are used. Amplitudes are fitted on the original samples.
 Model order
     The criterion: ``M`` is the number of singular values of ``Y`` above the optimal hard
     threshold of Gavish & Donoho (2014), "The optimal hard threshold for singular values is
     4/sqrt(3)", IEEE Trans. Inf. Theory 60(8), 5040-5053, eq. (5) for unknown noise:
     ``omega(beta) median(sigma_k)``, ``omega = 0.56 beta^3 - 0.95 beta^2 + 1.82 beta + 1.43``,
     ``beta = C / R`` the aspect ratio (capped at ``max_order``; without noise: the singular
-    values above ``1e-6 sigma_1``, the rounding of the Gram matrix). The stabilisation diagram gives the poles of every order 1..``2 M + 4``;
-    a pole is *stable* when a pole within 1 % in frequency and 10 % in damping ratio exists at the
-    next two orders (over-fitting keeps the true poles, under-fitting moves them). The modes are
-    the stable in-band poles of order ``M`` whose energy over the record ``sum_k (2 Re c_i
-    z_i^k)^2`` is at least :data:`DETECTION` times the residual variance.
+    values above ``1e-6 sigma_1``, the rounding of the Gram matrix). The stabilisation diagram
+    gives the poles of every order 1..``2 M + 4``; a pole is *stable* when a pole within 1 % in
+    frequency and 10 % in damping ratio exists at the next two orders (over-fitting keeps the
+    true poles, under-fitting moves them). The modes are the stable in-band poles of order ``M``
+    whose energy over the record ``sum_k (2 Re c_i z_i^k)^2`` is at least :data:`DETECTION`
+    times the residual variance.
 Confidence intervals
     Residual bootstrap (Efron & Tibshirani 1993, §9.5): ``B`` records ``y* = y_hat + r*``, ``r*``
     drawn with replacement from the residuals ``r = y - y_hat`` (valid for white noise), each
@@ -74,7 +75,8 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.results import DatasetResult, json_ready
 
-__all__ = ["DETECTION", "MIN_SAMPLES", "ModalIdentification", "identify_modes", "matrix_pencil_poles"]
+__all__ = ["DETECTION", "MIN_SAMPLES", "ModalIdentification", "identify_modes",
+           "matrix_pencil_poles"]
 
 MIN_SAMPLES = 64
 """Fewest samples after the start time that :func:`identify_modes` accepts."""
@@ -254,7 +256,8 @@ class ModalIdentification(DatasetResult):
         attrs = ds.attrs
         return json_ready({
             "channel": attrs["channel"], "unit": attrs["unit"], "modes": modes,
-            "start_s": attrs["start"], "band_hz": [attrs["band_low"], attrs["band_high"]],
+            "start_s": attrs["start"], "end_s": attrs["end"],
+            "band_hz": [attrs["band_low"], attrs["band_high"]],
             "model_order": attrs["order"], "order_criterion": attrs["order_criterion"],
             "sampling_rate_hz": attrs["sampling_rate"], "decimation": attrs["decimation"],
             "method": attrs["method"], "bootstrap": attrs["bootstrap"], "seed": attrs["seed"],
@@ -262,7 +265,8 @@ class ModalIdentification(DatasetResult):
 
     def summary(self) -> list[str]:
         ds = self.dataset
-        lines = [f"channel {ds.attrs['channel']} from {ds.attrs['start']:g} s, band "
+        lines = [f"channel {ds.attrs['channel']} {ds.attrs['start']:g}..{ds.attrs['end']:g} s, "
+                 f"band "
                  f"{ds.attrs['band_low']:g}..{ds.attrs['band_high']:g} Hz, order "
                  f"{ds.attrs['order']}"]
         for i in range(ds.sizes["mode"]):
@@ -305,7 +309,7 @@ class ModalIdentification(DatasetResult):
         return fig
 
 
-def _check(t: np.ndarray, y: np.ndarray, start: float | None,
+def _check(t: np.ndarray, y: np.ndarray, start: float | None, end: float | None,
            band: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray, float,
                                                       tuple[float, float]]:
     if t.ndim != 1 or t.shape != y.shape:
@@ -322,6 +326,11 @@ def _check(t: np.ndarray, y: np.ndarray, start: float | None,
             raise ParameterError(f"after the end of the record ({t[0]:g}..{t[-1]:g} s)",
                                  key="start", value=start, expected="s")
         keep = t >= start
+        t, y = t[keep], y[keep]
+    if end is not None:
+        if not math.isfinite(end) or (start is not None and end <= start):
+            raise ParameterError("must be after the start", key="end", value=end, expected="s")
+        keep = t <= end
         t, y = t[keep], y[keep]
     if t.size < MIN_SAMPLES:
         raise ParameterError(f"the record has {t.size} samples after the start; at least "
@@ -353,7 +362,8 @@ def _order(sv: np.ndarray, rows: int, max_order: int) -> int:
 
 
 def identify_modes(t: Any, values: Any, *, start: float | None = None,
-                   band: tuple[float, float] | None = None, order: int | None = None,
+                   end: float | None = None, band: tuple[float, float] | None = None,
+                   order: int | None = None,
                    max_order: int = 40, bootstrap: int = 100, seed: int = 0,
                    channel: str = "signal", unit: str = "") -> ModalIdentification:
     """Frequencies, damping ratios and amplitudes of the modes of a ringing signal.
@@ -367,6 +377,8 @@ def identify_modes(t: Any, values: Any, *, start: float | None = None,
         Time [s] (equally spaced within 1 %) and samples.
     start
         First time [s] used (after a tip-in's rise); default the first sample.
+    end
+        Last time [s] used; default the last sample.
     band
         ``(lo, hi)`` [Hz] of the modes; default ``(2 / T, 0.4 fs)``.
     order
@@ -394,7 +406,7 @@ def identify_modes(t: Any, values: Any, *, start: float | None = None,
     import xarray as xr
 
     t, y, dt, band = _check(np.asarray(t, dtype=float), np.asarray(values, dtype=float), start,
-                            band)
+                            end, band)
     fs = 1.0 / dt
     q = _decimation(fs, band[1], y.size)
     yd = _decimate(y, q)
@@ -471,7 +483,7 @@ def identify_modes(t: Any, values: Any, *, start: float | None = None,
         },
         coords={"mode": np.arange(1, modes.size + 1), "bound": [0.025, 0.975]},
         attrs={
-            "channel": channel, "unit": unit, "start": float(t[0]),
+            "channel": channel, "unit": unit, "start": float(t[0]), "end": float(t[-1]),
             "band_low": band[0], "band_high": band[1], "order": int(m),
             "order_criterion": ("given" if order is not None else
                                 "singular values above the Gavish-Donoho threshold"),

@@ -44,6 +44,8 @@ def identify(
     start: Annotated[float | None, typer.Option(
         "--start", help="First time used [s], after a tip-in's rise (default: the first "
                         "sample).")] = None,
+    end: Annotated[float | None, typer.Option(
+        "--end", help="Last time used [s] (default: the last sample).")] = None,
     band: Annotated[str | None, typer.Option(
         "--band", help="Frequency band of the modes, LO:HI [Hz] (default 2/T : 0.4 fs).")]
     = None,
@@ -79,15 +81,16 @@ def identify(
                                  f"{', '.join(channels)}", key="--channel", value=channel)
         ch = channels[channel]
         try:
-            result = identify_modes(ch.time, ch.values, start=start, band=lohi,
+            result = identify_modes(ch.time, ch.values, start=start, end=end, band=lohi,
                                     bootstrap=bootstrap, seed=seed, channel=channel,
                                     unit=ch.unit)
         except ParameterError as exc:
-            flag = {"start": "--start", "band": "--band"}.get(str(exc.key))
-            if flag is None:
+            typed = {"start": ("--start", start), "end": ("--end", end),
+                     "band": ("--band", band)}.get(str(exc.key))
+            if typed is None:
                 raise ParameterError(exc.reason, source=file, key=channel) from None
-            raise ParameterError(exc.reason, key=flag, value=start if flag == "--start"
-                                 else band, expected=exc.expected) from None
+            raise ParameterError(exc.reason, key=typed[0], value=typed[1],
+                                 expected=exc.expected) from None
     if out is not None:
         _write(out, result)
     if as_json:
@@ -113,8 +116,8 @@ def _print(result: ModalIdentification) -> None:
     from rich.table import Table
 
     attrs = result.dataset.attrs
-    table = Table(title=f"{attrs['channel']}: modes from {attrs['start']:g} s, band "
-                        f"{attrs['band_low']:g}..{attrs['band_high']:g} Hz, model order "
+    table = Table(title=f"{attrs['channel']}: modes {attrs['start']:g}..{attrs['end']:g} s, "
+                        f"band {attrs['band_low']:g}..{attrs['band_high']:g} Hz, model order "
                         f"{attrs['order']}")
     for col in ("frequency [Hz]", "95 % interval", "damping ratio", "95 % interval",
                 f"amplitude [{attrs['unit']}]"):
