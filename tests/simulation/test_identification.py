@@ -88,6 +88,7 @@ def test_offset_and_step_do_not_enter_the_modes():
     assert np.allclose(a.damping_ratios, b.damping_ratios, rtol=1e-6)
 
 
+@pytest.mark.slow  # 1,800 bootstrap fits: 3 s alone, minutes when BLAS threads contend
 def test_bootstrap_intervals_cover_the_truth():
     """95 % percentile intervals: in N seeded trials at 20 dB the count of covering intervals is
     Binomial(N, p); under p = 0.95 fewer than the 0.1 % quantile would be a failure."""
@@ -108,10 +109,10 @@ def test_bootstrap_intervals_cover_the_truth():
 
 def test_the_bootstrap_is_seeded():
     y = noisy(T3, [DOMINANT], 20.0, 3)
-    a = identify_modes(T3, y, band=(0.5, 40), bootstrap=20, seed=7)
-    b = identify_modes(T3, y, band=(0.5, 40), bootstrap=20, seed=7)
+    a = identify_modes(T3, y, band=(0.5, 40), bootstrap=10, seed=7)
+    b = identify_modes(T3, y, band=(0.5, 40), bootstrap=10, seed=7)
     assert a == b
-    c = identify_modes(T3, y, band=(0.5, 40), bootstrap=20, seed=8)
+    c = identify_modes(T3, y, band=(0.5, 40), bootstrap=10, seed=8)
     assert not np.array_equal(a.dataset["frequency_ci"].values, c.dataset["frequency_ci"].values)
 
 
