@@ -59,10 +59,11 @@ Confidence intervals
     percentile interval (2.5 %, 97.5 %) of frequency and damping ratio. Seeded: the same input
     gives the same intervals.
 
-Limits (tested in tests/analysis/test_identification.py, written in docs/guide/identification.md):
-a record of at least :data:`MIN_SAMPLES` samples and about two periods of the lowest mode;
-two modes closer than about ``1 / T`` (the record length) in frequency merge; below about 10 dB
-SNR the weaker mode is lost and damping errors exceed 10 %.
+Limits (tested in tests/simulation/test_identification.py, written in
+docs/guide/identification.md): at least :data:`MIN_SAMPLES` samples and about 1.5 periods of the
+lowest mode (one period loses it); two modes ``0.75 / T`` apart (``T`` the record length) are
+resolved, ``0.3 / T`` apart are not; the dominant mode stays within 0.5 % and 10 % down to 10 dB
+SNR, a mode 10 dB weaker is lost near 5 dB.
 """
 
 from __future__ import annotations
