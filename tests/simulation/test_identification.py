@@ -248,6 +248,17 @@ def test_bad_arguments(kwargs, match):
         identify_modes(T3, ringing(T3, [DOMINANT]), **kwargs)
 
 
+def test_the_largest_order_on_a_long_noisy_record():
+    """Over-fitting by far (order 97 of at most 97) gives growing noise poles: no overflow, and
+    the true mode is still there."""
+    t = np.arange(0.0, 20.0, 0.005)
+    result = identify_modes(t, noisy(t, [DOMINANT], 10.0, 2), order=97, bootstrap=3)
+    assert np.all(np.isfinite(result.amplitudes))
+    assert np.any(np.abs(result.frequencies_hz / DOMINANT[0] - 1) < 0.005)
+    with pytest.raises(ParameterError, match="must be 1..97"):
+        identify_modes(t, noisy(t, [DOMINANT], 10.0, 2), order=98)
+
+
 def test_nan_gap_is_refused():
     y = ringing(T3, [DOMINANT])
     y[100:110] = np.nan

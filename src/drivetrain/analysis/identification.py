@@ -415,10 +415,10 @@ def identify_modes(t: Any, values: Any, *, start: float | None = None,
     cols = min(yd.size // 3, MAX_PENCIL) + 1
     rows = yd.size - cols + 1
     sv, vec = _hankel_basis(yd, cols)
-    m = order if order is not None else _order(sv, rows, min(max_order, cols - 2))
-    if not 1 <= m <= cols - 2:
-        raise ParameterError(f"must be 1..{cols - 2} for this record", key="order", value=m)
-    top = min(2 * m + 4, cols - 2)
+    m = order if order is not None else _order(sv, rows, min(max_order, cols - 4))
+    if not 1 <= m <= cols - 4:
+        raise ParameterError(f"must be 1..{cols - 4} for this record", key="order", value=m)
+    top = min(2 * m + 4, cols - 2)  # >= m + 2: the stability check of order m
     zs = {k: _pencil(vec, k) for k in range(1, top + 1)}
     ss = {k: np.log(z.astype(complex)) / dtd for k, z in zs.items()}
 
@@ -440,7 +440,8 @@ def identify_modes(t: Any, values: Any, *, start: float | None = None,
     modes = modes[np.argsort(s_all[modes].imag)]
     # amplitudes on the original samples: every pole of order m (offset and drift included)
     tau = t - t[0]
-    vander = np.exp(np.outer(tau, s_all))
+    # a growing (noise) pole's column is scaled to 1 at the end, not at the start: no overflow
+    vander = np.exp(np.outer(tau, s_all) - np.where(s_all.real > 0, tau[-1], 0.0) * s_all)
     c = np.linalg.lstsq(vander, y.astype(complex), rcond=None)[0]
     fitted = (vander @ c).real
     resid = y - fitted
