@@ -11,6 +11,11 @@ from drivetrain.sensitivity import FrequencyTarget, calibrate, required_variatio
 from drivetrain.vehicles import load_vehicle, vehicle_from_dict
 
 CAR = load_vehicle("reference-6cyl")
+# required_variation's default stopping tolerance: every achieved frequency within 1e-9 of its
+# target (relative), the most a successful fit promises; a re-solve with modal_analysis adds
+# the eigensolver's round-off, n eps w^2_max / (2 w^2) <~ 1e-10 relative for the reference
+# chains (LAPACK Users' Guide §4.7.1). A fitted stiffness c = w^2 j is then within twice that.
+FIT_REL = 1e-9 + 1e-10
 
 
 def _one_mass_vehicle(j=0.5, c=2000.0):
@@ -28,9 +33,10 @@ def test_one_parameter_against_closed_form():
     fit = required_variation(car, FrequencyTarget(gear=1, mode=1, frequency_hz=6.0), ["c1"])
     expected = (2 * math.pi * 6.0) ** 2 * 0.5  # c = w^2 j
     assert fit.success
-    assert fit.vehicle["c1"] == pytest.approx(expected, rel=1e-10)
+    assert fit.vehicle["c1"] == pytest.approx(expected, rel=2 * FIT_REL)
     fit = required_variation(car, FrequencyTarget(gear=1, mode=1, frequency_hz=6.0), ["j1"])
-    assert fit.vehicle["j1"] == pytest.approx(2000.0 / (2 * math.pi * 6.0) ** 2, rel=1e-10)
+    assert fit.vehicle["j1"] == pytest.approx(2000.0 / (2 * math.pi * 6.0) ** 2,
+                                              rel=2 * FIT_REL)
     # 3 Hz would need c1 x 0.089, outside the default factor range 1/10..10: not reached
     fit = required_variation(car, FrequencyTarget(gear=1, mode=1, frequency_hz=3.0), ["c1"])
     assert not fit.success and fit.scale["c1"] == pytest.approx(0.1)
@@ -45,7 +51,7 @@ def test_how_much_for_the_reference_shuffle_is_exact_on_re_solve():
     fit = required_variation(CAR, target, [("c7", "c8")])
     assert fit.success
     check = modal_analysis(fit.vehicle, 1).frequencies_hz[0]
-    assert check == pytest.approx(2.8, abs=1e-9)
+    assert check == pytest.approx(2.8, rel=FIT_REL)
     assert fit.vehicle["c7"] == fit.vehicle["c8"]
     # the first-order step alone (what eq. (19) suggests) misses; the exact solve does not
     assert abs(float(fit.dataset["first_order"][0]) - 2.8) > 1e-3
@@ -56,8 +62,8 @@ def test_two_targets_two_parameters_solves_the_conflict():
     targets = [FrequencyTarget(1, 1, 2.8), FrequencyTarget(5, 2, 15.0)]
     fit = required_variation(CAR, targets, ["c2", ("c7", "c8")])
     assert fit.success
-    assert modal_analysis(fit.vehicle, 1).frequencies_hz[0] == pytest.approx(2.8, abs=1e-8)
-    assert modal_analysis(fit.vehicle, 5).frequencies_hz[1] == pytest.approx(15.0, abs=1e-8)
+    assert modal_analysis(fit.vehicle, 1).frequencies_hz[0] == pytest.approx(2.8, rel=FIT_REL)
+    assert modal_analysis(fit.vehicle, 5).frequencies_hz[1] == pytest.approx(15.0, rel=FIT_REL)
     assert fit.scale["c2"] < 1 < fit.scale["c7+c8"]
 
 
@@ -67,7 +73,7 @@ def test_targets_of_modified_variants_use_the_chain_rule_through_the_modificatio
     fit = required_variation(CAR, target, ["c7"])
     assert fit.success
     assert modal_analysis(fit.vehicle.modify("mod1"), 1).frequencies_hz[0] == pytest.approx(
-        2.9, abs=1e-8)
+        2.9, rel=FIT_REL)
 
 
 def test_calibration_respects_bounds():

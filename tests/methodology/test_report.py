@@ -61,6 +61,20 @@ def written(tmp_path_factory):
     return first, root / "a", root / "b"
 
 
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """The default study once, without the time simulations of §4.5 (they need the engine
+    kernel, and ``written`` runs them: its tests are slow) and with SVG figures only (the page
+    embeds SVG): every table, figure and note of the other sections, in a third of the time."""
+    from drivetrain.report.context import StudyConfig
+
+    root = tmp_path_factory.mktemp("quick")
+    study = run_study(reference(), config=StudyConfig(simulate=False, interactive=False,
+                                                      formats=("svg",)))
+    study.write(root / "a")
+    return study, root / "a", None
+
+
 @pytest.mark.slow
 def test_running_twice_gives_the_same_files(written):
     _, a, b = written
@@ -189,8 +203,8 @@ def _tables(page):
 MACHINE = re.compile(r"^[a-z0-9+]+(_[a-z0-9+]+)+$")
 
 
-def test_headers_are_for_people_and_csv_headers_carry_units(written):
-    study, a, _ = written
+def test_headers_are_for_people_and_csv_headers_carry_units(quick):
+    study, a, _ = quick
     page = (a / "report.html").read_text(encoding="utf-8")
     tables = _tables(page)
     headers = {h for _, hs, _, _ in tables for h in hs}
@@ -221,13 +235,22 @@ def _significant(text, wanted=4):
 NUMBER = re.compile(r"^-?\d+(\.\d+)?(e[+-]\d+)?$")
 
 
-def test_numbers_have_the_same_significant_digits_down_a_column(written):
-    study, a, _ = written
+def test_numbers_have_the_same_significant_digits_down_a_column(quick):
+    _check_significant_digits(*quick[:2], {"paper [Hz]", "target [Hz]", "order"})
+
+
+@pytest.mark.slow
+def test_numbers_of_the_simulations_have_the_same_significant_digits(written):
+    _check_significant_digits(*written[:2], {"paper [Hz]", "paper [N m]", "target [Hz]",
+                                             "order"})
+
+
+def _check_significant_digits(study, a, given):
     page = (a / "report.html").read_text(encoding="utf-8")
     # shown as given: the paper's published values, the user's targets, the engine orders
     as_given = {(f"table-{t.name}", t.header(c)) for s in study.sections for t in s.tables
                 for c, d in t.digits.items() if d == 0}
-    assert {h for _, h in as_given} == {"paper [Hz]", "paper [N m]", "target [Hz]", "order"}
+    assert {h for _, h in as_given} == given
     as_given.add(("", "paper [Hz]"))  # the table at a glance on top repeats paper_comparison
     checked = 0
     for name, headers, rows, classes in _tables(page):
@@ -246,8 +269,8 @@ def test_numbers_have_the_same_significant_digits_down_a_column(written):
     assert checked > 40
 
 
-def test_wide_tables_scroll_with_the_first_column_fixed(written):
-    _, a, _ = written
+def test_wide_tables_scroll_with_the_first_column_fixed(quick):
+    _, a, _ = quick
     page = (a / "report.html").read_text(encoding="utf-8")
     tree = lxml.html.fromstring(page)
     for table in tree.xpath("//table"):
@@ -257,10 +280,10 @@ def test_wide_tables_scroll_with_the_first_column_fixed(written):
     assert re.search(r"tr > :first-child\s*\{[^}]*position:\s*sticky;\s*left:\s*0", css)
 
 
-def test_pareto_front_short_on_the_page_whole_in_the_csv(written):
+def test_pareto_front_short_on_the_page_whole_in_the_csv(quick):
     from drivetrain.methodology import pareto_front
 
-    study, a, _ = written
+    study, a, _ = quick
     page = (a / "report.html").read_text(encoding="utf-8")
     shown = {n: rows for n, _, rows, _ in _tables(page)}
     for number, pair in ((1, ["c2", "c4"]), (2, ["c2", "c7+c8"])):
@@ -283,8 +306,8 @@ def test_pareto_front_short_on_the_page_whole_in_the_csv(written):
     assert "fig-pareto-1" in page
 
 
-def test_resonances_are_marked_below_idle_only_where_they_are(written):
-    study, _, _ = written
+def test_resonances_are_marked_below_idle_only_where_they_are(quick):
+    study, _, _ = quick
     car = reference()
     idle, top = car.engine.idle_rpm, car.engine.max_rpm
     notes = study.section("campbell").notes
@@ -307,18 +330,30 @@ def test_resonances_are_marked_below_idle_only_where_they_are(written):
             assert n <= top
 
 
-def test_cli_notes_keep_order_names_whole(tmp_path):
+COLOUR_ENV = {"FORCE_COLOR": "1", "COLUMNS": "200", "TERM": "xterm-256color"}
+
+
+@pytest.mark.slow  # a whole study in a subprocess (~40 s on two cores)
+def test_study_cli_notes_keep_order_names_whole(tmp_path):
     import os
     import subprocess
     import sys
 
-    env = dict(os.environ, FORCE_COLOR="1", COLUMNS="200", TERM="xterm-256color")
+    env = dict(os.environ, **COLOUR_ENV)
     out = subprocess.run([sys.executable, "-m", "drivetrain", "study", "--no-simulate",
                           "--no-interactive", "--format", "svg", "-o", str(tmp_path / "r")],
                          capture_output=True, text=True, env=env, check=True).stdout
     lines = [line for line in out.splitlines() if "order" in line and "rpm" in line]
     assert lines and all("\x1b" not in line for line in lines)  # no colour inside a note
     assert "1.5th order" in "".join(lines)
+
+
+def test_cli_notes_keep_order_names_whole():
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, **COLOUR_ENV)
     out = subprocess.run([sys.executable, "-m", "drivetrain", "campbell"], capture_output=True,
                          text=True, env=env, check=True).stdout
     head = out.splitlines()[0]

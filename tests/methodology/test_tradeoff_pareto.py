@@ -207,9 +207,17 @@ def test_measures_cli_says_not_reachable(tmp_path):
 def test_tradeoff_summary_says_when_nothing_helps_every_use_case():
     car = reference()
     # c2 alone: the brute-force grid finds no factor that improves both use cases
-    grid = _grid_objectives(car, [("c2",)], math.log(4.0), 21)
-    assert float(np.max(np.min(grid, axis=1))) <= 1e-12
     trade = best_tradeoff(car, ["c2"], max_factor=4.0)
+    # the solvers' accuracy of the smallest improvement (LAPACK's eigenvalue bound n eps w^2_max
+    # / w^2_1 with w^2_max / w^2_1 ~ 1.1e5 in 1st gear, plus SLSQP's ftol): ~1e-10, far below
+    # any improvement worth reporting, far above the 1e-11 round-off that x = 1 comes back with
+    accuracy = trade.dataset.attrs["improvement_accuracy"]
+    assert 1e-11 < accuracy < 1e-9
+    # the grid's x = 1 point differs from f0 only by eigensolver round-off (scipy.linalg.eigh
+    # here, the chain solver there), bounded by that same accuracy
+    grid = _grid_objectives(car, [("c2",)], math.log(4.0), 21)
+    assert float(np.max(np.min(grid, axis=1))) <= accuracy
+    assert abs(trade.dataset.attrs["balanced_improvement"]) <= accuracy
     assert trade.summary()[0].startswith("no variation of c2 within x/4 improves every use case")
     # the mod1 pair does: the summary gives the factor every use case moves by, and the bound
     trade = best_tradeoff(car, ["c7+c8", "c2"], max_factor=4.0)

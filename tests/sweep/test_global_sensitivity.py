@@ -122,25 +122,47 @@ def test_morris_ranks_like_the_local_coefficients():
 
 
 def test_per_sample_slopes_equal_finite_differences():
-    """``sensitivities = true``: the slope of each sample equals a central finite difference of
-    ln f in ln p of the group (tied members together), re-solved with modal_analysis."""
+    """``sensitivities = true``: the slope of each sample equals d ln f / d ln p of the group
+    (tied members together), from ln f re-solved with modal_analysis.
+
+    Reference: Richardson extrapolation of central differences, R = (4 D(h/2) - D(h)) / 3, whose
+    truncation error is O(h^4). Its error bound, the tolerance: ``|R - D(h/2)|`` (the estimated
+    O(h^2) truncation error of D(h/2), which R's error stays far below while h is in the
+    asymptotic range) plus the round-off: D(h) errs by ``delta / h``, D(h/2) by ``2 delta / h``,
+    so R by ``(4 * 2 + 1) delta / (3 h) = 3 delta / h``, where ``delta``, the error of each
+    ln f, follows from the eigensolver: eigenvalues within ``n eps w^2_max`` (LAPACK
+    Users' Guide §4.7.1), so ``delta <= n eps (f_max / f_1)^2 / 2`` (~1e-10 here). A forward or
+    central difference with h = 1e-5 (the earlier reference) errs by ``delta / h`` ~ 1e-6 on its
+    own (measured: 1.1e-6 for c7+c8), as much as the tolerance it was held to.
+    """
     spec = modal_spec(samples=6, chunk=None)
     spec["evaluate"][0]["sensitivities"] = True
     result = run(spec)
     vehicle = load_vehicle("reference-6cyl")
     labels = result.problem.labels
     factor = result.dataset["factor"].values
-    h = 1e-5
+    h = 1e-2
+    eps = float(np.finfo(float).eps)
     for i in (0, 5):
         base = {group_of(vehicle, tuple(lab.split("+"))): float(factor[i, g])
                 for g, lab in enumerate(labels)}
+        nominal = modal_analysis(scaled_vehicle(vehicle, base), 1)
+        f = nominal.frequencies_hz
+        delta = len(nominal.network.inertia_names) * eps * (f[-1] / f[0]) ** 2 / 2
         for g, group in enumerate(base):
-            ln_f = []
-            for sign in (1, -1):
+
+            def ln_f(x, group=group, base=base):
                 scaled = dict(base)
-                scaled[group] = base[group] * math.exp(sign * h)
-                ln_f.append(math.log(modal_analysis(scaled_vehicle(vehicle, scaled),
-                                                    1).frequencies_hz[0]))
-            fd = (ln_f[0] - ln_f[1]) / (2 * h)
+                scaled[group] = base[group] * math.exp(x)
+                return math.log(modal_analysis(scaled_vehicle(vehicle, scaled),
+                                               1).frequencies_hz[0])
+
+            def central(step, ln_f=ln_f):
+                return (ln_f(step) - ln_f(-step)) / (2 * step)
+
+            coarse, fine = central(h), central(h / 2)
+            reference = (4 * fine - coarse) / 3
+            tolerance = abs(reference - fine) + 3 * delta / h
             got = result.values(f"shuffle_slope_{labels[g]}")[i]
-            assert got == pytest.approx(fd, abs=1e-6), (labels[g], got, fd)
+            assert abs(got - reference) <= tolerance, (labels[g], got, reference, tolerance)
+            assert tolerance < 1e-6  # sharper than the old check (slopes 0.006 .. 0.3)

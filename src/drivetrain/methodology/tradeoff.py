@@ -204,7 +204,9 @@ class TradeOff(DatasetResult):
 
     Dataset: ``factor`` and ``log_factor`` (group); ``original``, ``achieved`` [Hz] and
     ``improvement`` (``sign ln(f / f0)``) per use case; attributes ``max_factor``,
-    ``balanced_improvement`` (the smallest improvement), ``at_bound``.
+    ``balanced_improvement`` (the smallest improvement), ``improvement_accuracy`` (how far the
+    smallest improvement can be off through the solvers, see :func:`improvement_accuracy`),
+    ``at_bound``.
     """
 
     _state_attrs = ("vehicle", "groups")  # saved with the dataset, as JSON
@@ -237,7 +239,10 @@ class TradeOff(DatasetResult):
         d = self.dataset
         t, bound = d.attrs["balanced_improvement"], d.attrs["max_factor"]
         labels = " & ".join(g.label for g in self.groups)
-        t = t if abs(t) > 1e-12 else 0.0
+        # a smallest improvement within the solvers' accuracy is no improvement (nor a loss):
+        # an optimum at x = 1 comes back as +-1e-11 of eigenvalue round-off
+        accuracy = float(d.attrs.get("improvement_accuracy", SLSQP_FTOL))
+        t = t if abs(t) > accuracy else 0.0
         if t > 0.0:
             head = (f"{self.expression()}: every use case moves the wanted way by at least a "
                     f"factor {math.exp(t):.4f} in frequency (smallest sign ln(f/f0) "
@@ -281,6 +286,43 @@ class TradeOff(DatasetResult):
         return fig
 
 
+SLSQP_FTOL = 1e-12
+"""SLSQP's ``ftol`` in :func:`best_tradeoff`: the precision goal on the smallest improvement ``t``
+(the objective) at which the optimiser stops."""
+
+
+def improvement_accuracy(omega2_max: np.ndarray, omega2: np.ndarray, dofs: int) -> float:
+    """How far a computed smallest improvement ``min_u sign_u ln(f_u / f_u,0)`` can be off.
+
+    LAPACK's bound for the symmetric eigenproblem (LAPACK Users' Guide, 3rd ed., §4.7.1):
+    every computed eigenvalue is within ``p(n) eps ||A||_2`` of the exact one, with ``p(n)`` a
+    modestly growing function of the size, taken here as ``n`` (``dofs``); ``||A||_2`` of the
+    mass-normalised stiffness is the largest ``w^2`` of the chain. The relative error of
+    ``w_u^2`` is then ``n eps w^2_max / w_u^2``, that of ``ln f_u`` half of it, and the
+    improvement is the difference of two such logarithms (the variant and the original):
+    ``n eps w^2_max / w_u^2``. To it comes the optimiser's stopping tolerance on ``t``
+    (:data:`SLSQP_FTOL`). For the reference vehicle in 1st gear (``w^2_max / w^2_1`` about
+    ``1.1e5``, 8 elastic modes) this is about ``2e-10``.
+
+    Parameters
+    ----------
+    omega2_max
+        Largest ``w^2`` of the chain of each use case.
+    omega2
+        ``w_u^2`` of each use case.
+    dofs
+        Largest number of degrees of freedom of the chains.
+
+    Returns
+    -------
+    float
+        The accuracy of the smallest improvement (dimensionless, as ``ln(f/f0)``).
+    """
+    eps = float(np.finfo(float).eps)
+    ratio = np.asarray(omega2_max, dtype=float) / np.asarray(omega2, dtype=float)
+    return float(dofs * eps * np.max(ratio)) + SLSQP_FTOL
+
+
 class _Objective:
     """``sign_u ln(f_u(x) / f_u,0)`` and its exact gradient for log-factors ``x``.
 
@@ -296,6 +338,17 @@ class _Objective:
         self.signs = np.array([c.sign for c in cases], dtype=float)
         self.f0 = np.array([c.frequency_hz for c in cases])
         self._cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def accuracy(self, x: np.ndarray) -> float:
+        """:func:`improvement_accuracy` of the use cases at log-factors ``x``."""
+        top, own = np.empty(len(self.cases)), np.empty(len(self.cases))
+        for gear in self.chains.networks:
+            frequency = self.chains.solve(gear, self.groups, x[None, :]).frequency[0]
+            for u, case in enumerate(self.cases):
+                if case.gear == gear:
+                    top[u], own[u] = frequency[-1] ** 2, frequency[case.index] ** 2
+        dofs = max(len(network.inertia_names) for network in self.chains.networks.values())
+        return improvement_accuracy(top, own, dofs)
 
     def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = np.asarray(x, dtype=float).tobytes()
@@ -367,7 +420,7 @@ def best_tradeoff(
         solution = minimize(fun, z0, jac=fun_grad, method="SLSQP",
                             bounds=[(-bound, bound)] * n + [(None, None)],
                             constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
-                            options={"ftol": 1e-12, "maxiter": 200})
+                            options={"ftol": SLSQP_FTOL, "maxiter": 200})
         x = np.clip(solution.x[:-1], -bound, bound)
         t = float(np.min(objective(x)[0]))
         if t > best_t + 1e-12:
@@ -387,6 +440,7 @@ def best_tradeoff(
         coords={"group": [g.label for g in groups], "use_case": [c.name for c in cases]},
         attrs={"vehicle": vehicle.name, "max_factor": float(max_factor),
                "balanced_improvement": best_t,
+               "improvement_accuracy": objective.accuracy(best_x),
                "at_bound": int(np.any(np.isclose(np.abs(best_x), bound, rtol=0, atol=1e-9)))},
     )
     return TradeOff(dataset, variant, groups)
