@@ -29,6 +29,21 @@ def frequencies(vehicle: Vehicle, gear: int) -> np.ndarray:
     return np.sqrt(np.clip(omega2, 0.0, None)) / (2.0 * math.pi)
 
 
+def eigen_rtol(vehicle: Vehicle, gear: int) -> np.ndarray:
+    """Relative accuracy of each eigenfrequency of the simplified chain in double precision.
+
+    A symmetric eigensolver returns every eigenvalue within ``p(n) eps ||A||_2`` of the exact
+    one (LAPACK Users' Guide, 3rd ed., §4.7.1; ``p(n)`` taken as ``n``), ``||A||_2 = w^2_max``
+    for the mass-normalised problem; a frequency ``f = sqrt(w^2) / 2 pi`` has half the relative
+    error of its ``w^2``: ``n eps w^2_max / (2 w_k^2)``. Two solvers (scipy here, the package's
+    LAPACK or QL kernel there) may each err by that much: compare with twice this.
+    """
+    f = frequencies(vehicle, gear)
+    elastic = f[f > 0.0]
+    eps = float(np.finfo(float).eps)
+    return len(f) * eps * (elastic[-1] / elastic) ** 2 / 2
+
+
 def scaled(vehicle: Vehicle, factors: dict[str, float]) -> Vehicle:
     """``vehicle`` with parameters multiplied (per-gear values entry by entry)."""
     values = {}

@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 from drivetrain.errors import ParameterError
 from drivetrain.methodology import ConstantChain, campbell, engine_orders, order_name
 from drivetrain.modal import modal_analysis
-from methodology.support import frequencies, reference
+from methodology.support import eigen_rtol, frequencies, reference
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +63,10 @@ def test_no_mode_is_dropped(result):
             curves = result.dataset["frequency"].sel(variant=variant, gear=gear).values
             assert curves.shape[1] == n_dofs
             # the lowest (shuffle) mode is there, at every speed
+            # two eigensolvers, each within eigen_rtol (LAPACK's bound, ~1e-10 for shuffle)
             np.testing.assert_allclose(curves, np.broadcast_to(frequencies(vehicle, gear),
-                                                               curves.shape), rtol=1e-10)
+                                                               curves.shape),
+                                       rtol=2 * float(eigen_rtol(vehicle, gear).max()))
     assert np.all(result.dataset["mac"].values > 0.999)
 
 

@@ -20,7 +20,7 @@ from drivetrain.methodology import (
     variation_for_targets,
 )
 from drivetrain.methodology.use_cases import default_use_cases
-from methodology.support import frequencies, reference, scaled
+from methodology.support import eigen_rtol, frequencies, reference, scaled
 
 
 def _dominated_brute(values):
@@ -105,10 +105,16 @@ def test_pareto_grid_frequencies_are_exact(front):
     car = reference()
     d = front.dataset
     grid = _grid_objectives(car, [("c7", "c8"), ("c2",)], math.log(3.0), 21)
-    np.testing.assert_allclose(d["objective"].values, grid, atol=1e-10)
+    # both sides are sign ln(f/f0) with the same f0, f from two eigensolvers, each within
+    # eigen_rtol (LAPACK's bound) of the exact f; ln f errs by the relative error of f. Within
+    # the factors 1/3..3 of the grid, w^2_max grows and w^2 falls at most 3-fold (Rayleigh's
+    # quotient), so the bound of the nominal vehicle grows at most 9-fold
+    cases = resolve_use_cases(car, default_use_cases(car))
+    rtol = np.array([eigen_rtol(car, c.gear)[c.index] for c in cases])
+    np.testing.assert_allclose(d["objective"].values, grid, rtol=0, atol=2 * 9 * rtol.max())
     centre = int(np.flatnonzero(np.all(d["log_factor"].values == 0.0, axis=1))[0])
-    np.testing.assert_allclose(d["frequency"].values[centre], d["original"].values,
-                               rtol=1e-12)
+    # the unchanged vehicle: two solvers, each within eigen_rtol
+    assert np.all(np.abs(d["frequency"].values[centre] / d["original"].values - 1) <= 2 * rtol)
     assert np.all(d["mac"].values > 0.5) and np.all(d["mac"].values <= 1 + 1e-12)
 
 
