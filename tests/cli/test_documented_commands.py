@@ -104,9 +104,16 @@ def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
 
 
 def _params():
+    """Every documented line; in the quick loop (``-m "not slow"``) the first line of each
+    (sub)command and every ``--help``, the other lines of a command (other flags of the same
+    code, each a Python start-up of seconds) only in the full run, as CI's."""
+    seen: set[tuple[str, ...]] = set()
     for line in DOCUMENTED:
         argv = argv_of(line)
-        slow = len(argv) > 1 and argv[1] in SLOW_COMMANDS
+        command = tuple(argv[1:3] if argv[1:2] == ["simulate"] else argv[1:2])
+        slow = (len(argv) > 1 and argv[1] in SLOW_COMMANDS) or (
+            command in seen and "--help" not in argv)
+        seen.add(command)
         yield pytest.param(line, id=line, marks=[pytest.mark.slow] if slow else [])
 
 
