@@ -307,9 +307,9 @@ def improvement_accuracy(omega2_max: np.ndarray, omega2: np.ndarray, dofs: int) 
     Parameters
     ----------
     omega2_max
-        Largest ``w^2`` of the chain of each use case.
+        Largest ``w^2`` of the chain of each use case [rad^2/s^2, or any unit common to both].
     omega2
-        ``w_u^2`` of each use case.
+        ``w_u^2`` of each use case [same unit].
     dofs
         Largest number of degrees of freedom of the chains.
 
