@@ -27,7 +27,7 @@ from drivetrain.plotting import (
 from methodology.support import reference
 
 EXTERNAL = re.compile(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", re.I)
-SCRIPT_BODY = re.compile(r"<script>.*?</script>", re.S)
+SCRIPT_BODY = re.compile(r"<script\b[^>]*>.*?</script>", re.S)  # any attributes (plotly 5: type=)
 
 
 @pytest.fixture(scope="module")

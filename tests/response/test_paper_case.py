@@ -13,6 +13,9 @@ from drivetrain.engine import three_cylinder
 from drivetrain.response.verification import compare_with_time_simulation
 from drivetrain.vehicles import load_vehicle
 
+# the engine kernel (cycle simulation of the three-cylinder): 150 s cold at load 5-8
+pytestmark = pytest.mark.slow
+
 TIME_SIMULATION_NM = {"original": 110.0, "mod1": 68.0, "mod2": 100.0}  # README table
 
 

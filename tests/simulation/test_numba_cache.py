@@ -121,7 +121,9 @@ def test_the_policy_leaves_other_numba_code_alone():
     ours = classes[0]
     assert ours.__name__ == "DrivetrainCacheLocator"
     assert ours.from_function(user_function, __file__) is None  # this test file is not ours
-    assert caching.InTreeCacheLocator in classes and classes.count(ours) == 1
+    # numba's own in-tree locator (named _InTreeCacheLocator before numba 0.61)
+    in_tree = getattr(caching, "InTreeCacheLocator", None) or caching._InTreeCacheLocator
+    assert in_tree in classes and classes.count(ours) == 1
     nc.install()  # idempotent
     assert caching.CacheImpl._locator_classes.count(ours) == 1
 
