@@ -162,6 +162,12 @@ class Problem:
             raise ParameterError(exc.reason, key=key, value=gear,
                                  expected=exc.expected) from None
 
+    def _check_spring(self, key: str, name: str) -> None:
+        springs = list(self.vehicle.topology.springs)
+        if name not in springs:
+            raise ParameterError(f"no such spring; springs: {', '.join(springs)}", key=key,
+                                 value=name)
+
     def _check_tipin(self, k: int, ev: TipInEvaluation) -> None:
         """The tip-in evaluation ``k`` against the vehicle, before any sample: gear, metrics,
         times (pydantic checked their signs), units of the speeds and the torque."""
@@ -205,10 +211,7 @@ class Problem:
         damping, excitation) are attributed to the keys of the file."""
         key = f"evaluate.{k}"
         self._check_gear(f"{key}.gear", ev.gear)
-        springs = list(self.vehicle.topology.springs)
-        if ev.element not in springs:
-            raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
-                                 key=f"{key}.element", value=ev.element)
+        self._check_spring(f"{key}.element", ev.element)
         from drivetrain.response import forced_response
         from drivetrain.response.damping import parse_damping
         from drivetrain.response.excitation import parse_excitation
@@ -263,10 +266,7 @@ class Problem:
         """Check the steady evaluation ``k`` against the vehicle; units to SI."""
         key = f"evaluate.{k}"
         self._check_gear(f"{key}.gear", ev.gear)
-        springs = list(self.vehicle.topology.springs)
-        if ev.element not in springs:
-            raise ParameterError(f"no such spring; springs: {', '.join(springs)}",
-                                 key=f"{key}.element", value=ev.element)
+        self._check_spring(f"{key}.element", ev.element)
         if ev.engine is not None and (ev.order is not None or ev.amplitude is not None):
             raise ParameterError("give either engine or order and amplitude, not both",
                                  key=f"{key}.engine", value=ev.engine)
