@@ -342,6 +342,52 @@ def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarr
     return out
 
 
+@njit(cache=True)
+def _band_workspace(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray, bw: int):
+    """The band matrices and the work arrays of :func:`_factor_block` for one system."""
+    n = mass.shape[0]
+    mb = np.zeros((n, bw + 1))
+    cb = np.zeros((n, bw + 1))
+    db = np.zeros((n, bw + 1))
+    _to_band(mass, bw, mb)
+    _to_band(stiffness, bw, cb)
+    _to_band(damping, bw, db)
+    lanes = (np.empty(BLOCK), np.empty(BLOCK), np.empty(BLOCK), np.empty(BLOCK),
+             np.empty(BLOCK))  # fr, fi, gr, gi, tol
+    return (mb, cb, db, np.empty((n, bw + 1, BLOCK)), np.empty((n, bw + 1, BLOCK)),
+            np.empty((n, BLOCK)), np.empty((n, BLOCK)), np.empty((n, BLOCK)),
+            np.empty((n, BLOCK)), np.empty(BLOCK, dtype=np.bool_), lanes,
+            np.empty((n, n), dtype=np.complex128), np.empty(n, dtype=np.complex128))
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _factor_block(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
+                  force: np.ndarray, w: np.ndarray, torque: np.ndarray, bw: int, nb: int,
+                  ws) -> None:
+    """Factor ``Z = C - Omega^2 M + i Omega D`` at the ``nb`` speeds ``w`` of a block and
+    solve ``Z q = k_e f``: ``q`` left in ``br + i bi`` of the workspace ``ws``
+    (:func:`_band_workspace`), the factors in ``zr, zi, pr, pi``; a speed whose band
+    elimination is not safe (``ok`` false) is solved densely with pivoting instead."""
+    mb, cb, db, zr, zi, br, bi, pr, pi, ok, lanes, z, b = ws
+    fr, fi, gr, gi, tol = lanes
+    n = mass.shape[0]
+    for s in range(nb):
+        fr[s] = torque[s].real
+        fi[s] = torque[s].imag
+    for i in range(n):
+        fe = force[i]
+        for s in range(nb):
+            br[i, s] = fe * fr[s]
+            bi[i, s] = fe * fi[s]
+    _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
+    for s in range(nb):
+        if not ok[s]:
+            _pivoted_at(mass, stiffness, damping, force, w[s], torque[s], z, b)
+            for i in range(n):
+                br[i, s] = b[i].real
+                bi[i, s] = b[i].imag
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, omega: np.ndarray, torque: np.ndarray,
@@ -350,48 +396,17 @@ def harmonic_solve(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     solve of :func:`harmonic_batch` without the output map)."""
     n = mass.shape[0]
     n_s = omega.size
-    bw = bandwidth
     out = np.empty((n_s, n), dtype=np.complex128)
-    mb = np.zeros((n, bw + 1))
-    cb = np.zeros((n, bw + 1))
-    db = np.zeros((n, bw + 1))
-    _to_band(mass, bw, mb)
-    _to_band(stiffness, bw, cb)
-    _to_band(damping, bw, db)
-    zr = np.empty((n, bw + 1, BLOCK))
-    zi = np.empty((n, bw + 1, BLOCK))
-    br = np.empty((n, BLOCK))
-    bi = np.empty((n, BLOCK))
-    pr = np.empty((n, BLOCK))
-    pi = np.empty((n, BLOCK))
-    ok = np.empty(BLOCK, dtype=np.bool_)
-    fr = np.empty(BLOCK)
-    fi = np.empty(BLOCK)
-    gr = np.empty(BLOCK)
-    gi = np.empty(BLOCK)
-    tol = np.empty(BLOCK)
-    z = np.empty((n, n), dtype=np.complex128)
-    b = np.empty(n, dtype=np.complex128)
+    ws = _band_workspace(mass, stiffness, damping, bandwidth)
+    br = ws[5]
+    bi = ws[6]
     for s0 in range(0, n_s, BLOCK):
         nb = min(BLOCK, n_s - s0)
-        w = omega[s0:s0 + nb]
+        _factor_block(mass, stiffness, damping, force, omega[s0:s0 + nb],
+                      torque[s0:s0 + nb], bandwidth, nb, ws)
         for s in range(nb):
-            fr[s] = torque[s0 + s].real
-            fi[s] = torque[s0 + s].imag
-        for i in range(n):
-            fe = force[i]
-            for s in range(nb):
-                br[i, s] = fe * fr[s]
-                bi[i, s] = fe * fi[s]
-        _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
-        for s in range(nb):
-            if ok[s]:
-                for i in range(n):
-                    out[s0 + s, i] = complex(br[i, s], bi[i, s])
-            else:
-                _pivoted_at(mass, stiffness, damping, force, w[s], torque[s0 + s], z, b)
-                for i in range(n):
-                    out[s0 + s, i] = b[i]
+            for i in range(n):
+                out[s0 + s, i] = complex(br[i, s], bi[i, s])
     return out
 
 
@@ -450,46 +465,15 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
     bw = bandwidth
     out = np.empty((n_s, n), dtype=np.complex128)
     dout = np.empty((n_s, n), dtype=np.complex128)
-    mb = np.zeros((n, bw + 1))
-    cb = np.zeros((n, bw + 1))
-    db = np.zeros((n, bw + 1))
-    _to_band(mass, bw, mb)
-    _to_band(stiffness, bw, cb)
-    _to_band(damping, bw, db)
-    zr = np.empty((n, bw + 1, BLOCK))
-    zi = np.empty((n, bw + 1, BLOCK))
-    br = np.empty((n, BLOCK))
-    bi = np.empty((n, BLOCK))
+    ws = _band_workspace(mass, stiffness, damping, bw)
+    zr, zi, br, bi, pr, pi, ok, z, b = ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], \
+        ws[11], ws[12]
     cr = np.empty((n, BLOCK))
     ci = np.empty((n, BLOCK))
-    pr = np.empty((n, BLOCK))
-    pi = np.empty((n, BLOCK))
-    ok = np.empty(BLOCK, dtype=np.bool_)
-    fr = np.empty(BLOCK)
-    fi = np.empty(BLOCK)
-    gr = np.empty(BLOCK)
-    gi = np.empty(BLOCK)
-    tol = np.empty(BLOCK)
-    z = np.empty((n, n), dtype=np.complex128)
-    b = np.empty(n, dtype=np.complex128)
     for s0 in range(0, n_s, BLOCK):
         nb = min(BLOCK, n_s - s0)
         w = omega[s0:s0 + nb]
-        for s in range(nb):
-            fr[s] = torque[s0 + s].real
-            fi[s] = torque[s0 + s].imag
-        for i in range(n):
-            fe = force[i]
-            for s in range(nb):
-                br[i, s] = fe * fr[s]
-                bi[i, s] = fe * fi[s]
-        _band_block(cb, mb, db, w, bw, nb, zr, zi, br, bi, pr, pi, gr, gi, tol, ok)
-        for s in range(nb):
-            if not ok[s]:
-                _pivoted_at(mass, stiffness, damping, force, w[s], torque[s0 + s], z, b)
-                for i in range(n):
-                    br[i, s] = b[i].real
-                    bi[i, s] = b[i].imag
+        _factor_block(mass, stiffness, damping, force, w, torque[s0:s0 + nb], bw, nb, ws)
         # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q
         for i in range(n):
             fe = force[i]
