@@ -31,6 +31,7 @@ MODULES: dict[str, str] = {m: m for m in (
     # the modules of the package that register stored types or result classes (checked by
     # tests/results/test_result_file_security.py against what importing the package registers)
     "drivetrain.analysis.comparison",
+    "drivetrain.analysis.orders",
     "drivetrain.chassis.longitudinal",
     "drivetrain.engine.combustion",
     "drivetrain.engine.crank_drive",

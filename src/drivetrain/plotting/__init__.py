@@ -14,6 +14,8 @@ from typing import Any
 _EXPORTS = {
     "campbell_figure": "campbell",
     "conflict_map": "conflict",
+    "order_cuts_figure": "orders",
+    "order_map_figure": "orders",
     "pareto_figure": "pareto",
     "sensitivity_bars": "sensitivity",
     "figure_bytes": "save",
