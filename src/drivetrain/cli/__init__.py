@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.verify_cmd",
     "drivetrain.cli.response_cmd",
     "drivetrain.cli.sweep_cmd",
+    "drivetrain.cli.orders_cmd",
 )
 
 

@@ -35,23 +35,24 @@ def order_map_figure(result: OrderAnalysis, *, eigenfrequencies: Sequence[float]
     """
     ds = result.dataset
     rpm = ds["rpm"].values
-    bins = ds["order_bin"].values
-    spec = ds["spectrum"].values
+    bins = ds["order_bin"].values[1:]  # without order 0 (the mean would set the colour scale)
+    spec = ds["spectrum"].values[:, 1:]
     order_of = np.asarray(ds["order"].values, dtype=float)
     f_top = (max_frequency if max_frequency is not None
              else 1.2 * float(order_of.max()) * float(rpm.max()) / 60.0)
     with style():
         fig = new_figure(7.5, 4.5)
         ax = fig.subplots()
-        x = np.repeat(rpm[:, None], bins.size, axis=1)
-        y = bins[None, :] * rpm[:, None] / 60.0
-        mesh = ax.pcolormesh(x, y, spec, shading="nearest", cmap="viridis", rasterized=True)
+        x = np.repeat(_edges(rpm)[:, None], bins.size + 1, axis=1)  # cell edges
+        y = _edges(bins)[None, :] * x / 60.0  # frequency = order x speed / 60
+        mesh = ax.pcolormesh(x, y, spec, shading="flat", cmap="viridis", rasterized=True)
         fig.colorbar(mesh, ax=ax, label=f"amplitude [{ds.attrs['unit']}]")
         for j, label in enumerate(result.labels):
             ax.plot(rpm, order_of[j] * rpm / 60.0, color="white", lw=0.8, ls="--")
             ax.annotate(f"{label}", (rpm[-1], order_of[j] * rpm[-1] / 60.0), color="white",
                         fontsize=8, ha="right", va="bottom")
-        for i, f in enumerate(eigenfrequencies or ()):
+        modes = [] if eigenfrequencies is None else [float(f) for f in eigenfrequencies]
+        for i, f in enumerate(modes):
             if f <= f_top:
                 ax.axhline(f, color=mode_color(i), lw=1.0, label=f"mode {i + 1}: {f:.1f} Hz")
         ax.set_ylim(0.0, f_top)
@@ -60,9 +61,18 @@ def order_map_figure(result: OrderAnalysis, *, eigenfrequencies: Sequence[float]
         ax.set_ylabel("frequency [Hz]")
         ax.set_title(f"{ds.attrs['channel']}: order map ({ds.attrs['window']}, "
                      f"{ds.attrs['revs']:g} revs)")
-        if eigenfrequencies is not None and any(f <= f_top for f in eigenfrequencies):
+        if any(f <= f_top for f in modes):
             legend_outside(ax, "below", ncols=3)
     return fig
+
+
+def _edges(centres: np.ndarray) -> np.ndarray:
+    """Cell edges around centres: midpoints, the ends extended by half a step."""
+    c = np.asarray(centres, dtype=float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
 def order_cuts_figure(result: OrderAnalysis) -> Any:
