@@ -9,7 +9,8 @@ Method (computed order tracking, COT; Fyfe & Munck, *Mech. Syst. Signal Process.
    the first sample of the torsional channel. A pulse channel (``pulses_per_rev`` rising edges
    per revolution, edge times interpolated linearly between samples at the mid level) gives
    ``theta = 2 pi k / pulses_per_rev`` at its ``k``-th edge, a cubic (PCHIP, monotone)
-   interpolation in between, shifted so that ``theta(t_0) = 0`` as well.
+   interpolation in between (two edges extrapolated at each end of the record, at the
+   intervals' ratio), shifted so that ``theta(t_0) = 0`` as well.
 2. **Anti-alias low-pass.** The torsional channel is low-passed in the time domain before
    resampling: Butterworth, 8th order, applied forwards and backwards (``sosfiltfilt``: zero
    phase, squared magnitude) at ``f_c = f_max / 0.6``, ``f_max`` the highest analysed order at the
@@ -24,8 +25,8 @@ Method (computed order tracking, COT; Fyfe & Munck, *Mech. Syst. Signal Process.
    ``X_k = 2 sum_n w_n x_n exp(-i k theta_n) / sum_n w_n`` (the coherent gain ``sum w / N = 0.5``
    of the Hann window is divided out, so that ``x = A cos(k theta + phi)`` reads ``|X_k| = A``,
    ``arg X_k = phi``), evaluated directly at each requested order (no bin rounding), and the
-   spectrum of all orders ``m / revs`` (the colour map). The speed of a window is its mean speed
-   ``(theta_end - theta_start) / (t_end - t_start)``.
+   spectrum of all orders ``m / revs`` (the colour map). The speed of a window is the mean
+   speed over the one revolution around its angle centre (where the Hann window weighs most).
 
 Resolution and bandwidth: the order resolution is ``1 / revs``; the Hann window's noise bandwidth
 is ``1.5 / revs`` orders (``1.5 rpm / (60 revs)`` Hz at speed ``rpm``), its main lobe
@@ -150,8 +151,12 @@ def pulse_phase(t: np.ndarray, t_pulse: np.ndarray, pulses: np.ndarray, pulses_p
             f"the pulses stop or one is lost at t = {edges[i]:.6g} s (a gap of {gaps[i]:.3g} s "
             f"after one of {gaps[i - 1]:.3g} s): the shaft angle cannot be tracked there",
             source=source, key=key, expected=f"{pulses_per_rev} pulses per revolution, evenly")
+    # two edges extrapolated at each end (the record starts and ends between pulses)
+    g0, g1 = gaps[0] * gaps[0] / gaps[1], gaps[-1] * gaps[-1] / gaps[-2]
+    edges = np.concatenate([[edges[0] - 2 * g0, edges[0] - g0], edges,
+                            [edges[-1] + g1, edges[-1] + 2 * g1]])
     _covers(t, edges, source, key)
-    angle = 2.0 * math.pi * np.arange(edges.size) / pulses_per_rev
+    angle = 2.0 * math.pi * np.arange(-2, edges.size - 2) / pulses_per_rev
     theta = PchipInterpolator(edges, angle)(t)
     return np.asarray(theta - theta[0])
 
@@ -300,10 +305,10 @@ def order_analysis(
         z = 2.0 * np.sum(seg * np.exp(-1j * order * th), axis=1) / gain
         amp[j] = np.abs(z)
         phase[j] = np.angle(z)
-    t0, t1 = t_grid[starts], t_grid[starts + n_win - 1]
-    span = grid[starts + n_win - 1] - grid[starts]
-    rpm = span / (t1 - t0) * 30.0 / math.pi
-    centre = t_grid[starts + n_win // 2]
+    mid = starts + n_win // 2  # the angle centre of the window (the Hann window's weight)
+    half = min(spr // 2, mid[0])
+    rpm = 60.0 / (t_grid[mid + half] - t_grid[mid - half]) * (2 * half / spr)
+    centre = t_grid[mid]
     bins = np.arange(n_bins) * spr / n_win
     win = np.arange(starts.size)
     ds = xr.Dataset(
@@ -318,8 +323,8 @@ def order_analysis(
         coords={
             "order": ("order", orders_arr, {"units": "1"}),
             "window": ("window", win),
-            "rpm": ("window", rpm, {"units": "rpm", "long_name": "mean speed of the window"}),
-            "time": ("window", centre, {"units": "s", "long_name": "time of the window centre"}),
+            "rpm": ("window", rpm, {"units": "rpm", "long_name": "speed at the window centre (mean over one revolution)"}),
+            "time": ("window", centre, {"units": "s", "long_name": "time of the window's angle centre"}),
             "order_bin": ("order_bin", bins, {"units": "1"}),
             "label": ("order", np.asarray(names, dtype=str)),
         },
