@@ -68,6 +68,7 @@ nav:
       - Campbell diagram: guide/campbell.md
       - Forced response: guide/forced-response.md
       - Time simulation and measurements: guide/simulation.md
+      - Order analysis of run-ups: guide/orders.md
       - Drivability manoeuvres and metrics: drivability-manoeuvres.md
       - Engine model: guide/engine.md
       - Study report: guide/report.md

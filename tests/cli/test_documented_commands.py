@@ -86,13 +86,15 @@ def _producer(argv: list[str]) -> list[str] | None:
 
 @pytest.fixture(scope="session")
 def example_inputs(tmp_path_factory) -> Path:
-    """examples/data and the sweep specs of examples/sweeps, with run.mf4 written by its
-    script."""
+    """examples/data and the sweep specs of examples/sweeps, with run.mf4 and runup.csv written
+    by their scripts."""
     folder = tmp_path_factory.mktemp("example-inputs")
     for path in [*DATA.iterdir(), *(ROOT / "examples" / "sweeps").iterdir()]:
         if path.is_file() and path.suffix != ".py":
             shutil.copy(path, folder / path.name)
     subprocess.run([sys.executable, str(DATA / "make_measurement.py"), str(folder)], check=True,
+                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, str(DATA / "make_runup.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     return folder
 

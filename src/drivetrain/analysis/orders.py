@@ -266,7 +266,7 @@ def order_analysis(
         raise ParameterError(
             f"order {orders_arr.max():g} at {rpm_max:.5g} rpm is {f_max:.5g} Hz, too close to the "
             f"Nyquist frequency {fs / 2:.5g} Hz of the channel", key="orders",
-            value=float(orders_arr.max()),
+            value=names[int(np.argmax(orders_arr))],
             expected=f"orders below {0.45 * fs * 60 / rpm_max:.3g} for this sample rate")
     f_c = f_max / PASS_FRACTION
     lowpass: float | None = f_c if f_c < 0.45 * fs else None

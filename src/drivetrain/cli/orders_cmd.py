@@ -54,7 +54,7 @@ def speed_factor(unit: str, source: str, name: str, flag: str) -> float:
     if u in _REV_S:
         return 2.0 * math.pi
     what = "states no unit" if not u else f"is in '{unit}', not an engine speed"
-    raise ParameterError(f"{flag} '{name}' {what}", source=source, key=flag, value=name,
+    raise ParameterError(what, source=source, key=flag, value=name,
                          expected="rpm or rad/s (or a pulse channel with --pulses-per-rev)")
 
 
@@ -135,9 +135,12 @@ def _analyse(file: Path, speed_channel: str, channel: str, order: list[str], rev
     if pulses_per_rev is not None and pulses_per_rev < 1:
         raise ParameterError("must be at least 1", key="--pulses-per-rev",
                              value=pulses_per_rev)
-    if (vehicle is None) != (gear is None):
-        raise ParameterError("--vehicle and --gear go together", key="--gear" if gear is None
-                             else "--vehicle", value=vehicle if gear is None else gear)
+    if vehicle is not None and gear is None:
+        raise ParameterError("is needed with --vehicle: the gear of the Campbell lines",
+                             key="--gear", expected="a gear number, e.g. --gear 2")
+    if gear is not None and vehicle is None:
+        raise ParameterError("needs --vehicle: the model whose eigenfrequencies are drawn",
+                             key="--gear", value=gear)
     car = None
     if vehicle is not None and gear is not None:
         from drivetrain.cli._common import check_gear_flag, vehicle_from_cli
