@@ -117,9 +117,9 @@ def test_resonance_passage_follows_the_single_dof_magnification(orders, zeta, ca
     window over whose revolutions the true amplitude changes by at most 20 % (max/min <= 1.2;
     at zeta 0.05 that is every window of order 1.5 and 9 of 10 of order 3 (whose crossing at
     1200 rpm lies at the start, where the window spans more rpm); at zeta 0.01 the peak and its
-    steep flanks, about 1 in 8 windows, are excluded), and within 1 % of the Hann-weighted mean of the
-    true complex amplitude over the window (an ideal windowed transform of the envelope) at every
-    window, peak included."""
+    steep flanks, about 1 in 8 windows, are excluded), and within 1 % of the Hann-weighted mean
+    of the true complex amplitude over the window (an ideal windowed transform of the envelope)
+    at every window, peak included."""
     run = RunUp(1000, 4000, 16.0, 4000.0)
     x = signal(run, [(k, 10.0, None) for k in orders], zeta)
     res = analyse(run, x, list(orders))

@@ -78,8 +78,8 @@ def test_out_folder_holds_json_netcdf_and_figures(tmp_path):
 @pytest.mark.parametrize(("case", "args", "words"), [
     ("missing channel", ["--channel", "strain"], ["--channel", "'strain'", "channels are",
                                                   "n, torque"]),
-    ("speed in N*m", ["--speed-unit", "N*m"], ["--speed-channel", "= 'n'", "'N*m'", "not an engine speed",
-                                               "rpm or rad/s"]),
+    ("speed in N*m", ["--speed-unit", "N*m"], ["--speed-channel", "= 'n'", "'N*m'",
+                                               "not an engine speed", "rpm or rad/s"]),
     ("stopped shaft", ["--stop-at", "2.5"], ["not positive at t = 2.5 s"]),
     ("too short", ["--revs", "200"], ["--revs", "needs at least 200 revolutions"]),
     ("NaN gap", ["--gap"], ["torque", "data row 4001", "is empty"]),

@@ -293,7 +293,8 @@ def order_analysis(
     w = np.hanning(n_win + 1)[:-1]  # periodic Hann
     gain = float(w.sum())
     k_max = max_spectrum_order if max_spectrum_order is not None else 2.0 * orders_arr.max()
-    n_bins = min(n_win // 2 + 1, int(math.floor(k_max * n_win / spr)) + 1)  # bin m: order m spr/n_win
+    # bin m is order m spr / n_win = m / revs
+    n_bins = min(n_win // 2 + 1, int(math.floor(k_max * n_win / spr)) + 1)
     idx = starts[:, None] + np.arange(n_win)[None, :]
     seg = y[idx] * w[None, :]  # (window, n)
     spectrum = 2.0 * np.abs(np.fft.rfft(seg, axis=1)[:, :n_bins]) / gain
@@ -323,8 +324,10 @@ def order_analysis(
         coords={
             "order": ("order", orders_arr, {"units": "1"}),
             "window": ("window", win),
-            "rpm": ("window", rpm, {"units": "rpm", "long_name": "speed at the window centre (mean over one revolution)"}),
-            "time": ("window", centre, {"units": "s", "long_name": "time of the window's angle centre"}),
+            "rpm": ("window", rpm, {"units": "rpm", "long_name":
+                                    "speed at the window centre (mean over one revolution)"}),
+            "time": ("window", centre, {"units": "s",
+                                        "long_name": "time of the window's angle centre"}),
             "order_bin": ("order_bin", bins, {"units": "1"}),
             "label": ("order", np.asarray(names, dtype=str)),
         },
@@ -454,7 +457,8 @@ class OrderAnalysis(DatasetResult):
                                  expected="'map' or 'cuts'")
         lines = (self.campbell_lines(vehicle, gear)
                  if vehicle is not None and gear is not None else None)
-        return order_map_figure(self, eigenfrequencies=lines, max_frequency=max_frequency)
+        return order_map_figure(self, eigenfrequencies=None if lines is None else list(lines),
+                                max_frequency=max_frequency)
 
     @classmethod
     def from_dataset(cls, dataset: xr.Dataset) -> OrderAnalysis:

@@ -104,7 +104,7 @@ def orders_command(
     not separated. Example:
 
     \b
-    drivetrain orders runup.csv --speed-channel engine_speed --channel torque --order 1.5 --order 3 -o orders
+    drivetrain orders runup.csv --speed-channel engine_speed --channel torque --order 1.5 -o orders
     """
     with user_errors():
         result = _analyse(file, speed_channel, channel, order, revs, pulses_per_rev,
