@@ -253,7 +253,7 @@ COMMANDS_WITH_OUT = [
     ["study"], ["verify"], ["campbell"], ["sensitivity"], ["measures"], ["calibrate"],
     ["simulate", "tip-in"], ["simulate", "steady"], ["simulate", "launch"], ["simulate", "shift"],
     ["simulate", "tip-out"], ["engine", "tip-in"], ["engine", "steady"],
-    ["response"], ["sweep"],
+    ["response"], ["sweep"], ["orders"],
 ]
 
 
