@@ -79,7 +79,8 @@ def case(name: str, zeta: float | None) -> None:
     mid = slice(int(0.1 * t.size), int(0.9 * t.size))
     ref = 10 * (h if zeta else np.full(t.size, np.exp(0.3j)))
     err = np.max(np.abs(np.abs(env[mid]) / np.abs(ref[mid]) - 1))
-    print(f"  rota tracked   amplitude {err:.2e}, phase {np.max(np.abs(np.angle(env[mid] / ref[mid]))):.2e} rad (middle 80 %)")
+    phase = np.max(np.abs(np.angle(env[mid] / ref[mid])))
+    print(f"  rota tracked   amplitude {err:.2e}, phase {phase:.2e} rad (middle 80 %)")
 
 
 if __name__ == "__main__":
