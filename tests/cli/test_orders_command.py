@@ -136,3 +136,35 @@ def test_make_runup_never_replaces_a_file(tmp_path):
     assert again.returncode == 0 and "up to date" in again.stdout
     assert (tmp_path / "fresh" / "runup.csv").read_bytes() == first
     assert sorted(p.name for p in (tmp_path / "fresh").iterdir()) == ["runup.csv"]
+
+
+def test_mdf4_with_a_pulse_channel_on_its_own_time_base(tmp_path):
+    """MDF4 (asammdf): a 36-tooth pick-up at 20 kHz and the torque at 2 kHz, each on its own
+    time base; the orders equal those of the speed channel in rpm (0.5 %, 0.01 rad)."""
+    from asammdf import MDF, Signal
+
+    duration = 4.0
+    w0, alpha = 1000 * math.pi / 30, 2000 * math.pi / 30 / duration
+
+    def theta(t):
+        return w0 * t + 0.5 * alpha * t**2
+
+    tp = np.arange(0.0, duration + 0.01, 1 / 20000)
+    ts = np.arange(0.0, duration, 1 / 2000)
+    torque = 5.0 * np.cos(1.5 * theta(ts) + 0.2) + 2.0 * np.cos(3.0 * theta(ts))
+    mdf = MDF()
+    mdf.append([Signal(2.5 + 2.5 * np.sin(36 * theta(tp)), tp, name="pickup", unit="V")])
+    mdf.append([Signal((w0 + alpha * tp) * 30 / math.pi, tp, name="n", unit="rpm")])
+    mdf.append([Signal(torque, ts, name="torque", unit="Nm")])
+    path = Path(mdf.save(tmp_path / "run.mf4", overwrite=True))
+    mdf.close()
+    pulses = runner.invoke(app, ["orders", str(path), "--speed-channel", "pickup",
+                                 "--pulses-per-rev", "36", "--channel", "torque", "--order",
+                                 "1.5", "--json"])
+    assert pulses.exit_code == 0, pulses.output
+    a = json.loads(pulses.output)["orders"]["1.5"]
+    b = orders_json(path)["orders"]["1.5"]
+    assert a["unit"] == "N*m"
+    assert np.allclose(a["amplitude"], 5.0, rtol=0.005) and np.allclose(b["amplitude"], 5.0,
+                                                                        rtol=0.005)
+    assert np.max(np.abs(np.subtract(a["phase_rad"], b["phase_rad"]))) < 0.01
