@@ -232,3 +232,22 @@ def test_result_round_trip_plots_and_repr(tmp_path):
     fig = res.plot(vehicle=load_vehicle("reference-6cyl"), gear=2)
     assert any("mode 1" in t.get_text() for t in fig.legends[0].get_texts())
     assert len(res.plot("cuts").axes) == 2
+
+
+def test_close_orders_leak_in_windows_and_the_vold_kalman_filter_separates_them():
+    """Orders 1.5 (2) and 1.6 (1), 0.1 apart: closer than 2/revs = 0.25, the windowed transform
+    shows their beat (more than 10 % ripple on the weaker order), as documented; the joint
+    Vold-Kalman filter (bandwidth 1 Hz) reads both within 2 % and 0.02 rad away from its end
+    transients (the middle 80 % of the record)."""
+    from drivetrain.analysis.orders import vold_kalman
+
+    run = RunUp(1000, 3000, 10.0, 2000.0)
+    x = signal(run, [(1.5, 2.0, 0.3), (1.6, 1.0, -1.0)])
+    windowed = analyse(run, x, [1.5, 1.6])
+    assert np.max(np.abs(windowed["amplitude"].values[1] - 1.0)) > 0.1
+    theta = crank_phase(run.t, run.t, run.omega(run.t))
+    amp, phase = vold_kalman(run.t, x, theta, [1.5, 1.6], bandwidth_hz=1.0)
+    mid = slice(run.t.size // 10, 9 * run.t.size // 10)
+    for j, (a, phi) in enumerate([(2.0, 0.3), (1.0, -1.0)]):
+        assert np.max(np.abs(amp[j, mid] / a - 1)) < 0.02
+        assert np.max(np.abs(wrap(phase[j, mid] - phi))) < 0.02

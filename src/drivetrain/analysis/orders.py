@@ -53,7 +53,7 @@ if TYPE_CHECKING:
 
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["OrderAnalysis", "crank_phase", "order_analysis", "pulse_phase"]
+__all__ = ["OrderAnalysis", "crank_phase", "order_analysis", "pulse_phase", "vold_kalman"]
 
 LOWPASS_ORDER = 8
 """Order of the Butterworth anti-alias filter (applied forwards and backwards)."""
@@ -159,6 +159,59 @@ def pulse_phase(t: np.ndarray, t_pulse: np.ndarray, pulses: np.ndarray, pulses_p
     angle = 2.0 * math.pi * np.arange(-2, edges.size - 2) / pulses_per_rev
     theta = PchipInterpolator(edges, angle)(t)
     return np.asarray(theta - theta[0])
+
+
+def vold_kalman(t: np.ndarray, values: np.ndarray, theta: np.ndarray, orders: Sequence[float],
+                *, bandwidth_hz: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Envelopes of orders by a joint second-generation Vold-Kalman filter (2 poles).
+
+    The signal is modelled as ``y(n) = sum_k x_k(n) exp(i k theta(n)) + noise`` with slowly
+    varying complex envelopes ``x_k``: their second differences are small (structural equation
+    ``x_k(n) - 2 x_k(n+1) + x_k(n+2) = eps``; Tuma 2005, eq. (3)). Minimising
+    ``|y - sum_k c_k x_k|^2 + r^2 sum_k |D2 x_k|^2`` gives the sparse linear system
+    ``(r^2 D2^T D2 + I) x_k + sum_{j != k} conj(c_k) c_j x_j = conj(c_k) y`` for all orders at once
+    (the coupling terms are what separates close or crossing orders). The weight follows from the
+    half-power bandwidth ``B`` of the filter, ``|H|^2 = 1 / (1 + r^2 (2 - 2 cos w)^2)`` = 1/2 at
+    ``w = pi B / fs``: ``r = 1 / (2 - 2 cos(pi B / fs))``. The image of a real signal's order at
+    ``-k`` lies ``2 k`` orders away and is rejected by the same low-pass.
+
+    Parameters
+    ----------
+    t, values
+        The torsional channel (evenly sampled).
+    theta
+        Crank angle at ``t`` [rad].
+    orders
+        Orders to separate.
+    bandwidth_hz
+        Half-power bandwidth of the filter [Hz]: the envelope follows amplitude changes slower
+        than about this.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Amplitude and phase ``(K, N)`` per order and sample, ``x = A cos(k theta + phase)``.
+        The first and last ``~fs / bandwidth_hz`` samples carry the filter's end transients.
+    """
+    from scipy import sparse
+    from scipy.sparse.linalg import spsolve
+
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(values, dtype=float) - float(np.mean(values))
+    n = y.size
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if not 0.0 < bandwidth_hz < fs / 4.0:
+        raise ParameterError("must be positive and below a quarter of the sample rate",
+                             key="bandwidth_hz", value=bandwidth_hz)
+    r = 1.0 / (2.0 - 2.0 * math.cos(math.pi * bandwidth_hz / fs))
+    d2 = sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(n - 2, n))
+    block = (r**2 * (d2.T @ d2) + sparse.identity(n)).astype(complex)
+    carriers = [np.exp(1j * float(k) * np.asarray(theta, dtype=float)) for k in orders]
+    rows = [[block if i == j else sparse.diags(np.conj(ci) * cj)
+             for j, cj in enumerate(carriers)] for i, ci in enumerate(carriers)]
+    rhs = np.concatenate([np.conj(c) * y for c in carriers])
+    sol = spsolve(sparse.bmat(rows, format="csc"), rhs).reshape(len(carriers), n)
+    return 2.0 * np.abs(sol), np.angle(sol)
 
 
 def _covers(t: np.ndarray, t_ref: np.ndarray, source: str | None, key: str) -> None:
