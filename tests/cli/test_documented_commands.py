@@ -86,13 +86,15 @@ def _producer(argv: list[str]) -> list[str] | None:
 
 @pytest.fixture(scope="session")
 def example_inputs(tmp_path_factory) -> Path:
-    """examples/data and the sweep specs of examples/sweeps, with run.mf4 written by its
-    script."""
+    """examples/data and the sweep specs of examples/sweeps, with run.mf4 and runup.csv written
+    by their scripts."""
     folder = tmp_path_factory.mktemp("example-inputs")
     for path in [*DATA.iterdir(), *(ROOT / "examples" / "sweeps").iterdir()]:
         if path.is_file() and path.suffix != ".py":
             shutil.copy(path, folder / path.name)
     subprocess.run([sys.executable, str(DATA / "make_measurement.py"), str(folder)], check=True,
+                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, str(DATA / "make_runup.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     return folder
 
@@ -104,9 +106,16 @@ def _run(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
 
 
 def _params():
+    """Every documented line; in the quick loop (``-m "not slow"``) the first line of each
+    (sub)command and every ``--help``, the other lines of a command (other flags of the same
+    code, each a Python start-up of seconds) only in the full run, as CI's."""
+    seen: set[tuple[str, ...]] = set()
     for line in DOCUMENTED:
         argv = argv_of(line)
-        slow = len(argv) > 1 and argv[1] in SLOW_COMMANDS
+        command = tuple(argv[1:3] if argv[1:2] == ["simulate"] else argv[1:2])
+        slow = (len(argv) > 1 and argv[1] in SLOW_COMMANDS) or (
+            command in seen and "--help" not in argv)
+        seen.add(command)
         yield pytest.param(line, id=line, marks=[pytest.mark.slow] if slow else [])
 
 

@@ -20,7 +20,7 @@ from drivetrain.methodology import (
     variation_for_targets,
 )
 from drivetrain.methodology.use_cases import default_use_cases
-from methodology.support import frequencies, reference, scaled
+from methodology.support import eigen_rtol, frequencies, reference, scaled
 
 
 def _dominated_brute(values):
@@ -105,10 +105,16 @@ def test_pareto_grid_frequencies_are_exact(front):
     car = reference()
     d = front.dataset
     grid = _grid_objectives(car, [("c7", "c8"), ("c2",)], math.log(3.0), 21)
-    np.testing.assert_allclose(d["objective"].values, grid, atol=1e-10)
+    # both sides are sign ln(f/f0) with the same f0, f from two eigensolvers, each within
+    # eigen_rtol (LAPACK's bound) of the exact f; ln f errs by the relative error of f. Within
+    # the factors 1/3..3 of the grid, w^2_max grows and w^2 falls at most 3-fold (Rayleigh's
+    # quotient), so the bound of the nominal vehicle grows at most 9-fold
+    cases = resolve_use_cases(car, default_use_cases(car))
+    rtol = np.array([eigen_rtol(car, c.gear)[c.index] for c in cases])
+    np.testing.assert_allclose(d["objective"].values, grid, rtol=0, atol=2 * 9 * rtol.max())
     centre = int(np.flatnonzero(np.all(d["log_factor"].values == 0.0, axis=1))[0])
-    np.testing.assert_allclose(d["frequency"].values[centre], d["original"].values,
-                               rtol=1e-12)
+    # the unchanged vehicle: two solvers, each within eigen_rtol
+    assert np.all(np.abs(d["frequency"].values[centre] / d["original"].values - 1) <= 2 * rtol)
     assert np.all(d["mac"].values > 0.5) and np.all(d["mac"].values <= 1 + 1e-12)
 
 
@@ -207,9 +213,17 @@ def test_measures_cli_says_not_reachable(tmp_path):
 def test_tradeoff_summary_says_when_nothing_helps_every_use_case():
     car = reference()
     # c2 alone: the brute-force grid finds no factor that improves both use cases
-    grid = _grid_objectives(car, [("c2",)], math.log(4.0), 21)
-    assert float(np.max(np.min(grid, axis=1))) <= 1e-12
     trade = best_tradeoff(car, ["c2"], max_factor=4.0)
+    # the solvers' accuracy of the smallest improvement (LAPACK's eigenvalue bound n eps w^2_max
+    # / w^2_1 with w^2_max / w^2_1 ~ 1.1e5 in 1st gear, plus SLSQP's ftol): ~1e-10, far below
+    # any improvement worth reporting, far above the 1e-11 round-off that x = 1 comes back with
+    accuracy = trade.dataset.attrs["improvement_accuracy"]
+    assert 1e-11 < accuracy < 1e-9
+    # the grid's x = 1 point differs from f0 only by eigensolver round-off (scipy.linalg.eigh
+    # here, the chain solver there), bounded by that same accuracy
+    grid = _grid_objectives(car, [("c2",)], math.log(4.0), 21)
+    assert float(np.max(np.min(grid, axis=1))) <= accuracy
+    assert abs(trade.dataset.attrs["balanced_improvement"]) <= accuracy
     assert trade.summary()[0].startswith("no variation of c2 within x/4 improves every use case")
     # the mod1 pair does: the summary gives the factor every use case moves by, and the bound
     trade = best_tradeoff(car, ["c7+c8", "c2"], max_factor=4.0)
