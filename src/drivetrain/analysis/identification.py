@@ -282,32 +282,22 @@ class ModalIdentification(DatasetResult):
 
     def plot(self, fig: Any = None) -> Any:
         """The stabilisation diagram: frequency and damping ratio of the poles over the model
-        order, stable poles filled, the chosen order and the modes marked."""
-        import matplotlib.pyplot as plt
+        order, stable poles filled, the chosen order and the modes marked
+        (:func:`drivetrain.plotting.identification.stabilisation_figure`).
 
-        if fig is None:
-            fig = plt.figure(figsize=(9, 4.5))
-        ax_f, ax_z = fig.subplots(1, 2, sharey=True)
-        ds = self.dataset
-        order = ds["pole_order"].values
-        stable = ds["pole_stable"].values.astype(bool)
-        for ax, var in ((ax_f, "pole_frequency"), (ax_z, "pole_damping")):
-            x = ds[var].values
-            ax.scatter(x[~stable], order[~stable], s=10, facecolors="none", edgecolors="0.6",
-                       label="pole")
-            ax.scatter(x[stable], order[stable], s=14, color="C0", label="stable pole")
-            ax.axhline(ds.attrs["order"], color="C3", lw=0.8, ls="--", label="chosen order")
-        ax_f.scatter(self.frequencies_hz, np.full(self.frequencies_hz.size, ds.attrs["order"]),
-                     marker="x", s=60, color="C3", label="mode")
-        ax_z.scatter(self.damping_ratios, np.full(self.damping_ratios.size, ds.attrs["order"]),
-                     marker="x", s=60, color="C3")
-        ax_f.set_xlim(ds.attrs["band_low"], ds.attrs["band_high"])
-        ax_f.set_xlabel("frequency [Hz]")
-        ax_z.set_xlabel("damping ratio [-]")
-        ax_f.set_ylabel("model order")
-        ax_f.legend(fontsize="x-small")
-        fig.suptitle(f"stabilisation diagram: {ds.attrs['channel']}")
-        return fig
+        Parameters
+        ----------
+        fig
+            A matplotlib figure to draw into (default: a new one).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure.
+        """
+        from drivetrain.plotting.identification import stabilisation_figure
+
+        return stabilisation_figure(self, fig)
 
 
 def _check(t: np.ndarray, y: np.ndarray, start: float | None, end: float | None,

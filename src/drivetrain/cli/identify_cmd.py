@@ -100,15 +100,13 @@ def identify(
 
 
 def _write(out: Path, result: ModalIdentification) -> None:
-    from matplotlib.figure import Figure
-
     from drivetrain.io import atomic_output_dir
     from drivetrain.plotting.save import figure_bytes
 
     with user_errors(), atomic_output_dir(out) as tmp:
         (tmp / "identification.json").write_text(json.dumps(result.to_dict(), indent=2) + "\n",
                                                  encoding="utf-8")
-        (tmp / "stabilisation.png").write_bytes(figure_bytes(result.plot(Figure()), "png",
+        (tmp / "stabilisation.png").write_bytes(figure_bytes(result.plot(), "png",
                                                              dpi=110))
 
 
