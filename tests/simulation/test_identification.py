@@ -60,6 +60,15 @@ def test_noise_free_recovery_is_exact():
     assert np.allclose(result.dataset["phase"].values, truth[:, 3], atol=1e-8)
 
 
+def test_docstring_examples():
+    import doctest
+
+    from drivetrain.analysis import identification
+
+    failures, tried = doctest.testmod(identification)
+    assert tried > 0 and failures == 0
+
+
 def test_pencil_poles_of_a_single_mode():
     t = np.arange(400) * 0.01
     s = matrix_pencil_poles(np.exp(-0.7 * t) * np.sin(9.0 * t), 0.01, 2)

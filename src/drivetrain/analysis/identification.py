@@ -209,8 +209,10 @@ class ModalIdentification(DatasetResult):
     >>> t = np.arange(0, 4, 0.005)
     >>> y = 1.0 + np.exp(-0.02 * 2 * np.pi * 3 * t) * np.cos(2 * np.pi * 3 * t)
     >>> ident = identify_modes(t, y, band=(1.0, 20.0), bootstrap=20)
-    >>> [round(f, 4) for f in ident.frequencies_hz]
-    [2.9994]
+    >>> [round(float(f), 6) for f in ident.frequencies_hz]
+    [3.0]
+    >>> [round(float(z), 6) for z in ident.damping_ratios]  # 0.02 / sqrt(1 + 0.02**2)
+    [0.019996]
     """
 
     @property
