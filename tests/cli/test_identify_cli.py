@@ -57,6 +57,19 @@ def test_json_schema_and_values(tipin):
     assert lo <= mode["frequency_hz"] <= hi
 
 
+def test_json_is_strict_without_bootstrap(tipin):
+    result = runner.invoke(app, ["identify", str(tipin), "--channel", "sideshaft torque",
+                                 "--start", "0.55", "--band", "1:20", "--json",
+                                 "--bootstrap", "0"])
+    assert result.exit_code == 0, result.output
+
+    def refuse(name):
+        raise AssertionError(f"not JSON: {name}")
+
+    data = json.loads(result.output, parse_constant=refuse)
+    assert data["modes"][0]["frequency_ci_hz"] == [None, None]
+
+
 def test_out_writes_json_and_figure(tipin, tmp_path):
     out = tmp_path / "ident"
     result = runner.invoke(app, ["identify", str(tipin), "--channel", "sideshaft torque",

@@ -244,7 +244,8 @@ class ModalIdentification(DatasetResult):
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: ``{"channel": ..., "modes": [{"frequency_hz", "damping_ratio",
-        "amplitude", "phase_rad", "frequency_ci_hz", "damping_ci"}], ...}``."""
+        "amplitude", "phase_rad", "frequency_ci_hz", "damping_ci"}], ...}`` (an interval
+        without bootstrap is ``[null, null]``)."""
         ds = self.dataset
         modes = []
         for i in range(ds.sizes["mode"]):
@@ -253,8 +254,8 @@ class ModalIdentification(DatasetResult):
                 "damping_ratio": float(ds["damping_ratio"][i]),
                 "amplitude": float(ds["amplitude"][i]),
                 "phase_rad": float(ds["phase"][i]),
-                "frequency_ci_hz": [float(v) for v in ds["frequency_ci"][i].values],
-                "damping_ci": [float(v) for v in ds["damping_ci"][i].values],
+                "frequency_ci_hz": [_number(v) for v in ds["frequency_ci"][i].values],
+                "damping_ci": [_number(v) for v in ds["damping_ci"][i].values],
             })
         attrs = ds.attrs
         return json_ready({
@@ -300,6 +301,11 @@ class ModalIdentification(DatasetResult):
         from drivetrain.plotting.identification import stabilisation_figure
 
         return stabilisation_figure(self, fig)
+
+
+def _number(value: Any) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 def _check(t: np.ndarray, y: np.ndarray, start: float | None, end: float | None,

@@ -104,8 +104,8 @@ def _write(out: Path, result: ModalIdentification) -> None:
     from drivetrain.plotting.save import figure_bytes
 
     with user_errors(), atomic_output_dir(out) as tmp:
-        (tmp / "identification.json").write_text(json.dumps(result.to_dict(), indent=2) + "\n",
-                                                 encoding="utf-8")
+        text = json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n"
+        (tmp / "identification.json").write_text(text, encoding="utf-8")
         (tmp / "stabilisation.png").write_bytes(figure_bytes(result.plot(), "png",
                                                              dpi=110))
 
