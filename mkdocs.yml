@@ -69,6 +69,7 @@ nav:
       - Forced response: guide/forced-response.md
       - Time simulation and measurements: guide/simulation.md
       - Order analysis of run-ups: guide/orders.md
+      - Modes and damping from measurements: guide/identification.md
       - Drivability manoeuvres and metrics: drivability-manoeuvres.md
       - Engine model: guide/engine.md
       - Study report: guide/report.md

@@ -30,6 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.response_cmd",
     "drivetrain.cli.sweep_cmd",
     "drivetrain.cli.orders_cmd",
+    "drivetrain.cli.identify_cmd",
 )
 
 
