@@ -401,6 +401,11 @@ ROUND_TRIPPED = {
     "drivetrain.response.verification:TimeComparison",
     "drivetrain.engine.result:EngineResult",
     "drivetrain.sweep.result:SweepResult",
+    # round-trip tests beside their analyses: tests/analysis/test_orders.py
+    # (test_result_round_trip_plots_and_repr), tests/simulation/test_identification.py
+    # (test_result_round_trip_dataframe_and_repr)
+    "drivetrain.analysis.orders:OrderAnalysis",
+    "drivetrain.analysis.identification:ModalIdentification",
 }
 
 
