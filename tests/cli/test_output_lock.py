@@ -14,11 +14,10 @@ import textwrap
 import pytest
 from typer.testing import CliRunner
 
+from cli.test_outputs import COMMANDS_WITH_OUT
 from drivetrain.cli import app
 from drivetrain.io.atomic import atomic_output_dir
 from drivetrain.io.outputs import MARKER, lock_output_dir, release_output_dir
-
-from .test_outputs import COMMANDS_WITH_OUT
 
 runner = CliRunner()
 

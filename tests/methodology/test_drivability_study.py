@@ -16,8 +16,8 @@ from drivetrain.report.study import run_study
 from drivetrain.report.verification import DrivabilitySection
 from drivetrain.simulation import TipIn, TorqueInput, simulate
 from drivetrain.vehicles import load_vehicle
-from tests.methodology.support import REFERENCE_FILE
-from tests.methodology.test_verification import FakeEngine
+from methodology.support import REFERENCE_FILE
+from methodology.test_verification import FakeEngine
 
 CAR = load_vehicle("reference-6cyl")
 FILE = tomllib.loads(REFERENCE_FILE.read_text(encoding="utf-8"))
