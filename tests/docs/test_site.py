@@ -29,6 +29,7 @@ def _build(tmp_path: Path, run_examples: bool) -> subprocess.CompletedProcess[st
                           check=False)
 
 
+@pytest.mark.slow  # mkdocs build of the whole site, ~10 s: the full run (CI) builds it
 def test_site_builds_strict(tmp_path):
     done = _build(tmp_path, run_examples=False)
     assert done.returncode == 0, done.stderr[-3000:]

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from drivetrain.sweep import run
 from sweep.support import modal_spec
@@ -58,6 +59,7 @@ def _dask_cli() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "dask"]
 
 
+@pytest.mark.slow  # a real scheduler and workers, ~8 s: the full run (CI) starts them
 def test_dask_cluster_equals_the_local_run(tmp_path):
     from distributed import Client
 
