@@ -18,6 +18,13 @@ ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 DATA = ROOT / "examples" / "data"
 SLOW_COMMANDS = {"study", "verify", "engine"}  # the engine kernel or a full study
+# commands whose documented run takes 4-15 s (a time simulation, a second producer run, a
+# bootstrap): the full run executes them as printed, the quick loop has their in-process
+# tests (tests/cli/test_drivability_commands.py, test_identify_cli.py, test_orders_command.py,
+# tests/sweep, tests/methodology)
+QUICK_LOOP_SKIPS = {("simulate", "steady"), ("simulate", "compare"), ("simulate", "tip-out"),
+                    ("simulate", "launch"), ("simulate", "shift"), ("identify",), ("campbell",),
+                    ("sweep",), ("sensitivity",), ("orders",)}
 
 
 def readme_commands(text: str) -> list[str]:
@@ -114,7 +121,8 @@ def _params():
         argv = argv_of(line)
         command = tuple(argv[1:3] if argv[1:2] == ["simulate"] else argv[1:2])
         slow = (len(argv) > 1 and argv[1] in SLOW_COMMANDS) or (
-            command in seen and "--help" not in argv)
+            command in seen and "--help" not in argv) or (
+            command in QUICK_LOOP_SKIPS and "--help" not in argv)
         seen.add(command)
         yield pytest.param(line, id=line, marks=[pytest.mark.slow] if slow else [])
 

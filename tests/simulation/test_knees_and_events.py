@@ -43,12 +43,14 @@ def test_two_stage_spring_keeps_its_energy(method):
     assert _drift(curve, tight) < 1e-6
     # at the default tolerances no spring keeps 1e-6: the linear springs of either stage
     # drift by 0.9e-4 .. 5e-4 over these 100 periods (rtol 1e-6 per step, every step of the
-    # explicit pair dissipating). The two-stage spring stays within 4 x the stiffer stage's
-    # linear drift (measured 2.6 x rk43, 0.5 x dopri5); with the knees inside the steps it
-    # lost 0.73 % (rk43), 0.17 % (dopri5).
+    # explicit pair dissipating). The knees add nothing to that: steps end at the predicted
+    # knee, so the state at the event comes from a step, not from the dense output, and the
+    # two-stage spring drifts less than the stiffer stage alone (measured 0.82 x rk43, 0.68 x
+    # dopri5; with the event state from the dense output 2.6 x and 0.5 x; with the knees inside
+    # the steps it lost 0.73 % and 0.17 %).
     default = CompiledSolver(method=method)
     linear = max(_drift(Spring("k", "j", "ground", c), default) for c in (C1, 2 * C1))
-    assert _drift(curve, default) < 4.0 * linear
+    assert _drift(curve, default) < linear
 
 
 @pytest.mark.parametrize("method", METHODS)

@@ -18,12 +18,12 @@ FIXED = k.TIRE_FIELDS + k.VEHICLE_FIELDS + k.WHEEL_FIELDS + k.DRIVE_FIELDS
 
 
 def _sizes_and_blocks(rng: np.random.Generator, m: int, n: int, nw: int, nnz: int, nnz_w: int):
-    nl, nf, nc, ncap, ncur, ndrv = (int(v) for v in rng.integers(0, 4, 6))
+    nl, nf, nc, ncap, ncur, ndrv, nh = (int(v) for v in rng.integers(0, 4, 7))
     sizes = {"m": m, "n": n, "nw": nw, "mass_diag": int(rng.integers(2)),
              "has_vehicle": int(rng.integers(2)), "nnz": nnz, "nnz_w": nnz_w, "n_lash": nl,
              "n_fric": nf, "n_char": nc, "n_cap": ncap, "n_curve": ncur,
              "nu": int(rng.integers(0, 2)) * nw, "n_led": int(rng.integers(0, 2)) * (3 + 2 * nf),
-             "n_drv": ndrv}
+             "n_drv": ndrv, "n_harm": nh}
     ints = {"g_ptr": m + 1, "g_idx": nnz, "gt_ptr": n + 1, "gt_idx": nnz, "w_ptr": nw + 1,
             "w_idx": nnz_w, "kind": m, "ref": m, "fr_spring": nf, "fr_dof": nf,
             "cap_ptr": nf + 1,
@@ -32,7 +32,7 @@ def _sizes_and_blocks(rng: np.random.Generator, m: int, n: int, nw: int, nnz: in
               "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w, "lash_half": nl, "fr_k": nf,
               "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf, "cap_t": ncap,
               "cap_v": ncap, "ch_angle": ncur, "ch_torque": ncur, "drv_t": ndrv, "drv_v": ndrv,
-              "drv_map": m if ndrv else 0}
+              "drv_map": m if ndrv else 0, "drv_h": 3 * nh}
     blocks = {name: rng.integers(-1000, 1000, size) for name, size in ints.items()}
     blocks |= {name: rng.standard_normal(size) for name, size in floats.items()}
     return sizes, blocks

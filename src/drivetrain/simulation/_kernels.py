@@ -190,12 +190,13 @@ FP_FIXED = O_DRIVE + len(DRIVE_FIELDS)
 # ip = [header | variable integer blocks]. The header holds the sizes and the start of every
 # variable block (of ip itself or of fp), so no kernel computes an offset.
 IP_SIZES = ("m", "n", "nw", "mass_diag", "has_vehicle", "nnz", "nnz_w", "n_lash", "n_fric",
-            "n_char", "n_cap", "n_curve", "nu", "n_led", "n_drv")
+            "n_char", "n_cap", "n_curve", "nu", "n_led", "n_drv", "n_harm")
 """Springs, generalised coordinates, tires, diagonal mass (1/0), vehicle (1/0), entries of G,
 entries of the wheel map; backlash springs, friction (Jenkins) elements, tabulated springs,
 entries of the capacity tables, entries of the torque-angle curves; tread deflection states
 (``nw`` with tire relaxation, else 0); the energy-ledger states (:data:`LEDGER`; 0 or
-``3 + 2 n_fric``); the entries of the prescribed-speed table of a driven node (0: none)."""
+``3 + 2 n_fric``); the entries of the prescribed-speed table of a driven node (0: none) and
+the harmonics of its motion."""
 IP_BLOCKS = ("g_ptr", "g_idx", "gt_ptr", "gt_idx", "w_ptr", "w_idx", "kind", "ref", "fr_spring",
              "fr_dof", "cap_ptr", "ch_ptr", "ch_fric")
 """G as CSR (ptr m+1, idx nnz), G^T as CSR (ptr n+1, idx nnz), the wheel map as CSR (ptr nw+1,
@@ -208,7 +209,7 @@ each), the capacity tables as CSR (n_fric + 1), the curves as CSR
 (n_char + 1) and the friction element in parallel with each curve (-1: none; n_char)."""
 FP_BLOCKS = ("g_val", "gt_val", "stiffness", "damping", "minv", "k_eng", "wheel_map", "w_val",
              "lash_half", "fr_k", "fr_d", "fr_ratio", "fr_kappa", "cap_t", "cap_v",
-             "ch_angle", "ch_torque", "drv_t", "drv_v", "drv_map")
+             "ch_angle", "ch_torque", "drv_t", "drv_v", "drv_map", "drv_h")
 """Values of G and G^T (nnz each), c and d (m each), M^-1 (n*n, row major), the engine node map
 k_e (n), the dense wheel map (nw*n, row major), the values of the sparse wheel map (nnz_w).
 Then half the backlash ``b = lash / 2`` (n_lash); per friction element the series stiffness and
@@ -216,15 +217,17 @@ damping, the static-to-kinetic ratio, the centrifugal coefficient ``kappa`` (ref
 of the coordinate ``fr_dof``; n_fric each); the capacity
 tables (times, kinetic capacities; n_cap each); the torque-angle curves (n_curve each); the
 prescribed-speed table of the driven node (times, speeds; n_drv each) and ``d_k = dz_k /
-dphi_p`` of every spring (m, when there is a driven node): ``dz/dt = G w + d omega_p(t)``."""
+dphi_p`` of every spring (m, when there is a driven node): ``dz/dt = G w + d omega_p(t)``; the
+harmonics of the driven node's motion (speed amplitude ``A_h Omega_h`` [rad/s], ``Omega_h``
+[rad/s], phase [rad]; 3 n_harm)."""
 (IP_M, IP_N, IP_NW, IP_MASS_DIAG, IP_HAS_VEHICLE, IP_NNZ, IP_NNZ_W, IP_N_LASH, IP_N_FRIC,
- IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU, IP_N_LED, IP_N_DRV,
+ IP_N_CHAR, IP_N_CAP, IP_N_CURVE, IP_NU, IP_N_LED, IP_N_DRV, IP_N_HARM,
  IP_G_PTR, IP_G_IDX, IP_GT_PTR, IP_GT_IDX, IP_W_PTR, IP_W_IDX, IP_KIND, IP_REF, IP_FR_SPRING,
  IP_FR_DOF, IP_CAP_PTR, IP_CH_PTR, IP_CH_FRIC,
  IP_G_VAL, IP_GT_VAL, IP_STIFFNESS, IP_DAMPING, IP_MINV, IP_K_ENG, IP_WHEEL_MAP,
  IP_W_VAL, IP_LASH_HALF, IP_FR_K, IP_FR_D, IP_FR_RATIO, IP_FR_KAPPA, IP_CAP_T,
  IP_CAP_V, IP_CH_ANGLE, IP_CH_TORQUE, IP_DRV_T, IP_DRV_V,
- IP_DRV_MAP) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
+ IP_DRV_MAP, IP_DRV_H) = range(len(IP_SIZES) + len(IP_BLOCKS) + len(FP_BLOCKS))
 LAW_LINEAR, LAW_LASH, LAW_CLUTCH, LAW_CURVE = 0, 1, 2, 3
 """Spring laws: ``c z + d dz/dt``; the same with a dead zone (backlash); a Jenkins friction
 element (the spring in series with a Coulomb slider: clutch, brake); a tabulated torque-angle
@@ -261,7 +264,8 @@ def _block_sizes(sizes: dict[str, int]) -> dict[str, int]:
             "minv": n * n, "k_eng": n, "wheel_map": nw * n, "w_val": nnz_w,
             "lash_half": nl, "fr_k": nf, "fr_d": nf, "fr_ratio": nf, "fr_kappa": nf,
             "cap_t": ncap, "cap_v": ncap, "ch_angle": ncur,
-            "ch_torque": ncur, "drv_t": ndrv, "drv_v": ndrv, "drv_map": m if ndrv else 0}
+            "ch_torque": ncur, "drv_t": ndrv, "drv_v": ndrv, "drv_map": m if ndrv else 0,
+            "drv_h": 3 * sizes["n_harm"]}
 
 
 def pack(sizes: dict[str, int], fixed: dict[str, float],
@@ -534,13 +538,18 @@ slider (the breakaway jumps included) and of its series damper (:func:`ledger_ra
 
 @njit(cache=True, inline="always")
 def drive_speed(t, ip, fp):
-    """``omega_p(t)`` [rad/s] of the driven node (its prescribed-speed table; 0 without)."""
+    """``omega_p(t)`` [rad/s] of the driven node: its prescribed-speed table plus its
+    harmonics ``sum_h A_h Omega_h cos(Omega_h t + phi_h)``, evaluated exactly (0 without)."""
     nd = ip[IP_N_DRV]
     if nd == 0:
         return 0.0
     o_t = ip[IP_DRV_T]
     o_v = ip[IP_DRV_V]
-    return torque_at(t, fp[o_t:o_t + nd], fp[o_v:o_v + nd], fp[D_DRIVE_PERIOD])
+    w = torque_at(t, fp[o_t:o_t + nd], fp[o_v:o_v + nd], fp[D_DRIVE_PERIOD])
+    o_h = ip[IP_DRV_H]
+    for h in range(ip[IP_N_HARM]):
+        w += fp[o_h + 3 * h] * math.cos(fp[o_h + 3 * h + 1] * t + fp[o_h + 3 * h + 2])
+    return w
 
 
 @njit(cache=True)
@@ -553,6 +562,61 @@ def next_stop(t, tt, period, ip, fp):
         o_t = ip[IP_DRV_T]
         knot = min(knot, next_knot(t, fp[o_t:o_t + nd], fp[D_DRIVE_PERIOD]))
     return knot
+
+
+@njit(cache=True)
+def step_stop(t, y, dy, knot, modes, atol, ip, fp):
+    """``knot`` or, if earlier, the predicted time of the next kink of a non-linear spring, so
+    that no step straddles one: a backlash gap closing on the flank it approaches, a curve
+    reaching the knee its twist approaches, and the end of an overlap in the gap of a backlash
+    spring (the dashpot pulled the contact open while the twist still overlapped the flank;
+    there the ledger's relaxation rate ``c (|z| - b) max(-sign(z) dz/dt, 0)`` and the strain the
+    energy counts have a kink). The first two are events too; ending the step at the predicted
+    time leaves the event a tiny last step, so the state at the event comes from a step, not
+    from the dense output (whose error, ``O(h^4)`` for the cubic Hermite of RK4(3), each knee of
+    a DMF stage would otherwise add to the energy). The prediction is linear in the twist rate
+    and refined by the next step's; a distance below the twist's absolute tolerance ``atol_k``
+    (or ``1e-9`` of the gap or the segment) is left to the event (a kink that close costs
+    ``c atol_k^2``, below the tolerance's own energy)."""
+    nl = ip[IP_N_LASH]
+    nc = ip[IP_N_CHAR]
+    if nl == 0 and nc == 0:
+        return knot
+    stop = knot
+    nf = ip[IP_N_FRIC]
+    o_kind = ip[IP_KIND]
+    o_a = ip[IP_CH_ANGLE]
+    for k in range(ip[IP_M]):
+        kind = ip[o_kind + k]
+        rate = dy[k]
+        if kind == LAW_LASH:
+            e = ip[ip[IP_REF] + k]
+            if modes[e] != 0 or rate == 0.0:
+                continue
+            b = fp[ip[IP_LASH_HALF] + e]
+            s = 1.0 if rate > 0.0 else -1.0
+            floor = max(1e-9 * b, atol[k])
+            over = abs(y[k]) - b
+            away = -(1.0 if y[k] > 0.0 else -1.0) * rate
+            if over > floor and away > 0.0:  # the end of a dashpot-opened overlap
+                stop = min(stop, t + over / away)
+            elif over < -floor:  # in the gap: the flank ahead
+                stop = min(stop, t + (b - s * y[k]) / abs(rate))
+        elif kind == LAW_CURVE:
+            e = ip[ip[IP_REF] + k]
+            lo = ip[ip[IP_CH_PTR] + e]
+            last = ip[ip[IP_CH_PTR] + e + 1] - 2
+            i = lo + modes[nl + nf + e]
+            width = max(1e-9 * (fp[o_a + i + 1] - fp[o_a + i]), atol[k])
+            if rate > 0.0 and i < last:
+                dist = fp[o_a + i + 1] - y[k]
+                if dist > width:
+                    stop = min(stop, t + dist / rate)
+            elif rate < 0.0 and i > lo:
+                dist = y[k] - fp[o_a + i]
+                if dist > width:
+                    stop = min(stop, t - dist / rate)
+    return stop
 
 
 @njit(cache=True)
@@ -1054,7 +1118,10 @@ def ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist):
     Dampers: ``d (dz/dt)^2`` of linear springs, curves and backlash in contact; in the gap of a
     backlash spring whose twist still overlaps the flank (the dashpot pulled the contact open),
     the strain ``c (|z| - b)^2 / 2`` the energy counts relaxes through the dashpot:
-    ``-c (|z| - b) sign(z) dz/dt`` (>= 0 there). External: ``sum_i F_i (r omega_i - v)`` of the
+    ``c (|z| - b) max(-sign(z) dz/dt, 0)`` (the true motion overlaps in the gap only while it
+    moves away from the flank: it closes again before it turns back; a step that overshoots
+    a closing flank before the event cuts it must not book the overshoot, or the dense output
+    of the ledger, a polynomial through that stage, is off by about ``c b_over dz/dt h``). External: ``sum_i F_i (r omega_i - v)`` of the
     tires plus ``(F_drag + F_roll + W sin(theta)) v``. Friction element ``j``: its slider
     ``T (dz/dt - de/dt)`` (0 stuck), its series damper ``d_f (de/dt)^2``. With ``dE/dt`` of
     :meth:`DrivetrainModel.energy` these close ``input = dE/dt + sum of dissipations``."""
@@ -1085,8 +1152,9 @@ def ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist):
                 p_d += fp[o_d + k] * rate * rate
             else:
                 over = abs(y[k]) - fp[ip[IP_LASH_HALF] + e]
-                if over > 0.0:
-                    p_d -= fp[ip[IP_STIFFNESS] + k] * over * (1.0 if y[k] > 0.0 else -1.0) * rate
+                away = -(1.0 if y[k] > 0.0 else -1.0) * rate
+                if over > 0.0 and away > 0.0:
+                    p_d += fp[ip[IP_STIFFNESS] + k] * over * away
         else:
             p_d += fp[o_d + k] * rate * rate
     for j in range(nf):
@@ -1411,7 +1479,7 @@ def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound,
             break
         if h > h_max:
             h = h_max
-        t_stop = min(t_end, knot)
+        t_stop = min(t_end, step_stop(t, y, k[0], knot, modes, atol, ip, fp))
         hit = False
         h_prop = h
         if t + h * (1.0 + 1e-10) >= t_stop:
@@ -1630,7 +1698,7 @@ def integrate_rk43(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, b
             break
         if h > h_max:
             h = h_max
-        t_stop = min(t_end, knot)
+        t_stop = min(t_end, step_stop(t, y, k1, knot, modes, atol, ip, fp))
         hit = False
         h_prop = h
         if t + h * (1.0 + 1e-10) >= t_stop:

@@ -6,8 +6,11 @@ is no degree of freedom) and the twist of every spring on it moves with the impo
 ``phi_p(t)``: ``dz_k/dt = (G w)_k + d_k omega_p(t)``, ``d_k = +1`` (``-1``) for a spring whose
 node ``a`` (``b``) is the driven one. The driver supplies the reaction torque ``R = sum_k d_k
 tau_k`` (the torque that keeps the node on its motion; an infinitely heavy motor) and the work
-``int R omega_p dt`` (the ledger's ``work_input``). Its angle is the exact integral of the
-speed table, which is piecewise linear in time (held beyond its ends, or periodic).
+``int R omega_p dt`` (the ledger's ``work_input``). The speed is a piecewise-linear table (held
+beyond its ends, or periodic) plus harmonics of the angle, ``phi_p(t) = sum_h A_h sin(Omega_h t
++ phi_h)``, which the compiled kernel evaluates in closed form (a rattle rig's speed
+fluctuation, a bench's sinusoidal twist: no table, no interpolation error); the twists integrate
+the speed exactly as the states integrate everything else.
 """
 
 from __future__ import annotations
@@ -25,7 +28,10 @@ __all__ = ["PrescribedMotion"]
 
 @dataclass(frozen=True)
 class PrescribedMotion:
-    """The speed ``omega_p(t)`` [rad/s] of ``node``, a piecewise-linear table.
+    """The speed ``omega_p(t)`` [rad/s] of ``node``: a piecewise-linear table plus harmonics.
+
+    ``omega_p(t) = table(t) + sum_h A_h Omega_h cos(Omega_h t + phi_h)``, ``Omega_h = 2 pi
+    f_h``: the derivative of the angle ``int table dt + sum_h A_h sin(Omega_h t + phi_h)``.
 
     Parameters
     ----------
@@ -37,18 +43,25 @@ class PrescribedMotion:
     period
         Period [s] of the table (0: not periodic; the table then covers exactly one period,
         its last speed equal to its first).
+    harmonics
+        ``(A_h [rad], f_h [Hz], phi_h [rad])`` of the angle's harmonics (none: the table alone).
 
     Examples
     --------
     >>> rig = PrescribedMotion.sinusoid("drive", amplitude=0.03, frequency=1.0)
     >>> round(float(rig.speed(0.0)), 6), rig.period
     (0.188496, 1.0)
+    >>> rattle = PrescribedMotion.harmonic("drive", mean_speed=100.0,
+    ...                                    harmonics=[(0.002, 50.0, 0.0)])
+    >>> round(float(rattle.speed(0.0)), 6)  # 100 + 0.002 * 2 pi 50
+    100.628319
     """
 
     node: str
     times: tuple[float, ...]
     speeds: tuple[float, ...]
     period: float = 0.0
+    harmonics: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, dtype=float)
@@ -61,6 +74,12 @@ class PrescribedMotion:
         if not (math.isfinite(self.period) and self.period >= 0.0):
             raise ParameterError("must not be negative", key="driver.period",
                                  value=self.period, expected="s")
+        for h in self.harmonics:
+            if (len(h) != 3 or not all(math.isfinite(float(x)) for x in h)
+                    or not float(h[1]) > 0.0):
+                raise ParameterError("a harmonic is (amplitude, frequency, phase), finite, "
+                                     "with a positive frequency", key="driver.harmonics",
+                                     value=h, expected="rad, Hz, rad")
 
     @classmethod
     def speed_table(cls, node: str, times: Any, speeds: Any,
@@ -83,13 +102,30 @@ class PrescribedMotion:
         om = 2.0 * math.pi * float(frequency)
         return cls.speed_table(node, t, amplitude * om * np.cos(om * t), period)
 
+    @classmethod
+    def harmonic(cls, node: str, mean_speed: float,
+                 harmonics: Any) -> PrescribedMotion:
+        """A constant speed ``mean_speed`` [rad/s] plus the angle's harmonics
+        ``(A_h [rad], f_h [Hz], phi_h [rad])``, exact in the kernel (a gearbox rattle rig: the
+        input shaft at its mean speed with the firing order's fluctuation)."""
+        if not math.isfinite(float(mean_speed)):
+            raise ParameterError("must be finite", key="driver.mean_speed", value=mean_speed,
+                                 expected="rad/s")
+        rows = tuple(tuple(float(x) for x in h) for h in harmonics)
+        return cls(node, (0.0,), (float(mean_speed),), 0.0, rows)  # type: ignore[arg-type]
+
     def speed(self, t: Any) -> np.ndarray:
-        """``omega_p(t)`` [rad/s] (as the kernel interpolates it)."""
+        """``omega_p(t)`` [rad/s] (as the kernel evaluates it)."""
         tt = np.asarray(self.times, dtype=float)
         x = np.asarray(t, dtype=float)
         if self.period > 0.0:
             x = tt[0] + np.mod(x - tt[0], self.period)
-        return np.interp(x, tt, np.asarray(self.speeds, dtype=float))
+        w = np.interp(x, tt, np.asarray(self.speeds, dtype=float))
+        t_abs = np.asarray(t, dtype=float)
+        for amplitude, frequency, phase in self.harmonics:
+            om = 2.0 * math.pi * frequency
+            w = w + amplitude * om * np.cos(om * t_abs + phase)
+        return w
 
     def check(self, network: Any) -> np.ndarray:
         """``d``: ``dz_k / dphi_p`` of every spring of ``network`` (the driven node must be in

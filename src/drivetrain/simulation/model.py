@@ -485,7 +485,8 @@ class DrivetrainModel:
                  "n_cap": int(nl.blocks["cap_t"].size),
                  "n_curve": int(nl.blocks["ch_angle"].size), "nu": self.nu,
                  "n_led": self.n_led,
-                 "n_drv": len(self.driver.times) if self.driver is not None else 0}
+                 "n_drv": len(self.driver.times) if self.driver is not None else 0,
+                 "n_harm": len(self.driver.harmonics) if self.driver is not None else 0}
         tire = (dict(zip(TIRE_FIELDS, self.tire.b, strict=True)) if self.tire is not None
                 else dict.fromkeys(TIRE_FIELDS, 0.0))
         vehicle = (self.vehicle.kernel_parameters() if self.vehicle is not None
@@ -497,7 +498,10 @@ class DrivetrainModel:
         drv = self.driver
         drive = {"drv_t": np.asarray(drv.times if drv else (), dtype=float),
                  "drv_v": np.asarray(drv.speeds if drv else (), dtype=float),
-                 "drv_map": self.drive_map if drv else np.zeros(0)}
+                 "drv_map": self.drive_map if drv else np.zeros(0),
+                 "drv_h": np.asarray([(a * 2.0 * np.pi * f, 2.0 * np.pi * f, ph)
+                                      for a, f, ph in (drv.harmonics if drv else ())],
+                                     dtype=float)}
         blocks = {"g_ptr": self.csr.ptr, "g_idx": self.csr.idx, "gt_ptr": csc.ptr,
                   "gt_idx": csc.idx, "w_ptr": wcsr.ptr, "w_idx": wcsr.idx,
                   "g_val": self.csr.val, "gt_val": csc.val, "stiffness": self.stiffness,

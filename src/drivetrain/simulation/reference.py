@@ -214,7 +214,7 @@ class ReferenceRHS:
                 over = abs(y[k]) - 0.5 * spring.lash
                 if modes[e] != 0:
                     p_d += spring.damping * rate[k] ** 2
-                elif over > 0.0:
+                elif over > 0.0 and np.sign(y[k]) * rate[k] < 0.0:  # moving away only
                     p_d -= spring.stiffness * over * np.sign(y[k]) * rate[k]
             else:
                 p_d += spring.damping * rate[k] ** 2
