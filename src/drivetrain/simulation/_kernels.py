@@ -1122,7 +1122,8 @@ def ledger_rates(t, y, dy, ip, fp, work, modes, t_eng, reaction, wp, resist):
     moves away from the flank: it closes again before it turns back; a step that overshoots
     a closing flank before the event cuts it must not book the overshoot, or the dense output
     of the ledger, a polynomial through that stage, is off by about ``c b_over dz/dt h``).
-    External: ``sum_i F_i (r omega_i - v)`` of the tires plus ``(F_drag + F_roll + W sin(theta)) v``. Friction element ``j``: its slider
+    External: ``sum_i F_i (r omega_i - v)`` of the tires plus ``(F_drag + F_roll + W
+    sin(theta)) v``. Friction element ``j``: its slider
     ``T (dz/dt - de/dt)`` (0 stuck), its series damper ``d_f (de/dt)^2``. With ``dE/dt`` of
     :meth:`DrivetrainModel.energy` these close ``input = dE/dt + sum of dissipations``."""
     m = ip[IP_M]
