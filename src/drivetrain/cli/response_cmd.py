@@ -43,10 +43,10 @@ def response(
                                 "rest=0.02' (modal; labels match exactly: the whole label, "
                                 "the name after ' / ' or the leading group), "
                                 "'rayleigh=ALPHA,BETA'.")] = "elements",
-    rpm: Annotated[str, typer.Option(
+    rpm: Annotated[str | None, typer.Option(
         "--rpm", help="Engine speeds START:STOP:STEP [rpm], at most 100000 speeds; peaks are "
-                      "refined.")] =
-    "600:7000:12.8",
+                      "refined. Default 600:7000:12.8; with --compare 1500 speeds over the "
+                      "measured range (a given range must lie inside it).")] = None,
     element: Annotated[list[str] | None, typer.Option(
         "--element", help="Springs to report (repeatable); default all.")] = None,
     modify: Annotated[str | None, typer.Option(
@@ -56,11 +56,30 @@ def response(
                            "'linearised' (full model about steady driving).")] = "chain",
     no_refine: Annotated[bool, typer.Option(
         "--no-refine", help="Keep the grid as given (no peak refinement).")] = False,
+    compare: Annotated[Path | None, typer.Option(
+        "--compare", help="Measured run-up (CSV with 'name [unit]' headers or MDF4): draw its "
+                          "order cut over the prediction of one --element, --gear and --order, "
+                          "state the difference at each peak and name the parameters that "
+                          "would close it (needs --speed-channel and --channel).")] = None,
+    speed_channel: Annotated[str | None, typer.Option(
+        "--speed-channel", help="With --compare: the engine speed channel (rpm or rad/s, or "
+                                "a pulse channel with --pulses-per-rev).")] = None,
+    channel: Annotated[str | None, typer.Option(
+        "--channel", help="With --compare: the measured torque channel of --element.")] = None,
+    revs: Annotated[float | None, typer.Option(
+        "--revs", help="With --compare: order-tracking window in revolutions (default 8).")]
+    = None,
+    pulses_per_rev: Annotated[int | None, typer.Option(
+        "--pulses-per-rev", help="With --compare: the speed channel is a pulse train with "
+                                 "this many pulses per revolution.")] = None,
+    top: Annotated[int | None, typer.Option(
+        "--top", help="With --compare: parameters named per peak (default 3).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", callback=check_out_dir,
         help="Results folder (atomic): response.nc, response.json, order_cuts.png, "
-             "map_<element>.png.")] = None,
+             "map_<element>.png; with --compare comparison.json, comparison.nc, "
+             "comparison.png.")] = None,
     force: ForceOpt = False,
 ) -> None:
     """Forced response: torque amplitude of every shaft over engine speed, per order and gear.
@@ -68,18 +87,29 @@ def response(
     Solves (C - Omega^2 M + i Omega D) x = F for every order and speed, Omega = order 2 pi n/60,
     with the excitation on the engine node. Prints the peaks (speed, amplitude, mode; a maximum
     at the first or last speed is marked "edge"). --json nests the amplitudes and phases by gear
-    and order. Examples:
+    and order. --compare draws a measured run-up's order cut over the prediction and names, from
+    the exact amplitude sensitivities, the parameters that would close the difference (first
+    order). Examples:
 
     \b
     drivetrain response --gear 5 --order 1.5 --damping "shuffle=0.1, DMF=0.08, rest=0.02"
     drivetrain response --gear 1 --gear 5 --order 1.5 --order 3 --element c7 --json
-    """
+    drivetrain response --compare runup-model.csv --speed-channel engine_speed --channel torque --element c7 --gear 5 --order 1.5
+    """  # noqa: E501 - an example is one command line
     from drivetrain.response import forced_response, parse_damping
 
+    if compare is not None:
+        _compare(vehicle, gear, order, excitation, damping, rpm, element, modify, boundary,
+                 as_json, out, compare, speed_channel, channel, revs, pulses_per_rev, top)
+        return
+    rpm = "600:7000:12.8" if rpm is None else rpm
     flags = {"rpm": ("--rpm", rpm), "orders": ("--order", None),
              "excitation": ("--excitation", excitation), "damping": ("--damping", damping),
              "boundary": ("--boundary", boundary)}
     with user_errors():
+        from drivetrain.cli.response_compare import refuse_stray_flags
+
+        refuse_stray_flags(speed_channel, channel, revs, pulses_per_rev, top)
         with as_flags(flags):
             model = parse_damping(damping)
         car = vehicle_from_cli(vehicle, modify)
@@ -111,6 +141,29 @@ def response(
         print_json(data)
         return
     _print(result, data)
+
+
+def _compare(vehicle: str, gear: list[int] | None, order: list[float] | None, excitation: str,
+             damping: str, rpm: str | None, element: list[str] | None, modify: str | None,
+             boundary: str, as_json: bool, out: Path | None, compare: Path,
+             speed_channel: str | None, channel: str | None, revs: float | None,
+             pulses_per_rev: int | None, top: int | None) -> None:
+    from drivetrain.cli.response_compare import CompareFlags, compare_run, report
+    from drivetrain.response import parse_damping
+
+    flags: dict[str, tuple[str, object]] = {
+        "rpm": ("--rpm", rpm), "orders": ("--order", None),
+        "excitation": ("--excitation", excitation), "damping": ("--damping", damping),
+        "boundary": ("--boundary", boundary)}
+    cflags = CompareFlags(compare, speed_channel, channel, 8.0 if revs is None else revs,
+                          pulses_per_rev, 3 if top is None else top)
+    with user_errors():
+        with as_flags(flags):
+            model = parse_damping(damping)
+        car = vehicle_from_cli(vehicle, modify)
+        result = compare_run(cflags, car, list(gear) if gear else [5], order, element,
+                             excitation, model, rpm, boundary, flags)
+    report(result, out, as_json, cflags.top)
 
 
 def _write(out: Path, result, data: dict, springs: list[str] | None) -> None:
