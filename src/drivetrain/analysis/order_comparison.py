@@ -8,7 +8,8 @@ Method
    the interior local maxima of ``ln A`` with a prominence of at least ``prominence``
    (default 0.1: the peak stands 10.5 % above the higher of its two bases,
    :func:`scipy.signal.peak_prominences`; a peak cut by the record's edge without that drop on
-   its edge side is not compared) and an amplitude of at least 1 % of the largest (:func:`scipy.signal.find_peaks`); the speed and amplitude of each are
+   its edge side is not compared) and an amplitude of at least 1 % of the largest
+   (:func:`scipy.signal.find_peaks`); the speed and amplitude of each are
    refined by the parabola through ``ln A`` at the three windows around the maximum (exact for
    a Gaussian peak, a small correction on the window grid).
 2. **Prediction.** The forced response (:func:`drivetrain.response.forced_response`) of the
