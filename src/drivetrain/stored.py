@@ -32,6 +32,7 @@ MODULES: dict[str, str] = {m: m for m in (
     # tests/results/test_result_file_security.py against what importing the package registers)
     "drivetrain.analysis.comparison",
     "drivetrain.analysis.orders",
+    "drivetrain.analysis.order_comparison",
     "drivetrain.analysis.identification",
     "drivetrain.chassis.longitudinal",
     "drivetrain.engine.combustion",

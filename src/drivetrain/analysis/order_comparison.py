@@ -10,8 +10,8 @@ Method
    :func:`scipy.signal.peak_prominences`; a peak cut by the record's edge without that drop on
    its edge side is not compared) and an amplitude of at least 1 % of the largest
    (:func:`scipy.signal.find_peaks`); the speed and amplitude of each are
-   refined by the parabola through ``ln A`` at the three windows around the maximum (exact for
-   a Gaussian peak, a small correction on the window grid).
+   the vertex of the least-squares parabola through ``ln A`` of the windows within 3 % of the
+   maximum (at least the three around it; exact for a Gaussian peak, second order for any).
 2. **Prediction.** The forced response (:func:`drivetrain.response.forced_response`) of the
    same spring, gear and order over the measured speed range, peaks refined to their exact speed
    (``refine=True``); the windows' speeds are part of the grid, so that the prediction at every
@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from drivetrain.errors import ParameterError
-from drivetrain.results import DatasetResult
+from drivetrain.results import DatasetResult, json_ready
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -84,6 +84,9 @@ place on the window grid adds to it; ``tests/analysis/test_order_comparison.py``
 on the unmodified model)."""
 SPEED_STEP = 1e-4
 """Step in ``ln n`` of the central differences of the peak-speed sensitivity."""
+PEAK_TOP = 0.03
+"""Windows within this of the maximum of ``ln A`` (3 %) take part in the fit of a peak's vertex:
+a broad peak is located by many windows (averaging the noise), a sharp one by three."""
 MAX_FACTOR = 2.0
 """A parameter that would need a factor beyond ``[1 / MAX_FACTOR, MAX_FACTOR]`` is ranked after
 all that need less: a first-order extrapolation that far is not credible."""
@@ -163,13 +166,22 @@ def _peaks(amp: np.ndarray, prominence: float) -> np.ndarray:
 
 
 def _refine(rpm: np.ndarray, amp: np.ndarray, i: int) -> tuple[float, float]:
-    """Parabola through ``ln A`` at the three points around the maximum ``i``."""
-    x, y = rpm[i - 1:i + 2], np.log(np.maximum(amp[i - 1:i + 2], 1e-300))
-    c2, c1, c0 = np.polyfit(x - x[1], y, 2)
+    """Least-squares parabola through ``ln A`` of the contiguous windows around the maximum
+    ``i`` within :data:`PEAK_TOP` of it (at least the three around it): its vertex."""
+    log_amp = np.log(np.maximum(amp, 1e-300))
+    lo, hi = i, i
+    floor = log_amp[i] - PEAK_TOP
+    while lo > 0 and log_amp[lo - 1] >= floor:
+        lo -= 1
+    while hi < amp.size - 1 and log_amp[hi + 1] >= floor:
+        hi += 1
+    lo, hi = min(lo, i - 1), max(hi, i + 1)
+    x, y = rpm[lo:hi + 1] - rpm[i], log_amp[lo:hi + 1]
+    c2, c1, c0 = np.polyfit(x, y, 2)
     if not c2 < 0.0:
         return float(rpm[i]), float(amp[i])
-    dx = float(np.clip(-c1 / (2.0 * c2), x[0] - x[1], x[2] - x[1]))
-    return float(x[1] + dx), float(math.exp(c0 + c1 * dx + c2 * dx * dx))
+    dx = float(np.clip(-c1 / (2.0 * c2), x[0], x[-1]))
+    return float(rpm[i] + dx), float(math.exp(c0 + c1 * dx + c2 * dx * dx))
 
 
 def _match(pred_rpm: Sequence[float], pred_amp: Sequence[float], meas_rpm: Sequence[float],
@@ -605,7 +617,7 @@ class OrderComparison(DatasetResult):
                 "speed_channel", "damping", "excitation", "boundary", "rank_by",
                 "sigma_amplitude", "sigma_speed", "first_order")
         rpm = self.dataset["measured_rpm"].values
-        return {**{k: a[k] for k in keys},
+        return {**{k: json_ready(a[k]) for k in keys},
                 "rpm_range": [float(rpm.min()), float(rpm.max())],
                 "peaks": self.peaks(top), "parameters": self.named_parameters(top)}
 
