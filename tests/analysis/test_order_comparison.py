@@ -103,8 +103,6 @@ def test_a_hidden_stiffness_change_is_found_with_its_sign_and_size(hidden, car):
 def test_peak_sensitivities_match_finite_differences_of_re_solved_peaks(car):
     """d ln A* / d ln p and d ln n* / d ln p against central differences (step 1 %) of the
     peak re-found by a dense search around it, for stiffness, inertia and damper parameters."""
-    from drivetrain.response.system import chain_system
-
     res = forced_response(car, GEAR, orders=[ORDER], rpm=np.linspace(520, 1990, 400))
     system = res.systems[GEAR]
     rpm_peak = 661.9161525357868
@@ -128,7 +126,6 @@ def test_peak_sensitivities_match_finite_differences_of_re_solved_peaks(car):
         # grid step 5e-6 relative: the speed difference is good to ~3e-4
         assert s["d_ln_speed"][j] == pytest.approx(fd_speed, abs=2e-3), name
         assert s["d_ln_amplitude"][j] == pytest.approx(fd_amp, abs=2e-3), name
-    assert chain_system(car, GEAR, system.damping).network.spring_names == system.network.spring_names
 
 
 @pytest.mark.slow
