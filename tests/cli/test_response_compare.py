@@ -33,6 +33,7 @@ BASE = ["--speed-channel", "n", "--channel", "torque", "--element", "c7", "--gea
         "--order", "1.5"]
 
 
+@pytest.mark.slow  # the order tracking and the comparison in-process: ~5 s
 def test_json_and_output_folder(runup, tmp_path):
     out = tmp_path / "cmp"
     res = runner.invoke(app, ["response", "--compare", str(runup), *BASE, "--json", "-o",
