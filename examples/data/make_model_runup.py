@@ -5,7 +5,7 @@ The "measured" vehicle is ``reference-6cyl`` with the DMF arc spring ``c2`` soft
 times its value (the hidden change the comparison is to find). In 5th gear its sideshaft ``c7``
 torque at the 1.5th engine order (flat excitation 100 N*m, the file's element dampers) is the
 steady forced response ``X(n)`` of that model, put on a linear run-up from 500 to 2000 rpm in
-20 s sampled at 1 kHz (:func:`drivetrain.analysis.order_comparison.model_runup`):
+20 s sampled at 1 kHz (:func:`drivetrain.response.order_comparison.model_runup`):
 
     T(t) = 200 N*m + Re(X(n(t)) exp(1.5 i theta(t))) + noise (1 N*m, seed 18),
 
@@ -36,7 +36,7 @@ MEAN, NOISE, SEED = 200.0, 1.0, 18  # N*m, N*m
 
 def text() -> str:
     """The CSV text (deterministic)."""
-    from drivetrain.analysis.order_comparison import model_runup
+    from drivetrain.response.order_comparison import model_runup
     from drivetrain.vehicles import load_vehicle
 
     car = load_vehicle("reference-6cyl").modify(HIDDEN)

@@ -32,7 +32,6 @@ MODULES: dict[str, str] = {m: m for m in (
     # tests/results/test_result_file_security.py against what importing the package registers)
     "drivetrain.analysis.comparison",
     "drivetrain.analysis.orders",
-    "drivetrain.analysis.order_comparison",
     "drivetrain.analysis.identification",
     "drivetrain.chassis.longitudinal",
     "drivetrain.engine.combustion",
@@ -57,6 +56,7 @@ MODULES: dict[str, str] = {m: m for m in (
     "drivetrain.network.elements",
     "drivetrain.response.damping",
     "drivetrain.response.excitation",
+    "drivetrain.response.order_comparison",
     "drivetrain.response.result",
     "drivetrain.response.sensitivity",
     "drivetrain.response.system",

@@ -17,7 +17,7 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def runup(tmp_path_factory) -> Path:
     """12 s from 500 to 2000 rpm at 1 kHz: the reference's own c7 torque at order 1.5."""
-    from drivetrain.analysis.order_comparison import model_runup
+    from drivetrain.response.order_comparison import model_runup
     from drivetrain.vehicles import load_vehicle
 
     t, rpm, torque = model_runup(load_vehicle("reference-6cyl"), 5, element="c7", order=1.5,
@@ -47,7 +47,7 @@ def test_json_and_output_folder(runup, tmp_path):
     assert len(data["peaks"]) == 2 and all(p["matched"] for p in data["peaks"])
     for p in data["peaks"]:
         # a fast run-up (12 s): the windows smear the DMF peak (-4.4 %, -1.1 % in speed); the
-        # accuracy of slow run-ups is checked in tests/analysis/test_order_comparison.py
+        # accuracy of slow run-ups is checked in tests/response/test_order_comparison.py
         assert abs(p["amplitude_difference_pct"]) < 6.0 and abs(p["speed_difference_pct"]) < 2.0
         assert len(p["parameters"]) == 3
         assert {"name", "d_amplitude_nm", "d_speed_rpm", "amplitude_factor",

@@ -403,10 +403,10 @@ ROUND_TRIPPED = {
     "drivetrain.sweep.result:SweepResult",
     # round-trip tests beside their analyses: tests/analysis/test_orders.py
     # (test_result_round_trip_plots_and_repr), tests/simulation/test_identification.py
-    # (test_result_round_trip_dataframe_and_repr), tests/analysis/test_order_comparison.py
+    # (test_result_round_trip_dataframe_and_repr), tests/response/test_order_comparison.py
     # (test_result_round_trip_plot_json_and_repr)
     "drivetrain.analysis.orders:OrderAnalysis",
-    "drivetrain.analysis.order_comparison:OrderComparison",
+    "drivetrain.response.order_comparison:OrderComparison",
     "drivetrain.analysis.identification:ModalIdentification",
 }
 

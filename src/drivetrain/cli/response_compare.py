@@ -1,5 +1,5 @@
 """``drivetrain response --compare FILE``: a measured run-up's order cut over the predicted forced
-response of the same spring, gear and order (:mod:`drivetrain.analysis.order_comparison`)."""
+response of the same spring, gear and order (:mod:`drivetrain.response.order_comparison`)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from drivetrain.cli._common import as_flags, check_gear_flag, console, print_jso
 from drivetrain.errors import ParameterError
 
 if TYPE_CHECKING:
-    from drivetrain.analysis.order_comparison import OrderComparison
+    from drivetrain.response.order_comparison import OrderComparison
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,8 @@ def compare_run(flags: CompareFlags, car: Any, gears: list[int], order: list[flo
     ParameterError
         Naming the flag as typed.
     """
-    from drivetrain.analysis.order_comparison import order_comparison
     from drivetrain.cli.orders_cmd import _analyse
+    from drivetrain.response.order_comparison import order_comparison
 
     for flag, value, what in (("--speed-channel", flags.speed_channel, "the engine speed "
                                "channel of the run-up"),

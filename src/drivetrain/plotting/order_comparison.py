@@ -11,7 +11,7 @@ import numpy as np
 from drivetrain.plotting.style import color, legend_outside, new_figure, style
 
 if TYPE_CHECKING:
-    from drivetrain.analysis.order_comparison import OrderComparison
+    from drivetrain.response.order_comparison import OrderComparison
 
 __all__ = ["order_comparison_figure"]
 
@@ -23,7 +23,7 @@ def order_comparison_figure(result: OrderComparison, ax: Any = None) -> Any:
     Parameters
     ----------
     result
-        :class:`~drivetrain.analysis.order_comparison.OrderComparison`.
+        :class:`~drivetrain.response.order_comparison.OrderComparison`.
     ax
         Axes for the amplitudes; default a new two-panel figure.
 

@@ -16,15 +16,15 @@ import math
 import numpy as np
 import pytest
 
-from drivetrain.analysis.order_comparison import (
+from drivetrain.analysis.orders import crank_phase, order_analysis
+from drivetrain.errors import ParameterError
+from drivetrain.response import forced_response
+from drivetrain.response.order_comparison import (
     OrderComparison,
     model_runup,
     order_comparison,
     peak_sensitivities,
 )
-from drivetrain.analysis.orders import crank_phase, order_analysis
-from drivetrain.errors import ParameterError
-from drivetrain.response import forced_response
 from drivetrain.results import load_result
 from drivetrain.vehicles import load_vehicle
 
