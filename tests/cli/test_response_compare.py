@@ -33,7 +33,6 @@ BASE = ["--speed-channel", "n", "--channel", "torque", "--element", "c7", "--gea
         "--order", "1.5"]
 
 
-@pytest.mark.slow  # the order tracking and the comparison in-process: ~5 s
 def test_json_and_output_folder(runup, tmp_path):
     out = tmp_path / "cmp"
     res = runner.invoke(app, ["response", "--compare", str(runup), *BASE, "--json", "-o",
@@ -46,9 +45,10 @@ def test_json_and_output_folder(runup, tmp_path):
     assert data["element"] == "c7" and data["gear"] == 5 and data["order_label"] == "1.5"
     assert len(data["peaks"]) == 2 and all(p["matched"] for p in data["peaks"])
     for p in data["peaks"]:
-        # a fast run-up (12 s): the windows smear the DMF peak (-4.4 %, -1.1 % in speed); the
-        # accuracy of slow run-ups is checked in tests/response/test_order_comparison.py
-        assert abs(p["amplitude_difference_pct"]) < 6.0 and abs(p["speed_difference_pct"]) < 2.0
+        # the model's own run-up: within the order tracking's 2 % (the windows' smearing of
+        # the fast run-up, 4 % at the DMF peak, is in the prediction through the windows too)
+        assert abs(p["amplitude_difference_pct"]) < 2.0 and abs(p["speed_difference_pct"]) < 0.5
+        assert p["predicted_tracked_amplitude_nm"] < p["predicted_amplitude_nm"]
         assert len(p["parameters"]) == 3
         assert {"name", "d_amplitude_nm", "d_speed_rpm", "amplitude_factor",
                 "fit_factor"} <= set(p["parameters"][0])

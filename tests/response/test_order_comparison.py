@@ -15,8 +15,10 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from drivetrain.analysis.orders import crank_phase, order_analysis
+from drivetrain.analysis.orders import OrderAnalysis, crank_phase, order_analysis
 from drivetrain.errors import ParameterError
 from drivetrain.response import forced_response
 from drivetrain.response.order_comparison import (
@@ -44,6 +46,12 @@ def measured(vehicle, *, noise=1.0, seed=1, duration=30.0, fs=2000.0):
     theta = crank_phase(t, t, rpm * math.pi / 30.0)
     return order_analysis(t, torque, theta, [ORDER], unit="N*m", channel="torque",
                           speed_channel="n")
+
+
+@pytest.fixture(scope="module")
+def fast(car):
+    """A fast (12 s), noise-free run-up of the unmodified model, tracked."""
+    return measured(car, noise=0.0, duration=12.0, fs=1000.0)
 
 
 @pytest.fixture(scope="module")
@@ -75,10 +83,25 @@ def test_the_unmodified_model_agrees_within_the_order_tracking_accuracy(same, ca
     n_dense, a_dense = dense_peaks(car)
     np.testing.assert_allclose([p["predicted_rpm"] for p in peaks], n_dense, atol=0.05)  # grid
     np.testing.assert_allclose([p["predicted_amplitude_nm"] for p in peaks], a_dense, rtol=1e-6)
-    for p in peaks:
-        assert abs(p["amplitude_difference_pct"]) < 2.0, p
-        assert abs(p["speed_difference_pct"]) < 0.5, p
+    for p in peaks:  # the spec is 2 % (the order tracking); measured 0.03 % and 0.4 %
+        assert abs(p["amplitude_difference_pct"]) < 1.0, p
+        assert abs(p["speed_difference_pct"]) < 0.3, p
     assert [p["mode_label"] for p in peaks] == ["DMF", "rubber joint + sideshafts"]
+
+
+def test_the_prediction_through_the_windows_is_what_the_order_tracking_reads(car, fast):
+    """A fast, noise-free run-up (12 s): the windows smear the DMF peak by 5 %; the prediction
+    put through the same Hann average (``window_speeds``) equals the order tracking of the
+    model's own signal at every window within 0.2 % (measured 0.07 %), an independent route
+    (resampling to the crank angle, low-pass, FFT-free demodulation of the tracker)."""
+    cmp = order_comparison(fast, car, GEAR, element=ELEMENT)
+    d = cmp.dataset
+    tracked = d["measured_amplitude"].values / d["predicted_tracked"].values - 1.0
+    raw = d["measured_amplitude"].values / d["predicted_at_window"].values - 1.0
+    assert np.max(np.abs(tracked)) < 2e-3
+    assert np.max(np.abs(raw)) > 0.03  # the smearing the comparison removes
+    for p in cmp.peaks():
+        assert abs(p["amplitude_difference_pct"]) < 0.2 and abs(p["speed_difference_pct"]) < 0.1
 
 
 @pytest.mark.slow
@@ -140,8 +163,8 @@ def test_a_first_order_factor_closes_the_gap_to_second_order(hidden, car):
     assert abs(n_fixed[0] - n_true[0]) < 0.15 * abs(n_model[0] - n_true[0])
 
 
-def test_rankings_by_amplitude_and_speed_sort_their_sensitivity(car):
-    m = measured(car.modify("c2 *= 0.9"), duration=20.0, fs=1000.0)
+def test_rankings_by_amplitude_and_speed_sort_their_sensitivity(car, fast):
+    m = fast
     for by, var in (("amplitude", "d_ln_amplitude"), ("speed", "d_ln_speed")):
         cmp = order_comparison(m, car, GEAR, element=ELEMENT, rank_by=by)
         d = cmp.dataset
@@ -151,10 +174,10 @@ def test_rankings_by_amplitude_and_speed_sort_their_sensitivity(car):
             assert np.all(np.diff(values) <= 1e-12)
 
 
-def test_result_round_trip_plot_json_and_repr(car, tmp_path):
+def test_result_round_trip_plot_json_and_repr(car, fast, tmp_path):
     import matplotlib.pyplot as plt
 
-    same = order_comparison(measured(car, duration=12.0, fs=1000.0), car, GEAR, element=ELEMENT)
+    same = order_comparison(fast, car, GEAR, element=ELEMENT)
     path = same.to_netcdf(tmp_path / "c.nc")
     back = load_result(path)
     assert type(back) is OrderComparison and back == same
@@ -169,8 +192,30 @@ def test_result_round_trip_plot_json_and_repr(car, tmp_path):
     assert json.loads(json.dumps(same.to_dict()))["peaks"][0]["parameters"]
 
 
-def test_bad_arguments_are_parameter_errors(car):
-    m = measured(car, duration=10.0, fs=1000.0)
+@given(scale=st.floats(0.5, 2.0))
+@settings(max_examples=6, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_scaling_the_measurement_scales_only_the_amplitude_differences(car, fast, scale):
+    """Linearity: a measurement s times larger moves no peak and multiplies 1 + the relative
+    amplitude difference by s; the amplitude-closing factor of every parameter becomes
+    ``f s^(1 / S_A)``."""
+    m = fast
+    scaled = OrderAnalysis(m.dataset.copy(deep=True))
+    scaled.dataset["amplitude"] = scaled.dataset["amplitude"] * scale
+    a = order_comparison(m, car, GEAR, element=ELEMENT, rank_by="amplitude")
+    b = order_comparison(scaled, car, GEAR, element=ELEMENT, rank_by="amplitude")
+    for p, q in zip(a.peaks(), b.peaks(), strict=True):
+        assert q["measured_rpm"] == pytest.approx(p["measured_rpm"], rel=1e-12)
+        assert 1 + q["amplitude_difference_pct"] / 100 == pytest.approx(
+            scale * (1 + p["amplitude_difference_pct"] / 100), rel=1e-10)
+    s_a = a.dataset["d_ln_amplitude"].values
+    fa, fb = a.dataset["amplitude_factor"].values, b.dataset["amplitude_factor"].values
+    ok = np.isfinite(fa) & np.isfinite(fb)
+    np.testing.assert_allclose(fb[ok], fa[ok] * scale ** (1.0 / s_a[ok]), rtol=1e-9)
+
+
+def test_bad_arguments_are_parameter_errors(car, fast):
+    m = fast
     with pytest.raises(ParameterError, match="no such spring"):
         order_comparison(m, car, GEAR, element="c99")
     with pytest.raises(ParameterError, match="not in the order analysis"):

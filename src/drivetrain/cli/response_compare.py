@@ -138,22 +138,24 @@ def _print(result: OrderComparison, data: dict[str, Any]) -> None:
     from rich.table import Table
 
     console.print("\n".join(result.summary()[:1]), highlight=False)
-    table = Table(title="peaks: measured against predicted (differences measured - predicted)")
+    table = Table(title="peaks: measured against predicted, the prediction through the same "
+                        "windows (differences measured - predicted; the model's own peaks in "
+                        "--json)")
     for col in ("mode", "measured rpm", "predicted rpm", "speed diff", "measured N m",
                 "predicted N m", "amplitude diff"):
         table.add_column(col, justify="left" if col == "mode" else "right")
     for p in data["peaks"]:
         table.add_row(p["mode_label"], _fmt(p["measured_rpm"], ".0f"),
-                      _fmt(p["predicted_rpm"], ".0f"),
+                      _fmt(p["predicted_tracked_rpm"], ".0f"),
                       f"{_fmt(p['speed_difference_rpm'], '+.0f')} rpm "
                       f"({_fmt(p['speed_difference_pct'], '+.1f')} %)",
                       _fmt(p["measured_amplitude_nm"], ".4g"),
-                      _fmt(p["predicted_amplitude_nm"], ".4g"),
+                      _fmt(p["predicted_tracked_amplitude_nm"], ".4g"),
                       f"{_fmt(p['amplitude_difference_nm'], '+.4g')} N m "
                       f"({_fmt(p['amplitude_difference_pct'], '+.1f')} %)")
     console.print(table)
     for p in data["peaks"]:
-        if not p["parameters"]:
+        if not p["parameters"] or p["predicted_rpm"] is None:
             continue
         t = Table(title=f"{p['mode_label']} peak at {p['predicted_rpm']:.0f} rpm: parameters "
                         "that would close the gap (first order)")

@@ -17,8 +17,9 @@ __all__ = ["order_comparison_figure"]
 
 
 def order_comparison_figure(result: OrderComparison, ax: Any = None) -> Any:
-    """Measured and predicted amplitude over engine speed (top) and their relative difference
-    (bottom, only when no ``ax`` is given).
+    """Measured and predicted amplitude over engine speed, the prediction also as seen through
+    the order-tracking windows (top), and the relative difference of the measurement to the
+    latter (bottom, only when no ``ax`` is given).
 
     Parameters
     ----------
@@ -42,11 +43,13 @@ def order_comparison_figure(result: OrderComparison, ax: Any = None) -> Any:
             fig, top, bottom = ax.figure, ax, None
         top.plot(d["rpm"].values, d["predicted_amplitude"].values, color=color(0),
                  label=f"predicted ({a['damping']})")
+        top.plot(m_rpm, d["predicted_tracked"].values, color=color(0), lw=0.9, ls="--",
+                 label="predicted, through the same windows")
         top.plot(m_rpm, d["measured_amplitude"].values, color=color(1), lw=0.9,
                  marker=".", ms=2.5, label=f"measured ({a['channel']})")
         for i in range(d.sizes["peak"]):
             mr, ma = float(d["measured_peak_rpm"][i]), float(d["measured_peak_amplitude"][i])
-            pr, pa = float(d["predicted_peak_rpm"][i]), float(d["predicted_peak_amplitude"][i])
+            pr, pa = float(d["tracked_peak_rpm"][i]), float(d["tracked_peak_amplitude"][i])
             if math.isfinite(pr):
                 top.plot([pr], [pa], "o", color=color(0), mfc="none", ms=7)
             if math.isfinite(mr):
@@ -61,11 +64,11 @@ def order_comparison_figure(result: OrderComparison, ax: Any = None) -> Any:
         legend_outside(top, "below", ncols=2)
         if bottom is not None:
             with np.errstate(divide="ignore", invalid="ignore"):
-                rel = 100.0 * (d["measured_amplitude"].values / d["predicted_at_window"].values
+                rel = 100.0 * (d["measured_amplitude"].values / d["predicted_tracked"].values
                                - 1.0)
             bottom.plot(m_rpm, rel, color=color(2), lw=0.9)
             bottom.axhline(0.0, color="0.5", lw=0.6)
-            bottom.set_ylabel("difference [%]")
+            bottom.set_ylabel("measured / tracked - 1 [%]")
             bottom.set_xlabel("engine speed [rpm]")
         else:
             top.set_xlabel("engine speed [rpm]")

@@ -16,10 +16,20 @@ Method
    same spring, gear and order over the measured speed range, peaks refined to their exact speed
    (``refine=True``); the windows' speeds are part of the grid, so that the prediction at every
    window is exact. Predicted peaks are found with the same prominence rule.
-3. **Matching.** Predicted peaks, largest first, take the measured peak nearest in speed that
-   no other peak took, if it lies within ``match_within`` (relative) of it; the others are listed
-   as measured only or predicted only. The differences are *measured minus predicted*: speed
-   [rpm, %] and amplitude [N m, %].
+3. **Through the same windows.** A window of ``revs`` revolutions averages the order over the
+   speeds it spans: for a slowly varying complex amplitude ``X(n)`` the windowed transform of
+   ``Re(X e^{i k theta})`` is ``sum_m w_m X(n(theta_m)) / sum_m w_m`` (the demodulated order;
+   its image at ``-k`` lies ``2 k`` orders away and is rejected), ``w`` the Hann window. The
+   prediction is put through this average (:func:`window_speeds`: the speed over each window's
+   angles from the windows' speeds, 64 angles per window), so that the smearing of a peak (its
+   amplitude lowered by ~1-2 % on a 20-30 s run-up, more on a faster one) cancels between
+   measurement and prediction. The measured peaks are compared with the peaks of this
+   "prediction as tracked" (found and refined as the measured ones); the model's own peak (the
+   nearest refined peak) is reported beside it and is where the sensitivities are taken.
+   Matching: tracked peaks, largest first, take the measured peak nearest in speed that no
+   other peak took, if it lies within ``match_within`` (relative) of it; the others are listed
+   as measured only or predicted only. The differences are *measured minus predicted as
+   tracked*: speed [rpm, %] and amplitude [N m, %].
 4. **Parameters that close the gap** (first order). At the predicted peak ``n*`` the exact
    amplitude sensitivities (:func:`drivetrain.response.sensitivity.amplitude_sensitivities`)
    give ``S_A = d ln A* / d ln p``: since ``d|T|/dn = 0`` at a peak, the derivative of the peak
@@ -29,7 +39,8 @@ Method
    derivatives are central differences (step ``h = 1e-4`` in ``u``, truncation ``O(h^2)``) of
    the exact ``S_A`` and of ``L``. A single parameter scaled by ``f = exp(x)`` changes, to first
    order, ``ln A*`` by ``S_A x`` and ``ln n*`` by ``S_n x``. With the gaps ``g_A = ln(A_m / A_p)``
-   and ``g_n = ln(n_m / n_p)``:
+   and ``g_n = ln(n_m / n_p)`` (measured against the prediction as tracked; the windows'
+   smearing changes both sides alike, to first order):
 
    - the factor that alone closes the amplitude gap is ``exp(g_A / S_A)``, the one that closes
      the speed gap ``exp(g_n / S_n)``;
@@ -73,7 +84,7 @@ if TYPE_CHECKING:
     from drivetrain.vehicles import Vehicle
 
 __all__ = ["SIGMA_AMPLITUDE", "SIGMA_SPEED", "OrderComparison", "model_runup",
-           "order_comparison", "peak_sensitivities"]
+           "order_comparison", "peak_sensitivities", "window_speeds"]
 
 SIGMA_AMPLITUDE = 0.02
 """Relative accuracy of a measured order amplitude: the 2 % of the order tracking validated in
@@ -149,6 +160,48 @@ def peak_sensitivities(system: Any, element: str, order: float, rpm: float,
             "d_ln_amplitude": s[:, 1].copy(),
             "d_ln_speed": -ds_du / curvature,
             "curvature": curvature}
+
+
+def window_speeds(measured: OrderAnalysis, points: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """Engine speed [rpm] at ``points`` angles across every window of an order analysis, and
+    the Hann weights of those angles.
+
+    The windows are equally spaced in crank angle (``hop`` samples of ``samples_per_rev`` per
+    revolution, :func:`drivetrain.analysis.orders.order_analysis`); the speed over the angle is
+    the windows' speeds interpolated linearly between their centres (extrapolated half a window
+    at both ends of the record).
+
+    Parameters
+    ----------
+    measured
+        The order analysis.
+    points
+        Angles per window (the periodic Hann window sampled at ``points`` equal steps).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Speeds ``(window, points)`` [rpm] and weights ``(points,)``.
+    """
+    a = measured.dataset.attrs
+    spr = int(a["samples_per_rev"])
+    n_win = int(round(float(a["revs"]) * spr))
+    hop = max(1, int(round(n_win * (1.0 - float(a["overlap"])))))
+    rpm = np.asarray(measured.dataset["rpm"].values, dtype=float)
+    centres = (np.arange(rpm.size) * hop + n_win // 2) / spr  # [rev]
+    offsets = (np.arange(points) + 0.5) * (n_win / points) - n_win // 2  # [samples]
+    u = centres[:, None] + offsets[None, :] / spr
+    if rpm.size == 1:
+        return np.full_like(u, rpm[0]), 0.5 - 0.5 * np.cos(2 * np.pi * (np.arange(points) + 0.5)
+                                                            / points)
+    speed = np.interp(u, centres, rpm)
+    left, right = u < centres[0], u > centres[-1]
+    slope0 = (rpm[1] - rpm[0]) / (centres[1] - centres[0])
+    slope1 = (rpm[-1] - rpm[-2]) / (centres[-1] - centres[-2])
+    speed = np.where(left, rpm[0] + slope0 * (u - centres[0]), speed)
+    speed = np.where(right, rpm[-1] + slope1 * (u - centres[-1]), speed)
+    weights = 0.5 - 0.5 * np.cos(2 * np.pi * (np.arange(points) + 0.5) / points)
+    return np.maximum(speed, 1e-3 * float(rpm.min())), weights
 
 
 def _peaks(amp: np.ndarray, prominence: float) -> np.ndarray:
@@ -330,20 +383,28 @@ def order_comparison(
     m_rpm, m_amp, m_phase = measured.cut(label)
     m_amp = m_amp * to_nm
     lo, hi = float(np.min(m_rpm)), float(np.max(m_rpm))
-    grid = np.union1d(_speed_grid(lo, hi, rpm), m_rpm)
+    in_window, weights = window_speeds(measured)
+    grid = np.union1d(np.union1d(_speed_grid(lo, hi, rpm), m_rpm),
+                      np.linspace(float(in_window.min()), float(in_window.max()), GRID_POINTS))
     res = forced_response(vehicle, gear, orders=[k], excitation=excitation, damping=damping,
                           rpm=grid, boundary=boundary, refine=True, superpose=False)
     p_rpm = res.rpm
     p_amp = res.amplitude(element, k, gear)
     p_phase = res.dataset["torque_phase"].sel(gear=gear, order=k, spring=element).values
+    # the prediction as the order tracking sees it: the Hann-weighted mean of the complex
+    # amplitude over each window's angles (the demodulated order, its image rejected)
+    x = p_amp * np.exp(1j * p_phase)
+    xw = np.interp(in_window, p_rpm, x.real) + 1j * np.interp(in_window, p_rpm, x.imag)
+    tracked = np.abs(xw @ weights) / float(weights.sum())
     at_window = np.interp(m_rpm, p_rpm, p_amp)  # the windows' speeds are grid points: exact
-    # peaks
-    mi = _peaks(m_amp, prominence)
-    meas = [_refine(m_rpm, m_amp, int(i)) for i in mi]
-    sel = (p_rpm >= lo - 1e-9) & (p_rpm <= hi + 1e-9)
-    pi = [int(i) for i in _peaks(np.where(sel, p_amp, 0.0), prominence) if sel[i]]
-    pred = [(float(p_rpm[i]), float(p_amp[i])) for i in pi]
-    pairs = _match([p[0] for p in pred], [p[1] for p in pred], [m[0] for m in meas],
+    # peaks: measured against the prediction as tracked (the same windows' smearing), each
+    # with the true predicted peak nearest to it (where the sensitivities are taken)
+    meas = [_refine(m_rpm, m_amp, int(i)) for i in _peaks(m_amp, prominence)]
+    seen = [_refine(m_rpm, tracked, int(i)) for i in _peaks(tracked, prominence)]
+    sel = (p_rpm >= float(in_window.min())) & (p_rpm <= float(in_window.max()))
+    true = [(float(p_rpm[i]), float(p_amp[i]))
+            for i in _peaks(np.where(sel, p_amp, 0.0), prominence) if sel[i]]
+    pairs = _match([p[0] for p in seen], [p[1] for p in seen], [m[0] for m in meas],
                    match_within)
     system = res.systems[gear]
     exc = res.excitation
@@ -355,10 +416,16 @@ def order_comparison(
     values = np.empty(0)
     for ip, im in pairs:
         mr, ma = meas[im] if im is not None else (math.nan, math.nan)
-        pr, pa = pred[ip] if ip is not None else (math.nan, math.nan)
-        label_at = _label_at(res.dataset, k, pr if ip is not None else mr)
-        rows.append((mr, ma, pr, pa, label_at))
-        if ip is None:
+        sr, sa = seen[ip] if ip is not None else (math.nan, math.nan)
+        pr, pa = math.nan, math.nan
+        if ip is not None and true:
+            j = int(np.argmin([abs(math.log(t[0] / sr)) for t in true]))
+            if abs(math.log(true[j][0] / sr)) <= math.log1p(match_within):
+                pr, pa = true[j]
+        label_at = _label_at(res.dataset, k, pr if math.isfinite(pr) else
+                             (sr if math.isfinite(sr) else mr))
+        rows.append((mr, ma, sr, sa, pr, pa, label_at))
+        if not math.isfinite(pr):
             sens_rows.append(None)
             continue
         ps = peak_sensitivities(system, element, k, pr, exc, parameters)
@@ -369,8 +436,8 @@ def order_comparison(
 
         names, kinds, vals, *_ = parameter_derivatives(system, parameters)
         values = np.asarray(vals, dtype=float)
-    ds = _dataset(measured, label, k, m_rpm, m_amp, m_phase, at_window, p_rpm, p_amp, p_phase,
-                  rows, sens_rows, names, kinds, values, rank_by)
+    ds = _dataset(measured, label, k, m_rpm, m_amp, m_phase, at_window, tracked, p_rpm, p_amp,
+                  p_phase, rows, sens_rows, names, kinds, values, rank_by)
     ds.attrs.update({
         "vehicle": vehicle.name, "gear": int(gear), "element": element, "order": k,
         "order_label": label, "damping": res.dataset.attrs["damping"],
@@ -397,23 +464,24 @@ def _credible(factor: np.ndarray) -> np.ndarray:
 
 
 def _dataset(measured: OrderAnalysis, label: str, k: float, m_rpm: np.ndarray,
-             m_amp: np.ndarray, m_phase: np.ndarray, at_window: np.ndarray, p_rpm: np.ndarray,
+             m_amp: np.ndarray, m_phase: np.ndarray, at_window: np.ndarray,
+             tracked: np.ndarray, p_rpm: np.ndarray,
              p_amp: np.ndarray, p_phase: np.ndarray, rows: list[tuple[Any, ...]],
              sens_rows: list[dict[str, Any] | None], names: list[str], kinds: list[str],
              values: np.ndarray, rank_by: str) -> xr.Dataset:
     import xarray as xr
 
     n_peaks, n_par = len(rows), len(names)
-    mr, ma, pr, pa = (np.array([r[i] for r in rows], dtype=float) for i in range(4))
-    mode = np.array([r[4] for r in rows], dtype=object)
+    mr, ma, tn, ta, pr, pa = (np.array([r[i] for r in rows], dtype=float) for i in range(6))
+    mode = np.array([r[6] for r in rows], dtype=object)
     s_a = np.full((n_peaks, n_par), np.nan)
     s_n = np.full((n_peaks, n_par), np.nan)
     for i, ps in enumerate(sens_rows):
         if ps is not None:
             s_a[i], s_n[i] = ps["d_ln_amplitude"], ps["d_ln_speed"]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        g_a = np.log(ma / pa)
-        g_n = np.log(mr / pr)
+        g_a = np.log(ma / ta)  # measured against the prediction as tracked: like with like
+        g_n = np.log(mr / tn)
         f_amp = _credible(np.exp(g_a[:, None] / s_a))
         f_speed = _credible(np.exp(g_n[:, None] / s_n))
         wa, wn = 1.0 / SIGMA_AMPLITUDE**2, 1.0 / SIGMA_SPEED**2
@@ -424,7 +492,7 @@ def _dataset(measured: OrderAnalysis, label: str, k: float, m_rpm: np.ndarray,
         chi = np.sqrt(r2)
         f_fit = np.where(np.isfinite(g_a)[:, None], np.exp(x), np.nan)
         # one factor for all matched peaks together (the same weighted least squares)
-        ok = np.isfinite(g_a) & np.isfinite(g_n)
+        ok = np.isfinite(g_a) & np.isfinite(g_n) & np.isfinite(pr)
         gn, ga, sn, sa = g_n[ok, None], g_a[ok, None], s_n[ok], s_a[ok]
         den = (wn * sn**2 + wa * sa**2).sum(axis=0)
         xj = np.where(den > 0, (wn * sn * gn + wa * sa * ga).sum(axis=0) / den, 0.0)
@@ -461,6 +529,9 @@ def _dataset(measured: OrderAnalysis, label: str, k: float, m_rpm: np.ndarray,
                                "measured order phase (crank angle zero at the record's start)"}),
             "predicted_at_window": ("window", at_window, {"units": "N*m", "long_name":
                                     "predicted amplitude at the windows' speeds"}),
+            "predicted_tracked": ("window", tracked, {"units": "N*m", "long_name":
+                                  "prediction as the order tracking sees it (Hann-weighted "
+                                  "over each window)"}),
             "predicted_amplitude": ("speed", p_amp, {"units": "N*m", "long_name":
                                     "predicted spring torque amplitude"}),
             "predicted_phase": ("speed", p_phase, {"units": "rad"}),
@@ -468,10 +539,14 @@ def _dataset(measured: OrderAnalysis, label: str, k: float, m_rpm: np.ndarray,
             "measured_peak_amplitude": ("peak", ma, {"units": "N*m"}),
             "predicted_peak_rpm": ("peak", pr, {"units": "rpm"}),
             "predicted_peak_amplitude": ("peak", pa, {"units": "N*m"}),
-            "speed_difference": ("peak", mr - pr, {"units": "rpm",
-                                 "long_name": "measured minus predicted peak speed"}),
-            "amplitude_difference": ("peak", ma - pa, {"units": "N*m",
-                                     "long_name": "measured minus predicted peak amplitude"}),
+            "tracked_peak_rpm": ("peak", tn, {"units": "rpm", "long_name": "peak of the "
+                                 "prediction as tracked"}),
+            "tracked_peak_amplitude": ("peak", ta, {"units": "N*m"}),
+            "speed_difference": ("peak", mr - tn, {"units": "rpm", "long_name": "measured "
+                                 "minus predicted peak speed (both through the windows)"}),
+            "amplitude_difference": ("peak", ma - ta, {"units": "N*m", "long_name": "measured "
+                                     "minus predicted peak amplitude (both through the "
+                                     "windows)"}),
             "mode_label": ("peak", mode),
             "d_ln_amplitude": (pd_, s_a, {"units": "1", "long_name": "d ln A* / d ln p (exact)"}),
             "d_ln_speed": (pd_, s_n, {"units": "1", "long_name": "d ln n* / d ln p"}),
@@ -535,9 +610,11 @@ class OrderComparison(DatasetResult):
         Returns
         -------
         list of dict
-            ``measured_rpm``, ``predicted_rpm``, ``speed_difference_rpm``,
-            ``speed_difference_pct``, ``measured_amplitude_nm``, ``predicted_amplitude_nm``,
-            ``amplitude_difference_nm``, ``amplitude_difference_pct``, ``mode_label``,
+            ``measured_rpm``, ``predicted_rpm`` (the model's peak), ``predicted_tracked_rpm``
+            (the peak of the prediction seen through the same windows), the same three
+            ``..._amplitude_nm``, ``speed_difference_rpm``/``_pct`` and
+            ``amplitude_difference_nm``/``_pct`` (measured minus predicted as tracked: the
+            windows' smearing cancels), ``mode_label``,
             ``matched`` and ``parameters`` (each ``name``, ``kind``, ``d_ln_amplitude``,
             ``d_amplitude_nm``, ``d_ln_speed``, ``d_speed_rpm``, ``amplitude_factor``,
             ``speed_factor``, ``fit_factor``, ``fit_residual``); ``None`` for what a peak
@@ -555,6 +632,7 @@ class OrderComparison(DatasetResult):
             mr, pr = float(d["measured_peak_rpm"][i]), float(d["predicted_peak_rpm"][i])
             ma, pa = (float(d["measured_peak_amplitude"][i]),
                       float(d["predicted_peak_amplitude"][i]))
+            sr, sa = float(d["tracked_peak_rpm"][i]), float(d["tracked_peak_amplitude"][i])
             rank = d["rank"].values[i]
             chosen = [int(j) for j in np.argsort(rank) if rank[j] > 0][:top]
             params = [{"name": names[j], "kind": str(d["kind"].values[j]),
@@ -565,13 +643,15 @@ class OrderComparison(DatasetResult):
                            ("speed_factor", "speed_factor"), ("fit_factor", "fit_factor"),
                            ("fit_residual", "fit_residual"))}} for j in chosen]
             out.append({"measured_rpm": num(mr), "predicted_rpm": num(pr),
-                        "speed_difference_rpm": num(mr - pr),
-                        "speed_difference_pct": num(100.0 * (mr / pr - 1.0)),
+                        "predicted_tracked_rpm": num(sr),
+                        "speed_difference_rpm": num(mr - sr),
+                        "speed_difference_pct": num(100.0 * (mr / sr - 1.0)),
                         "measured_amplitude_nm": num(ma), "predicted_amplitude_nm": num(pa),
-                        "amplitude_difference_nm": num(ma - pa),
-                        "amplitude_difference_pct": num(100.0 * (ma / pa - 1.0)),
+                        "predicted_tracked_amplitude_nm": num(sa),
+                        "amplitude_difference_nm": num(ma - sa),
+                        "amplitude_difference_pct": num(100.0 * (ma / sa - 1.0)),
                         "mode_label": str(d["mode_label"].values[i]),
-                        "matched": bool(math.isfinite(mr) and math.isfinite(pr)),
+                        "matched": bool(math.isfinite(mr) and math.isfinite(sr)),
                         "parameters": params})
         return out
 
@@ -630,13 +710,15 @@ class OrderComparison(DatasetResult):
         for p in self.peaks(top=1):
             if not p["matched"]:
                 which = "measured" if p["measured_rpm"] is not None else "predicted"
-                rpm = p["measured_rpm"] if which == "measured" else p["predicted_rpm"]
-                amp = p[f"{which}_amplitude_nm"]
+                rpm = p["measured_rpm"] if which == "measured" else p["predicted_tracked_rpm"]
+                amp = p["measured_amplitude_nm" if which == "measured"
+                        else "predicted_tracked_amplitude_nm"]
                 lines.append(f"{which} only: peak {amp:.4g} N*m at {rpm:.0f} rpm")
                 continue
             line = (f"peak {p['mode_label']}: {p['measured_rpm']:.0f} rpm measured, "
-                    f"{p['predicted_rpm']:.0f} predicted ({p['speed_difference_pct']:+.1f} %); "
-                    f"{p['measured_amplitude_nm']:.4g} vs {p['predicted_amplitude_nm']:.4g} N*m "
+                    f"{p['predicted_tracked_rpm']:.0f} predicted "
+                    f"({p['speed_difference_pct']:+.1f} %); {p['measured_amplitude_nm']:.4g} vs "
+                    f"{p['predicted_tracked_amplitude_nm']:.4g} N*m "
                     f"({p['amplitude_difference_pct']:+.1f} %)")
             if p["parameters"] and p["parameters"][0]["fit_factor"] is not None:
                 q = p["parameters"][0]
