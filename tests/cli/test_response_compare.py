@@ -70,6 +70,7 @@ def test_json_and_output_folder(runup, tmp_path):
     (["--rpm", "3000:6000:10"], [], ["--rpm", "3000:6000:10", "outside the measurement"]),
     (["--rpm", "600:1500:0"], [], ["--rpm"]),
     (["--top", "0"], [], ["--top"]),
+    (["--rank-by", "luck"], [], ["--rank-by", "luck", "'gap', 'amplitude' or 'speed'"]),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(runup, tmp_path, extra, drop, words):
     argv = list(BASE)
@@ -92,6 +93,15 @@ def test_measurement_flags_without_compare_are_refused(tmp_path):
     assert res.exit_code == 2 and "--speed-channel" in res.output and "--compare" in res.output
     assert len(res.output.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_rank_by_amplitude_orders_by_the_amplitude_sensitivity(runup):
+    res = runner.invoke(app, ["response", "--compare", str(runup), *BASE, "--rank-by",
+                              "amplitude", "--top", "5", "--json"])
+    assert res.exit_code == 0, res.output
+    for p in json.loads(res.stdout)["peaks"]:
+        sens = [abs(q["d_ln_amplitude"]) for q in p["parameters"]]
+        assert sens == sorted(sens, reverse=True) and len(sens) == 5
 
 
 def test_a_missing_file_is_one_line(tmp_path):

@@ -74,6 +74,11 @@ def response(
                                  "this many pulses per revolution.")] = None,
     top: Annotated[int | None, typer.Option(
         "--top", help="With --compare: parameters named per peak (default 3).")] = None,
+    rank_by: Annotated[str | None, typer.Option(
+        "--rank-by", help="With --compare: rank the parameters by 'gap' (how well one factor "
+                          "closes both the speed and the amplitude difference, default), "
+                          "'amplitude' (|d ln A/d ln p| at the peak) or 'speed' "
+                          "(|d ln n/d ln p|).")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", callback=check_out_dir,
@@ -100,7 +105,8 @@ def response(
 
     if compare is not None:
         _compare(vehicle, gear, order, excitation, damping, rpm, element, modify, boundary,
-                 as_json, out, compare, speed_channel, channel, revs, pulses_per_rev, top)
+                 as_json, out, compare, speed_channel, channel, revs, pulses_per_rev, top,
+                 rank_by)
         return
     rpm = "600:7000:12.8" if rpm is None else rpm
     flags = {"rpm": ("--rpm", rpm), "orders": ("--order", None),
@@ -109,7 +115,7 @@ def response(
     with user_errors():
         from drivetrain.cli.response_compare import refuse_stray_flags
 
-        refuse_stray_flags(speed_channel, channel, revs, pulses_per_rev, top)
+        refuse_stray_flags(speed_channel, channel, revs, pulses_per_rev, top, rank_by)
         with as_flags(flags):
             model = parse_damping(damping)
         car = vehicle_from_cli(vehicle, modify)
@@ -147,7 +153,7 @@ def _compare(vehicle: str, gear: list[int] | None, order: list[float] | None, ex
              damping: str, rpm: str | None, element: list[str] | None, modify: str | None,
              boundary: str, as_json: bool, out: Path | None, compare: Path,
              speed_channel: str | None, channel: str | None, revs: float | None,
-             pulses_per_rev: int | None, top: int | None) -> None:
+             pulses_per_rev: int | None, top: int | None, rank_by: str | None) -> None:
     from drivetrain.cli.response_compare import CompareFlags, compare_run, report
     from drivetrain.response import parse_damping
 
@@ -156,7 +162,8 @@ def _compare(vehicle: str, gear: list[int] | None, order: list[float] | None, ex
         "excitation": ("--excitation", excitation), "damping": ("--damping", damping),
         "boundary": ("--boundary", boundary)}
     cflags = CompareFlags(compare, speed_channel, channel, 8.0 if revs is None else revs,
-                          pulses_per_rev, 3 if top is None else top)
+                          pulses_per_rev, 3 if top is None else top,
+                          "gap" if rank_by is None else rank_by)
     with user_errors():
         with as_flags(flags):
             model = parse_damping(damping)

@@ -25,13 +25,16 @@ class CompareFlags:
     revs: float
     pulses_per_rev: int | None
     top: int
+    rank_by: str = "gap"
 
 
 def refuse_stray_flags(speed_channel: str | None, channel: str | None, revs: float | None,
-                       pulses_per_rev: int | None, top: int | None) -> None:
+                       pulses_per_rev: int | None, top: int | None,
+                       rank_by: str | None = None) -> None:
     """The measurement flags without ``--compare`` do nothing: refuse them (exit 2)."""
     for flag, value in (("--speed-channel", speed_channel), ("--channel", channel),
-                        ("--revs", revs), ("--pulses-per-rev", pulses_per_rev), ("--top", top)):
+                        ("--revs", revs), ("--pulses-per-rev", pulses_per_rev), ("--top", top),
+                        ("--rank-by", rank_by)):
         if value is not None:
             raise ParameterError("only applies with --compare FILE (a measured run-up)",
                                  key=flag, value=value)
@@ -76,6 +79,9 @@ def compare_run(flags: CompareFlags, car: Any, gears: list[int], order: list[flo
                              value=element[0])
     if flags.top < 1:
         raise ParameterError("must be at least 1", key="--top", value=flags.top)
+    if flags.rank_by not in ("gap", "amplitude", "speed"):
+        raise ParameterError("unknown ranking", key="--rank-by", value=flags.rank_by,
+                             expected="'gap', 'amplitude' or 'speed'")
     k = float(order[0])
     if not (math.isfinite(k) and k > 0):
         raise ParameterError("must be a positive order", key="--order", value=order[0],
@@ -91,7 +97,7 @@ def compare_run(flags: CompareFlags, car: Any, gears: list[int], order: list[flo
                    "channel": ("--channel", flags.channel)}):
         return order_comparison(measured, car, gears[0], element=element[0], order=label,
                                 excitation=excitation, damping=damping, boundary=boundary,
-                                rpm=rpm)
+                                rpm=rpm, rank_by=flags.rank_by)
 
 
 def _check_rpm(rpm: str, windows: Any, flags: CompareFlags) -> None:

@@ -781,8 +781,8 @@ def model_runup(vehicle: Vehicle, gear: int, *, element: str, order: float,
     seed
         Of the noise.
     points
-        Speeds of the response (interpolation error below 1e-5 for the reference's peaks at
-        the default).
+        Speeds of the response, interpolated linearly in real and imaginary part (the
+        reference's c7 torque over 500-2000 rpm: 8e-6 of the amplitude at the default 4000).
 
     Returns
     -------
