@@ -91,7 +91,7 @@ SIGMA_AMPLITUDE = 0.02
 ``tests/analysis/test_orders.py`` (docs/validation.md, "Order analysis of run-ups")."""
 SIGMA_SPEED = 0.005
 """Relative accuracy of a measured peak speed (the windows' speed is within 0.2 %, the peak's
-place on the window grid adds to it; ``tests/response/test_order_comparison.py`` checks 0.5 %
+place on the window grid adds to it; ``tests/response/test_order_comparison.py`` checks 0.3 %
 on the unmodified model)."""
 SPEED_STEP = 1e-4
 """Step in ``ln n`` of the central differences of the peak-speed sensitivity."""
