@@ -74,6 +74,7 @@ nav:
       - Engine model: guide/engine.md
       - Study report: guide/report.md
       - Sweeps and production scatter: guide/sweeps.md
+      - State-space models and FMU export: guide/export.md
   - Theory:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md

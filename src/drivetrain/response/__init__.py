@@ -25,6 +25,7 @@ from drivetrain.response.excitation import (
     parse_excitation,
 )
 from drivetrain.response.result import ForcedResponse
+from drivetrain.response.statespace import LinearModel, linear_model, state_space
 from drivetrain.response.system import (
     ChainSystem,
     StateSpaceSystem,
@@ -34,7 +35,8 @@ from drivetrain.response.system import (
 
 __all__ = [
     "DEFAULT_RPM", "ChainSystem", "DampingModel", "EngineExcitation", "Excitation",
-    "FlatExcitation", "ForcedResponse", "StateSpaceSystem", "TableExcitation", "chain_system",
-    "forced_response", "linearised_system", "modal_damping_derivative", "modal_damping_matrix",
-    "order_coefficients", "parse_damping", "parse_excitation",
+    "FlatExcitation", "ForcedResponse", "LinearModel", "StateSpaceSystem", "TableExcitation",
+    "chain_system", "forced_response", "linear_model", "linearised_system",
+    "modal_damping_derivative", "modal_damping_matrix", "order_coefficients", "parse_damping",
+    "parse_excitation", "state_space",
 ]

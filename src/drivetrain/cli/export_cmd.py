@@ -1,0 +1,98 @@
+"""``drivetrain export``: the drivetrain for other tools (a state-space model, an FMU)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from drivetrain.cli._common import (
+    DEFAULT_VEHICLE,
+    ForceOpt,
+    as_flags,
+    check_gear_flag,
+    check_out_file,
+    console,
+    user_errors,
+    vehicle_from_cli,
+)
+from drivetrain.errors import ParameterError
+
+export_app = typer.Typer(help="Export the drivetrain for other tools: a state-space model "
+                              "(.npz, .mat, .json) or an FMI 2.0 co-simulation FMU.",
+                         no_args_is_help=True)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(export_app, name="export")
+
+
+def _suffix(out: Path, allowed: tuple[str, ...]) -> None:
+    if out.suffix.lower() not in allowed:
+        raise ParameterError("unknown file type", key="--out", value=str(out),
+                             expected=" or ".join(allowed))
+
+
+@export_app.command("statespace")
+def statespace(
+    vehicle: Annotated[str, typer.Argument(help="Built-in vehicle name or TOML file.")] =
+    DEFAULT_VEHICLE,
+    gear: Annotated[int, typer.Option("--gear", "-g", help="Engaged gear.")] = 1,
+    out: Annotated[Path, typer.Option(
+        "--out", "-o", callback=check_out_file,
+        help="The file: .npz (NumPy), .mat (MATLAB: A, B, C, D and the names) or .json.")] =
+    Path("statespace.npz"),
+    boundary: Annotated[str, typer.Option(
+        "--boundary", help="'chain' (simplified chain of paper §4.1, rims fixed) or "
+                           "'linearised' (full model with tires about steady driving).")] =
+    "chain",
+    damping: Annotated[str, typer.Option(
+        "--damping", "-d", help="Damping that acts, as for 'drivetrain response': "
+                                "'elements', 'zeta=0.05', 'rayleigh=ALPHA,BETA', ...")] =
+    "elements",
+    input_: Annotated[list[str] | None, typer.Option(
+        "--input", help="Input (repeatable): engine_torque or NODE.torque [N*m]; default "
+                        "engine_torque.")] = None,
+    output: Annotated[list[str] | None, typer.Option(
+        "--output", help="Output (repeatable): SPRING (its torque [N*m]), SPRING.twist [rad], "
+                         "NODE.speed [rad/s], engine_speed; chain: NODE.angle [rad]; "
+                         "linearised: wheel_speed, vehicle_speed [m/s], vehicle_acceleration "
+                         "[m/s^2]. Default every spring torque.")] = None,
+    rpm: Annotated[float, typer.Option(
+        "--rpm", help="Linearised boundary: engine speed of the operating point [rpm].")] =
+    2000.0,
+    torque: Annotated[float | None, typer.Option(
+        "--torque", help="Linearised boundary: engine torque of the operating point [N*m] "
+                         "(default: the level-road load).")] = None,
+    modify: Annotated[str | None, typer.Option(
+        "--modify", "-m", help="Modification expression or stored modification name.")] = None,
+    force: ForceOpt = False,
+) -> None:
+    """A linear state-space model dx/dt = A x + B u, y = C x + D u of the drivetrain.
+
+    The same matrices as 'drivetrain response' (the network's M, C, D; for the linearised
+    boundary the analytic Jacobian of the full model), with named inputs, outputs and states
+    and their SI units. Examples:
+
+    \b
+    drivetrain export statespace --gear 1 --output c7 --output j2.speed -o sys.npz
+    drivetrain export statespace -g 3 --boundary linearised --output vehicle_acceleration -o sys.mat
+    """
+    from drivetrain.response.statespace import linear_model, save_state_space
+
+    flags = {"inputs": ("--input", None), "outputs": ("--output", None),
+             "boundary": ("--boundary", boundary), "damping": ("--damping", damping),
+             "operating_rpm": ("--rpm", rpm), "gear": ("--gear", gear)}
+    with user_errors():
+        _suffix(out, (".npz", ".mat", ".json"))
+        car = vehicle_from_cli(vehicle, modify)
+        check_gear_flag(car, gear)
+        with as_flags(flags):
+            model = linear_model(car, gear, boundary=boundary, damping=damping,
+                                 inputs=input_, outputs=output, operating_rpm=rpm,
+                                 operating_torque=torque)
+        save_state_space(model, out)
+    console.print(f"wrote {out}: {len(model.states)} states, inputs "
+                  f"{', '.join(model.inputs)}; outputs {', '.join(model.outputs)}",
+                  highlight=False, soft_wrap=True)
