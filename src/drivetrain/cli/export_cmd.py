@@ -96,3 +96,52 @@ def statespace(
     console.print(f"wrote {out}: {len(model.states)} states, inputs "
                   f"{', '.join(model.inputs)}; outputs {', '.join(model.outputs)}",
                   highlight=False, soft_wrap=True)
+
+
+@export_app.command("fmu")
+def fmu(
+    vehicle: Annotated[str, typer.Argument(help="Built-in vehicle name or TOML file.")] =
+    DEFAULT_VEHICLE,
+    gear: Annotated[int, typer.Option("--gear", "-g", help="Engaged gear.")] = 1,
+    out: Annotated[Path, typer.Option(
+        "--out", "-o", callback=check_out_file, help="The FMU file (.fmu).")] =
+    Path("drivetrain.fmu"),
+    nonlinear: Annotated[str | None, typer.Option(
+        "--nonlinear", help="Activate the vehicle file's non-linear elements (backlash, "
+                            "clutch, DMF curve, tire relaxation): 'all', or a comma-separated "
+                            "subset, e.g. '--nonlinear c6,tire'.")] = None,
+    speed: Annotated[float, typer.Option(
+        "--speed", help="Start value of the parameter initial_vehicle_speed [m/s].")] = 10.0,
+    modify: Annotated[str | None, typer.Option(
+        "--modify", "-m", help="Modification expression or stored modification name.")] = None,
+    force: ForceOpt = False,
+) -> None:
+    """An FMI 2.0 co-simulation FMU of the non-linear drivetrain, tires and vehicle.
+
+    The compiled simulation steps with its own error-controlled integrator between the
+    communication points. Inputs engine_torque [N*m], grade [rad]; outputs engine_speed,
+    wheel_speed [rad/s], vehicle_speed [m/s], vehicle_acceleration [m/s^2], NAME.torque [N*m]
+    and NAME.twist [rad] of every spring; parameters: every inertia, stiffness and damping and
+    initial_vehicle_speed [m/s]. The FMU runs in the importing tool's Python, which needs
+    drivetrain installed (FMPy from such a Python works). Example:
+
+    \b
+    drivetrain export fmu --gear 1 --nonlinear c6 -o car.fmu
+    """
+    from drivetrain.fmu import build_fmu
+
+    flags = {"out": ("--out", str(out)), "initial_vehicle_speed": ("--speed", speed),
+             "gear": ("--gear", gear)}
+    with user_errors():
+        _suffix(out, (".fmu",))
+        car = vehicle_from_cli(vehicle, modify)
+        check_gear_flag(car, gear)
+        if nonlinear is not None:
+            from drivetrain.cli.simulate_cmd import _nonlinear
+
+            _nonlinear(car, nonlinear)  # a bad name: one line naming --nonlinear
+        with as_flags(flags):
+            build_fmu(vehicle, gear, out, modify=modify, nonlinear=nonlinear,
+                      initial_vehicle_speed=speed)
+    console.print(f"wrote {out}: FMI 2.0 co-simulation, {car.name} in gear {gear}"
+                  + (f", non-linear {nonlinear}" if nonlinear else ""), highlight=False)

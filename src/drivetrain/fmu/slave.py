@@ -1,0 +1,221 @@
+"""The FMI 2.0 co-simulation slave: the compiled non-linear simulation behind pythonfmu.
+
+One instance holds a :class:`~drivetrain.simulation.model.DrivetrainModel` built at the end of
+initialisation from the vehicle of the FMU's resources with the parameters the master set, and
+the state of the compiled integrator (states, element modes, step size). Every ``do_step``
+integrates from the communication point ``t`` to ``t + dt`` with the inputs held (FMI 2.0
+co-simulation: no input interpolation), by the same kernel call and the same error control as
+:class:`~drivetrain.simulation.solvers.CompiledSolver` with a callable torque sampled every
+``coupling_step = dt`` - so the FMU and ``simulate`` give the same result for the same input.
+
+This module imports pythonfmu at import time (its base class); :mod:`drivetrain.fmu` does not.
+"""
+
+from __future__ import annotations
+
+import json
+import uuid
+from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+
+from drivetrain.fmu.interface import CONFIG_FILE, UNIT_BASES, interface_of
+
+__all__ = ["DrivetrainSlave", "pin"]
+
+_PINNED: list[dict[str, Any]] = []
+
+
+def pin(namespace: dict[str, Any]) -> None:
+    """Keep a reference to the FMU entry script's namespace (see the script's comment)."""
+    _PINNED.append(namespace)
+
+
+class DrivetrainSlave(Fmi2Slave):
+    """The drivetrain as an FMI 2.0 co-simulation slave (see the module docstring).
+
+    Parameters
+    ----------
+    **kwargs
+        As pythonfmu passes them (``instance_name``, ``resources``, ...).
+    """
+
+    author = "drivetrain"
+    description = ("Non-linear vehicle drivetrain (torsional network, tires, longitudinal "
+                   "vehicle) with its own error-controlled integrator")
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        from drivetrain.vehicles import load_vehicle
+
+        resources = Path(self.resources or ".")
+        config = json.loads((resources / CONFIG_FILE).read_text(encoding="utf-8"))
+        source = config["vehicle"]
+        if config.get("vehicle_file"):
+            source = str(resources / config["vehicle_file"])
+        vehicle = load_vehicle(source)
+        if config.get("modify"):
+            vehicle = vehicle.modify(config["modify"])
+        self._vehicle = vehicle
+        self._config = config
+        # deterministic: the same build gives the same model description
+        self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "drivetrain-fmu:" + json.dumps(
+            config, sort_keys=True) + (resources / CONFIG_FILE).read_text(encoding="utf-8"))
+        self._gear = int(config["gear"])
+        self._units: dict[str, str] = {}
+        spec = interface_of(vehicle, self._gear, config.get("nonlinear"))
+        self._spec = spec
+        self._values: dict[str, float] = {p.name: p.start for p in spec.parameters}
+        self._values["initial_vehicle_speed"] = float(config["initial_vehicle_speed"])
+        self._inputs: dict[str, float] = {s.name: s.start for s in spec.inputs}
+        self._inputs["engine_torque"] = float(config["engine_torque"])
+        self._outputs: dict[str, float] = {s.name: 0.0 for s in spec.outputs}
+        self._t0 = 0.0
+        self._state: dict[str, Any] | None = None
+        for sig in spec.inputs:
+            self._register(sig.name, sig.unit, Fmi2Causality.input, None, self._inputs,
+                           sig.description)
+        for sig in spec.outputs:
+            self._register(sig.name, sig.unit, Fmi2Causality.output, None, self._outputs,
+                           sig.description)
+        for par in [*spec.parameters]:
+            self._register(par.name, par.unit, Fmi2Causality.parameter, Fmi2Variability.fixed,
+                           self._values, par.description)
+        self._register("initial_vehicle_speed", "m/s", Fmi2Causality.parameter,
+                       Fmi2Variability.fixed, self._values,
+                       "vehicle speed of the steady state the run starts from")
+
+    def _register(self, name: str, unit: str, causality: Any, variability: Any,
+                  store: dict[str, float], description: str) -> None:
+        def get() -> float:
+            return float(store[name])
+
+        def put(value: float) -> None:
+            store[name] = float(value)
+
+        self._units[name] = unit
+        self.register_variable(Real(name, causality=causality, variability=variability,
+                                    description=description, getter=get,
+                                    setter=None if causality == Fmi2Causality.output else put),
+                               nested=False)
+
+    # -- FMI ------------------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None,
+                         tolerance: float | None) -> None:
+        self._t0 = float(start_time)
+
+    def exit_initialization_mode(self) -> None:
+        """Build the model with the parameters set and start from its steady state at
+        ``initial_vehicle_speed`` under the engine torque input (as ``TipIn`` starts: the road
+        grade that holds the speed under that torque is solved)."""
+        from drivetrain.simulation import CompiledSolver, DrivetrainModel, steady_state
+
+        vehicle = self._vehicle.with_values(self._spec.vehicle_values(self._values))
+        vehicle = self._spec.activate(vehicle)
+        model = DrivetrainModel.from_vehicle(vehicle, self._gear)
+        steady = steady_state(model, vehicle_speed=self._values["initial_vehicle_speed"],
+                              torque=self._inputs["engine_torque"])
+        solver = CompiledSolver(**self._config.get("solver", {}))
+        y = np.ascontiguousarray(steady.y, dtype=float)
+        self._solver = solver
+        self._base_model = steady.model
+        self._grade0 = float(steady.grade)
+        self._grade_in = float(self._inputs.get("grade", 0.0))
+        self._state = {
+            "model": steady.model, "y": y, "h": 0.0, "t": self._t0,
+            "modes": steady.model.start_modes(y, self._t0),
+            "h_max": solver.step_limit(steady.model, y),
+            "atol": np.ascontiguousarray(steady.model.default_atol(solver.atol_torque,
+                                                                   solver.atol_speed)),
+            "bound": np.ascontiguousarray(steady.model.bounds(solver.max_speed))}
+        self._update_outputs()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        from drivetrain.errors import DrivetrainError
+        from drivetrain.simulation.solvers import _STATUS
+
+        st = self._state
+        if st is None:
+            return False
+        grade = float(self._inputs.get("grade", 0.0))
+        if grade != self._grade_in:  # a new road: the model on the grade held from now on
+            st["model"] = self._base_model.with_grade(self._grade0 + grade)
+            self._grade_in = grade
+        model = st["model"]
+        kernel = self._solver._kernel()
+        a, b = float(current_time), float(current_time) + float(step_size)
+        value = float(self._inputs["engine_torque"])
+        args = model.kernel_args(np.array([a]), np.array([value]), 0.0)
+        try:
+            (_out, y, status, t_stop, bad, h, *_counts, modes, _n, _et, _ec) = kernel(
+                st["y"], a, b, np.array([b]), self._solver.rtol, st["atol"], st["h"],
+                st["h_max"], self._solver.max_steps, st["bound"], *args, st["modes"])
+        except DrivetrainError as exc:  # pragma: no cover - the kernel reports by status
+            self.log(str(exc))
+            return False
+        if status != 0:
+            self.log(f"the simulation diverged at t = {t_stop:.6g} s: "
+                     f"{_STATUS.get(int(status), 'failure')} ({model.describe_state(int(bad))})")
+            return False
+        st.update(y=np.ascontiguousarray(y), h=float(h), modes=modes, t=b)
+        self._update_outputs()
+        return True
+
+    def _update_outputs(self) -> None:
+        from drivetrain.simulation import _kernels
+
+        st = self._state
+        assert st is not None
+        model = st["model"]
+        t = np.array([st["t"]])
+        y = st["y"][None, :]
+        value = float(self._inputs["engine_torque"])
+        dy, tau, _slip, _force, _extra = _kernels.outputs(  # type: ignore[call-arg]
+            t, y, *model.kernel_args(t, np.array([value]), 0.0),
+            np.ascontiguousarray(st["modes"][None, :], dtype=np.int64))
+        zs, ws, iv = model.slices()
+        w = st["y"][ws]
+        out = self._outputs
+        out["engine_speed"] = float(model.engine_speed(st["y"]))
+        out["wheel_speed"] = float(np.mean(model.wheel_map @ w))
+        out["vehicle_speed"] = float(st["y"][iv])
+        out["vehicle_acceleration"] = float(dy[0, iv])
+        for k, name in enumerate(model.network.spring_names):
+            out[f"{name}.torque"] = float(tau[0, k])
+            out[f"{name}.twist"] = float(st["y"][k])
+
+    # -- model description ----------------------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's model description plus the SI units of every variable (``unit`` and
+        the ``UnitDefinitions`` with their base-unit exponents) and the ``InitialUnknowns``
+        (the outputs, computed at initialisation) that FMI 2.0 requires."""
+        root = super().to_xml(model_options or {})
+        root.attrib.pop("generationDateAndTime", None)  # optional; the build is deterministic
+        units = sorted({u for u in self._units.values() if u != "1"})
+        defs = Element("UnitDefinitions")
+        for unit in units:
+            node = SubElement(defs, "Unit", name=unit)
+            SubElement(node, "BaseUnit", {k: str(v) for k, v in UNIT_BASES[unit].items()})
+        children = list(root)
+        at = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
+        root.insert(at, defs)
+        variables = root.find("ModelVariables")
+        assert variables is not None
+        outputs = []
+        for i, sv in enumerate(variables.findall("ScalarVariable")):
+            name = sv.get("name", "")
+            real = sv.find("Real")
+            if real is not None and name in self._units:
+                real.set("unit", self._units[name])
+            if sv.get("causality") == "output":
+                outputs.append(i + 1)
+        structure = root.find("ModelStructure")
+        assert structure is not None
+        if outputs:
+            initial = SubElement(structure, "InitialUnknowns")
+            for index in outputs:
+                SubElement(initial, "Unknown", index=str(index))
+        return root

@@ -1,0 +1,272 @@
+"""The FMI 2.0 co-simulation FMU (``drivetrain export fmu``) against the native simulation.
+
+* FMPy's ``validate_fmu`` reports nothing; the model description declares every variable's SI
+  unit and the interface of the issue;
+* FMPy runs it (in a process of its own, ``fmu_runner.py``); the outputs equal the native
+  ``simulate`` of the same input (a torque held over each communication step: a callable torque
+  with ``coupling_step`` equal to the step) to 1e-6;
+* communication steps of 1 ms to 50 ms give the same result within the integrator's tolerance;
+* a constant engine torque on a changed grade: once the shuffle has decayed the sideshaft torques
+  satisfy d'Alembert on the chain's inertias (rigid motion);
+* parameters the master sets take effect: the run equals the native run of the vehicle with those
+  values; a start without the package names what is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pythonfmu")
+pytest.importorskip("fmpy")
+
+from drivetrain.fmu import build_fmu  # noqa: E402
+from drivetrain.simulation import CompiledSolver, TipIn, TorqueInput, simulate  # noqa: E402
+from drivetrain.vehicles import load_vehicle  # noqa: E402
+
+RUNNER = Path(__file__).with_name("fmu_runner.py")
+CAR = load_vehicle("reference-6cyl")
+V0, T0, T1, SWITCH, END = 5.0, 20.0, 150.0, 0.1, 1.0
+STEPS = (0.001, 0.005, 0.01, 0.025, 0.05)
+OUTPUTS = ["engine_speed", "wheel_speed", "vehicle_speed", "vehicle_acceleration", "c7.torque",
+           "c8.torque", "c7.twist"]
+
+
+def torque_step(t, omega=0.0):
+    return T0 if t < SWITCH - 1e-9 else T1
+
+
+# T0 until 0.0995 s, T1 from 0.1 s: FMPy samples it at the communication points, all of which
+# lie outside the ramp between (a table without repeated times: no input event)
+TORQUE_INPUT = {"engine_torque": [[0.0, T0], [0.0995, T0], [SWITCH, T1], [END, T1]]}
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("fmu")
+    base = build_fmu("reference-6cyl", 1, folder / "car.fmu", initial_vehicle_speed=V0)
+    return {"base": base, "folder": folder}
+
+
+@pytest.fixture(scope="module")
+def runs(fmus):
+    """Every FMPy run of this module, in one process."""
+    spec = [{"fmu": str(fmus["base"]), "step": dt, "stop": END, "input": TORQUE_INPUT,
+             "outputs": OUTPUTS} for dt in STEPS]
+    spec.append({"fmu": str(fmus["base"]), "step": 0.005, "stop": END, "input": TORQUE_INPUT,
+                 "outputs": OUTPUTS, "start_values": {"c7": 7260.0, "c8": 7260.0, "j2": 0.2,
+                                                      "initial_vehicle_speed": 8.0}})
+    # constant torque, then 2 % downhill more: the car accelerates as one body
+    spec.append({"fmu": str(fmus["base"]), "step": 0.01, "stop": 4.0,
+                 "input": {"engine_torque": [[0.0, 100.0], [0.495, 100.0], [0.5, 100.0],
+                                           [4.0, 100.0]],
+                           "grade": [[0.0, 0.0], [0.495, 0.0], [0.5, -0.02], [4.0, -0.02]]},
+                 "outputs": OUTPUTS, "start_values": {"initial_vehicle_speed": 10.0}})
+    spec.append({"fmu": str(fmus["base"]), "step": 0.01, "stop": 0.05, "block": "drivetrain",
+                 "input": TORQUE_INPUT, "outputs": ["engine_speed"]})
+    folder = fmus["folder"]
+    (folder / "spec.json").write_text(json.dumps(spec))
+    done = subprocess.run([sys.executable, str(RUNNER), str(folder / "spec.json"),
+                           str(folder / "out.npz")], capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert (folder / "out.npz").is_file(), done.stderr[-3000:]
+    data = dict(np.load(folder / "out.npz"))
+    return [{k.split("_", 1)[1]: v for k, v in data.items() if k.startswith(f"run{i}_")}
+            for i in range(len(spec))]
+
+
+def native(step, vehicle=CAR, v0=V0, function=torque_step, duration=END):
+    return simulate(vehicle, TipIn(gear=1, vehicle_speed=v0,
+                                   torque=TorqueInput.from_callable(function),
+                                   duration=duration, sample_rate=1.0 / step),
+                    CompiledSolver(coupling_step=step))
+
+
+def _compare(run, sim, tol=1e-6):
+    pairs = {"engine_speed": sim.dataset["engine_speed"].values,
+             "vehicle_speed": sim.dataset["vehicle_speed"].values,
+             "vehicle_acceleration": sim.dataset["acceleration"].values,
+             "c7.torque": sim.spring_torque("c7"), "c8.torque": sim.spring_torque("c8"),
+             "c7.twist": sim.dataset["twist"].sel(spring="c7").values}
+    np.testing.assert_allclose(run["time"], sim.time, atol=1e-9)
+    for name, ref in pairs.items():
+        err = np.max(np.abs(run[name] - ref))
+        assert err <= tol * max(np.max(np.abs(ref)), 1e-3), (name, err)
+
+
+def test_model_description_validates_and_declares_the_interface(fmus):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus["base"])) == []
+    md = read_model_description(str(fmus["base"]))
+    var = {v.name: v for v in md.modelVariables}
+    for name, causality, unit in [
+            ("engine_torque", "input", "N*m"), ("grade", "input", "rad"),
+            ("engine_speed", "output", "rad/s"), ("wheel_speed", "output", "rad/s"),
+            ("vehicle_speed", "output", "m/s"), ("vehicle_acceleration", "output", "m/s^2"),
+            ("c7.torque", "output", "N*m"), ("c7.twist", "output", "rad"),
+            ("j2", "parameter", "kg*m^2"), ("c7", "parameter", "N*m/rad"),
+            ("c7.damping", "parameter", "N*m*s/rad"), ("c3", "parameter", "N*m/rad"),
+            ("initial_vehicle_speed", "parameter", "m/s")]:
+        assert var[name].causality == causality and var[name].unit == unit, name
+    assert var["c7"].variability == "fixed"
+    assert float(var["c3"].start) == CAR.values["c3"][0]  # the value of the engaged gear
+    springs = CAR.network(1).spring_names
+    assert all(f"{s}.torque" in var and f"{s}.twist" in var for s in springs)
+    assert {u.name for u in md.unitDefinitions} >= {"N*m", "rad/s", "m/s^2", "kg*m^2"}
+
+
+def test_the_build_is_deterministic(fmus, tmp_path):
+    again = build_fmu("reference-6cyl", 1, tmp_path / "again.fmu", initial_vehicle_speed=V0)
+    with zipfile.ZipFile(fmus["base"]) as a, zipfile.ZipFile(again) as b:
+        assert a.read("modelDescription.xml") == b.read("modelDescription.xml")
+    assert Path(again).read_bytes() == Path(fmus["base"]).read_bytes()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("step", [0.001, 0.05])
+def test_fmu_equals_native_simulation(runs, step):
+    run = runs[STEPS.index(step)]
+    assert str(run["error"]) == "", run["log"]
+    _compare(run, native(step))
+
+
+@pytest.mark.slow
+def test_communication_steps_agree_within_the_tolerance(runs):
+    ref = runs[0]
+    for i, step in enumerate(STEPS[1:], start=1):
+        run = runs[i]
+        idx = np.searchsorted(ref["time"], run["time"] - 1e-9)
+        np.testing.assert_allclose(ref["time"][idx], run["time"], atol=1e-9)
+        for name in ("engine_speed", "vehicle_acceleration", "c7.torque"):
+            scale = np.max(np.abs(ref[name]))
+            # rtol 1e-6 per step, restarted at every communication point
+            assert np.max(np.abs(run[name] - ref[name][idx])) < 1e-4 * scale, (step, name)
+
+
+@pytest.mark.slow
+def test_parameters_set_by_the_master_take_effect(runs):
+    run = runs[len(STEPS)]
+    assert str(run["error"]) == "", run["log"]
+    assert run["vehicle_speed"][0] == pytest.approx(8.0, abs=1e-9)
+    tuned = CAR.with_values({"c7": 7260.0, "c8": 7260.0, "j2": 0.2})
+    _compare(run, native(0.005, vehicle=tuned, v0=8.0))
+    default = runs[STEPS.index(0.005)]
+    assert np.max(np.abs(run["c7.torque"] - default["c7.torque"])) > 10.0
+
+
+@pytest.mark.slow
+def test_sideshaft_torques_satisfy_dalembert_on_a_constant_torque(runs):
+    """Rigid motion after the shuffle has decayed: the sideshafts carry the engine torque
+    through the ratio less the inertia torque of every body upstream of them,
+    ``tau_c7 + tau_c8 = T u - J_up a_w``, ``J_up = 2 E_kin / w_w^2`` of the inertias but the
+    rims in the rigid-body motion (every speed in proportion to the wheel speed)."""
+    from drivetrain.simulation import DrivetrainModel, steady_state
+
+    run = runs[len(STEPS) + 1]
+    assert str(run["error"]) == "", run["log"]
+    model = DrivetrainModel.from_vehicle(CAR, 1)
+    steady = steady_state(model, vehicle_speed=10.0, torque=100.0)
+    net = model.network
+    zs, ws, iv = model.slices()
+    body = net.inertia_map @ steady.y[ws]
+    w_wheel = float(np.mean(model.wheel_map @ steady.y[ws]))
+    rims = [net.inertia_names.index(w) for w in CAR.wheel_nodes]
+    keep = np.ones(body.size, dtype=bool)
+    keep[rims] = False
+    j_up = float(np.sum(net.inertia[keep] * body[keep] ** 2)) / w_wheel**2
+    ratio = float(model.engine_speed(steady.y)) / w_wheel
+    t = run["time"]
+    late = t > 3.0
+    alpha = np.gradient(run["wheel_speed"], t)
+    lhs = (run["c7.torque"] + run["c8.torque"])[late]
+    rhs = (100.0 * ratio - j_up * alpha)[late]
+    inertia_term = np.max(np.abs(j_up * alpha[late]))
+    assert inertia_term > 0.5  # the car does accelerate
+    assert np.max(np.abs(lhs - rhs)) < 0.02 * inertia_term + 1e-3 * 100.0 * ratio
+    # before the grade changes: the steady state carries T u exactly
+    early = t < 0.45
+    np.testing.assert_allclose((run["c7.torque"] + run["c8.torque"])[early], 100.0 * ratio,
+                               rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_start_without_the_package_names_what_is_missing(runs):
+    run = runs[-1]
+    assert "Failed to instantiate" in str(run["error"])
+    log = str(run["log"])
+    assert "this FMU runs the Python package 'drivetrain'" in log
+    assert "No module named 'drivetrain" in log
+
+
+def test_model_description_of_a_nonlinear_build(tmp_path):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    path = build_fmu("reference-6cyl", 2, tmp_path / "nl.fmu", nonlinear="c6",
+                     initial_vehicle_speed=8.0)
+    assert validate_fmu(str(path)) == []
+    with zipfile.ZipFile(path) as z:
+        config = json.loads(z.read("resources/drivetrain_fmu.json"))
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    assert config["nonlinear"] == "c6" and config["gear"] == 2
+    assert root.get("modelName") == "Drivetrain"
+    md = read_model_description(str(path))
+    c3 = next(v for v in md.modelVariables if v.name == "c3")
+    assert float(c3.start) == CAR.values["c3"][1]
+
+
+# -- drivetrain export fmu ----------------------------------------------------------------------
+
+def _export(args, cwd, monkeypatch):
+    from typer.testing import CliRunner
+
+    from drivetrain.cli import app
+
+    monkeypatch.chdir(cwd)
+    return CliRunner().invoke(app, ["export", "fmu", *args])
+
+
+def test_export_fmu_writes_a_valid_fmu(tmp_path, monkeypatch):
+    from fmpy.validation import validate_fmu
+
+    res = _export(["--gear", "2", "--nonlinear", "c6", "--speed", "8", "-o", "car.fmu"],
+                  tmp_path, monkeypatch)
+    assert res.exit_code == 0, res.output
+    assert "wrote car.fmu" in res.output
+    assert validate_fmu(str(tmp_path / "car.fmu")) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["car.fmu"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--gear", "9"], "key '--gear' = 9: gear 9 does not exist"),
+    (["--nonlinear", "c99"], "key '--nonlinear' = 'c99':"),
+    (["--speed", "-3"], "key '--speed' = -3.0: must be positive"),
+    (["-o", "car.zip"], "key '--out' = 'car.zip': unknown file type (expected .fmu)"),
+    (["nosuchcar"], "unknown vehicle 'nosuchcar'"),
+])
+def test_export_fmu_bad_input_exits_2_with_one_line(tmp_path, monkeypatch, args, words):
+    argv = args if "-o" in args else [*args, "-o", "car.fmu"]
+    res = _export(argv, tmp_path, monkeypatch)
+    assert res.exit_code == 2
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and words in lines[0], res.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_export_fmu_without_pythonfmu_says_what_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pythonfmu", None)  # import pythonfmu -> ImportError
+    res = _export(["-o", "car.fmu"], tmp_path, monkeypatch)
+    assert res.exit_code == 2
+    assert res.output.strip().splitlines() == [
+        "error: building an FMU needs the Python package 'pythonfmu', which cannot be "
+        "imported: install it (pip install pythonfmu)"]
+    assert list(tmp_path.iterdir()) == []
