@@ -270,3 +270,62 @@ def test_export_fmu_without_pythonfmu_says_what_is_missing(tmp_path, monkeypatch
         "error: building an FMU needs the Python package 'pythonfmu', which cannot be "
         "imported: install it (pip install pythonfmu)"]
     assert list(tmp_path.iterdir()) == []
+
+
+# -- a clutch element: the clutch_engagement input ----------------------------------------------
+
+@pytest.fixture(scope="module")
+def clutch_runs(fmus):
+    """The FMU with the clutch c3 active: engagement 1 throughout, and 0.15 from 0.3 s."""
+    folder = fmus["folder"]
+    path = build_fmu("reference-6cyl", 1, folder / "clutch.fmu", nonlinear="c3",
+                     initial_vehicle_speed=V0)
+    times = [0.0, 0.0995, 0.1, 0.2995, 0.3, END]
+    torque = [T0, T0, T1, T1, T1, T1]
+    spec = [{"fmu": str(path), "step": 0.005, "stop": END, "outputs": OUTPUTS + ["c3.torque"],
+             "input": {"engine_torque": [list(p) for p in zip(times, torque, strict=True)],
+                       "clutch_engagement": [[t, e] for t, e in zip(
+                           times, engagement, strict=True)]}}
+            for engagement in ([1.0] * 6, [1.0, 1.0, 1.0, 1.0, 0.15, 0.15])]
+    (folder / "clutch.json").write_text(json.dumps(spec))
+    done = subprocess.run([sys.executable, str(RUNNER), str(folder / "clutch.json"),
+                           str(folder / "clutch.npz")], capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert (folder / "clutch.npz").is_file(), done.stderr[-3000:]
+    data = dict(np.load(folder / "clutch.npz"))
+    return path, [{k.split("_", 1)[1]: v for k, v in data.items() if k.startswith(f"run{i}_")}
+                  for i in range(len(spec))]
+
+
+@pytest.mark.slow
+def test_clutch_fmu_equals_native_simulation_with_its_events(clutch_runs):
+    """The non-linear clutch (a Jenkins element with stick and slip events) fully engaged:
+    the FMU equals the native run of the same vehicle."""
+    from fmpy import read_model_description
+
+    path, runs_ = clutch_runs
+    names = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    assert names["clutch_engagement"].causality == "input" and names[
+        "clutch_engagement"].unit == "1"
+    run = runs_[0]
+    assert str(run["error"]) == "", run["log"]
+    _compare(run, native(0.005, vehicle=CAR.with_nonlinear_elements("c3")))
+
+
+@pytest.mark.slow
+def test_a_lowered_engagement_makes_the_clutch_slip_at_its_kinetic_capacity(clutch_runs):
+    """Engagement 0.15 under 150 N*m: the clutch never carries more than its static capacity
+    1.2 x 0.15 x 600 N*m; once the shuffle has let it break away for good it slips at its
+    kinetic capacity 0.15 x 600 N*m (Coulomb) while the engine flares against the wheels."""
+    _, runs_ = clutch_runs
+    full, low = runs_
+    t = low["time"]
+    before = t < 0.3 - 1e-9
+    np.testing.assert_allclose(low["c3.torque"][before], full["c3.torque"][before], rtol=1e-12)
+    after = t > 0.3
+    assert np.max(np.abs(low["c3.torque"][after])) <= 1.2 * 0.15 * 600.0 * (1 + 1e-6)
+    slip = t > 0.5
+    np.testing.assert_allclose(low["c3.torque"][slip], 0.15 * 600.0, rtol=1e-3)
+    ratio_low = low["engine_speed"] / low["wheel_speed"]
+    ratio_full = full["engine_speed"] / full["wheel_speed"]
+    assert ratio_low[-1] > ratio_full[-1] + 2.0  # the engine runs away from the gearbox

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["CONFIG_FILE", "UNIT_BASES", "FmuInterface", "Signal", "interface_of"]
+__all__ = ["CONFIG_FILE", "UNIT_BASES", "FmuInterface", "Signal", "clutch_springs", "interface_of"]
 
 CONFIG_FILE = "drivetrain_fmu.json"
 """The FMU's resource that says what to build: vehicle, gear, modification, non-linear
@@ -17,7 +17,7 @@ elements, start values and solver settings."""
 
 UNIT_BASES: dict[str, dict[str, int]] = {
     "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "m/s": {"m": 1, "s": -1},
-    "m/s^2": {"m": 1, "s": -2}, "N*m": {"kg": 1, "m": 2, "s": -2},
+    "m/s^2": {"m": 1, "s": -2}, "1": {}, "N*m": {"kg": 1, "m": 2, "s": -2},
     "kg*m^2": {"kg": 1, "m": 2}, "N*m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
     "N*m*s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
 }
@@ -67,18 +67,23 @@ _KIND_UNITS = {"inertia": "kg*m^2", "stiffness": "N*m/rad", "damping": "N*m*s/ra
 def interface_of(vehicle: Vehicle, gear: int, nonlinear: str | None = None) -> FmuInterface:
     """The FMU interface of ``vehicle`` in ``gear``.
 
-    Inputs ``engine_torque`` [N*m] and ``grade`` [rad]; outputs ``engine_speed``,
+    Inputs ``engine_torque`` [N*m], ``grade`` [rad] and, with an active clutch element,
+    ``clutch_engagement`` [1] (its capacity times this factor); outputs ``engine_speed``,
     ``wheel_speed`` (mean of the driven rims) [rad/s], ``vehicle_speed`` [m/s],
     ``vehicle_acceleration`` [m/s^2], ``NAME.torque`` [N*m] and ``NAME.twist`` [rad] of every
     spring; parameters: every inertia, stiffness and damping of the file under its key (a
     per-gear value: that of ``gear``).
     """
     vehicle.check_gear(gear)
-    inputs = (
+    inputs = [
         Signal("engine_torque", "N*m", "engine torque on the crankshaft node"),
         Signal("grade", "rad", "road grade added to the grade that holds "
                                "initial_vehicle_speed under the engine torque at the start"),
-    )
+    ]
+    probe = FmuInterface((), (), (), nonlinear)
+    if clutch_springs(probe.activate(vehicle), gear):
+        inputs.append(Signal("clutch_engagement", "1", "engagement of the clutch: its "
+                                                       "capacity times this factor", 1.0))
     outputs = [
         Signal("engine_speed", "rad/s", f"speed of {vehicle.engine.torque_node}"),
         Signal("wheel_speed", "rad/s", "mean speed of the driven rims"),
@@ -101,3 +106,10 @@ def interface_of(vehicle: Vehicle, gear: int, nonlinear: str | None = None) -> F
         parameters.append(Signal(key, unit, f"{info.title} ({info.kind})", float(value),
                                  target))
     return FmuInterface(tuple(inputs), tuple(outputs), tuple(parameters), nonlinear)
+
+
+def clutch_springs(vehicle: Vehicle, gear: int) -> list[str]:
+    """The springs of ``vehicle`` in ``gear`` whose law is an active clutch (a series
+    friction element)."""
+    return [s.name for s in vehicle.network(gear).springs
+            if s.friction is not None and s.friction.series]

@@ -14,6 +14,7 @@ This module imports pythonfmu at import time (its base class); :mod:`drivetrain.
 from __future__ import annotations
 
 import json
+import math
 import uuid
 from pathlib import Path
 from typing import Any
@@ -121,6 +122,8 @@ class DrivetrainSlave(Fmi2Slave):
         solver = CompiledSolver(**self._config.get("solver", {}))
         y = np.ascontiguousarray(steady.y, dtype=float)
         self._solver = solver
+        self._capacity = _CapacityScale(steady.model)
+        self._engagement = 1.0
         self._base_model = steady.model
         self._grade0 = float(steady.grade)
         self._grade_in = float(self._inputs.get("grade", 0.0))
@@ -147,8 +150,16 @@ class DrivetrainSlave(Fmi2Slave):
         model = st["model"]
         kernel = self._solver._kernel()
         a, b = float(current_time), float(current_time) + float(step_size)
+        engagement = float(self._inputs.get("clutch_engagement", 1.0))
+        if engagement != self._engagement:
+            if not (math.isfinite(engagement) and engagement >= 0.0):
+                self.log(f"clutch_engagement = {engagement!r}: must be finite and >= 0 [1]")
+                return False
+            self._engagement = engagement
+            st["modes"] = self._capacity.slip_where_exceeded(model, a, st["y"], st["modes"],
+                                                             engagement)
         value = float(self._inputs["engine_torque"])
-        args = model.kernel_args(np.array([a]), np.array([value]), 0.0)
+        args = self._capacity.args(model, np.array([a]), np.array([value]), self._engagement)
         try:
             (_out, y, status, t_stop, bad, h, *_counts, modes, _n, _et, _ec) = kernel(
                 st["y"], a, b, np.array([b]), self._solver.rtol, st["atol"], st["h"],
@@ -174,7 +185,7 @@ class DrivetrainSlave(Fmi2Slave):
         y = st["y"][None, :]
         value = float(self._inputs["engine_torque"])
         dy, tau, _slip, _force, _extra = _kernels.outputs(  # type: ignore[call-arg]
-            t, y, *model.kernel_args(t, np.array([value]), 0.0),
+            t, y, *self._capacity.args(model, t, np.array([value]), self._engagement),
             np.ascontiguousarray(st["modes"][None, :], dtype=np.int64))
         zs, ws, iv = model.slices()
         w = st["y"][ws]
@@ -194,7 +205,7 @@ class DrivetrainSlave(Fmi2Slave):
         (the outputs, computed at initialisation) that FMI 2.0 requires."""
         root = super().to_xml(model_options or {})
         root.attrib.pop("generationDateAndTime", None)  # optional; the build is deterministic
-        units = sorted({u for u in self._units.values() if u != "1"})
+        units = sorted(set(self._units.values()))
         defs = Element("UnitDefinitions")
         for unit in units:
             node = SubElement(defs, "Unit", name=unit)
@@ -219,3 +230,56 @@ class DrivetrainSlave(Fmi2Slave):
             for index in outputs:
                 SubElement(initial, "Unknown", index=str(index))
         return root
+
+
+class _CapacityScale:
+    """The clutch capacity times the engagement: the model's packed float array with the
+    capacity table of every clutch element (series friction) scaled, the rest unchanged."""
+
+    def __init__(self, model: Any) -> None:
+        from drivetrain.simulation import _kernels
+
+        ip, fp = model.packed
+        self.offset = int(ip[_kernels.IP_G_VAL + _kernels.FP_BLOCKS.index("cap_v")])
+        ptr = model.kernel_parameters()[2]["cap_ptr"]
+        names = list(model.network.spring_names)
+        clutches = [j for j, name in enumerate(model.friction_springs)
+                    if model.springs[names.index(name)].friction.series]
+        self.entries = np.concatenate([np.arange(ptr[j], ptr[j + 1]) for j in clutches] or [
+            np.zeros(0, dtype=np.int64)]).astype(np.int64) + self.offset
+        self.base = fp[self.entries].copy()
+        self._cache: tuple[Any, float, np.ndarray] | None = None
+
+    def fp(self, model: Any, engagement: float) -> np.ndarray:
+        ip, fp = model.packed
+        if engagement == 1.0 or not self.entries.size:
+            return fp
+        if self._cache is None or self._cache[0] is not fp or self._cache[1] != engagement:
+            scaled = fp.copy()
+            scaled[self.entries] = self.base * engagement
+            self._cache = (fp, engagement, np.ascontiguousarray(scaled))
+        return self._cache[2]
+
+    def args(self, model: Any, tt: np.ndarray, tv: np.ndarray, engagement: float
+             ) -> tuple[Any, ...]:
+        ip, _ = model.packed
+        _, _, t, v, period = model.kernel_args(tt, tv, 0.0)
+        return ip, self.fp(model, engagement), t, v, period
+
+    def slip_where_exceeded(self, model: Any, t: float, y: np.ndarray, modes: np.ndarray,
+                            engagement: float) -> np.ndarray:
+        """A stuck element whose torque now exceeds its (lowered) static capacity slips in
+        the direction of its torque (:func:`drivetrain.simulation._kernels.start_modes`); the
+        others keep their mode (a slipping clutch sticks at its event)."""
+        from drivetrain.simulation import _kernels
+
+        ip, _ = model.packed
+        fresh = np.zeros_like(modes)
+        if fresh.size:
+            _kernels.start_modes(float(t), np.ascontiguousarray(y), ip,
+                                 self.fp(model, engagement), fresh)
+        out = modes.copy()
+        lo, hi = model.n_lash, model.n_lash + model.n_fric
+        stuck = (out[lo:hi] == 0) & (fresh[lo:hi] != 0)
+        out[lo:hi] = np.where(stuck, fresh[lo:hi], out[lo:hi])
+        return np.ascontiguousarray(out, dtype=np.int64)
