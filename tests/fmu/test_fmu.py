@@ -148,8 +148,8 @@ def test_communication_steps_agree_within_the_tolerance(runs):
         np.testing.assert_allclose(ref["time"][idx], run["time"], atol=1e-9)
         for name in ("engine_speed", "vehicle_acceleration", "c7.torque"):
             scale = np.max(np.abs(ref[name]))
-            # rtol 1e-6 per step, restarted at every communication point
-            assert np.max(np.abs(run[name] - ref[name][idx])) < 1e-4 * scale, (step, name)
+            # the integrator's rtol 1e-6, restarted at every communication point (measured: 3e-8)
+            assert np.max(np.abs(run[name] - ref[name][idx])) < 1e-6 * scale, (step, name)
 
 
 @pytest.mark.slow
@@ -329,3 +329,79 @@ def test_a_lowered_engagement_makes_the_clutch_slip_at_its_kinetic_capacity(clut
     ratio_low = low["engine_speed"] / low["wheel_speed"]
     ratio_full = full["engine_speed"] / full["wheel_speed"]
     assert ratio_low[-1] > ratio_full[-1] + 2.0  # the engine runs away from the gearbox
+
+
+# -- wheel brakes: the brake_torque input -------------------------------------------------------
+
+BRAKES = '''
+[brakes]
+max_torque = "1500 N*m"
+pad_stiffness = "200 kN*m/rad"
+pad_damping = "632 N*m*s/rad"
+static_to_kinetic = 1.2
+source = "test values"
+'''
+
+
+@pytest.fixture(scope="module")
+def brake_run(fmus):
+    """A vehicle file with [brakes] (the FMU carries the file): steady 15 m/s in 2nd gear, from
+    0.3 s no engine torque and 600 N*m on each braked rim."""
+    from drivetrain.simulation import DrivetrainModel, steady_state
+
+    folder = fmus["folder"]
+    car_file = folder / "braked.toml"
+    reference = Path(load_vehicle("reference-6cyl").path)
+    car_file.write_text(reference.read_text(encoding="utf-8") + BRAKES, encoding="utf-8")
+    path = build_fmu(str(car_file), 2, folder / "braked.fmu", initial_vehicle_speed=15.0)
+    car = load_vehicle(car_file)
+    hold = steady_state(DrivetrainModel.from_vehicle(car, 2), vehicle_speed=15.0).torque
+    times = [0.0, 0.295, 0.3, 3.0]
+    spec = [{"fmu": str(path), "step": 0.01, "stop": 3.0, "outputs": OUTPUTS,
+             "input": {"engine_torque": [[t, v] for t, v in zip(times, [hold, hold, 0.0, 0.0],
+                                                                 strict=True)],
+                       "brake_torque": [[t, v] for t, v in zip(times, [0.0, 0.0, 600.0, 600.0],
+                                                                strict=True)]}}]
+    (folder / "brake.json").write_text(json.dumps(spec))
+    done = subprocess.run([sys.executable, str(RUNNER), str(folder / "brake.json"),
+                           str(folder / "brake.npz")], capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert (folder / "brake.npz").is_file(), done.stderr[-3000:]
+    data = dict(np.load(folder / "brake.npz"))
+    return car, path, {k.split("_", 1)[1]: v for k, v in data.items() if k.startswith("run0_")}
+
+
+@pytest.mark.slow
+def test_brakes_decelerate_the_car_as_one_body(brake_run):
+    """Released brakes: the steady state holds (no acceleration). Braked with ``T_b`` per rim
+    and no engine torque, once the shuffle has decayed the car decelerates as one rigid body,
+    ``a = -(n T_b / r + F_road(v)) / (m_eq + J_eq / r^2)`` (:mod:`drivetrain.simulation.braking`),
+    ``F_road`` the road load at the speed reached (the level-road torque that holds it, through
+    the ratio)."""
+    from fmpy import read_model_description
+
+    from drivetrain.simulation import DrivetrainModel, steady_state
+    from drivetrain.simulation.braking import rigid_rim_inertia
+
+    car, path, run = brake_run
+    names = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    assert names["brake_torque"].causality == "input" and names["brake_torque"].unit == "N*m"
+    assert str(run["error"]) == "", run["log"]
+    t = run["time"]
+    assert np.max(np.abs(run["vehicle_acceleration"][t < 0.29])) < 1e-6
+    model = DrivetrainModel.from_vehicle(car, 2)
+    r = model.radius
+    m_eq = model.vehicle.equivalent_mass
+    j_eq = rigid_rim_inertia(model)
+    n = len(car.brakes.rims or car.wheel_nodes)
+    for ti in (2.0, 2.5, 3.0):
+        i = int(np.argmin(np.abs(t - ti)))
+        v = float(run["vehicle_speed"][i])
+        steady = steady_state(model, vehicle_speed=v)
+        ratio = float(model.engine_speed(steady.y)) / float(np.mean(model.wheel_map @ steady.y[
+            model.slices()[1]]))
+        road = steady.torque * ratio / r
+        expected = -(n * 600.0 / r + road) / (m_eq + j_eq / r**2)
+        # the average over the last shuffle period (about 0.2 s) removes its residue
+        window = (t > ti - 0.2) & (t <= ti)
+        assert np.mean(run["vehicle_acceleration"][window]) == pytest.approx(expected, rel=0.02)

@@ -119,8 +119,8 @@ def fmu(
     """An FMI 2.0 co-simulation FMU of the non-linear drivetrain, tires and vehicle.
 
     The compiled simulation steps with its own error-controlled integrator between the
-    communication points. Inputs engine_torque [N*m], grade [rad] (and clutch_engagement [1]
-    with an active clutch); outputs engine_speed,
+    communication points. Inputs engine_torque [N*m], grade [rad], brake_torque [N*m] (with
+    [brakes]) and clutch_engagement [1] (with an active clutch); outputs engine_speed,
     wheel_speed [rad/s], vehicle_speed [m/s], vehicle_acceleration [m/s^2], NAME.torque [N*m]
     and NAME.twist [rad] of every spring; parameters: every inertia, stiffness and damping and
     initial_vehicle_speed [m/s]. The FMU runs in the importing tool's Python, which needs

@@ -67,8 +67,9 @@ _KIND_UNITS = {"inertia": "kg*m^2", "stiffness": "N*m/rad", "damping": "N*m*s/ra
 def interface_of(vehicle: Vehicle, gear: int, nonlinear: str | None = None) -> FmuInterface:
     """The FMU interface of ``vehicle`` in ``gear``.
 
-    Inputs ``engine_torque`` [N*m], ``grade`` [rad] and, with an active clutch element,
-    ``clutch_engagement`` [1] (its capacity times this factor); outputs ``engine_speed``,
+    Inputs ``engine_torque`` [N*m], ``grade`` [rad], with ``[brakes]`` ``brake_torque``
+    [N*m] (kinetic, per braked rim) and, with an active clutch element, ``clutch_engagement``
+    [1] (its capacity times this factor); outputs ``engine_speed``,
     ``wheel_speed`` (mean of the driven rims) [rad/s], ``vehicle_speed`` [m/s],
     ``vehicle_acceleration`` [m/s^2], ``NAME.torque`` [N*m] and ``NAME.twist`` [rad] of every
     spring; parameters: every inertia, stiffness and damping of the file under its key (a
@@ -80,6 +81,9 @@ def interface_of(vehicle: Vehicle, gear: int, nonlinear: str | None = None) -> F
         Signal("grade", "rad", "road grade added to the grade that holds "
                                "initial_vehicle_speed under the engine torque at the start"),
     ]
+    if getattr(vehicle, "brakes", None) is not None:
+        inputs.append(Signal("brake_torque", "N*m", "kinetic brake torque on every braked "
+                                                    "rim (the [brakes] of the vehicle file)"))
     probe = FmuInterface((), (), (), nonlinear)
     if clutch_springs(probe.activate(vehicle), gear):
         inputs.append(Signal("clutch_engagement", "1", "engagement of the clutch: its "

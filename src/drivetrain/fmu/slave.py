@@ -116,25 +116,52 @@ class DrivetrainSlave(Fmi2Slave):
 
         vehicle = self._vehicle.with_values(self._spec.vehicle_values(self._values))
         vehicle = self._spec.activate(vehicle)
+        from drivetrain.fmu.interface import clutch_springs
+
         model = DrivetrainModel.from_vehicle(vehicle, self._gear)
         steady = steady_state(model, vehicle_speed=self._values["initial_vehicle_speed"],
                               torque=self._inputs["engine_torque"])
         solver = CompiledSolver(**self._config.get("solver", {}))
-        y = np.ascontiguousarray(steady.y, dtype=float)
+        run, y = steady.model, np.ascontiguousarray(steady.y, dtype=float)
+        groups = {"clutch": clutch_springs(vehicle, self._gear)}
+        self._brakes = vehicle.brakes if "brake_torque" in self._inputs else None
+        if self._brakes is not None:
+            from drivetrain.vehicles.brakes import braked_model
+
+            # fully applied in the table, scaled by brake_torque / max_torque; the released
+            # brakes start untwisted and unloaded (as BrakeStop starts)
+            run = braked_model(steady.model, self._brakes, [0.0], [1.0])
+            names = steady.model.state_names
+            y = np.ascontiguousarray([steady.y[names.index(n)] if n in names else 0.0
+                                      for n in run.state_names], dtype=float)
+            groups["brake"] = [n for n in run.network.spring_names if n.startswith("brake_")]
         self._solver = solver
-        self._capacity = _CapacityScale(steady.model)
-        self._engagement = 1.0
-        self._base_model = steady.model
+        self._capacity = _CapacityScale(run, groups)
+        self._set_factors()
+        self._base_model = run
         self._grade0 = float(steady.grade)
         self._grade_in = float(self._inputs.get("grade", 0.0))
         self._state = {
-            "model": steady.model, "y": y, "h": 0.0, "t": self._t0,
-            "modes": steady.model.start_modes(y, self._t0),
-            "h_max": solver.step_limit(steady.model, y),
-            "atol": np.ascontiguousarray(steady.model.default_atol(solver.atol_torque,
-                                                                   solver.atol_speed)),
-            "bound": np.ascontiguousarray(steady.model.bounds(solver.max_speed))}
+            "model": run, "y": y, "h": 0.0, "t": self._t0,
+            "modes": self._capacity.modes(run, self._t0, y),
+            "h_max": solver.step_limit(run, y),
+            "atol": np.ascontiguousarray(run.default_atol(solver.atol_torque,
+                                                          solver.atol_speed)),
+            "bound": np.ascontiguousarray(run.bounds(solver.max_speed))}
         self._update_outputs()
+
+    def _set_factors(self) -> str:
+        """The capacity factors from the inputs; a message for a bad input value."""
+        engagement = float(self._inputs.get("clutch_engagement", 1.0))
+        if not (math.isfinite(engagement) and engagement >= 0.0):
+            return f"clutch_engagement = {engagement!r}: must be finite and >= 0 [1]"
+        self._capacity.factors["clutch"] = engagement
+        if self._brakes is not None:
+            brake = float(self._inputs.get("brake_torque", 0.0))
+            if not (math.isfinite(brake) and brake >= 0.0):
+                return f"brake_torque = {brake!r}: must be finite and >= 0 [N*m]"
+            self._capacity.factors["brake"] = brake / self._brakes.max_torque
+        return ""
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         from drivetrain.errors import DrivetrainError
@@ -150,16 +177,15 @@ class DrivetrainSlave(Fmi2Slave):
         model = st["model"]
         kernel = self._solver._kernel()
         a, b = float(current_time), float(current_time) + float(step_size)
-        engagement = float(self._inputs.get("clutch_engagement", 1.0))
-        if engagement != self._engagement:
-            if not (math.isfinite(engagement) and engagement >= 0.0):
-                self.log(f"clutch_engagement = {engagement!r}: must be finite and >= 0 [1]")
-                return False
-            self._engagement = engagement
-            st["modes"] = self._capacity.slip_where_exceeded(model, a, st["y"], st["modes"],
-                                                             engagement)
+        before = dict(self._capacity.factors)
+        bad = self._set_factors()
+        if bad:
+            self.log(bad)
+            return False
+        if self._capacity.factors != before:
+            st["modes"] = self._capacity.slip_where_exceeded(model, a, st["y"], st["modes"])
         value = float(self._inputs["engine_torque"])
-        args = self._capacity.args(model, np.array([a]), np.array([value]), self._engagement)
+        args = self._capacity.args(model, np.array([a]), np.array([value]))
         try:
             (_out, y, status, t_stop, bad, h, *_counts, modes, _n, _et, _ec) = kernel(
                 st["y"], a, b, np.array([b]), self._solver.rtol, st["atol"], st["h"],
@@ -185,7 +211,7 @@ class DrivetrainSlave(Fmi2Slave):
         y = st["y"][None, :]
         value = float(self._inputs["engine_torque"])
         dy, tau, _slip, _force, _extra = _kernels.outputs(  # type: ignore[call-arg]
-            t, y, *self._capacity.args(model, t, np.array([value]), self._engagement),
+            t, y, *self._capacity.args(model, t, np.array([value])),
             np.ascontiguousarray(st["modes"][None, :], dtype=np.int64))
         zs, ws, iv = model.slices()
         w = st["y"][ws]
@@ -195,6 +221,8 @@ class DrivetrainSlave(Fmi2Slave):
         out["vehicle_speed"] = float(st["y"][iv])
         out["vehicle_acceleration"] = float(dy[0, iv])
         for k, name in enumerate(model.network.spring_names):
+            if f"{name}.torque" not in out:  # the brakes: not springs of the vehicle file
+                continue
             out[f"{name}.torque"] = float(tau[0, k])
             out[f"{name}.twist"] = float(st["y"][k])
 
@@ -233,51 +261,61 @@ class DrivetrainSlave(Fmi2Slave):
 
 
 class _CapacityScale:
-    """The clutch capacity times the engagement: the model's packed float array with the
-    capacity table of every clutch element (series friction) scaled, the rest unchanged."""
+    """Friction capacities driven by inputs: the model's packed float array with the capacity
+    table of every element of a group (the clutch: its file capacity times
+    ``clutch_engagement``; the brakes: ``max_torque`` times ``brake_torque / max_torque``)
+    scaled by the group's factor, the rest unchanged."""
 
-    def __init__(self, model: Any) -> None:
+    def __init__(self, model: Any, groups: dict[str, list[str]]) -> None:
         from drivetrain.simulation import _kernels
 
         ip, fp = model.packed
-        self.offset = int(ip[_kernels.IP_G_VAL + _kernels.FP_BLOCKS.index("cap_v")])
+        offset = int(ip[_kernels.IP_G_VAL + _kernels.FP_BLOCKS.index("cap_v")])
         ptr = model.kernel_parameters()[2]["cap_ptr"]
-        names = list(model.network.spring_names)
-        clutches = [j for j, name in enumerate(model.friction_springs)
-                    if model.springs[names.index(name)].friction.series]
-        self.entries = np.concatenate([np.arange(ptr[j], ptr[j + 1]) for j in clutches] or [
-            np.zeros(0, dtype=np.int64)]).astype(np.int64) + self.offset
-        self.base = fp[self.entries].copy()
-        self._cache: tuple[Any, float, np.ndarray] | None = None
+        fric = list(model.friction_springs)
+        self.entries: dict[str, np.ndarray] = {}
+        self.base: dict[str, np.ndarray] = {}
+        for group, names in groups.items():
+            idx = [np.arange(ptr[fric.index(n)], ptr[fric.index(n) + 1]) for n in names]
+            entries = (np.concatenate(idx) if idx else np.zeros(0)).astype(np.int64) + offset
+            self.entries[group] = entries
+            self.base[group] = fp[entries].copy()
+        self.factors = dict.fromkeys(groups, 1.0)
+        self._cache: tuple[Any, tuple[float, ...], np.ndarray] | None = None
 
-    def fp(self, model: Any, engagement: float) -> np.ndarray:
-        ip, fp = model.packed
-        if engagement == 1.0 or not self.entries.size:
+    def fp(self, model: Any) -> np.ndarray:
+        _, fp = model.packed
+        key = tuple(self.factors.values())
+        if all(f == 1.0 for f in key):
             return fp
-        if self._cache is None or self._cache[0] is not fp or self._cache[1] != engagement:
+        if self._cache is None or self._cache[0] is not fp or self._cache[1] != key:
             scaled = fp.copy()
-            scaled[self.entries] = self.base * engagement
-            self._cache = (fp, engagement, np.ascontiguousarray(scaled))
+            for group, entries in self.entries.items():
+                scaled[entries] = self.base[group] * self.factors[group]
+            self._cache = (fp, key, np.ascontiguousarray(scaled))
         return self._cache[2]
 
-    def args(self, model: Any, tt: np.ndarray, tv: np.ndarray, engagement: float
-             ) -> tuple[Any, ...]:
-        ip, _ = model.packed
-        _, _, t, v, period = model.kernel_args(tt, tv, 0.0)
-        return ip, self.fp(model, engagement), t, v, period
+    def args(self, model: Any, tt: np.ndarray, tv: np.ndarray) -> tuple[Any, ...]:
+        ip, _, t, v, period = model.kernel_args(tt, tv, 0.0)
+        return ip, self.fp(model), t, v, period
 
-    def slip_where_exceeded(self, model: Any, t: float, y: np.ndarray, modes: np.ndarray,
-                            engagement: float) -> np.ndarray:
-        """A stuck element whose torque now exceeds its (lowered) static capacity slips in
-        the direction of its torque (:func:`drivetrain.simulation._kernels.start_modes`); the
-        others keep their mode (a slipping clutch sticks at its event)."""
+    def modes(self, model: Any, t: float, y: np.ndarray) -> np.ndarray:
+        """The modes state ``y`` implies under the scaled capacities
+        (:func:`drivetrain.simulation._kernels.start_modes`)."""
         from drivetrain.simulation import _kernels
 
         ip, _ = model.packed
-        fresh = np.zeros_like(modes)
+        fresh = np.zeros(model.n_modes, dtype=np.int64)
         if fresh.size:
-            _kernels.start_modes(float(t), np.ascontiguousarray(y), ip,
-                                 self.fp(model, engagement), fresh)
+            _kernels.start_modes(float(t), np.ascontiguousarray(y), ip, self.fp(model), fresh)
+        return fresh
+
+    def slip_where_exceeded(self, model: Any, t: float, y: np.ndarray,
+                            modes: np.ndarray) -> np.ndarray:
+        """A stuck element whose torque now exceeds its (lowered) static capacity slips in
+        the direction of its torque; the others keep their mode (a slipping element sticks at
+        its event)."""
+        fresh = self.modes(model, t, y)
         out = modes.copy()
         lo, hi = model.n_lash, model.n_lash + model.n_fric
         stuck = (out[lo:hi] == 0) & (fresh[lo:hi] != 0)
