@@ -89,6 +89,7 @@ nav:
       - A network by hand: examples/custom_network.md
       - Forced response: examples/forced_response.md
       - Tip-in shuffle: examples/tip_in_shuffle.md
+      - Anti-jerk control: examples/anti_jerk.md
       - Engine model: examples/engine_model.md
       - Verification (paper 4.5): examples/verification.md
   - Validation: validation.md

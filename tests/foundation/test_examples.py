@@ -7,7 +7,8 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 ENGINE = {"engine_model.py", "verification.py"}  # run the engine kernel
-SCRIPTS = [pytest.param(name, marks=pytest.mark.slow) if name in ENGINE else name
+LONG = {"anti_jerk.py"}  # 12 non-linear simulations, ~10 s
+SCRIPTS = [pytest.param(name, marks=pytest.mark.slow) if name in ENGINE | LONG else name
            for name in sorted(p.name for p in EXAMPLES.glob("*.py"))]
 
 
