@@ -257,8 +257,13 @@ COMMANDS_WITH_OUT = [
 ]
 
 
+COMMANDS_WITH_OUT_FILE = [["simulate", "compare"], ["export", "statespace"], ["export", "fmu"]]
+"""Commands whose ``--out`` is one file (their tests: refused existing files, atomic writes)."""
+
+
 def _commands_with_out_folder() -> list[list[str]]:
-    """Every command of the app whose ``--out`` is a folder (``simulate compare`` writes a file)."""
+    """Every command of the app whose ``--out`` is a folder (:data:`COMMANDS_WITH_OUT_FILE`
+    write a file)."""
     import typer.main
 
     found = []
@@ -267,7 +272,8 @@ def _commands_with_out_folder() -> list[list[str]]:
         if hasattr(command, "commands"):  # a group
             for name, sub in command.commands.items():
                 walk(sub, [*path, name])
-        elif any("--out" in p.opts for p in command.params) and path != ["simulate", "compare"]:
+        elif (any("--out" in p.opts for p in command.params)
+              and path not in COMMANDS_WITH_OUT_FILE):
             found.append(path)
 
     walk(typer.main.get_command(app), [])
