@@ -69,6 +69,12 @@ def runs(fmus):
                                            [4.0, 100.0]],
                            "grade": [[0.0, 0.0], [0.495, 0.0], [0.5, -0.02], [4.0, -0.02]]},
                  "outputs": OUTPUTS, "start_values": {"initial_vehicle_speed": 10.0}})
+    # the anti-jerk controller inside, switched on by the master (a 10 ms raster, 5 ms steps)
+    hold = float(TipIn(gear=1, vehicle_speed=V0).prepare(CAR).steady.torque)
+    spec.append({"fmu": str(fmus["base"]), "step": 0.005, "stop": 1.5,
+                 "input": {"engine_torque": [[0.0, hold], [0.5, hold], [0.52, 150.0],
+                                             [1.5, 150.0]]},
+                 "outputs": OUTPUTS, "start_values": {"anti_jerk.gain": 5.0}})
     spec.append({"fmu": str(fmus["base"]), "step": 0.01, "stop": 0.05, "block": "drivetrain",
                  "input": TORQUE_INPUT, "outputs": ["engine_speed"]})
     folder = fmus["folder"]
@@ -196,6 +202,30 @@ def test_sideshaft_torques_satisfy_dalembert_on_a_constant_torque(runs):
     early = t < 0.45
     np.testing.assert_allclose((run["c7.torque"] + run["c8.torque"])[early], 100.0 * ratio,
                                rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_the_anti_jerk_controller_inside_equals_the_native_closed_loop(runs, fmus):
+    """``anti_jerk.gain`` set by the master: the FMU (5 ms communication steps) runs the
+    controller on its own 10 ms raster and equals ``simulate_controlled`` with the same
+    controller (1e-6)."""
+    from fmpy import read_model_description
+
+    from drivetrain.simulation.control import SpeedDifferenceDamper, simulate_controlled
+
+    run = runs[len(STEPS) + 2]
+    assert str(run["error"]) == "", run["log"]
+    md = {v.name: v for v in read_model_description(str(fmus["base"])).modelVariables}
+    ratio = float(md["anti_jerk.ratio"].start)
+    assert float(md["anti_jerk.gain"].start) == 0.0 and md["anti_jerk.gain"].unit == "N*m*s/rad"
+    tip = TipIn(gear=1, vehicle_speed=V0, torque=150.0, duration=1.5, sample_rate=200.0)
+    sim = simulate_controlled(CAR, tip, SpeedDifferenceDamper(5.0, ratio, 0.01, 1))
+    _compare(run, sim)
+    # and it damps: the swing after the tip-in is far smaller than without the controller
+    t = run["time"]
+    late = t > 0.7
+    open_loop = simulate(CAR, tip).dataset["acceleration"].values
+    assert np.ptp(run["vehicle_acceleration"][late]) < 0.3 * np.ptp(open_loop[late])
 
 
 @pytest.mark.slow

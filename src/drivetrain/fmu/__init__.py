@@ -72,7 +72,8 @@ def fmu_interface(vehicle: Any, gear: int, nonlinear: str | None = None) -> FmuI
 def build_fmu(vehicle: str | Path, gear: int, out: str | Path, *, modify: str | None = None,
               nonlinear: str | None = None, initial_vehicle_speed: float = 10.0,
               engine_torque: float | None = None,
-              solver: dict[str, Any] | None = None) -> Path:
+              solver: dict[str, Any] | None = None,
+              anti_jerk: dict[str, float] | None = None) -> Path:
     """Write an FMI 2.0 co-simulation FMU of ``vehicle`` in ``gear`` to ``out`` (atomically).
 
     Parameters
@@ -95,6 +96,11 @@ def build_fmu(vehicle: str | Path, gear: int, out: str | Path, *, modify: str | 
     solver
         Keyword arguments of the :class:`~drivetrain.simulation.CompiledSolver` inside
         (``rtol``, ``atol_torque``, ``atol_speed``, ``h_max``, ``method``).
+    anti_jerk
+        Start values of the parameters of the anti-jerk controller inside
+        (:class:`~drivetrain.simulation.control.SpeedDifferenceDamper`): ``gain`` (default 0,
+        no controller), ``sample_time`` (0.01 s), ``delay`` (1 sample), ``ratio`` (default the
+        gear's engine over driven-wheel speed).
 
     Returns
     -------
@@ -125,13 +131,24 @@ def build_fmu(vehicle: str | Path, gear: int, out: str | Path, *, modify: str | 
         engine_torque = float(steady_state(model, vehicle_speed=initial_vehicle_speed).torque)
     else:  # the start must be a steady state (the grade is solved)
         steady_state(model, vehicle_speed=initial_vehicle_speed, torque=float(engine_torque))
+    steady0 = steady_state(model, vehicle_speed=initial_vehicle_speed)
+    ws = model.slices()[1]
+    ratio = float(model.engine_speed(steady0.y)) / float(
+        sum(model.wheel_map @ steady0.y[ws]) / max(len(model.wheel_nodes), 1))
+    controller = {"gain": 0.0, "sample_time": 0.01, "delay": 1.0, "ratio": ratio,
+                  **(anti_jerk or {})}
+    from drivetrain.simulation.control import SpeedDifferenceDamper
+
+    SpeedDifferenceDamper(controller["gain"], controller["ratio"], controller["sample_time"],
+                          int(controller["delay"]))  # refuse bad settings now
     source = Path(str(vehicle))
     from_file = source.suffix.lower() == ".toml" and source.is_file()
     config = {"vehicle": str(vehicle) if not from_file else source.name,
               "vehicle_file": "vehicle.toml" if from_file else None, "gear": int(gear),
               "modify": modify, "nonlinear": nonlinear,
               "initial_vehicle_speed": float(initial_vehicle_speed),
-              "engine_torque": float(engine_torque), "solver": dict(solver or {})}
+              "engine_torque": float(engine_torque), "solver": dict(solver or {}),
+              "anti_jerk": {k: float(v) for k, v in controller.items()}}
     saved_path = list(sys.path)
     with tempfile.TemporaryDirectory(prefix="drivetrain-fmu-") as tmp:
         work = Path(tmp)

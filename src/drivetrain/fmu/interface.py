@@ -19,7 +19,7 @@ UNIT_BASES: dict[str, dict[str, int]] = {
     "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "m/s": {"m": 1, "s": -1},
     "m/s^2": {"m": 1, "s": -2}, "1": {}, "N*m": {"kg": 1, "m": 2, "s": -2},
     "kg*m^2": {"kg": 1, "m": 2}, "N*m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N*m*s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N*m*s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "s": {"s": 1},
 }
 """SI base-unit exponents of every unit the interface declares (FMI 2.0 ``BaseUnit``)."""
 

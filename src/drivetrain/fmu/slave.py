@@ -24,6 +24,7 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 
 from drivetrain.fmu.interface import CONFIG_FILE, UNIT_BASES, interface_of
+from drivetrain.simulation.control import SpeedDifferenceDamper
 
 __all__ = ["DrivetrainSlave", "pin"]
 
@@ -88,6 +89,19 @@ class DrivetrainSlave(Fmi2Slave):
         self._register("initial_vehicle_speed", "m/s", Fmi2Causality.parameter,
                        Fmi2Variability.fixed, self._values,
                        "vehicle speed of the steady state the run starts from")
+        # the anti-jerk controller inside (drivetrain.simulation.control.SpeedDifferenceDamper)
+        ctl = config.get("anti_jerk", {})
+        for name, unit, start, text in (
+                ("anti_jerk.gain", "N*m*s/rad", ctl.get("gain", 0.0),
+                 "K of T = T_req - K (omega_e - u omega_w); 0: no controller"),
+                ("anti_jerk.ratio", "1", ctl.get("ratio", 1.0),
+                 "u: engine over driven-wheel speed in the gear"),
+                ("anti_jerk.sample_time", "s", ctl.get("sample_time", 0.01),
+                 "sample time of the controller"),
+                ("anti_jerk.delay", "1", ctl.get("delay", 1), "torque delay [samples]")):
+            self._values[name] = float(start)
+            self._register(name, unit, Fmi2Causality.parameter, Fmi2Variability.fixed,
+                           self._values, text)
 
     def _register(self, name: str, unit: str, causality: Any, variability: Any,
                   store: dict[str, float], description: str) -> None:
@@ -148,6 +162,14 @@ class DrivetrainSlave(Fmi2Slave):
             "atol": np.ascontiguousarray(run.default_atol(solver.atol_torque,
                                                           solver.atol_speed)),
             "bound": np.ascontiguousarray(run.bounds(solver.max_speed))}
+        self._applied = float(self._inputs["engine_torque"])
+        self._controller: SpeedDifferenceDamper | None = None
+        gain = self._values.get("anti_jerk.gain", 0.0)
+        if gain != 0.0:
+            self._controller = SpeedDifferenceDamper(
+                gain, self._values["anti_jerk.ratio"], self._values["anti_jerk.sample_time"],
+                int(round(self._values["anti_jerk.delay"])))
+            self._controller.reset(self._applied)
         self._update_outputs()
 
     def _set_factors(self) -> str:
@@ -184,22 +206,47 @@ class DrivetrainSlave(Fmi2Slave):
             return False
         if self._capacity.factors != before:
             st["modes"] = self._capacity.slip_where_exceeded(model, a, st["y"], st["modes"])
-        value = float(self._inputs["engine_torque"])
-        args = self._capacity.args(model, np.array([a]), np.array([value]))
-        try:
-            (_out, y, status, t_stop, bad, h, *_counts, modes, _n, _et, _ec) = kernel(
-                st["y"], a, b, np.array([b]), self._solver.rtol, st["atol"], st["h"],
-                st["h_max"], self._solver.max_steps, st["bound"], *args, st["modes"])
-        except DrivetrainError as exc:  # pragma: no cover - the kernel reports by status
-            self.log(str(exc))
-            return False
-        if status != 0:
-            self.log(f"the simulation diverged at t = {t_stop:.6g} s: "
-                     f"{_STATUS.get(int(status), 'failure')} ({model.describe_state(int(bad))})")
-            return False
-        st.update(y=np.ascontiguousarray(y), h=float(h), modes=modes, t=b)
+        request = float(self._inputs["engine_torque"])
+        for lo, hi, sample in self._segments(a, b):
+            if self._controller is None:
+                self._applied = request
+            elif sample:  # an instant of the controller's raster
+                w = st["y"][model.slices()[1]]
+                self._applied = float(self._controller.update(lo, request, {
+                    "engine_speed": float(model.engine_speed(st["y"])),
+                    "wheel_speed": float(np.mean(model.wheel_map @ w))}))
+            args = self._capacity.args(model, np.array([lo]), np.array([self._applied]))
+            try:
+                (_out, y, status, t_stop, bad, h, *_counts, modes, _n, _et, _ec) = kernel(
+                    st["y"], lo, hi, np.array([hi]), self._solver.rtol, st["atol"], st["h"],
+                    st["h_max"], self._solver.max_steps, st["bound"], *args, st["modes"])
+            except DrivetrainError as exc:  # pragma: no cover - the kernel reports by status
+                self.log(str(exc))
+                return False
+            if status != 0:
+                self.log(f"the simulation diverged at t = {t_stop:.6g} s: "
+                         f"{_STATUS.get(int(status), 'failure')} "
+                         f"({model.describe_state(int(bad))})")
+                return False
+            st.update(y=np.ascontiguousarray(y), h=float(h), modes=modes, t=hi)
         self._update_outputs()
         return True
+
+    def _segments(self, a: float, b: float) -> list[tuple[float, float, bool]]:
+        """``[a, b]`` cut at the controller's sample instants ``t0 + k T_s``: ``(lo, hi,
+        lo is an instant)``; without a controller the whole step."""
+        if self._controller is None:
+            return [(a, b, False)]
+        ts = self._controller.sample_time
+        k0 = math.ceil((a - self._t0) / ts - 1e-9)
+        cuts = [self._t0 + k * ts for k in range(k0, math.ceil((b - self._t0) / ts - 1e-9))]
+        points = [a, *[c for c in cuts if c > a + 1e-12 * ts], b]
+        starts = {round((c - self._t0) / ts) for c in cuts}
+        out = []
+        for lo, hi in zip(points[:-1], points[1:], strict=True):
+            k = (lo - self._t0) / ts
+            out.append((lo, hi, abs(k - round(k)) < 1e-9 and round(k) in starts))
+        return out
 
     def _update_outputs(self) -> None:
         from drivetrain.simulation import _kernels
@@ -209,7 +256,7 @@ class DrivetrainSlave(Fmi2Slave):
         model = st["model"]
         t = np.array([st["t"]])
         y = st["y"][None, :]
-        value = float(self._inputs["engine_torque"])
+        value = float(self._applied)
         dy, tau, _slip, _force, _extra = _kernels.outputs(  # type: ignore[call-arg]
             t, y, *self._capacity.args(model, t, np.array([value])),
             np.ascontiguousarray(st["modes"][None, :], dtype=np.int64))
