@@ -74,6 +74,7 @@ nav:
       - Engine model: guide/engine.md
       - Study report: guide/report.md
       - Sweeps and production scatter: guide/sweeps.md
+      - State-space models and FMU export: guide/export.md
   - Theory:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md
@@ -88,6 +89,7 @@ nav:
       - A network by hand: examples/custom_network.md
       - Forced response: examples/forced_response.md
       - Tip-in shuffle: examples/tip_in_shuffle.md
+      - Anti-jerk control: examples/anti_jerk.md
       - Engine model: examples/engine_model.md
       - Verification (paper 4.5): examples/verification.md
   - Validation: validation.md
