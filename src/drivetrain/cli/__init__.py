@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.sweep_cmd",
     "drivetrain.cli.orders_cmd",
     "drivetrain.cli.identify_cmd",
+    "drivetrain.cli.explore_cmd",
 )
 
 

@@ -1,0 +1,430 @@
+"""The explorer's page: Panel widgets and Bokeh figures over an :class:`ExplorerState`.
+
+Every number shown comes from :class:`~drivetrain.explore.state.ExplorerState`; this module only
+lays it out. A change runs in one callback: the state is updated (or, on an error, kept and the
+message shown), then every view is refreshed in place (the figures' data sources, the table's
+HTML) and last the stamp ``#explore-stamp`` with the update number and the server time, which the
+browser tests and the latency benchmark wait for.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from drivetrain.explore.state import DAMPING_CHOICES, FACTOR_RANGE, ExplorerState, error_message
+
+if TYPE_CHECKING:
+    from drivetrain.vehicles import Vehicle
+
+__all__ = ["ExplorerApp"]
+
+_CSS = """
+table.dt-freq { border-collapse: collapse; font: 12px sans-serif; }
+table.dt-freq td, table.dt-freq th { border: 1px solid #ccc; padding: 2px 6px; text-align: right; }
+table.dt-freq td.use-case { background: #ffd36b; font-weight: bold; }
+table.dt-freq tr.engaged th { background: #cfe3ff; }
+table.dt-freq td span.label { display: block; font-size: 10px; color: #555; text-align: left; }
+"""
+
+_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+            "#7f7f7f", "#bcbd22", "#17becf")
+
+
+class ExplorerApp:
+    """One browser session of the explorer: widgets, figures and their callbacks.
+
+    Parameters
+    ----------
+    vehicle
+        The vehicle as loaded.
+    save_folder
+        Default folder of the "Save" button.
+    """
+
+    def __init__(self, vehicle: Vehicle, save_folder: str = "") -> None:
+        import panel as pn
+
+        self.state = ExplorerState(vehicle)
+        self.updates = 0
+        self._syncing = False
+        s = self.state
+        self.message = pn.pane.HTML("", css_classes=["explore-message"], sizing_mode="stretch_width")
+        self.stamp = pn.pane.HTML("", css_classes=["explore-stamp"])
+        self.expression_view = pn.pane.HTML("", css_classes=["explore-expression"])
+
+        # -- sliders ---------------------------------------------------------------------------
+        self.sliders: dict[str, Any] = {}
+        self.resets: dict[str, Any] = {}
+        from bokeh.models import CustomJSTickFormatter
+
+        fmt = CustomJSTickFormatter(code="return 'x' + Math.pow(10, tick).toPrecision(3)")
+        groups: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "damping": []}
+        lo, hi = (math.log10(f) for f in FACTOR_RANGE)
+        for item in s.sliders():
+            slider = pn.widgets.FloatSlider(name=item.text, start=lo, end=hi, step=0.01, value=0.0,
+                                            format=fmt, css_classes=[f"slider-{_css(item.name)}"],
+                                            sizing_mode="stretch_width")
+            slider.param.watch(self._slider_callback(item.name), "value_throttled")
+            reset = pn.widgets.Button(name="reset", width=60, css_classes=[
+                f"reset-{_css(item.name)}"])
+            reset.on_click(self._reset_callback(item.name))
+            self.sliders[item.name] = slider
+            self.resets[item.name] = reset
+            groups[item.kind].append(pn.Row(slider, reset, sizing_mode="stretch_width"))
+        reset_all = pn.widgets.Button(name="reset all sliders", css_classes=["reset-all"])
+        reset_all.on_click(self._reset_callback(None))
+        self.slider_panel = pn.Column(
+            reset_all,
+            *(pn.Card(*rows, title=f"{kind} (factor 0.1 .. 10, log scale)",
+                      collapsed=kind == "damping", sizing_mode="stretch_width")
+              for kind, rows in groups.items() if rows),
+            width=430)
+
+        # -- selections ------------------------------------------------------------------------
+        names = list(vehicle.gear_names)
+        self.gear = pn.widgets.RadioButtonGroup(
+            name="gear", options={f"{names[g - 1]} gear" if names else f"gear {g}": g
+                                  for g in range(1, vehicle.n_gears + 1)},
+            value=1, css_classes=["gear-select"])
+        self.gear.param.watch(self._guarded(lambda e: s.set_gear(e.new)), "value")
+        self.preset = pn.widgets.Select(name="preset (the file's modifications)",
+                                        options={v if k == "original" else f"{k}: {v}": k
+                                                 for k, v in s.presets().items()},
+                                        value="original", css_classes=["preset-select"])
+        self.preset.param.watch(self._guarded(lambda e: s.apply_preset(e.new), resync=True),
+                                "value")
+        self.expression = pn.widgets.TextInput(
+            name="modification expression (applied to the current state, Enter)",
+            placeholder="e.g. c2*=0.5, c7*=2, c8=c7", css_classes=["expression-input"],
+            sizing_mode="stretch_width")
+        self.expression.param.watch(self._expression_callback, "value")
+        self.use_case = pn.widgets.Select(name="use case", options=list(s.cases),
+                                          value=s.use_case, css_classes=["use-case-select"])
+        self.use_case.param.watch(self._guarded(lambda e: s.set_use_case(e.new)), "value")
+        self.mode = pn.widgets.Select(name="mode shape of", options={}, css_classes=[
+            "mode-select"])
+        self.mode.param.watch(self._guarded(lambda e: s.set_mode(e.new) if e.new else None),
+                              "value")
+        springs = list(s.modes[1].network.spring_names)
+        s.set_order_cut(spring=_default_spring(s))
+        self.spring = pn.widgets.Select(name="order cut: spring", options=springs,
+                                        value=s.spring, css_classes=["spring-select"])
+        from drivetrain.methodology.campbell import engine_orders
+        from drivetrain.naming import order_name
+
+        self.order = pn.widgets.Select(name="engine order", options={
+            order_name(o): o for o in engine_orders(vehicle)}, value=s.order,
+            css_classes=["order-select"])
+        self.damping = pn.widgets.Select(name="damping", options=list(DAMPING_CHOICES),
+                                         value=s.damping, css_classes=["damping-select"])
+        for widget in (self.spring, self.order, self.damping):
+            widget.param.watch(self._guarded(lambda e: s.set_order_cut(
+                spring=self.spring.value, order=self.order.value, damping=self.damping.value)),
+                "value")
+
+        # -- views -----------------------------------------------------------------------------
+        self.table = pn.pane.HTML("", css_classes=["freq-table"], stylesheets=[_CSS])
+        self._figures()
+
+        # -- how much, save, Monte Carlo -------------------------------------------------------
+        self.target = pn.widgets.TextInput(name="how much: target frequency [Hz] of the use case",
+                                           placeholder="e.g. 2.8", css_classes=["target-input"])
+        choices = [n for n in s.slider_names if vehicle.info[n].kind != "damping"]
+        self.parameter = pn.widgets.Select(name="by changing", options=choices,
+                                           value=_default_spring(s), css_classes=[
+                                               "parameter-select"])
+        how = pn.widgets.Button(name="how much?", css_classes=["how-much"])
+        how.on_click(self._guarded(self._how_much))
+        self.apply_how = pn.widgets.Button(name="apply it", disabled=True,
+                                           css_classes=["apply-how-much"])
+        self.apply_how.on_click(self._guarded(lambda e: s.apply_expression(self._how_expr),
+                                              resync=True))
+        self._how_expr = ""
+        self.how_view = pn.pane.HTML("", css_classes=["how-much-result"])
+        self.folder = pn.widgets.TextInput(name="save into folder", value=save_folder,
+                                           placeholder="a new folder, e.g. my-variant",
+                                           css_classes=["save-folder"])
+        save = pn.widgets.Button(name="Save", button_type="primary", css_classes=["save"])
+        save.on_click(self._guarded(self._save))
+        self.save_view = pn.pane.HTML("", css_classes=["save-result"])
+        mc = pn.widgets.Button(name="Monte Carlo: 5 % scatter, 400 samples",
+                               css_classes=["monte-carlo"])
+        mc.on_click(self._guarded(self._monte_carlo))
+        self.mc_view = pn.pane.HTML("", css_classes=["monte-carlo-result"])
+
+        main = pn.Column(
+            pn.pane.HTML(f"<h2>drivetrain explore: {html.escape(vehicle.title or vehicle.name)}"
+                         "</h2>"),
+            pn.Row(self.gear, self.preset),
+            self.expression, self.message, self.expression_view,
+            pn.pane.HTML("<b>eigenfrequencies [Hz] of every gear</b> (simplified chain, paper "
+                         "§4.1; use cases highlighted)"),
+            self.table,
+            pn.Row(self.use_case, self.mode),
+            pn.Row(self.phi_pane, self.kappa_pane),
+            pn.Row(self.shape_pane, self.campbell_pane),
+            pn.Row(self.spring, self.order, self.damping),
+            self.cut_pane,
+            pn.Row(self.target, self.parameter, how, self.apply_how), self.how_view,
+            pn.Row(self.folder, save), self.save_view,
+            mc, self.mc_view,
+            self.stamp,
+            sizing_mode="stretch_width")
+        self.layout = pn.Row(self.slider_panel, main, sizing_mode="stretch_width")
+        self.refresh(0.0)
+
+    # -- figures --------------------------------------------------------------------------------
+    def _figures(self) -> None:
+        import panel as pn
+        from bokeh.models import ColumnDataSource, FactorRange
+        from bokeh.plotting import figure
+
+        s = self.state
+        net = s.modes[1].network
+        self.phi_src = ColumnDataSource({"x": list(net.spring_names),
+                                         "y": np.zeros(len(net.spring_names))})
+        self.kappa_src = ColumnDataSource({"x": list(net.inertia_names),
+                                           "y": np.zeros(len(net.inertia_names))})
+        self.phi_fig = figure(x_range=FactorRange(*net.spring_names), height=250, width=420,
+                              title="phi (stiffness sensitivity, eq. (20))", y_range=(0, 1),
+                              toolbar_location=None)
+        self.phi_fig.vbar(x="x", top="y", width=0.7, source=self.phi_src, color=_COLOURS[0])
+        self.kappa_fig = figure(x_range=FactorRange(*net.inertia_names), height=250, width=420,
+                                title="kappa (inertia sensitivity, eq. (21))", y_range=(0, 1),
+                                toolbar_location=None)
+        self.kappa_fig.vbar(x="x", top="y", width=0.7, source=self.kappa_src, color=_COLOURS[1])
+        self.shape_src = ColumnDataSource({"x": list(net.dofs), "y": np.zeros(net.n_dofs)})
+        self.shape_fig = figure(x_range=FactorRange(*net.dofs), height=280, width=420,
+                                y_range=(-1.1, 1.1), title="mode shape", toolbar_location=None)
+        self.shape_fig.line(x="x", y="y", source=self.shape_src, line_width=2)
+        self.shape_fig.scatter(x="x", y="y", source=self.shape_src, size=7)
+        self.shape_fig.yaxis.axis_label = "max-normalised"
+        engine = s.original.engine
+        self.modes_src = ColumnDataSource({"xs": [], "ys": [], "label": []})
+        self.orders_src = ColumnDataSource({"xs": [], "ys": [], "name": [], "colour": []})
+        self.cross_src = ColumnDataSource({"x": [], "y": [], "text": []})
+        top = max(engine_orders_of(s)) * engine.max_rpm / 60.0
+        self.campbell_fig = figure(height=280, width=420, x_range=(0, engine.max_rpm),
+                                   y_range=(0, 1.05 * top), title="Campbell diagram",
+                                   toolbar_location=None, tooltips=[("", "@text")])
+        self.campbell_fig.multi_line(xs="xs", ys="ys", source=self.modes_src, color="#444")
+        self.campbell_fig.multi_line(xs="xs", ys="ys", source=self.orders_src, color="colour",
+                                     line_dash="dashed", legend_field="name")
+        self.campbell_fig.scatter(x="x", y="y", source=self.cross_src, size=7, color="red")
+        self.campbell_fig.xaxis.axis_label = "engine speed [rpm]"
+        self.campbell_fig.yaxis.axis_label = "frequency [Hz]"
+        self.campbell_fig.legend.location = "top_left"
+        self.cut_src = ColumnDataSource({"x": [], "y": []})
+        self.cut_fig = figure(height=260, sizing_mode="stretch_width", title="order cut",
+                              toolbar_location=None, x_range=(engine.idle_rpm, engine.max_rpm))
+        self.cut_fig.line(x="x", y="y", source=self.cut_src, line_width=2)
+        self.cut_fig.xaxis.axis_label = "engine speed [rpm]"
+        self.cut_fig.yaxis.axis_label = "torque amplitude [N*m] per 100 N*m excitation"
+        self.phi_pane = pn.pane.Bokeh(self.phi_fig)
+        self.kappa_pane = pn.pane.Bokeh(self.kappa_fig)
+        self.shape_pane = pn.pane.Bokeh(self.shape_fig)
+        self.campbell_pane = pn.pane.Bokeh(self.campbell_fig)
+        self.cut_pane = pn.pane.Bokeh(self.cut_fig, sizing_mode="stretch_width")
+
+    # -- callbacks ------------------------------------------------------------------------------
+    def _guarded(self, action: Callable[[Any], Any], resync: bool = False) -> Callable[[Any], None]:
+        """``action`` run on an event; an error shows its message and keeps the state."""
+
+        def run(event: Any) -> None:
+            if self._syncing:
+                return
+            start = time.perf_counter()
+            try:
+                action(event)
+            except Exception as exc:  # every error: a message in the page, the server goes on
+                self._show_error(exc)
+                return
+            if resync:
+                self._sync_widgets()
+            self.message.object = ""
+            self.refresh(start)
+
+        return run
+
+    def _slider_callback(self, name: str) -> Callable[[Any], None]:
+        return self._guarded(lambda e: self.state.set_factor(name, 10.0 ** float(e.new)))
+
+    def _reset_callback(self, name: str | None) -> Callable[[Any], None]:
+        return self._guarded(lambda e: self.state.reset(name), resync=True)
+
+    def _expression_callback(self, event: Any) -> None:
+        if self._syncing or not str(event.new).strip():
+            return
+        self._guarded(lambda e: self.state.apply_expression(e.new), resync=True)(event)
+
+    def _show_error(self, exc: BaseException) -> None:
+        self._sync_widgets()  # the widgets show the state that was kept
+        self.message.object = (f'<div class="explore-error" style="color:#b00020">error: '
+                               f"{html.escape(error_message(exc))} (nothing changed)</div>")
+        self.updates += 1
+        self.stamp.object = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="1">'
+                             f"update {self.updates}: error</span>")
+
+    def _sync_widgets(self) -> None:
+        """Put the widgets in line with the state (after a reset, a preset or an error)."""
+        s = self.state
+        self._syncing = True
+        try:
+            for name, slider in self.sliders.items():
+                value = math.log10(s.factors.get(name, 1.0))
+                if slider.value != value:
+                    slider.param.update(value=value, value_throttled=value)
+            self.gear.value = s.gear
+            self.use_case.value = s.use_case
+            self.spring.value = s.spring
+            self.order.value = s.order
+            self.damping.value = s.damping
+        finally:
+            self._syncing = False
+
+    def _how_much(self, event: Any) -> None:
+        result = self.state.how_much(_number(self.target.value, "target frequency"),
+                                     self.parameter.value)
+        self._how_expr = result["expression"] if result["success"] else ""
+        self.apply_how.disabled = not result["success"]
+        self.how_view.object = f'<div class="how-much-text">{html.escape(result["text"])}</div>'
+
+    def _save(self, event: Any) -> None:
+        paths = self.state.save(self.folder.value)
+        self.save_view.object = ('<div class="save-text">written: '
+                                 + ", ".join(html.escape(str(p)) for p in paths) + "</div>")
+
+    def _monte_carlo(self, event: Any) -> None:
+        out = self.state.monte_carlo()
+        rows = "".join(
+            f"<tr><th>{m + 1}</th><td>{out['nominal_hz'][m]:.3f}</td>"
+            + "".join(f"<td>{out['frequency_hz'][q, m]:.3f}</td>" for q in range(3)) + "</tr>"
+            for m in range(len(out["nominal_hz"])))
+        self.mc_view.object = (
+            f'<table class="dt-freq"><tr><th>mode (gear {self.state.gear})</th><th>nominal</th>'
+            + "".join(f"<th>{q:.0%} quantile</th>" for q in out["quantiles"]) + "</tr>"
+            + rows + "</table><small>every stiffness and inertia log-normal with 5 % "
+            "relative standard deviation, independent, 400 samples, seed 1 [Hz]</small>")
+
+    # -- views ----------------------------------------------------------------------------------
+    def refresh(self, start: float) -> None:
+        """Every view from the state; the stamp last."""
+        s = self.state
+        self._syncing = True
+        try:
+            for item in s.sliders():
+                slider = self.sliders[item.name]
+                if slider.name != item.text:
+                    slider.name = item.text
+            modes = s.modes[s.gear]
+            self.mode.options = {f"mode {m + 1}: {f:.2f} Hz, {modes.labels[m]}": m + 1
+                                 for m, f in enumerate(modes.frequencies_hz)}
+            self.mode.value = s.mode
+            self.use_case.value = s.use_case
+        finally:
+            self._syncing = False
+        self.expression_view.object = (
+            f'<div>current modification: <code class="current-expression">'
+            f"{html.escape(s.expression) or '(none)'}</code></div>")
+        self.table.object = _table_html(s)
+        bars = s.sensitivity_bars()
+        case = bars["case"]
+        self.phi_src.data = {"x": bars["springs"], "y": bars["phi"]}
+        self.kappa_src.data = {"x": bars["inertias"], "y": bars["kappa"]}
+        what = f"{case.name}: gear {case.gear}, mode {case.mode_number}, {case.frequency_hz:.3f} Hz"
+        self.phi_fig.title.text = f"phi (eq. (20)) of {what}"
+        self.kappa_fig.title.text = f"kappa (eq. (21)) of {what}"
+        shape = s.mode_shape()
+        self.shape_src.data = {"x": shape["dofs"], "y": shape["shape"]}
+        self.shape_fig.title.text = (f"mode {s.mode} of gear {s.gear}: "
+                                     f"{shape['frequency_hz']:.3f} Hz, {shape['label']}")
+        camp = s.campbell_lines()
+        top = float(camp["max_rpm"])
+        self.modes_src.data = {"xs": [[0.0, top] for _ in camp["frequency_hz"]],
+                               "ys": [[float(f), float(f)] for f in camp["frequency_hz"]],
+                               "label": camp["labels"]}
+        from drivetrain.naming import order_name
+
+        self.orders_src.data = {"xs": [[0.0, top] for _ in camp["orders"]],
+                                "ys": [[0.0, o * top / 60.0] for o in camp["orders"]],
+                                "name": [f"order {order_name(o)}" for o in camp["orders"]],
+                                "colour": [_COLOURS[(i + 1) % len(_COLOURS)]
+                                           for i in range(len(camp["orders"]))]}
+        ops = [c for c in camp["crossings"] if c["operating"]]
+        self.cross_src.data = {"x": [c["speed_rpm"] for c in ops],
+                               "y": [c["frequency_hz"] for c in ops],
+                               "text": [f"order {order_name(c['order'])} x mode {c['mode']}: "
+                                        f"{c['speed_rpm']:.0f} rpm" for c in ops]}
+        self.campbell_fig.title.text = f"Campbell diagram, gear {s.gear} (red: resonances)"
+        try:
+            cut = s.order_cut()
+        except Exception as exc:  # an analysis error: said in the page, the other views stay
+            self.message.object = (f'<div class="explore-error" style="color:#b00020">order cut: '
+                                   f"{html.escape(error_message(exc))}</div>")
+        else:
+            self.cut_src.data = {"x": cut["rpm"], "y": cut["amplitude"]}
+            self.cut_fig.title.text = (
+                f"order cut: spring {cut['spring']}, order {order_name(cut['order'])}, gear "
+                f"{s.gear}, damping {cut['damping']}: peak {cut['peak']:.4g} N*m at "
+                f"{cut['peak_rpm']:.0f} rpm")
+        self.updates += 1
+        took = (time.perf_counter() - start) * 1e3 if start else 0.0
+        self.stamp.object = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="0">'
+                             f"update {self.updates}: {took:.1f} ms on the server</span>")
+
+
+def engine_orders_of(state: ExplorerState) -> tuple[float, ...]:
+    """The engine orders of the state's vehicle (firing order and extra orders)."""
+    from drivetrain.methodology.campbell import engine_orders
+
+    return engine_orders(state.original)
+
+
+def _default_spring(state: ExplorerState) -> str:
+    """The spring with the largest phi in the last use case (the paper's cyclic irregularity:
+    the DMF), else the first spring."""
+    if not state.cases:
+        return state.modes[1].network.spring_names[0]
+    bars = state.sensitivity_bars(list(state.cases)[-1])
+    return str(bars["springs"][int(np.argmax(bars["phi"]))])
+
+
+def _css(name: str) -> str:
+    return name.replace(".", "-")
+
+
+def _number(text: str, what: str) -> float:
+    from drivetrain.errors import ParameterError
+
+    try:
+        return float(str(text).strip())
+    except ValueError:
+        raise ParameterError("not a number", key=what, value=text, expected="Hz") from None
+
+
+def _table_html(state: ExplorerState) -> str:
+    data = state.frequency_table()
+    head = "".join(f"<th>mode {m}</th>" for m in data["modes"])
+    rows = []
+    for a, gear in enumerate(data["gears"]):
+        name = data["gear_names"][gear - 1] if data["gear_names"] else str(gear)
+        cells = []
+        for b, mode in enumerate(data["modes"]):
+            f = data["frequency_hz"][a, b]
+            case = data["highlight"].get((gear, mode))
+            cls = ' class="use-case"' if case else ""
+            title = f' title="use case {html.escape(case)}"' if case else ""
+            text = "" if np.isnan(f) else f"{f:.3f}"
+            cells.append(f'<td{cls}{title} data-gear="{gear}" data-mode="{mode}" '
+                         f'data-hz="{"" if np.isnan(f) else repr(float(f))}">{text}'
+                         f'<span class="label">{html.escape(data["labels"][a][b])}</span></td>')
+        engaged = ' class="engaged"' if gear == state.gear else ""
+        rows.append(f"<tr{engaged}><th>{html.escape(name)} gear</th>{''.join(cells)}</tr>")
+    return (f'<table class="dt-freq" id="freq-table"><tr><th>gear</th>{head}</tr>'
+            + "".join(rows) + "</table>")
