@@ -54,9 +54,11 @@ class ExplorerApp:
         self.updates = 0
         self._syncing = False
         s = self.state
-        self.message = pn.pane.HTML("", css_classes=["explore-message"], sizing_mode="stretch_width")
-        self.stamp = pn.pane.HTML("", css_classes=["explore-stamp"])
-        self.expression_view = pn.pane.HTML("", css_classes=["explore-expression"])
+        # views updated on every change are Bokeh models set directly: a Panel HTML pane would
+        # make Bokeh re-collect the document's models on each update (~0.1 s)
+        self.message = _div("explore-message")
+        self.stamp = _div("explore-stamp")
+        self.expression_view = _div("explore-expression")
 
         # -- sliders ---------------------------------------------------------------------------
         self.sliders: dict[str, Any] = {}
@@ -129,7 +131,7 @@ class ExplorerApp:
                 "value")
 
         # -- views -----------------------------------------------------------------------------
-        self.table = pn.pane.HTML("", css_classes=["freq-table"], stylesheets=[_CSS])
+        self.table = _div("freq-table", css=_CSS)
         self._figures()
 
         # -- how much, save, Monte Carlo -------------------------------------------------------
@@ -146,35 +148,35 @@ class ExplorerApp:
         self.apply_how.on_click(self._guarded(lambda e: s.apply_expression(self._how_expr),
                                               resync=True))
         self._how_expr = ""
-        self.how_view = pn.pane.HTML("", css_classes=["how-much-result"])
+        self.how_view = _div("how-much-result")
         self.folder = pn.widgets.TextInput(name="save into folder", value=save_folder,
                                            placeholder="a new folder, e.g. my-variant",
                                            css_classes=["save-folder"])
         save = pn.widgets.Button(name="Save", button_type="primary", css_classes=["save"])
         save.on_click(self._guarded(self._save))
-        self.save_view = pn.pane.HTML("", css_classes=["save-result"])
+        self.save_view = _div("save-result")
         mc = pn.widgets.Button(name="Monte Carlo: 5 % scatter, 400 samples",
                                css_classes=["monte-carlo"])
         mc.on_click(self._guarded(self._monte_carlo))
-        self.mc_view = pn.pane.HTML("", css_classes=["monte-carlo-result"])
+        self.mc_view = _div("monte-carlo-result", css=_CSS)
 
         main = pn.Column(
             pn.pane.HTML(f"<h2>drivetrain explore: {html.escape(vehicle.title or vehicle.name)}"
                          "</h2>"),
             pn.Row(self.gear, self.preset),
-            self.expression, self.message, self.expression_view,
+            self.expression, _pane(self.message), _pane(self.expression_view),
             pn.pane.HTML("<b>eigenfrequencies [Hz] of every gear</b> (simplified chain, paper "
                          "§4.1; use cases highlighted)"),
-            self.table,
+            _pane(self.table),
             pn.Row(self.use_case, self.mode),
             pn.Row(self.phi_pane, self.kappa_pane),
             pn.Row(self.shape_pane, self.campbell_pane),
             pn.Row(self.spring, self.order, self.damping),
             self.cut_pane,
-            pn.Row(self.target, self.parameter, how, self.apply_how), self.how_view,
-            pn.Row(self.folder, save), self.save_view,
-            mc, self.mc_view,
-            self.stamp,
+            pn.Row(self.target, self.parameter, how, self.apply_how), _pane(self.how_view),
+            pn.Row(self.folder, save), _pane(self.save_view),
+            mc, _pane(self.mc_view),
+            _pane(self.stamp),
             sizing_mode="stretch_width")
         self.layout = pn.Row(self.slider_panel, main, sizing_mode="stretch_width")
         self.refresh(0.0)
@@ -239,16 +241,19 @@ class ExplorerApp:
         def run(event: Any) -> None:
             if self._syncing:
                 return
+            import panel as pn
+
             start = time.perf_counter()
-            try:
-                action(event)
-            except Exception as exc:  # every error: a message in the page, the server goes on
-                self._show_error(exc)
-                return
-            if resync:
-                self._sync_widgets()
-            self.message.object = ""
-            self.refresh(start)
+            with pn.io.hold():  # every change of this event in one message to the browser
+                try:
+                    action(event)
+                except Exception as exc:  # any error: a message in the page, the server goes on
+                    self._show_error(exc)
+                    return
+                if resync:
+                    self._sync_widgets()
+                self.message.text = ""
+                self.refresh(start)
 
         return run
 
@@ -265,10 +270,10 @@ class ExplorerApp:
 
     def _show_error(self, exc: BaseException) -> None:
         self._sync_widgets()  # the widgets show the state that was kept
-        self.message.object = (f'<div class="explore-error" style="color:#b00020">error: '
+        self.message.text = (f'<div class="explore-error" style="color:#b00020">error: '
                                f"{html.escape(error_message(exc))} (nothing changed)</div>")
         self.updates += 1
-        self.stamp.object = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="1">'
+        self.stamp.text = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="1">'
                              f"update {self.updates}: error</span>")
 
     def _sync_widgets(self) -> None:
@@ -293,11 +298,11 @@ class ExplorerApp:
                                      self.parameter.value)
         self._how_expr = result["expression"] if result["success"] else ""
         self.apply_how.disabled = not result["success"]
-        self.how_view.object = f'<div class="how-much-text">{html.escape(result["text"])}</div>'
+        self.how_view.text = f'<div class="how-much-text">{html.escape(result["text"])}</div>'
 
     def _save(self, event: Any) -> None:
         paths = self.state.save(self.folder.value)
-        self.save_view.object = ('<div class="save-text">written: '
+        self.save_view.text = ('<div class="save-text">written: '
                                  + ", ".join(html.escape(str(p)) for p in paths) + "</div>")
 
     def _monte_carlo(self, event: Any) -> None:
@@ -306,7 +311,7 @@ class ExplorerApp:
             f"<tr><th>{m + 1}</th><td>{out['nominal_hz'][m]:.3f}</td>"
             + "".join(f"<td>{out['frequency_hz'][q, m]:.3f}</td>" for q in range(3)) + "</tr>"
             for m in range(len(out["nominal_hz"])))
-        self.mc_view.object = (
+        self.mc_view.text = (
             f'<table class="dt-freq"><tr><th>mode (gear {self.state.gear})</th><th>nominal</th>'
             + "".join(f"<th>{q:.0%} quantile</th>" for q in out["quantiles"]) + "</tr>"
             + rows + "</table><small>every stiffness and inertia log-normal with 5 % "
@@ -329,10 +334,10 @@ class ExplorerApp:
             self.use_case.value = s.use_case
         finally:
             self._syncing = False
-        self.expression_view.object = (
+        self.expression_view.text = (
             f'<div>current modification: <code class="current-expression">'
             f"{html.escape(s.expression) or '(none)'}</code></div>")
-        self.table.object = _table_html(s)
+        self.table.text = _table_html(s)
         bars = s.sensitivity_bars()
         case = bars["case"]
         self.phi_src.data = {"x": bars["springs"], "y": bars["phi"]}
@@ -365,7 +370,7 @@ class ExplorerApp:
         try:
             cut = s.order_cut()
         except Exception as exc:  # an analysis error: said in the page, the other views stay
-            self.message.object = (f'<div class="explore-error" style="color:#b00020">order cut: '
+            self.message.text = (f'<div class="explore-error" style="color:#b00020">order cut: '
                                    f"{html.escape(error_message(exc))}</div>")
         else:
             self.cut_src.data = {"x": cut["rpm"], "y": cut["amplitude"]}
@@ -375,7 +380,7 @@ class ExplorerApp:
                 f"{cut['peak_rpm']:.0f} rpm")
         self.updates += 1
         took = (time.perf_counter() - start) * 1e3 if start else 0.0
-        self.stamp.object = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="0">'
+        self.stamp.text = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="0">'
                              f"update {self.updates}: {took:.1f} ms on the server</span>")
 
 
@@ -393,6 +398,19 @@ def _default_spring(state: ExplorerState) -> str:
         return state.modes[1].network.spring_names[0]
     bars = state.sensitivity_bars(list(state.cases)[-1])
     return str(bars["springs"][int(np.argmax(bars["phi"]))])
+
+
+def _div(css_class: str, css: str = "") -> Any:
+    from bokeh.models import Div, InlineStyleSheet
+
+    return Div(text="", css_classes=[css_class],
+               stylesheets=[InlineStyleSheet(css=css)] if css else [])
+
+
+def _pane(model: Any) -> Any:
+    import panel as pn
+
+    return pn.pane.Bokeh(model, sizing_mode="stretch_width")
 
 
 def _css(name: str) -> str:
