@@ -41,7 +41,7 @@ _JS_ARM = """
   const before = stamp.dataset.n;
   window.__latency = new Promise((resolve) => {
     window.__t0 = null;
-    const onKey = () => { window.__t0 = performance.now(); };
+    const onKey = () => { window.__t0 = performance.now(); window.__w0 = Date.now(); };
     window.addEventListener('keydown', onKey, {capture: true, once: true});
     const obs = new MutationObserver(() => {
       const now = deep('#explore-stamp', root) || deep('#explore-stamp', document);
@@ -50,7 +50,9 @@ _JS_ARM = """
       const arrived = performance.now();
       requestAnimationFrame(() => requestAnimationFrame(() => {
         resolve({arrived: arrived - window.__t0, rendered: performance.now() - window.__t0,
-                 error: now.dataset.error, text: now.textContent});
+                 error: now.dataset.error, text: now.textContent,
+                 to_server: Number(now.dataset.serverStart) - window.__w0,
+                 on_server: Number(now.dataset.serverEnd) - Number(now.dataset.serverStart)});
       }));
     });
     obs.observe(root, {subtree: true, childList: true, characterData: true, attributes: true});
@@ -119,6 +121,7 @@ def main() -> None:
                     raise SystemExit(f"the update failed: {result['text']}")
                 if k == 0:
                     continue  # the first move warms the page up (not counted)
+                print(f"  {result['to_server']:.0f} {result['on_server']:.0f} {result['arrived']:.0f} {result['rendered']:.0f} {result['text']}")
                 arrived.append(result["arrived"])
                 rendered.append(result["rendered"])
                 time.sleep(0.2)

@@ -52,13 +52,13 @@ class ExplorerApp:
 
         self.state = ExplorerState(vehicle)
         self.updates = 0
+        self._wall_start = 0.0
         self._syncing = False
         s = self.state
         # views updated on every change are Bokeh models set directly: a Panel HTML pane would
         # make Bokeh re-collect the document's models on each update (~0.1 s)
         self.message = _div("explore-message")
-        self.stamp = _div("explore-stamp")
-        self.expression_view = _div("explore-expression")
+        self._table_text = ""
 
         # -- sliders ---------------------------------------------------------------------------
         self.sliders: dict[str, Any] = {}
@@ -131,7 +131,7 @@ class ExplorerApp:
                 "value")
 
         # -- views -----------------------------------------------------------------------------
-        self.table = _div("freq-table", css=_CSS)
+        self.table = _div("freq-table", css=_CSS, width=900, height=300)
         self._figures()
 
         # -- how much, save, Monte Carlo -------------------------------------------------------
@@ -164,10 +164,10 @@ class ExplorerApp:
             pn.pane.HTML(f"<h2>drivetrain explore: {html.escape(vehicle.title or vehicle.name)}"
                          "</h2>"),
             pn.Row(self.gear, self.preset),
-            self.expression, _pane(self.message), _pane(self.expression_view),
+            self.expression, _pane(self.message),
             pn.pane.HTML("<b>eigenfrequencies [Hz] of every gear</b> (simplified chain, paper "
                          "§4.1; use cases highlighted)"),
-            _pane(self.table),
+            pn.pane.Bokeh(self.table),
             pn.Row(self.use_case, self.mode),
             pn.Row(self.phi_pane, self.kappa_pane),
             pn.Row(self.shape_pane, self.campbell_pane),
@@ -176,7 +176,6 @@ class ExplorerApp:
             pn.Row(self.target, self.parameter, how, self.apply_how), _pane(self.how_view),
             pn.Row(self.folder, save), _pane(self.save_view),
             mc, _pane(self.mc_view),
-            _pane(self.stamp),
             sizing_mode="stretch_width")
         self.layout = pn.Row(self.slider_panel, main, sizing_mode="stretch_width")
         self.refresh(0.0)
@@ -228,6 +227,16 @@ class ExplorerApp:
         self.cut_fig.line(x="x", y="y", source=self.cut_src, line_width=2)
         self.cut_fig.xaxis.axis_label = "engine speed [rpm]"
         self.cut_fig.yaxis.axis_label = "torque amplitude [N*m] per 100 N*m excitation"
+        from bokeh.models import Label
+
+        self._labels: dict[str, Any] = {}
+        for name in ("phi_fig", "kappa_fig", "shape_fig", "campbell_fig", "cut_fig"):
+            # the changing text in the plot (a title change would lay the page out again)
+            label = Label(x=4, y=4, x_units="screen", y_units="screen", text="",
+                          text_font_size="10px", background_fill_color="white",
+                          background_fill_alpha=0.8)
+            getattr(self, name).add_layout(label)
+            self._labels[name] = label
         self.phi_pane = pn.pane.Bokeh(self.phi_fig)
         self.kappa_pane = pn.pane.Bokeh(self.kappa_fig)
         self.shape_pane = pn.pane.Bokeh(self.shape_fig)
@@ -244,6 +253,7 @@ class ExplorerApp:
             import panel as pn
 
             start = time.perf_counter()
+            self._wall_start = time.time() * 1e3
             with pn.io.hold():  # every change of this event in one message to the browser
                 try:
                     action(event)
@@ -273,8 +283,9 @@ class ExplorerApp:
         self.message.text = (f'<div class="explore-error" style="color:#b00020">error: '
                                f"{html.escape(error_message(exc))} (nothing changed)</div>")
         self.updates += 1
-        self.stamp.text = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="1">'
-                             f"update {self.updates}: error</span>")
+        self.table.text = self._table_text + (
+            f'<div><small><span id="explore-stamp" data-n="{self.updates}" data-error="1">'
+            f"update {self.updates}: error</span></small></div>")
 
     def _sync_widgets(self) -> None:
         """Put the widgets in line with the state (after a reset, a preset or an error)."""
@@ -328,26 +339,26 @@ class ExplorerApp:
                 if slider.name != item.text:
                     slider.name = item.text
             modes = s.modes[s.gear]
-            self.mode.options = {f"mode {m + 1}: {f:.2f} Hz, {modes.labels[m]}": m + 1
-                                 for m, f in enumerate(modes.frequencies_hz)}
+            options = {f"mode {m + 1}: {label}": m + 1 for m, label in enumerate(modes.labels)}
+            if options != self.mode.options:  # labels change rarely: no update on most moves
+                self.mode.options = options
             self.mode.value = s.mode
             self.use_case.value = s.use_case
         finally:
             self._syncing = False
-        self.expression_view.text = (
-            f'<div>current modification: <code class="current-expression">'
-            f"{html.escape(s.expression) or '(none)'}</code></div>")
-        self.table.text = _table_html(s)
+        expression = (f'<div>current modification: <code class="current-expression">'
+                      f"{html.escape(s.expression) or '(none)'}</code></div>")
+        table = _table_html(s)
         bars = s.sensitivity_bars()
         case = bars["case"]
         self.phi_src.data = {"x": bars["springs"], "y": bars["phi"]}
         self.kappa_src.data = {"x": bars["inertias"], "y": bars["kappa"]}
         what = f"{case.name}: gear {case.gear}, mode {case.mode_number}, {case.frequency_hz:.3f} Hz"
-        self.phi_fig.title.text = f"phi (eq. (20)) of {what}"
-        self.kappa_fig.title.text = f"kappa (eq. (21)) of {what}"
+        self._labels['phi_fig'].text = f"phi (eq. (20)) of {what}"
+        self._labels['kappa_fig'].text = f"kappa (eq. (21)) of {what}"
         shape = s.mode_shape()
         self.shape_src.data = {"x": shape["dofs"], "y": shape["shape"]}
-        self.shape_fig.title.text = (f"mode {s.mode} of gear {s.gear}: "
+        self._labels['shape_fig'].text = (f"mode {s.mode} of gear {s.gear}: "
                                      f"{shape['frequency_hz']:.3f} Hz, {shape['label']}")
         camp = s.campbell_lines()
         top = float(camp["max_rpm"])
@@ -366,7 +377,7 @@ class ExplorerApp:
                                "y": [c["frequency_hz"] for c in ops],
                                "text": [f"order {order_name(c['order'])} x mode {c['mode']}: "
                                         f"{c['speed_rpm']:.0f} rpm" for c in ops]}
-        self.campbell_fig.title.text = f"Campbell diagram, gear {s.gear} (red: resonances)"
+        self._labels['campbell_fig'].text = f"Campbell diagram, gear {s.gear} (red: resonances)"
         try:
             cut = s.order_cut()
         except Exception as exc:  # an analysis error: said in the page, the other views stay
@@ -374,14 +385,20 @@ class ExplorerApp:
                                    f"{html.escape(error_message(exc))}</div>")
         else:
             self.cut_src.data = {"x": cut["rpm"], "y": cut["amplitude"]}
-            self.cut_fig.title.text = (
+            self._labels['cut_fig'].text = (
                 f"order cut: spring {cut['spring']}, order {order_name(cut['order'])}, gear "
                 f"{s.gear}, damping {cut['damping']}: peak {cut['peak']:.4g} N*m at "
                 f"{cut['peak_rpm']:.0f} rpm")
         self.updates += 1
         took = (time.perf_counter() - start) * 1e3 if start else 0.0
-        self.stamp.text = (f'<span id="explore-stamp" data-n="{self.updates}" data-error="0">'
-                             f"update {self.updates}: {took:.1f} ms on the server</span>")
+        # one Div for the expression, the table and the stamp: a Div's new text makes the
+        # browser lay the page out again, once per update rather than once per Div
+        self._table_text = expression + table
+        self.table.text = self._table_text + (
+            f'<div><small><span id="explore-stamp" data-n="{self.updates}" data-error="0" '
+            f'data-server-start="{self._wall_start:.1f}" '
+            f'data-server-end="{time.time() * 1e3:.1f}">'
+            f"update {self.updates}: {took:.1f} ms on the server</span></small></div>")
 
 
 def engine_orders_of(state: ExplorerState) -> tuple[float, ...]:
@@ -400,10 +417,10 @@ def _default_spring(state: ExplorerState) -> str:
     return str(bars["springs"][int(np.argmax(bars["phi"]))])
 
 
-def _div(css_class: str, css: str = "") -> Any:
+def _div(css_class: str, css: str = "", **size: int) -> Any:
     from bokeh.models import Div, InlineStyleSheet
 
-    return Div(text="", css_classes=[css_class],
+    return Div(text="", css_classes=[css_class], **size,
                stylesheets=[InlineStyleSheet(css=css)] if css else [])
 
 
