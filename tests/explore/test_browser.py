@@ -1,0 +1,188 @@
+"""The explorer in a real browser: headless Chromium (Debian's ``chromium``) through Playwright.
+
+The server runs as ``drivetrain explore --port 0 --no-browser`` in a subprocess. The page's
+numbers are checked against ``modal_analysis`` of the same modification computed here from the
+expression the page shows; the saved vehicle file is loaded with the project's loader.
+Screenshots go to ``$DRIVETRAIN_SCREENSHOTS`` when set (the docs folder), else to a temporary
+folder. No browser is ever downloaded: without a ``chromium`` on the path these tests skip.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drivetrain.modal import modal_analysis
+from drivetrain.vehicles import load_vehicle
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(CHROMIUM is None, reason="no chromium on the path (apt-get install "
+                                                "chromium); the browser tests need it"),
+]
+
+CAR = load_vehicle("reference-6cyl")
+
+
+@pytest.fixture(scope="module")
+def server():
+    env = dict(os.environ)
+    src = str(Path(__file__).resolve().parents[2] / "src")
+    env["PYTHONPATH"] = os.pathsep.join([src, env.get("PYTHONPATH", "")])
+    proc = subprocess.Popen([sys.executable, "-m", "drivetrain", "explore", "--port", "0",
+                             "--no-browser"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+    line = proc.stdout.readline()
+    match = re.search(r"(http://\S+)", line)
+    if match is None:
+        proc.kill()
+        pytest.fail(f"the explorer did not start: {line!r} {proc.stderr.read()!r}")
+    yield proc, match.group(1)
+    proc.terminate()
+    proc.wait(timeout=60)
+
+
+@pytest.fixture(scope="module")
+def page(server):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True)
+        page = browser.new_page(viewport={"width": 1400, "height": 2000})
+        page.goto(server[1])
+        page.wait_for_selector("#explore-stamp", timeout=90_000)
+        yield page
+        browser.close()
+
+
+def stamp(page) -> int:
+    return int(page.locator("#explore-stamp").get_attribute("data-n"))
+
+
+def wait_update(page, before: int, timeout: float = 30.0) -> None:
+    end = time.monotonic() + timeout
+    while stamp(page) <= before:
+        if time.monotonic() > end:
+            raise AssertionError("the page did not update")
+        time.sleep(0.02)
+
+
+def table(page) -> np.ndarray:
+    cells = page.locator("#freq-table td")
+    rows: dict[int, dict[int, float]] = {}
+    for i in range(cells.count()):
+        cell = cells.nth(i)
+        rows.setdefault(int(cell.get_attribute("data-gear")), {})[
+            int(cell.get_attribute("data-mode"))] = float(cell.get_attribute("data-hz"))
+    return np.array([[rows[g][m] for m in sorted(rows[g])] for g in sorted(rows)])
+
+
+def expected(expression: str) -> np.ndarray:
+    car = CAR.modify(expression) if expression else CAR
+    return np.array([modal_analysis(car, g).frequencies_hz for g in range(1, car.n_gears + 1)])
+
+
+def expression(page) -> str:
+    text = page.locator(".current-expression").inner_text().strip()
+    return "" if text == "(none)" else text
+
+
+def screenshot(page, name: str, tmp_path_factory) -> Path:
+    folder = os.environ.get("DRIVETRAIN_SCREENSHOTS")
+    where = Path(folder) if folder else tmp_path_factory.mktemp("screenshots")
+    where.mkdir(parents=True, exist_ok=True)
+    path = where / name
+    page.screenshot(path=str(path), full_page=False)
+    return path
+
+
+def test_the_page_moves_a_slider_switches_gear_refuses_a_bad_expression_and_saves(
+        page, server, tmp_path, tmp_path_factory):
+    # the table on arrival: the loaded vehicle
+    np.testing.assert_allclose(table(page), expected(""), rtol=1e-12)
+    screenshot(page, "explore.png", tmp_path_factory)
+
+    # move the sideshaft slider with the keyboard (a real input event) three steps
+    handle = page.locator(".slider-c7 .noUi-handle")
+    handle.focus()
+    for _ in range(3):
+        before = stamp(page)
+        page.keyboard.press("ArrowRight")
+        wait_update(page, before)
+    moved = expression(page)
+    factor = float(re.fullmatch(r"c7\*=([0-9.e+-]+)", moved).group(1))
+    assert factor == pytest.approx(10 ** 0.03, rel=1e-4)  # step 0.01 in log10
+    np.testing.assert_allclose(table(page), expected(moved), rtol=1e-12)
+    direct = CAR.with_values({"c7": factor * CAR["c7"]})
+    assert table(page)[0, 0] == pytest.approx(modal_analysis(direct, 1).frequencies_hz[0],
+                                              rel=1e-12)
+    title = page.locator(".slider-c7 .bk-slider-title").inner_text()
+    assert f"{factor * CAR['c7'] / 1e3:.4g} kN*m/rad" in title
+
+    # switch to 5th gear: the mode-shape view follows
+    before = stamp(page)
+    page.get_by_role("button", name="5th gear").click()
+    wait_update(page, before)
+    assert page.locator("tr.engaged th").inner_text() == "5th gear"
+
+    # a bad expression: a message in the page, the previous state kept
+    shown = table(page)
+    box = page.locator(".expression-input input")
+    box.fill("c7*=")
+    before = stamp(page)
+    box.press("Enter")
+    wait_update(page, before)
+    assert "error" in page.locator(".explore-error").inner_text()
+    assert page.locator("#explore-stamp").get_attribute("data-error") == "1"
+    assert expression(page) == moved
+    np.testing.assert_array_equal(table(page), shown)
+    # a value out of range too; then a good expression still works (the server lives on)
+    box.fill("c2=1e20 N*m/rad")
+    before = stamp(page)
+    box.press("Enter")
+    wait_update(page, before)
+    assert "c2" in page.locator(".explore-error").inner_text()
+    box.fill("c2*=0.5")
+    before = stamp(page)
+    box.press("Enter")
+    wait_update(page, before)
+    assert page.locator(".explore-error").count() == 0
+    assert expression(page) == f"{moved}, c2*=0.5"
+    np.testing.assert_allclose(table(page), expected(expression(page)), rtol=1e-12)
+    screenshot(page, "explore-modified.png", tmp_path_factory)
+
+    # save: the expression and a vehicle file that the loader reads
+    folder = tmp_path / "variant"
+    page.locator(".save-folder input").fill(str(folder))
+    before = stamp(page)
+    page.get_by_role("button", name="Save").click()
+    wait_update(page, before)
+    assert "written" in page.locator(".save-text").inner_text()
+    assert (folder / "modification.txt").read_text().strip() == expression(page)
+    saved = load_vehicle(folder / "vehicle.toml")
+    np.testing.assert_allclose(
+        [modal_analysis(saved, g).frequencies_hz for g in range(1, 7)], table(page), rtol=1e-12)
+    assert server[0].poll() is None  # still serving
+
+
+def test_port_in_use_gives_one_line(server):
+    port = int(re.search(r":(\d+)/", server[1]).group(1))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2] / "src"),
+                                         env.get("PYTHONPATH", "")])
+    run = subprocess.run([sys.executable, "-m", "drivetrain", "explore", "--port", str(port),
+                          "--no-browser"], capture_output=True, text=True, env=env, timeout=120)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--port" in lines[0] and str(port) in lines[0]
+    assert "in use" in lines[0]
