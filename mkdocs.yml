@@ -74,6 +74,7 @@ nav:
       - Engine model: guide/engine.md
       - Study report: guide/report.md
       - Sweeps and production scatter: guide/sweeps.md
+      - Live explorer in the browser: guide/explore.md
   - Theory:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md

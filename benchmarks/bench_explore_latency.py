@@ -95,6 +95,7 @@ def baseline(slider: str, moves: int) -> float:
 
 
 def main() -> None:
+    """Run the benchmark and print the medians."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--moves", type=int, default=9)
     parser.add_argument("--slider", default="c7")
@@ -112,7 +113,7 @@ def main() -> None:
             page.goto(url)
             page.wait_for_selector("#explore-stamp", timeout=60_000)
             page.locator(f".slider-{args.slider.replace('.', '-')} .noUi-handle").focus()
-            arrived, rendered = [], []
+            arrived, rendered, to_server, on_server = [], [], [], []
             for k in range(args.moves + 1):
                 page.evaluate(_JS_ARM)
                 page.keyboard.press("ArrowRight")
@@ -121,7 +122,8 @@ def main() -> None:
                     raise SystemExit(f"the update failed: {result['text']}")
                 if k == 0:
                     continue  # the first move warms the page up (not counted)
-                print(f"  {result['to_server']:.0f} {result['on_server']:.0f} {result['arrived']:.0f} {result['rendered']:.0f} {result['text']}")
+                to_server.append(result["to_server"])
+                on_server.append(result["on_server"])
                 arrived.append(result["arrived"])
                 rendered.append(result["rendered"])
                 time.sleep(0.2)
@@ -135,6 +137,9 @@ def main() -> None:
           f"{os.cpu_count()}: input event -> last view rendered: median {median:.1f} ms "
           f"(min {min(rendered):.1f}, max {max(rendered):.1f}); update arrived: median "
           f"{statistics.median(arrived):.1f} ms")
+    print(f"  of which: key press to the server callback {statistics.median(to_server):.0f} ms, "
+          f"the callback {statistics.median(on_server):.0f} ms, the rest the websocket and the "
+          f"browser (applying the patch, layout, painting the canvases)")
     print(f"baseline (same run): pure-Python recompute of the same update {base:.1f} ms; "
           f"ratio browser / baseline {median / base:.1f}; target < 150 ms: "
           f"{'met' if median < 150 else 'NOT met'}")

@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 DATA = ROOT / "examples" / "data"
 SLOW_COMMANDS = {"study", "verify", "engine"}  # the engine kernel or a full study
+SERVER_COMMANDS = {"explore"}  # serve until Ctrl-C: run until the page answers, then Ctrl-C
 
 
 def readme_commands(text: str) -> list[str]:
@@ -137,6 +138,32 @@ def test_documented_command_runs_as_printed(line, example_inputs, tmp_path):
     if producer is not None:
         first = _run(producer, tmp_path)
         assert first.returncode == 0, f"{shlex.join(producer)}\n{first.stderr[-3000:]}"
+    if argv[1] in SERVER_COMMANDS and "--help" not in argv:
+        _serve_and_stop(argv, tmp_path)
+        return
     proc = _run(argv, tmp_path)
     assert proc.returncode == 0, f"{line}\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
     assert "Traceback" not in proc.stderr
+
+
+def _serve_and_stop(argv: list[str], cwd: Path) -> None:
+    """A server command as printed: it prints its URL, the page answers, Ctrl-C ends it with 0."""
+    import signal
+    import urllib.request
+
+    env = {**os.environ, "MPLBACKEND": "Agg", "COLUMNS": "120"}
+    proc = subprocess.Popen([sys.executable, "-m", "drivetrain", *argv[1:]], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        url = re.search(r"(http://\S+)", line)
+        assert url, f"{shlex.join(argv)}: no URL in {line!r}\n{proc.stderr.read()[-3000:]}"
+        with urllib.request.urlopen(url.group(1), timeout=120) as answer:
+            assert answer.status == 200
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, f"{shlex.join(argv)}\n{err[-3000:]}"
+    assert "stopped" in out and "Traceback" not in err

@@ -25,7 +25,8 @@ import pytest
 docscrape = pytest.importorskip("numpydoc.docscrape")
 
 PACKAGES = ["drivetrain", "drivetrain.analysis", "drivetrain.chassis", "drivetrain.engine",
-            "drivetrain.io", "drivetrain.methodology", "drivetrain.modal", "drivetrain.naming",
+            "drivetrain.explore", "drivetrain.io", "drivetrain.methodology", "drivetrain.modal",
+            "drivetrain.naming",
             "drivetrain.network", "drivetrain.plotting", "drivetrain.report",
             "drivetrain.response", "drivetrain.sensitivity", "drivetrain.simulation",
             "drivetrain.sweep", "drivetrain.tires", "drivetrain.units", "drivetrain.vehicles"]

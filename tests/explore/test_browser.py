@@ -102,7 +102,8 @@ def screenshot(page, name: str, tmp_path_factory) -> Path:
     where = Path(folder) if folder else tmp_path_factory.mktemp("screenshots")
     where.mkdir(parents=True, exist_ok=True)
     path = where / name
-    page.screenshot(path=str(path), full_page=False)
+    # the upper part of the page (table, bars, shape, Campbell): a small PNG for the docs
+    page.screenshot(path=str(path), clip={"x": 0, "y": 0, "width": 1400, "height": 1150})
     return path
 
 
@@ -112,16 +113,18 @@ def test_the_page_moves_a_slider_switches_gear_refuses_a_bad_expression_and_save
     np.testing.assert_allclose(table(page), expected(""), rtol=1e-12)
     screenshot(page, "explore.png", tmp_path_factory)
 
-    # move the sideshaft slider with the keyboard (a real input event) three steps
-    handle = page.locator(".slider-c7 .noUi-handle")
-    handle.focus()
-    for _ in range(3):
-        before = stamp(page)
-        page.keyboard.press("ArrowRight")
-        wait_update(page, before)
+    # drag the sideshaft slider's handle to the right with the mouse (real input events)
+    box = page.locator(".slider-c7 .noUi-handle").bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    before = stamp(page)
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 40, y, steps=5)
+    page.mouse.up()
+    wait_update(page, before)
     moved = expression(page)
     factor = float(re.fullmatch(r"c7\*=([0-9.e+-]+)", moved).group(1))
-    assert factor == pytest.approx(10 ** 0.03, rel=1e-4)  # step 0.01 in log10
+    assert 1.05 < factor < 10  # 40 px to the right on a two-decade log scale
     np.testing.assert_allclose(table(page), expected(moved), rtol=1e-12)
     direct = CAR.with_values({"c7": factor * CAR["c7"]})
     assert table(page)[0, 0] == pytest.approx(modal_analysis(direct, 1).frequencies_hz[0],

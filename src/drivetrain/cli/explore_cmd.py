@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from drivetrain.cli._common import DEFAULT_VEHICLE, user_errors, vehicle_from_cli
+from drivetrain.cli._common import DEFAULT_VEHICLE, print_error, user_errors, vehicle_from_cli
 
 
 def register(app: typer.Typer) -> None:
@@ -35,15 +35,20 @@ def explore(
     eigenfrequency table of every gear with the use cases highlighted, the phi/kappa bars of a
     use case (paper Fig. 7-10), a mode shape, the Campbell diagram (Figure 11), the
     forced-response order cut of a spring, "how much" for a target frequency, a quick Monte
-    Carlo, and Save (the modification as an expression and as a vehicle file). Prints its URL;
-    Ctrl-C stops it. Examples:
+    Carlo, and Save (the modification as an expression and as a vehicle file). Prints its URL
+    and opens it in the web browser (not with --no-browser); Ctrl-C stops it. Examples:
 
     \b
-    drivetrain explore
-    drivetrain explore reference-6cyl --port 8080 --no-browser
+    drivetrain explore --no-browser
+    drivetrain explore reference-6cyl --port 0 --no-browser
     """
     from drivetrain.explore.server import check_port, serve
 
+    try:
+        import panel  # noqa: F401
+    except ImportError:
+        print_error("drivetrain explore needs Panel: pip install 'drivetrain[explore]'")
+        raise typer.Exit(code=2) from None
     with user_errors():
         car = vehicle_from_cli(vehicle)
         check_port(host, port)

@@ -305,14 +305,14 @@ class ExplorerApp:
             self._syncing = False
 
     def _how_much(self, event: Any) -> None:
-        result = self.state.how_much(_number(self.target.value, "target frequency"),
+        result = self.state.how_much(_number(self.target.value or "", "target frequency"),
                                      self.parameter.value)
         self._how_expr = result["expression"] if result["success"] else ""
         self.apply_how.disabled = not result["success"]
         self.how_view.text = f'<div class="how-much-text">{html.escape(result["text"])}</div>'
 
     def _save(self, event: Any) -> None:
-        paths = self.state.save(self.folder.value)
+        paths = self.state.save(self.folder.value or "")
         self.save_view.text = ('<div class="save-text">written: '
                                  + ", ".join(html.escape(str(p)) for p in paths) + "</div>")
 
