@@ -50,3 +50,25 @@ def test_cli_port_in_use_is_one_line_exit_2():
     assert run.returncode == 2
     assert run.stderr.count("\n") == 1 and f"'--port' = {port}" in run.stderr
     assert "Traceback" not in run.stderr and run.stdout == ""
+
+
+@pytest.mark.slow
+def test_another_host_warns_and_ctrl_c_stops_cleanly():
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "drivetrain", "explore", "--host", "0.0.0.0",
+                             "--port", "0", "--no-browser"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        warning = proc.stderr.readline()
+        line = proc.stdout.readline()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert warning.startswith("warning: --host 0.0.0.0") and "no log-in" in warning
+    assert "http://0.0.0.0:" in line
+    assert proc.returncode == 0 and "stopped" in out and "Traceback" not in err

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import param
 
 from drivetrain.explore.state import DAMPING_CHOICES, FACTOR_RANGE, ExplorerState, error_message
 
@@ -254,16 +255,19 @@ class ExplorerApp:
 
             start = time.perf_counter()
             self._wall_start = time.time() * 1e3
-            with pn.io.hold():  # every change of this event in one message to the browser
+            with pn.io.hold(pn.state.curdoc):  # every change of this event: one message
                 try:
                     action(event)
                 except Exception as exc:  # any error: a message in the page, the server goes on
                     self._show_error(exc)
                     return
-                if resync:
-                    self._sync_widgets()
-                self.message.text = ""
-                self.refresh(start)
+                try:
+                    if resync:
+                        self._sync_widgets()
+                    self.message.text = ""
+                    self.refresh(start)
+                except Exception as exc:  # a view failed: said in the page, the server goes on
+                    self._show_error(exc, kept=False)
 
         return run
 
@@ -278,10 +282,11 @@ class ExplorerApp:
             return
         self._guarded(lambda e: self.state.apply_expression(e.new), resync=True)(event)
 
-    def _show_error(self, exc: BaseException) -> None:
+    def _show_error(self, exc: BaseException, kept: bool = True) -> None:
         self._sync_widgets()  # the widgets show the state that was kept
+        what = " (nothing changed)" if kept else ""
         self.message.text = (f'<div class="explore-error" style="color:#b00020">error: '
-                               f"{html.escape(error_message(exc))} (nothing changed)</div>")
+                             f"{html.escape(error_message(exc))}{what}</div>")
         self.updates += 1
         self.table.text = self._table_text + (
             f'<div><small><span id="explore-stamp" data-n="{self.updates}" data-error="1">'
@@ -337,7 +342,8 @@ class ExplorerApp:
             for item in s.sliders():
                 slider = self.sliders[item.name]
                 if slider.name != item.text:
-                    slider.name = item.text
+                    with param.edit_constant(slider):  # a constant parameter in Panel < 1.6
+                        slider.name = item.text
             modes = s.modes[s.gear]
             options = {f"mode {m + 1}: {label}": m + 1 for m, label in enumerate(modes.labels)}
             if options != self.mode.options:  # labels change rarely: no update on most moves
