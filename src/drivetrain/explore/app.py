@@ -310,14 +310,14 @@ class ExplorerApp:
             self._syncing = False
 
     def _how_much(self, event: Any) -> None:
-        result = self.state.how_much(_number(self.target.value or "", "target frequency"),
+        result = self.state.how_much(_number(_typed(self.target), "target frequency"),
                                      self.parameter.value)
         self._how_expr = result["expression"] if result["success"] else ""
         self.apply_how.disabled = not result["success"]
         self.how_view.text = f'<div class="how-much-text">{html.escape(result["text"])}</div>'
 
     def _save(self, event: Any) -> None:
-        paths = self.state.save(self.folder.value or "")
+        paths = self.state.save(_typed(self.folder))
         self.save_view.text = ('<div class="save-text">written: '
                                  + ", ".join(html.escape(str(p)) for p in paths) + "</div>")
 
@@ -421,6 +421,12 @@ def _default_spring(state: ExplorerState) -> str:
         return state.modes[1].network.spring_names[0]
     bars = state.sensitivity_bars(list(state.cases)[-1])
     return str(bars["springs"][int(np.argmax(bars["phi"]))])
+
+
+def _typed(widget: Any) -> str:
+    """What a text field holds now, typed but not yet confirmed with Enter included (a button
+    click may reach the server before the field's change event)."""
+    return str(widget.value_input if widget.value_input is not None else widget.value or "")
 
 
 def _div(css_class: str, css: str = "", **size: int) -> Any:
