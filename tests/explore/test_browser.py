@@ -104,6 +104,11 @@ def screenshot(page, name: str, tmp_path_factory) -> Path:
     path = where / name
     # the upper part of the page (table, bars, shape, Campbell): a small PNG for the docs
     page.screenshot(path=str(path), clip={"x": 0, "y": 0, "width": 1400, "height": 1150})
+    from PIL import Image  # with matplotlib
+
+    with Image.open(path) as image:  # 128 colours: a small PNG for the docs
+        small = image.convert("RGB").quantize(colors=128)
+    small.save(path, optimize=True)
     return path
 
 
