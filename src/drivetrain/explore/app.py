@@ -16,7 +16,6 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import param
 
 from drivetrain.explore.state import DAMPING_CHOICES, FACTOR_RANGE, ExplorerState, error_message
 
@@ -64,14 +63,16 @@ class ExplorerApp:
         # -- sliders ---------------------------------------------------------------------------
         self.sliders: dict[str, Any] = {}
         self.resets: dict[str, Any] = {}
-        from bokeh.models import CustomJSTickFormatter
-
-        fmt = CustomJSTickFormatter(code="return 'x' + Math.pow(10, tick).toPrecision(3)")
+        self._bases: dict[str, float] = {}
         groups: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "damping": []}
         lo, hi = (math.log10(f) for f in FACTOR_RANGE)
         for item in s.sliders():
-            slider = pn.widgets.FloatSlider(name=item.text, start=lo, end=hi, step=0.01, value=0.0,
-                                            format=fmt, css_classes=[f"slider-{_css(item.name)}"],
+            # the value with its unit is drawn by the slider itself, in the browser, as it
+            # moves (base value x 10^position); the server changes it only when the base does
+            self._bases[item.name] = item.value / item.factor
+            slider = pn.widgets.FloatSlider(name=item.heading, start=lo, end=hi, step=0.01,
+                                            value=0.0, format=_formatter(item.value, item.unit),
+                                            css_classes=[f"slider-{_css(item.name)}"],
                                             sizing_mode="stretch_width")
             slider.param.watch(self._slider_callback(item.name), "value_throttled")
             reset = pn.widgets.Button(name="reset", width=60, css_classes=[
@@ -340,10 +341,10 @@ class ExplorerApp:
         self._syncing = True
         try:
             for item in s.sliders():
-                slider = self.sliders[item.name]
-                if slider.name != item.text:
-                    with param.edit_constant(slider):  # a constant parameter in Panel < 1.6
-                        slider.name = item.text
+                base = item.value / item.factor
+                if not math.isclose(base, self._bases[item.name], rel_tol=1e-12):
+                    self._bases[item.name] = base  # a preset, an expression, another gear
+                    self.sliders[item.name].format = _formatter(base, item.unit)
             modes = s.modes[s.gear]
             options = {f"mode {m + 1}: {label}": m + 1 for m, label in enumerate(modes.labels)}
             if options != self.mode.options:  # labels change rarely: no update on most moves
@@ -421,6 +422,23 @@ def _default_spring(state: ExplorerState) -> str:
         return state.modes[1].network.spring_names[0]
     bars = state.sensitivity_bars(list(state.cases)[-1])
     return str(bars["springs"][int(np.argmax(bars["phi"]))])
+
+
+def _formatter(base: float, unit: str) -> Any:
+    """The slider's value display: ``base * 10^position`` with its unit (k and M prefixes as
+    :func:`~drivetrain.explore.state.format_value`) and the factor."""
+    from bokeh.models import CustomJSTickFormatter
+
+    code = """
+    const f = Math.pow(10, tick);
+    const v = base * f;
+    const g = (x) => String(Number(x.toPrecision(4)));
+    let text = g(v) + " " + unit;
+    if (unit.startsWith("N*m") && Math.abs(v) >= 1e6) { text = g(v / 1e6) + " M" + unit; }
+    else if (unit.startsWith("N*m") && Math.abs(v) >= 1e4) { text = g(v / 1e3) + " k" + unit; }
+    return text + " (x" + f.toPrecision(3) + ")";
+    """
+    return CustomJSTickFormatter(args={"base": float(base), "unit": unit}, code=code)
 
 
 def _typed(widget: Any) -> str:

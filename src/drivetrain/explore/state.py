@@ -93,10 +93,15 @@ class Slider:
     value: float
 
     @property
+    def heading(self) -> str:
+        """``"c7 sideshaft right"`` (the title cut to 30 characters)."""
+        title = self.title if len(self.title) <= 30 else self.title[:29] + "…"
+        return f"{self.name} {title}"
+
+    @property
     def text(self) -> str:
         """``"c7 sideshaft right: 14.52 kN*m/rad"`` (the title cut to 30 characters)."""
-        title = self.title if len(self.title) <= 30 else self.title[:29] + "…"
-        return f"{self.name} {title}: {format_value(self.value, self.unit)}"
+        return f"{self.heading}: {format_value(self.value, self.unit)}"
 
 
 def _modal_all(vehicle: Vehicle) -> dict[int, ModalResult]:
