@@ -56,6 +56,7 @@ MODULES: dict[str, str] = {m: m for m in (
     "drivetrain.network.elements",
     "drivetrain.response.damping",
     "drivetrain.response.excitation",
+    "drivetrain.response.order_comparison",
     "drivetrain.response.result",
     "drivetrain.response.sensitivity",
     "drivetrain.response.system",
