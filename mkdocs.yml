@@ -75,6 +75,7 @@ nav:
       - Study report: guide/report.md
       - Sweeps and production scatter: guide/sweeps.md
       - State-space models and FMU export: guide/export.md
+      - Live explorer in the browser: guide/explore.md
   - Theory:
       - The method: theory/method.md
       - Energy sensitivities: theory/sensitivities.md

@@ -32,6 +32,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "drivetrain.cli.orders_cmd",
     "drivetrain.cli.identify_cmd",
     "drivetrain.cli.export_cmd",
+    "drivetrain.cli.explore_cmd",
 )
 
 
