@@ -63,6 +63,7 @@ MODULES: dict[str, str] = {m: m for m in (
     "drivetrain.results",
     "drivetrain.sensitivity.fitting",
     "drivetrain.sensitivity.prediction",
+    "drivetrain.sensitivity.updating",
     "drivetrain.simulation.linearise",
     "drivetrain.simulation.model",
     "drivetrain.simulation.result",

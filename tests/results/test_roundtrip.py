@@ -406,6 +406,8 @@ ROUND_TRIPPED = {
     # (test_result_round_trip_dataframe_and_repr)
     "drivetrain.analysis.orders:OrderAnalysis",
     "drivetrain.analysis.identification:ModalIdentification",
+    # tests/foundation/test_model_updating.py (test_result_round_trips_plots_and_repr)
+    "drivetrain.sensitivity.updating:ModelUpdate",
 }
 
 

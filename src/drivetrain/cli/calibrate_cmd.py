@@ -32,6 +32,12 @@ def register(app: typer.Typer) -> None:
     app.command("calibrate")(calibrate_command)
 
 
+def parameter_groups(entries: list[str]) -> list[tuple[str, ...]]:
+    """``["c2, c7+c8", "j3"]`` -> ``[("c2",), ("c7", "c8"), ("j3",)]``."""
+    return [tuple(p.strip() for p in entry.split("+"))
+            for text in entries for entry in text.split(",") if entry.strip()]
+
+
 def parse_target(text: str) -> FrequencyTarget:
     """``"gear=1, mode=1, f=2.5 Hz[, mod=mod1]"`` -> :class:`FrequencyTarget`."""
     match = _TARGET.match(text)
@@ -58,9 +64,36 @@ def calibrate_command(
     target: Annotated[list[str] | None, typer.Option(
         "--target", "-t", help="Target eigenfrequency 'gear=1, mode=1, f=2.5 Hz[, mod=mod1]' "
                                "(repeatable), when no spec is given.")] = None,
-    parameters: Annotated[str | None, typer.Option(
-        "--parameters", "-p", help="Parameters to fit, comma separated; tie with '+', e.g. "
-                                   "'c2, c7+c8, j3'.")] = None,
+    parameters: Annotated[list[str] | None, typer.Option(
+        "--parameters", "-p", help="Parameters to fit (repeatable, or comma separated); tie "
+                                   "with '+', e.g. -p c2 -p 'c7+c8' or 'c2, c7+c8, j3'.")] = None,
+    measurement: Annotated[Path | None, typer.Option(
+        "--measurement", help="Fit in the time domain to this measured tip-in (CSV with "
+                              "'name [unit]' headers and a time column, or MDF4).")] = None,
+    channel: Annotated[str | None, typer.Option(
+        "--channel", help="With --measurement: the measured channel.")] = None,
+    gear: Annotated[int, typer.Option("--gear", "-g", help="With --measurement: the gear of the "
+                                                           "tip-in.")] = 1,
+    step: Annotated[str | None, typer.Option(
+        "--step", help="With --measurement: engine torque after the tip-in (a bare number is "
+                       "N*m); default 150 N*m.")] = None,
+    torque: Annotated[Path | None, typer.Option(
+        "--torque", help="With --measurement: the engine torque trace instead of --step.")] =
+    None,
+    speed: Annotated[str | None, typer.Option(
+        "--speed", help="With --measurement: vehicle speed before the tip-in (a bare number is "
+                        "km/h); default 18 km/h.")] = None,
+    t_tip: Annotated[float, typer.Option(
+        "--t-tip", help="With --measurement: tip-in time of the simulation [s] (the "
+                        "measurement is aligned to it).")] = 0.5,
+    variable: Annotated[str, typer.Option(
+        "--variable", help="With --measurement: the simulated variable, e.g. acceleration or "
+                           "'spring_torque[c7]'.")] = "acceleration",
+    window: Annotated[str | None, typer.Option(
+        "--window", help="With --measurement: START:END of the fit in measured time [s] "
+                         "(default: the record).")] = None,
+    max_factor: Annotated[float, typer.Option(
+        "--max-factor", help="With --measurement: bounds, each factor within 1/F..F.")] = 4.0,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", callback=check_out_dir,
         help="Write fit.csv, fit.json, fitted-values.toml and the figure fit (PNG, SVG, PDF) to "
@@ -79,7 +112,28 @@ def calibrate_command(
 
     \b
     drivetrain calibrate --vehicle my-car.toml -t "gear=1, mode=1, f=3.1 Hz" -p "c7+c8"
+
+    With --measurement it fits the chosen factors (stiffnesses, inertias, dampings, tire and
+    chassis values) so that the simulated tip-in matches a measured channel in the time domain,
+    with 95 % intervals, correlations and a warning when two cannot be told apart (exit code 1
+    when the optimiser fails), e.g.:
+
+    \b
+    drivetrain calibrate --measurement run.mf4 --channel acceleration -p "c7+c8" -p c4.damping
     """
+    if measurement is not None:
+        from drivetrain.cli.calibrate_measured import calibrate_measured
+
+        with user_errors():
+            if spec is not None or target:
+                raise ParameterError("fits either to a measurement or to targets: give "
+                                     "--measurement without --spec and --target",
+                                     key="--measurement", value=str(measurement))
+        calibrate_measured(vehicle=vehicle, measurement=measurement, channel=channel, gear=gear,
+                           parameters=parameters, step=step, torque=torque, speed=speed,
+                           t_tip=t_tip, variable=variable, window=window,
+                           max_factor=max_factor, out=out, as_json=as_json)
+        return
     from drivetrain.sensitivity.fitting import calibrate
     from drivetrain.sensitivity.spec import load_calibration_spec, run_calibration
 
@@ -91,8 +145,7 @@ def calibrate_command(
         else:
             if not parameters:
                 raise ParameterError("--parameters is needed with --target", key="--parameters")
-            groups = [tuple(p.strip() for p in entry.split("+"))
-                      for entry in parameters.split(",") if entry.strip()]
+            groups = parameter_groups(parameters)
             car = vehicle_from_cli(vehicle)
             targets = [parse_target(t) for t in target or []]
             for text, goal in zip(target or [], targets, strict=True):

@@ -1,0 +1,557 @@
+"""Model updating in the time domain: fit parameter factors so a simulated tip-in matches a
+measured one.
+
+The unknowns are the logarithms ``x_g = ln(factor_g)`` of scale factors, one per parameter group
+(a tied group such as ``("c7", "c8")`` shares one factor, as in
+:func:`drivetrain.sensitivity.fitting.calibrate`), and the time shift ``s`` that aligns the
+measurement (added to the measured time, as ``drivetrain simulate compare`` applies it; started at
+its cross-correlation estimate, :func:`drivetrain.analysis.alignment.estimate_shift`, unless it is
+given and held). The residual at the measured samples ``t_k`` of the window is
+
+.. math::  r_k(x, s) = y_{sim}(t_k + s; x) - y_{meas}(t_k),
+
+``y_sim`` the compiled non-linear simulation of the tip-in (linearly interpolated between its
+output samples), and ``sum r_k^2`` is minimised within bounds on ``x`` by
+:func:`scipy.optimize.least_squares` (trust-region reflective). The Jacobian columns of ``x`` are
+central differences of the simulation (step ``h`` in ``ln(factor)``; truncation error
+``O(h^2)``), the column of ``s`` is the time derivative of the simulated signal.
+
+Uncertainty (Gauss-Newton linearisation at the optimum, e.g. Seber & Wild, *Nonlinear
+Regression*, 1989, §2.1): with ``J`` the Jacobian, ``m`` samples and ``q`` unknowns, the
+residual variance is ``s^2 = sum r_k^2 / (m - q)`` and
+
+.. math::  \\mathrm{Cov}(\\hat x) = s^2 (J^T J)^{-1}, \\qquad
+           \\rho_{ij} = C_{ij} / \\sqrt{C_{ii} C_{jj}},
+
+the 95 % interval of a factor is ``exp(x_i +- t_{0.975, m-q} sqrt(C_ii))`` (Student t). These
+intervals assume white residuals (measurement noise, not model error): a lag-one autocorrelation
+of the residual above 0.5 is warned about, since the intervals are then too narrow.
+
+Two parameters cannot be told apart from the record when ``|rho_ij| > 0.95``, or when ``J^T J``
+(scaled to a unit diagonal) is near singular (condition number above ``1e8``): the eigenvector of
+its smallest eigenvalue names the pair that trades off. Both are reported as warnings, with the
+pair named.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import xarray as xr
+
+from drivetrain.errors import ParameterError
+from drivetrain.results import DatasetResult
+
+if TYPE_CHECKING:
+    from drivetrain.io.measurements import Channel
+    from drivetrain.simulation.torque import TorqueInput
+    from drivetrain.vehicles import Vehicle
+
+__all__ = ["ModelUpdate", "update_model"]
+
+FITTABLE = ("inertia", "stiffness", "damping", "chassis", "tire")
+"""Kinds of vehicle parameter a time-domain fit may scale."""
+CORRELATION_LIMIT = 0.95
+"""``|rho|`` above which two parameters are said not to be told apart."""
+CONDITION_LIMIT = 1e8
+"""Condition number of the unit-diagonal ``J^T J`` above which the fit is near singular."""
+WHITE_LIMIT = 0.5
+"""Lag-one autocorrelation of the residual above which the intervals are warned optimistic."""
+LEVEL = 0.95
+
+
+def _label(group: tuple[str, ...]) -> str:
+    return "+".join(group)
+
+
+def _groups(vehicle: Vehicle, parameters: Sequence[str | Sequence[str]]
+            ) -> list[tuple[str, ...]]:
+    groups: list[tuple[str, ...]] = []
+    seen: set[str] = set()
+    for entry in parameters:
+        group = tuple(p.strip() for p in (entry.split("+") if isinstance(entry, str)
+                                          else entry))
+        if not group or any(not p for p in group):
+            raise ParameterError("an empty parameter name", key="parameters", value=entry)
+        for name in group:
+            base = name.split("[")[0]
+            if base not in vehicle.info:
+                raise ParameterError(
+                    f"unknown parameter; known: {', '.join(vehicle.parameter_names)}",
+                    key="parameters", value=name)
+            kind = vehicle.info[base].kind
+            if kind not in FITTABLE:
+                raise ParameterError(f"is a {kind}, which a fit does not change",
+                                     key="parameters", value=name,
+                                     expected="a stiffness, inertia, damping, tire or chassis "
+                                              "value")
+            value = vehicle.get(name)
+            if np.all(np.asarray(value, dtype=float) == 0.0):
+                raise ParameterError("is zero: a scale factor cannot change it",
+                                     key="parameters", value=name)
+            if name in seen:
+                raise ParameterError("named twice", key="parameters", value=name)
+            seen.add(name)
+        groups.append(group)
+    if not groups:
+        raise ParameterError("no parameters to fit", key="parameters")
+    return groups
+
+
+def _scaled(vehicle: Vehicle, groups: Sequence[tuple[str, ...]], x: np.ndarray) -> Vehicle:
+    values: dict[str, Any] = {}
+    for group, log_factor in zip(groups, x, strict=True):
+        factor = math.exp(float(log_factor))
+        for name in group:
+            value = vehicle.get(name)
+            values[name] = (tuple(v * factor for v in value) if isinstance(value, tuple)
+                            else value * factor)
+    return vehicle.with_values(values)
+
+
+def _select(ds: xr.Dataset, variable: str) -> tuple[np.ndarray, str]:
+    """``name`` (over time only) or ``name[label]`` (one element, e.g. ``spring_torque[c7]``)."""
+    name, _, label = variable.partition("[")
+    label = label.rstrip("]")
+    ok = [str(v) for v in ds.data_vars if ds[v].dims and ds[v].dims[0] == "time"]
+    if name not in ds.data_vars or name not in ok:
+        raise ParameterError(f"the simulation has no variable '{name}'; variables are "
+                             f"{', '.join(ok)}", key="variable", value=variable)
+    data = ds[name]
+    if label:
+        if data.ndim != 2:
+            raise ParameterError(f"'{name}' has no elements to pick", key="variable",
+                                 value=variable, expected=name)
+        dim = data.dims[1]
+        labels = [str(v) for v in ds[dim].values]
+        if label not in labels:
+            raise ParameterError(f"'{name}' has no element '{label}'; elements are "
+                                 f"{', '.join(labels)}", key="variable", value=variable)
+        data = data.isel({dim: labels.index(label)})
+    elif data.ndim != 1:
+        dim = data.dims[1]
+        raise ParameterError(f"'{name}' is one signal per {dim}: pick one, e.g. "
+                             f"'{name}[{ds[dim].values[0]}]'", key="variable", value=variable)
+    return np.asarray(data.values, dtype=float), str(ds[name].attrs.get("units", ""))
+
+
+@dataclass
+class _Tip:
+    """The tip-in manoeuvre and how a vehicle's run of it is read."""
+
+    gear: int
+    torque: float | TorqueInput
+    vehicle_speed: float | None
+    engine_speed: float | None
+    t_tip: float
+    rise_time: float
+    duration: float
+    variable: str
+    rtol: float
+    sample_rate: float = 1000.0
+    runs: int = 0
+
+    def run(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, str]:
+        from drivetrain.simulation import CompiledSolver, TipIn, simulate
+
+        man = TipIn(gear=self.gear, vehicle_speed=self.vehicle_speed,
+                    engine_speed=self.engine_speed, torque=self.torque, t_tip=self.t_tip,
+                    rise_time=self.rise_time, duration=self.duration,
+                    sample_rate=self.sample_rate)
+        result = simulate(vehicle, man, CompiledSolver(rtol=self.rtol))
+        self.runs += 1
+        y, unit = _select(result.dataset, self.variable)
+        return np.asarray(result.dataset["time"].values, dtype=float), y, unit
+
+
+class ModelUpdate(DatasetResult):
+    """Result of :func:`update_model`.
+
+    Dataset: over ``time`` (the measured samples of the window, measured time base) the
+    ``measured``, ``prior`` and ``fitted`` signals; over ``parameter`` (group labels such as
+    ``"c7+c8"``) ``factor``, ``ci_low``, ``ci_high`` (95 %) and ``std_log`` (standard deviation
+    of ``ln factor``); ``correlation`` over ``(parameter, parameter_other)``. Attributes: the
+    variable, unit, channel and file, gear, the shift and its standard deviation, the RMS
+    residual of the prior and of the fit, the noise estimate ``s``, the condition number, the
+    evaluations and the warnings (one per line).
+    """
+
+    @property
+    def factors(self) -> dict[str, float]:
+        """Group label -> fitted factor."""
+        return {str(p): float(f) for p, f in zip(self.dataset["parameter"].values,
+                                                 self.dataset["factor"].values, strict=True)}
+
+    @property
+    def intervals(self) -> dict[str, tuple[float, float]]:
+        """Group label -> 95 % confidence interval of the factor."""
+        d = self.dataset
+        return {str(p): (float(lo), float(hi)) for p, lo, hi in
+                zip(d["parameter"].values, d["ci_low"].values, d["ci_high"].values, strict=True)}
+
+    @property
+    def correlations(self) -> dict[str, dict[str, float]]:
+        """Correlation between the estimates of every two groups."""
+        d = self.dataset
+        names = [str(p) for p in d["parameter"].values]
+        c = d["correlation"].values
+        return {a: {b: float(c[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
+
+    @property
+    def warnings(self) -> list[str]:
+        return [w for w in str(self.dataset.attrs.get("warnings", "")).split("\n") if w]
+
+    @property
+    def residual(self) -> float:
+        """RMS residual of the fit, in the unit of the signal."""
+        return float(self.dataset.attrs["residual_rms"])
+
+    def modification(self, digits: int = 6) -> str:
+        """The fitted factors as a modification expression (``"c7*=1.3, c8*=1.3"``)."""
+        return ", ".join(f"{name}*={factor:.{digits}g}"
+                         for label, factor in self.factors.items() for name in label.split("+"))
+
+    def apply(self, vehicle: Vehicle) -> Vehicle:
+        """``vehicle`` (the prior) with the fitted factors applied."""
+        groups = [tuple(label.split("+")) for label in self.factors]
+        return _scaled(vehicle, groups, np.log(list(self.factors.values())))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (``drivetrain calibrate --measurement ... --json``)."""
+        a = self.dataset.attrs
+        std = self.dataset["std_log"].values
+        return {
+            "parameters": {p: {"factor": f, "ci": [_finite(v) for v in self.intervals[p]],
+                               "std_log": _finite(s)}
+                           for (p, f), s in zip(self.factors.items(), std, strict=True)},
+            "residual": self.residual, "residual_prior": float(a["prior_rms"]),
+            "unit": str(a["unit"]), "variable": str(a["variable"]),
+            "channel": str(a["channel"]), "gear": int(a["gear"]),
+            "shift_s": float(a["shift_s"]), "shift_source": str(a["shift_source"]),
+            "window_s": [float(a["window_start_s"]), float(a["window_end_s"])],
+            "correlations": {k: {b: _finite(r) for b, r in v.items()}
+                             for k, v in self.correlations.items()},
+            "condition": _finite(float(a["condition"])),
+            "simulations": int(a["simulations"]), "message": str(a["message"]),
+            "warnings": self.warnings,
+        }
+
+    def summary(self) -> list[str]:
+        a = self.dataset.attrs
+        unit = a["unit"]
+        lines = [f"{a['variable']} against '{a['channel']}' of {a['measurement']}, gear "
+                 f"{a['gear']}, window {float(a['window_start_s']):.4g}.."
+                 f"{float(a['window_end_s']):.4g} s, shift {float(a['shift_s']):+.5g} s "
+                 f"({a['shift_source']})",
+                 f"RMS residual {float(a['prior_rms']):.4g} -> {self.residual:.4g} {unit} "
+                 f"({int(a['simulations'])} simulations)"]
+        for p, f in self.factors.items():
+            lo, hi = self.intervals[p]
+            lines.append(f"{p}: x{f:.4f} (95 % interval {lo:.4f}..{hi:.4f})")
+        lines += [f"warning: {w}" for w in self.warnings]
+        return lines
+
+    def plot(self, ax: Any = None) -> Any:
+        """Measured, prior and fitted signal over the window."""
+        from drivetrain.plotting.style import figure_axes
+
+        fig, ax = figure_axes(ax)
+        d = self.dataset
+        ax.plot(d["time"], d["measured"], color="0.55", lw=0.8, label="measured")
+        ax.plot(d["time"], d["prior"], color="C1", ls="--", label="prior model")
+        ax.plot(d["time"], d["fitted"], color="C0", label="fitted model")
+        ax.set_xlabel("measured time [s]")
+        ax.set_ylabel(f"{d.attrs['variable']} [{d.attrs['unit']}]")
+        ax.set_title(", ".join(f"{p} x{f:.3g}" for p, f in self.factors.items()),
+                     fontsize="small")
+        ax.legend(fontsize="small")
+        return fig
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _window(t: np.ndarray, window: tuple[float, float] | None) -> tuple[float, float]:
+    if window is None:
+        return float(t[0]), float(t[-1])
+    lo, hi = (float(w) for w in window)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ParameterError("needs START < END", key="window", value=window, expected="s")
+    if lo < t[0] - 1e-12 or hi > t[-1] + 1e-12:
+        raise ParameterError(f"lies outside the record ({t[0]:.6g}..{t[-1]:.6g} s)",
+                             key="window", value=window, expected="s within the record")
+    return lo, hi
+
+
+def _measured(measured: Channel | tuple[Any, Any], unit: str
+              ) -> tuple[np.ndarray, np.ndarray, str, str]:
+    from drivetrain.io.measurements import Channel
+
+    if isinstance(measured, Channel):
+        ch = measured.to(unit) if unit else measured
+        t, y, name, source = ch.time, ch.values, ch.name, ch.source
+    else:
+        t, y = (np.asarray(a, dtype=float) for a in measured)
+        name, source = "measured", "<array>"
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if t.shape != y.shape or t.ndim != 1:
+        raise ParameterError("time and values differ in shape", key="measured")
+    bad = np.flatnonzero(~(np.isfinite(t) & np.isfinite(y)))
+    if bad.size:
+        raise ParameterError(f"sample {int(bad[0])} is not finite (a gap in the record)",
+                             key="measured", value=float(y[bad[0]]))
+    if np.any(np.diff(t) <= 0):
+        raise ParameterError("time is not strictly increasing", key="measured")
+    return t, y, name, source
+
+
+def update_model(
+    vehicle: Vehicle,
+    measured: Channel | tuple[Any, Any],
+    parameters: Sequence[str | Sequence[str]],
+    *,
+    gear: int = 1,
+    torque: float | TorqueInput = 150.0,
+    vehicle_speed: float | None = None,
+    engine_speed: float | None = None,
+    t_tip: float = 0.5,
+    rise_time: float = 0.02,
+    variable: str = "acceleration",
+    window: tuple[float, float] | None = None,
+    shift: float | None = None,
+    max_factor: float = 4.0,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    rtol: float = 1e-8,
+    step: float = 1e-3,
+) -> ModelUpdate:
+    """Fit parameter factors so that the simulated tip-in matches a measured channel.
+
+    Parameters
+    ----------
+    vehicle
+        The prior model.
+    measured
+        A :class:`~drivetrain.io.measurements.Channel` (converted to the unit of ``variable``)
+        or ``(t, values)`` in that unit.
+    parameters
+        Names or tied groups (``"c7+c8"``, ``("c7", "c8")``, ``"c2.damping"``, ``"tire.b3"``).
+    gear, torque, vehicle_speed, engine_speed, t_tip, rise_time
+        The simulated tip-in (:class:`~drivetrain.simulation.TipIn`): torque after it [N*m] or
+        a trace, speed before it [m/s or rad/s; default 18 km/h], its time and ramp [s].
+    variable
+        Simulated variable over time, or one element of it (``"spring_torque[c7]"``).
+    window
+        ``(start, end)`` of the fit in measured time [s]; default: the whole record (its start
+        moved, if needed, to ``t_tip`` before the measured tip-in, where the simulation starts).
+    shift
+        Hold the time shift at this value [s] instead of fitting it.
+    max_factor
+        Default bounds: each factor within ``[1/max_factor, max_factor]``.
+    bounds
+        Group label -> ``(lower, upper)`` factor bounds (they must contain 1).
+    rtol
+        Relative tolerance of the simulation (small, so that the differences are clean).
+    step
+        Central-difference step in ``ln(factor)``.
+
+    Returns
+    -------
+    ModelUpdate
+        Factors, 95 % intervals, correlations, signals and warnings (module docstring).
+
+    Raises
+    ------
+    ParameterError
+        Bad input (an unknown parameter or gear, a window outside the record, a gap), before
+        any simulation where it can be told.
+    """
+    from scipy.optimize import least_squares
+    from scipy.stats import t as student
+
+    from drivetrain.analysis.alignment import estimate_shift
+
+    vehicle.check_gear(gear)
+    groups = _groups(vehicle, parameters)
+    labels = [_label(g) for g in groups]
+    if not (math.isfinite(max_factor) and max_factor > 1.0):
+        raise ParameterError("must be above 1", key="max_factor", value=max_factor)
+    p = len(groups)
+    lower, upper = np.full(p, -math.log(max_factor)), np.full(p, math.log(max_factor))
+    for key, (lo, hi) in (bounds or {}).items():
+        if key not in labels:
+            raise ParameterError("has bounds but is not fitted", key="bounds", value=key)
+        if not (0 < lo <= 1.0 <= hi):
+            raise ParameterError("factor bounds must be positive and contain 1",
+                                 key="bounds", value=(lo, hi))
+        lower[labels.index(key)], upper[labels.index(key)] = math.log(lo), math.log(hi)
+    if isinstance(measured, tuple):
+        t_all, y_all, channel, source = _measured(measured, "")
+    else:
+        t_all, y_all = measured.time, measured.values  # converted below, once the unit is known
+        channel, source = measured.name, measured.source
+    start, end = _window(np.asarray(t_all, dtype=float), window)
+    if vehicle_speed is None and engine_speed is None:
+        vehicle_speed = 5.0  # 18 km/h, the tip-in command's default
+    tip = _Tip(gear, torque, vehicle_speed, engine_speed, t_tip, rise_time,
+               duration=t_tip + (float(t_all[-1]) - float(t_all[0])) + 0.5, variable=variable,
+               rtol=rtol, sample_rate=min(max(1000.0, 2.0 / float(np.median(np.diff(t_all)))),
+                                          20000.0))
+    t_sim, y_prior_sim, unit = tip.run(vehicle)
+    if not isinstance(measured, tuple):
+        t_all, y_all, channel, source = _measured(measured, unit)
+    if shift is None:
+        est = estimate_shift(t_sim, y_prior_sim, t_all, y_all)
+        shift0, source_shift = est.shift, "fitted from the cross-correlation estimate"
+    else:
+        shift0, source_shift = float(shift), "given"
+    if window is None:  # where the simulation starts: t_tip before its tip-in
+        start = max(start, float(t_sim[0]) - shift0)
+    inside = (t_all >= start - 1e-12) & (t_all <= end + 1e-12)
+    tk, yk = t_all[inside], y_all[inside]
+    q = p + (shift is None)
+    if tk.size < q + 10:
+        raise ParameterError(f"holds {tk.size} samples, too few to fit {q} unknowns",
+                             key="window", value=(start, end), expected=f">= {q + 10} samples")
+    lead = float(t_sim[0]) - (tk[0] + shift0)
+    if lead > 1e-9:
+        raise ParameterError(
+            f"starts {lead:.4g} s before the simulated record (it holds t_tip = {t_tip:g} s of "
+            "steady driving before the tip-in): start the window later or raise t_tip",
+            key="window", value=(start, end))
+    if tk[-1] + shift0 > t_sim[-1]:
+        raise ParameterError("ends after the simulated record", key="window",
+                             value=(start, end))
+
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+
+    def signal(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in cache:
+            ts, ys, _ = tip.run(_scaled(vehicle, groups, x))
+            cache[key] = (ts, ys)
+        return cache[key]
+
+    def split(z: np.ndarray) -> tuple[np.ndarray, float]:
+        return z[:p], (float(z[p]) if shift is None else shift0)
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        x, s = split(z)
+        ts, ys = signal(x)
+        return np.interp(tk + s, ts, ys) - yk
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        x, s = split(z)
+        columns = []
+        for g in range(p):
+            e = np.zeros(p)
+            e[g] = step
+            plus, minus = signal(x + e), signal(x - e)
+            columns.append((np.interp(tk + s, *plus) - np.interp(tk + s, *minus)) / (2 * step))
+        if shift is None:
+            ts, ys = signal(x)
+            columns.append(np.interp(tk + s, ts, np.gradient(ys, ts)))
+        return np.column_stack(columns)
+
+    z0 = np.concatenate([np.zeros(p), [shift0] if shift is None else []])
+    span = float(t_sim[-1] - t_sim[0])
+    lo_z = np.concatenate([lower, [shift0 - 0.25 * span] if shift is None else []])
+    hi_z = np.concatenate([upper, [shift0 + 0.25 * span] if shift is None else []])
+    solution = least_squares(fun, z0, jac=jac, bounds=(lo_z, hi_z), method="trf",
+                             x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
+    z = solution.x
+    x, s_fit = split(z)
+    r = fun(z)
+    J = jac(z)
+    m = r.size
+    dof = m - q
+    s2 = float(r @ r) / dof
+    norms = np.linalg.norm(J, axis=0)
+    warnings: list[str] = []
+    cov = np.full((q, q), np.nan)
+    condition = math.inf
+    live = norms > 1e-12 * max(float(norms.max()), 1e-300)
+    for dead in np.flatnonzero(~live[:p]):
+        warnings.append(f"{labels[dead]} has no visible effect on {variable} in this record: it "
+                        "cannot be fitted")
+    if np.any(live):
+        Js = J[:, live] / norms[live]
+        C = Js.T @ Js
+        eig, vec = np.linalg.eigh(C)
+        condition = float(eig[-1] / eig[0]) if eig[0] > 0 else math.inf
+        # a (near) null direction gets the variance its floored eigenvalue implies: huge, so
+        # that its parameters' intervals open up and their correlation goes to -+1
+        lam = np.maximum(eig, float(eig[-1]) * 1e-15)
+        inv = (vec / lam) @ vec.T
+        sub = s2 * inv / np.outer(norms[live], norms[live])
+        idx = np.flatnonzero(live)
+        cov[np.ix_(idx, idx)] = sub
+        names = [*labels, "shift"]
+        if condition > CONDITION_LIMIT:
+            weak = vec[:, 0]
+            order = np.argsort(-np.abs(weak))
+            pair = [names[idx[i]] for i in order[:2]]
+            warnings.append(
+                f"the fit is near singular (condition number {condition:.3g} of J^T J): "
+                f"{' and '.join(pair)} cannot be told apart from this record; tie them or fix "
+                "one")
+    std_all = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(std_all, std_all)
+    for i in range(p):
+        for j in range(i + 1, p):
+            if math.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATION_LIMIT:
+                warnings.append(
+                    f"{labels[i]} and {labels[j]} cannot be told apart from this record: their "
+                    f"estimates correlate {corr[i, j]:+.3f} (|r| > {CORRELATION_LIMIT}); tie "
+                    "them or fix one")
+    width = float(student.ppf(0.5 + LEVEL / 2, dof))
+    std = std_all[:p]
+    ci_low = np.where(np.isfinite(std), np.exp(x - width * std), np.nan)
+    ci_high = np.where(np.isfinite(std), np.exp(x + width * std), np.nan)
+    for g in range(p):
+        if x[g] <= lower[g] + 1e-6 or x[g] >= upper[g] - 1e-6:
+            side = "lower" if x[g] <= lower[g] + 1e-6 else "upper"
+            warnings.append(f"{labels[g]} ends at its {side} bound x{math.exp(x[g]):.4g}: the "
+                            "interval assumes a free optimum")
+    if m > 2:
+        rc = r - r.mean()
+        lag1 = float(rc[1:] @ rc[:-1] / (rc @ rc)) if rc @ rc > 0 else 0.0
+        if lag1 > WHITE_LIMIT:
+            warnings.append(f"the residual is not white (lag-one autocorrelation {lag1:.2f}): "
+                            "model error, not noise, dominates and the intervals are too narrow")
+    ts0, ys0 = signal(np.zeros(p))
+    prior = np.interp(tk + shift0, ts0, ys0)
+    fitted = r + yk
+    shift_std = float(std_all[p]) if shift is None else 0.0
+    ds = xr.Dataset(
+        {"measured": ("time", yk, {"units": unit}),
+         "prior": ("time", prior, {"units": unit, "long_name": "prior model, initial shift"}),
+         "fitted": ("time", fitted, {"units": unit}),
+         "factor": ("parameter", np.exp(x)),
+         "ci_low": ("parameter", ci_low, {"long_name": f"{LEVEL:.0%} interval, lower"}),
+         "ci_high": ("parameter", ci_high, {"long_name": f"{LEVEL:.0%} interval, upper"}),
+         "std_log": ("parameter", std, {"long_name": "standard deviation of ln factor"}),
+         "correlation": (("parameter", "parameter_other"), corr[:p, :p])},
+        coords={"time": ("time", tk, {"units": "s", "long_name": "measured time"}),
+                "parameter": labels, "parameter_other": labels},
+        attrs={"variable": variable, "unit": unit, "channel": channel, "measurement": source,
+               "vehicle": vehicle.name, "gear": int(gear), "t_tip_s": float(t_tip),
+               "shift_s": float(s_fit), "shift_std_s": _nan(shift_std),
+               "shift_source": source_shift, "window_start_s": float(tk[0]),
+               "window_end_s": float(tk[-1]), "prior_rms": float(np.sqrt(np.mean(
+                   (np.interp(tk + shift0, ts0, ys0) - yk) ** 2))),
+               "residual_rms": float(np.sqrt(np.mean(r**2))), "noise_std": math.sqrt(s2),
+               "dof": int(dof), "condition": float(condition) if math.isfinite(condition)
+               else float("inf"), "simulations": int(tip.runs),
+               "message": str(solution.message), "status": int(solution.status),
+               "warnings": "\n".join(warnings)})
+    return ModelUpdate(ds)
+
+
+def _nan(value: float) -> float:
+    return float(value) if math.isfinite(value) else float("nan")
