@@ -210,6 +210,10 @@ class ModelUpdate(DatasetResult):
         """RMS residual of the fit, in the unit of the signal."""
         return float(self.dataset.attrs["residual_rms"])
 
+    def to_dataset(self) -> xr.Dataset:
+        """The underlying dataset (signals, factors, intervals, correlations; not a copy)."""
+        return self.dataset
+
     def modification(self, digits: int = 6) -> str:
         """The fitted factors as a modification expression (``"c7*=1.3, c8*=1.3"``)."""
         return ", ".join(f"{name}*={factor:.{digits}g}"
@@ -420,8 +424,9 @@ def update_model(
     lead = float(t_sim[0]) - (tk[0] + shift0)
     if lead > 1e-9:
         raise ParameterError(
-            f"starts {lead:.4g} s before the simulated record (it holds t_tip = {t_tip:g} s of "
-            "steady driving before the tip-in): start the window later or raise t_tip",
+            f"starts {lead:.4g} s before the simulated record (it holds {t_tip:g} s of steady "
+            "driving before the tip-in): start the window later or simulate longer before the "
+            "tip-in (--t-tip)",
             key="window", value=(start, end))
     if tk[-1] + shift0 > t_sim[-1]:
         raise ParameterError("ends after the simulated record", key="window",
@@ -511,8 +516,9 @@ def update_model(
                     "them or fix one")
     width = float(student.ppf(0.5 + LEVEL / 2, dof))
     std = std_all[:p]
-    ci_low = np.where(np.isfinite(std), np.exp(x - width * std), np.nan)
-    ci_high = np.where(np.isfinite(std), np.exp(x + width * std), np.nan)
+    with np.errstate(over="ignore"):  # an unidentified factor: interval 0..inf
+        ci_low = np.where(np.isfinite(std), np.exp(x - width * std), np.nan)
+        ci_high = np.where(np.isfinite(std), np.exp(x + width * std), np.nan)
     for g in range(p):
         if x[g] <= lower[g] + 1e-6 or x[g] >= upper[g] - 1e-6:
             side = "lower" if x[g] <= lower[g] + 1e-6 else "upper"

@@ -1,0 +1,122 @@
+"""``drivetrain calibrate --measurement``: the JSON it prints, the folder it writes, and bad
+input (exit 2, one line naming the flag as typed, nothing written)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from drivetrain.cli import app
+
+runner = CliRunner()
+SCRIPT = Path(__file__).resolve().parents[2] / "examples" / "data" / "make_tipin.py"
+
+
+@pytest.fixture(scope="module")
+def tipin(tmp_path_factory):
+    """tipin.csv of the example script: hidden c7, c8 x 1.3 and c4.damping x 0.7."""
+    folder = tmp_path_factory.mktemp("tipin")
+    subprocess.run([sys.executable, str(SCRIPT), str(folder)], check=True, capture_output=True,
+                   timeout=300)
+    return folder / "tipin.csv"
+
+
+def _one_line_error(result, *needles):
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1, result.output
+    assert "Traceback" not in result.output
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.mark.slow
+def test_json_recovers_the_hidden_changes(tipin, tmp_path):
+    out = tmp_path / "fit"
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "acceleration", "--gear", "1", "-p", "c7+c8", "-p",
+                                 "c4.damping", "--json", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert set(data) >= {"parameters", "residual", "correlations", "warnings"}
+    for name, truth in {"c7+c8": 1.3, "c4.damping": 0.7}.items():
+        entry = data["parameters"][name]
+        lo, hi = entry["ci"]
+        assert lo <= truth <= hi and lo <= entry["factor"] <= hi, (name, entry)
+    assert abs(data["correlations"]["c7+c8"]["c4.damping"]) < 0.5
+    assert data["warnings"] == []
+    assert abs(data["residual"] / 0.003 - 1) < 0.1  # the noise of the script
+    assert {p.name for p in out.iterdir()} >= {"calibration.nc", "calibration.json",
+                                               "calibration.png", "modification.txt"}
+
+
+def test_quick_fit_of_one_factor_on_a_window(tipin):
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "acceleration", "-p", "c7+c8", "--window", "0.9:1.6",
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    lo, hi = data["parameters"]["c7+c8"]["ci"]
+    assert 1.2 < lo < hi < 1.4
+    assert data["window_s"][0] >= 0.9 and data["window_s"][1] <= 1.6
+
+
+def test_sideshaft_torque_channel_with_a_picked_variable(tipin):
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "sideshaft_torque", "--variable", "spring_torque[c7]",
+                                 "-p", "c7+c8", "--window", "0.9:1.6", "--json"])
+    assert result.exit_code == 0, result.output
+    lo, hi = json.loads(result.stdout)["parameters"]["c7+c8"]["ci"]
+    assert lo < 1.3 < hi
+
+
+def _gap_file(path: Path) -> Path:
+    t = np.round(np.arange(0.0, 1.0, 0.002), 6)
+    rows = [f"{ti:.3f},{'nan' if i == 100 else f'{np.sin(ti):.5f}'}" for i, ti in enumerate(t)]
+    path.write_text("time [s],acceleration [m/s^2]\n" + "\n".join(rows) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(("args", "needles"), [
+    (["--channel", "speed", "-p", "c7+c8"], ["--channel", "speed", "acceleration",
+                                             "sideshaft_torque"]),
+    (["--channel", "acceleration", "-p", "c99"], ["-p", "c99", "unknown parameter"]),
+    (["--channel", "acceleration", "-p", "u3"], ["-p", "u3"]),
+    (["--channel", "acceleration", "-p", "c7+c8", "--gear", "9"], ["--gear", "9", "1..6"]),
+    (["--channel", "acceleration", "-p", "c7+c8", "--window", "1:9"],
+     ["--window", "1:9", "outside the record"]),
+    (["--channel", "acceleration", "-p", "c7+c8", "--window", "late"], ["--window", "late"]),
+    (["--channel", "acceleration"], ["-p"]),
+    (["--channel", "acceleration", "-p", "c7+c8", "--step", "100", "--torque", "trace.csv"],
+     ["--torque"]),
+    (["--channel", "acceleration", "-p", "c7+c8", "--variable", "spring_torque"],
+     ["--variable", "spring_torque[c1]"]),
+    (["--channel", "sideshaft_torque", "-p", "c7+c8"], ["sideshaft_torque", "N*m", "m/s^2"]),
+])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tipin, tmp_path, args, needles):
+    out = tmp_path / "never"
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), *args, "-o",
+                                 str(out)])
+    _one_line_error(result, *needles)
+    assert not out.exists()
+
+
+def test_gap_in_the_record_exits_2(tmp_path):
+    path = _gap_file(tmp_path / "gap.csv")
+    result = runner.invoke(app, ["calibrate", "--measurement", str(path), "--channel",
+                                 "acceleration", "-p", "c7+c8", "-o", str(tmp_path / "never")])
+    _one_line_error(result, "gap.csv", "nan")
+    assert not (tmp_path / "never").exists()
+
+
+def test_measurement_and_targets_do_not_mix(tipin):
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "-t",
+                                 "gear=1, mode=1, f=3.1 Hz", "-p", "c7+c8"])
+    _one_line_error(result, "--measurement")
