@@ -86,8 +86,8 @@ def _producer(argv: list[str]) -> list[str] | None:
 
 @pytest.fixture(scope="session")
 def example_inputs(tmp_path_factory) -> Path:
-    """examples/data and the sweep specs of examples/sweeps, with run.mf4 and runup.csv written
-    by their scripts."""
+    """examples/data and the sweep specs of examples/sweeps, with run.mf4, runup.csv and
+    tipin.csv written by their scripts."""
     folder = tmp_path_factory.mktemp("example-inputs")
     for path in [*DATA.iterdir(), *(ROOT / "examples" / "sweeps").iterdir()]:
         if path.is_file() and path.suffix != ".py":
@@ -95,6 +95,8 @@ def example_inputs(tmp_path_factory) -> Path:
     subprocess.run([sys.executable, str(DATA / "make_measurement.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     subprocess.run([sys.executable, str(DATA / "make_runup.py"), str(folder)], check=True,
+                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, str(DATA / "make_tipin.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     return folder
 

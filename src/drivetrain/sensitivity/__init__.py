@@ -24,6 +24,8 @@ _EXPORTS = {
     "CalibrationSpec": "spec",
     "load_calibration_spec": "spec",
     "run_calibration": "spec",
+    "ModelUpdate": "updating",
+    "update_model": "updating",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -178,6 +178,11 @@ class ModelUpdate(DatasetResult):
     variable, unit, channel and file, gear, the shift and its standard deviation, the RMS
     residual of the prior and of the fit, the noise estimate ``s``, the condition number, the
     evaluations and the warnings (one per line).
+
+    Parameters
+    ----------
+    dataset
+        The dataset described above (as :func:`update_model` builds it).
     """
 
     @property
