@@ -120,3 +120,70 @@ def test_measurement_and_targets_do_not_mix(tipin):
     result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "-t",
                                  "gear=1, mode=1, f=3.1 Hz", "-p", "c7+c8"])
     _one_line_error(result, "--measurement")
+
+
+def _identified(tipin, tmp_path, start, end, name="modes.json", bootstrap="100"):
+    result = runner.invoke(app, ["identify", str(tipin), "--channel", "acceleration", "--start",
+                                 start, "--end", end, "--band", "1:20", "--json",
+                                 "--bootstrap", bootstrap])
+    assert result.exit_code == 0, result.output
+    path = tmp_path / name
+    path.write_text(result.stdout)
+    return path
+
+
+@pytest.mark.slow
+def test_modes_of_an_early_record_recover_the_sideshafts(tipin, tmp_path):
+    """Modal residuals alone: the shuffle identified over 0.85..1.5 s (0.05..0.7 s after the
+    tip-in) against the linearised model, the estimator's bias on the prior's own simulation
+    taken off; hidden c7 + c8 x 1.3 inside the interval. Jointly with the time signal too."""
+    modes = _identified(tipin, tmp_path, "0.85", "1.5")
+    base = ["calibrate", "--measurement", str(tipin), "--channel", "acceleration", "-p",
+            "c7+c8", "--modes", str(modes), "--json"]
+    alone = runner.invoke(app, [*base, "--modes-only"])
+    assert alone.exit_code == 0, alone.output
+    data = json.loads(alone.stdout)
+    lo, hi = data["parameters"]["c7+c8"]["ci"]
+    assert lo <= 1.3 <= hi and hi / lo < 1.1, data["parameters"]
+    (mode,) = data["modes"]
+    assert abs(mode["fitted_hz"] / mode["identified_hz"] - 1) < 0.01
+    assert data["warnings"] == []
+    joint = json.loads(runner.invoke(app, base).stdout)
+    lo, hi = joint["parameters"]["c7+c8"]["ci"]
+    assert lo <= 1.3 <= hi
+
+
+@pytest.mark.slow
+def test_modes_of_a_long_tip_in_record_are_warned_unreliable(tipin, tmp_path):
+    """Over 0.9..2.2 s the shuffle's damping doubles (tire slip as the car speeds up): the
+    identification of the prior's simulation splits it, and the warning says so."""
+    modes = _identified(tipin, tmp_path, "0.9", "2.2")
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "acceleration", "-p", "c7+c8", "--modes", str(modes),
+                                 "--modes-only", "--json"])
+    assert result.exit_code == 0, result.output
+    assert any("modal residual is unreliable" in w
+               for w in json.loads(result.stdout)["warnings"])
+
+
+@pytest.mark.parametrize(("content", "needle"), [
+    ('{"modes": []}', "no identified mode"),
+    ("not json", "is not JSON"),
+    ('{"modes": [{"frequency_hz": 3.0, "damping_ratio": 0.1, "amplitude": 1.0, '
+     '"frequency_ci_hz": [null, null], "damping_ci": [null, null]}]}', "bootstrap"),
+    ('{"modes": [{"frequency_hz": 0.5, "damping_ratio": 0.1, "amplitude": 1.0, '
+     '"frequency_ci_hz": [0.4, 0.6], "damping_ci": [0.05, 0.15]}]}', "no mode of the model"),
+])
+def test_bad_modes_file_exits_2(tipin, tmp_path, content, needle):
+    path = tmp_path / "modes.json"
+    path.write_text(content)
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "acceleration", "-p", "c7+c8", "--modes", str(path),
+                                 "--modes-only"])
+    _one_line_error(result, "--modes", needle)
+
+
+def test_modes_only_needs_modes(tipin):
+    result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
+                                 "acceleration", "-p", "c7+c8", "--modes-only"])
+    _one_line_error(result, "--modes-only")

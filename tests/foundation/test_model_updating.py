@@ -134,6 +134,14 @@ def test_result_round_trips_plots_and_repr(car, tmp_path):
     # the fitted vehicle carries the factor
     assert back.apply(car).get("c8") == pytest.approx(car.get("c8") * fit.factors["c7+c8"])
     assert back.modification(4).startswith("c7*=1.2")  # 1.1995 to four digits
+    # with modal residuals the modes travel too
+    from drivetrain.sensitivity.updating import ModeTarget
+
+    joint = update_model(car, _measured(t_sim, a_sim, seed=1, span=1.4), ["c7+c8"], gear=1,
+                         window=(0.7, 1.3), modes=[ModeTarget(2.98, 0.1, 0.05, 0.02, 1.0)])
+    again = load_result(joint.to_netcdf(tmp_path / "joint.nc"))
+    assert again == joint and len(again.to_dict()["modes"]) == 1
+    assert "identified: model" in repr(again)
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [

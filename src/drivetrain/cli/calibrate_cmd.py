@@ -94,6 +94,13 @@ def calibrate_command(
                          "(default: the record).")] = None,
     max_factor: Annotated[float, typer.Option(
         "--max-factor", help="With --measurement: bounds, each factor within 1/F..F.")] = 4.0,
+    modes: Annotated[Path | None, typer.Option(
+        "--modes", help="With --measurement: identified modes (the JSON of 'drivetrain "
+                        "identify --json' or its identification.json) whose frequency and "
+                        "damping the linearised model should match too.")] = None,
+    modes_only: Annotated[bool, typer.Option(
+        "--modes-only", help="With --modes: fit the modes alone, not the time signal.")] =
+    False,
     out: Annotated[Path | None, typer.Option(
         "--out", "-o", callback=check_out_dir,
         help="Write fit.csv, fit.json, fitted-values.toml and the figure fit (PNG, SVG, PDF) to "
@@ -119,7 +126,7 @@ def calibrate_command(
     when the optimiser fails), e.g.:
 
     \b
-    drivetrain calibrate --measurement run.mf4 --channel acceleration -p "c7+c8" -p c4.damping
+    drivetrain calibrate --measurement tipin.csv --channel acceleration -p c7+c8 --window 0.9:1.6
     """
     if measurement is not None:
         from drivetrain.cli.calibrate_measured import calibrate_measured
@@ -132,7 +139,8 @@ def calibrate_command(
         calibrate_measured(vehicle=vehicle, measurement=measurement, channel=channel, gear=gear,
                            parameters=parameters, step=step, torque=torque, speed=speed,
                            t_tip=t_tip, variable=variable, window=window,
-                           max_factor=max_factor, out=out, as_json=as_json)
+                           max_factor=max_factor, modes=modes, modes_only=modes_only,
+                           out=out, as_json=as_json)
         return
     from drivetrain.sensitivity.fitting import calibrate
     from drivetrain.sensitivity.spec import load_calibration_spec, run_calibration

@@ -44,10 +44,29 @@ def _window(text: str | None) -> tuple[float, float] | None:
     return lo, hi
 
 
+def _mode_targets(path: Path) -> list:
+    """The dominant identified mode of an ``identify`` JSON file."""
+    from drivetrain.sensitivity.updating import ModeTarget
+
+    if not path.is_file():
+        raise ParameterError("no such file", key="--modes", value=str(path))
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ParameterError("is not JSON: expected the output of 'drivetrain identify "
+                             "--json'", key="--modes", value=str(path)) from None
+    if not isinstance(data, dict):
+        raise ParameterError("is not the JSON of 'drivetrain identify'", key="--modes",
+                             value=str(path))
+    with as_flags({"modes": ("--modes", str(path))}):
+        return ModeTarget.from_identification(data)
+
+
 def calibrate_measured(*, vehicle: str, measurement: Path, channel: str | None, gear: int,
                        parameters: list[str] | None, step: str | None, torque: Path | None,
                        speed: str | None, t_tip: float, variable: str, window: str | None,
-                       max_factor: float, out: Path | None, as_json: bool) -> None:
+                       max_factor: float, modes: Path | None = None, modes_only: bool = False,
+                       out: Path | None, as_json: bool) -> None:
     """Run the time-domain fit and print (or write) its result; exit 2 on bad input, 1 when the
     optimiser failed."""
     from drivetrain.cli.calibrate_cmd import parameter_groups
@@ -67,6 +86,9 @@ def calibrate_measured(*, vehicle: str, measurement: Path, channel: str | None, 
         if not (math.isfinite(t_tip) and t_tip > 0.0):
             raise ParameterError("must be positive", key="--t-tip", value=t_tip, expected="s")
         lohi = _window(window)
+        if modes_only and modes is None:
+            raise ParameterError("needs --modes", key="--modes-only")
+        targets = None if modes is None else _mode_targets(modes)
         car = vehicle_from_cli(vehicle)
         check_gear_flag(car, gear)
         groups = parameter_groups(parameters)
@@ -88,11 +110,13 @@ def calibrate_measured(*, vehicle: str, measurement: Path, channel: str | None, 
         flags = {"parameters": ("-p", None), "window": ("--window", window),
                  "variable": ("--variable", variable), "max_factor": ("--max-factor", None),
                  "align": ("--measurement", str(measurement)),
-                 "measured": ("--measurement", str(measurement))}
+                 "measured": ("--measurement", str(measurement)),
+                 "modes": ("--modes", None if modes is None else str(modes))}
         with as_flags(flags):
             result = update_model(car, ch, groups, gear=gear, torque=trace, vehicle_speed=v,
                                   t_tip=t_tip, variable=variable, window=lohi,
-                                  max_factor=max_factor)
+                                  max_factor=max_factor, modes=targets,
+                                  time_domain=not modes_only)
         if out is not None:
             _write(result, out)
     if as_json:

@@ -51,7 +51,7 @@ if TYPE_CHECKING:
     from drivetrain.simulation.torque import TorqueInput
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["ModelUpdate", "update_model"]
+__all__ = ["ModeTarget", "ModelUpdate", "update_model"]
 
 FITTABLE = ("inertia", "stiffness", "damping", "chassis", "tire")
 """Kinds of vehicle parameter a time-domain fit may scale."""
@@ -155,7 +155,9 @@ class _Tip:
     sample_rate: float = 1000.0
     runs: int = 0
 
-    def run(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, str]:
+    unit: str = ""
+
+    def run(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray, Any]:
         from drivetrain.simulation import CompiledSolver, TipIn, simulate
 
         man = TipIn(gear=self.gear, vehicle_speed=self.vehicle_speed,
@@ -164,8 +166,91 @@ class _Tip:
                     sample_rate=self.sample_rate)
         result = simulate(vehicle, man, CompiledSolver(rtol=self.rtol))
         self.runs += 1
-        y, unit = _select(result.dataset, self.variable)
-        return np.asarray(result.dataset["time"].values, dtype=float), y, unit
+        y, self.unit = _select(result.dataset, self.variable)
+        return np.asarray(result.dataset["time"].values, dtype=float), y, result
+
+
+@dataclass(frozen=True)
+class ModeTarget:
+    """An identified mode for the modal residuals of :func:`update_model`.
+
+    Parameters
+    ----------
+    frequency_hz
+        Damped frequency [Hz].
+    damping_ratio
+        Damping ratio [1].
+    frequency_std_hz
+        Its standard deviation [Hz] (a 95 % interval is 3.92 of them).
+    damping_std
+        Standard deviation of the damping ratio [1].
+    time_s
+        Measured time [s] at which the model is linearised (default: the middle of the fit
+        window; for a tip-in, the middle of the identified record).
+    record
+        ``(start, end, band_low, band_high)`` of the identification [s, s, Hz, Hz], or
+        ``None``. Given, the same identification is run on the prior's simulated signal over
+        the same record, and its difference from the prior's linearised mode (the estimator's
+        own bias on this manoeuvre: a tip-in's damping grows as the car speeds up, which no
+        single linearisation holds) is taken off the target.
+    """
+
+    frequency_hz: float
+    damping_ratio: float
+    frequency_std_hz: float
+    damping_std: float
+    time_s: float | None = None
+    record: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("frequency_hz", "damping_ratio", "frequency_std_hz", "damping_std"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0):
+                raise ParameterError(f"{key} must be positive and finite", key="modes",
+                                     value=value)
+
+    @classmethod
+    def from_identification(cls, identified: Any, *, dominant_only: bool = True
+                            ) -> list[ModeTarget]:
+        """Targets from ``drivetrain identify``: a
+        :class:`~drivetrain.analysis.identification.ModalIdentification` or its JSON
+        (``to_dict()``), standard deviations from the 95 % bootstrap intervals (width / 3.92).
+
+        Parameters
+        ----------
+        identified
+            The identification or its dictionary.
+        dominant_only
+            Only the mode of the largest amplitude (default), else every mode.
+
+        Raises
+        ------
+        ParameterError
+            If no mode was identified or the intervals are missing (no bootstrap).
+        """
+        data = identified if isinstance(identified, Mapping) else identified.to_dict()
+        found = list(data.get("modes", []))
+        if not found:
+            raise ParameterError("holds no identified mode", key="modes")
+        if dominant_only:
+            found = [max(found, key=lambda m: abs(float(m.get("amplitude", 0.0))))]
+        start, end = data.get("start_s"), data.get("end_s")
+        time = None if start is None or end is None else 0.5 * (float(start) + float(end))
+        band = data.get("band_hz") or [None, None]
+        record = None
+        if start is not None and end is not None and None not in band:
+            record = (float(start), float(end), float(band[0]), float(band[1]))
+        out = []
+        for mode in found:
+            f_ci, z_ci = mode.get("frequency_ci_hz"), mode.get("damping_ci")
+            if not f_ci or not z_ci or None in (*f_ci, *z_ci):
+                raise ParameterError("a mode has no interval: identify with a bootstrap",
+                                     key="modes", value=mode.get("frequency_hz"))
+            z95 = 2 * 1.959964
+            out.append(cls(float(mode["frequency_hz"]), float(mode["damping_ratio"]),
+                           (float(f_ci[1]) - float(f_ci[0])) / z95,
+                           (float(z_ci[1]) - float(z_ci[0])) / z95, time, record))
+        return out
 
 
 class ModelUpdate(DatasetResult):
@@ -246,8 +331,21 @@ class ModelUpdate(DatasetResult):
                              for k, v in self.correlations.items()},
             "condition": _finite(float(a["condition"])),
             "simulations": int(a["simulations"]), "message": str(a["message"]),
+            "modes": self.modes(),
             "warnings": self.warnings,
         }
+
+    def modes(self) -> list[dict[str, float]]:
+        """Identified against the prior and the fitted model's modes (empty without modes)."""
+        d = self.dataset
+        if "mode_frequency" not in d:
+            return []
+        keys = {"identified_hz": "mode_frequency", "identified_damping": "mode_damping",
+                "prior_hz": "prior_mode_frequency", "prior_damping": "prior_mode_damping",
+                "fitted_hz": "fitted_mode_frequency", "fitted_damping": "fitted_mode_damping",
+                "time_s": "mode_time"}
+        return [{k: float(d[v].values[i]) for k, v in keys.items()}
+                for i in range(d.sizes["mode"])]
 
     def summary(self) -> list[str]:
         a = self.dataset.attrs
@@ -261,6 +359,11 @@ class ModelUpdate(DatasetResult):
         for p, f in self.factors.items():
             lo, hi = self.intervals[p]
             lines.append(f"{p}: x{f:.4f} (95 % interval {lo:.4f}..{hi:.4f})")
+        for mode in self.modes():
+            lines.append(f"mode {mode['identified_hz']:.4g} Hz / {mode['identified_damping']:.4g}"
+                         f" identified: model {mode['prior_hz']:.4g} Hz / "
+                         f"{mode['prior_damping']:.4g} -> {mode['fitted_hz']:.4g} Hz / "
+                         f"{mode['fitted_damping']:.4g}")
         lines += [f"warning: {w}" for w in self.warnings]
         return lines
 
@@ -335,6 +438,8 @@ def update_model(
     shift: float | None = None,
     max_factor: float = 4.0,
     bounds: Mapping[str, tuple[float, float]] | None = None,
+    modes: Sequence[ModeTarget] | None = None,
+    time_domain: bool = True,
     rtol: float = 1e-8,
     step: float = 1e-3,
 ) -> ModelUpdate:
@@ -363,6 +468,13 @@ def update_model(
         Default bounds: each factor within ``[1/max_factor, max_factor]``.
     bounds
         Group label -> ``(lower, upper)`` factor bounds (they must contain 1).
+    modes
+        Identified modes (:class:`ModeTarget`, e.g. :meth:`ModeTarget.from_identification`)
+        whose damped frequency and damping ratio the linearised model
+        (:func:`~drivetrain.simulation.linearise.linearise` of the simulated state at the
+        mode's time) should match; residuals ``(model - identified) / std``.
+    time_domain
+        Fit the time signal (default); ``False``: the modes alone.
     rtol
         Relative tolerance of the simulation (small, so that the differences are clean).
     step
@@ -380,6 +492,7 @@ def update_model(
         any simulation where it can be told.
     """
     from scipy.optimize import least_squares
+    from scipy.stats import norm
     from scipy.stats import t as student
 
     from drivetrain.analysis.alignment import estimate_shift
@@ -410,7 +523,8 @@ def update_model(
                duration=t_tip + (float(t_all[-1]) - float(t_all[0])) + 0.5, variable=variable,
                rtol=rtol, sample_rate=min(max(1000.0, 2.0 / float(np.median(np.diff(t_all)))),
                                           20000.0))
-    t_sim, y_prior_sim, unit = tip.run(vehicle)
+    t_sim, y_prior_sim, _ = tip.run(vehicle)
+    unit = tip.unit
     if not isinstance(measured, tuple):
         t_all, y_all, channel, source = _measured(measured, unit)
     if shift is None:
@@ -422,10 +536,9 @@ def update_model(
         start = max(start, float(t_sim[0]) - shift0)
     inside = (t_all >= start - 1e-12) & (t_all <= end + 1e-12)
     tk, yk = t_all[inside], y_all[inside]
-    q = p + (shift is None)
-    if tk.size < q + 10:
-        raise ParameterError(f"holds {tk.size} samples, too few to fit {q} unknowns",
-                             key="window", value=(start, end), expected=f">= {q + 10} samples")
+    if tk.size < p + 11:
+        raise ParameterError(f"holds {tk.size} samples, too few to fit {p + 1} unknowns",
+                             key="window", value=(start, end), expected=f">= {p + 11} samples")
     lead = float(t_sim[0]) - (tk[0] + shift0)
     if lead > 1e-9:
         raise ParameterError(
@@ -437,78 +550,98 @@ def update_model(
         raise ParameterError("ends after the simulated record", key="window",
                              value=(start, end))
 
-    cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray, Any]] = {}
 
-    def signal(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def signal(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, Any]:
         key = np.asarray(x, dtype=float).tobytes()
         if key not in cache:
-            ts, ys, _ = tip.run(_scaled(vehicle, groups, x))
-            cache[key] = (ts, ys)
+            cache[key] = tip.run(_scaled(vehicle, groups, x))
         return cache[key]
 
-    def split(z: np.ndarray) -> tuple[np.ndarray, float]:
-        return z[:p], (float(z[p]) if shift is None else shift0)
+    targets = list(modes or [])
+    if not time_domain and not targets:
+        raise ParameterError("a fit without the time domain needs identified modes",
+                             key="modes")
+    fit_shift = shift is None and time_domain
+    q = p + fit_shift
+    mode_index, mode_times = _match_modes(targets, signal(np.zeros(p))[2], shift0, tk)
+    warnings: list[str] = []
+    bias = _estimator_bias(targets, signal(np.zeros(p)), mode_index, mode_times, shift0,
+                           warnings)
+    goal = np.array([v for t in targets for v in (t.frequency_hz, t.damping_ratio)]) - bias
+    sigma = np.array([v for t in targets for v in (t.frequency_std_hz, t.damping_std)])
 
-    def fun(z: np.ndarray) -> np.ndarray:
+    def modal(x: np.ndarray) -> np.ndarray:
+        values = _model_modes(signal(x)[2], mode_index, mode_times)
+        return (values - goal) / sigma if targets else np.zeros(0)
+
+    def split(z: np.ndarray) -> tuple[np.ndarray, float]:
+        return z[:p], (float(z[p]) if fit_shift else shift0)
+
+    def time_rows(z: np.ndarray) -> np.ndarray:
         x, s = split(z)
-        ts, ys = signal(x)
+        ts, ys, _ = signal(x)
         return np.interp(tk + s, ts, ys) - yk
 
-    def jac(z: np.ndarray) -> np.ndarray:
-        x, s = split(z)
-        columns = []
-        for g in range(p):
-            e = np.zeros(p)
-            e[g] = step
-            plus, minus = signal(x + e), signal(x - e)
-            columns.append((np.interp(tk + s, *plus) - np.interp(tk + s, *minus)) / (2 * step))
-        if shift is None:
-            ts, ys = signal(x)
-            columns.append(np.interp(tk + s, ts, np.gradient(ys, ts)))
-        return np.column_stack(columns)
+    def fun(z: np.ndarray, weight: float, with_modes: bool) -> np.ndarray:
+        rows = [weight * time_rows(z)] if time_domain else []
+        if with_modes:
+            rows.append(modal(z[:p]))
+        return np.concatenate(rows)
 
-    z0 = np.concatenate([np.zeros(p), [shift0] if shift is None else []])
+    def jac(z: np.ndarray, weight: float, with_modes: bool) -> np.ndarray:
+        x, s = split(z)
+        blocks = []
+        if time_domain:
+            columns = []
+            for g in range(p):
+                e = np.zeros(p)
+                e[g] = step
+                plus, minus = signal(x + e), signal(x - e)
+                columns.append((np.interp(tk + s, *plus[:2]) - np.interp(tk + s, *minus[:2]))
+                               / (2 * step))
+            if fit_shift:
+                ts, ys, _ = signal(x)
+                columns.append(np.interp(tk + s, ts, np.gradient(ys, ts)))
+            blocks.append(weight * np.column_stack(columns))
+        if with_modes:
+            columns = []
+            for g in range(p):
+                e = np.zeros(p)
+                e[g] = step
+                columns.append((modal(x + e) - modal(x - e)) / (2 * step))
+            if fit_shift:
+                columns.append(np.zeros(len(goal)))
+            blocks.append(np.column_stack(columns))
+        return np.vstack(blocks)
+
+    z = np.concatenate([np.zeros(p), [shift0] if fit_shift else []])
     span = float(t_sim[-1] - t_sim[0])
-    lo_z = np.concatenate([lower, [shift0 - 0.25 * span] if shift is None else []])
-    hi_z = np.concatenate([upper, [shift0 + 0.25 * span] if shift is None else []])
-    solution = least_squares(fun, z0, jac=jac, bounds=(lo_z, hi_z), method="trf",
-                             x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100)
-    z = solution.x
+    lo_z = np.concatenate([lower, [shift0 - 0.25 * span] if fit_shift else []])
+    hi_z = np.concatenate([upper, [shift0 + 0.25 * span] if fit_shift else []])
+
+    def solve(z0: np.ndarray, weight: float, with_modes: bool) -> Any:
+        return least_squares(fun, z0, jac=jac, bounds=(lo_z, hi_z), method="trf",
+                             x_scale="jac", xtol=1e-10, ftol=1e-12, gtol=1e-10, max_nfev=100,
+                             args=(weight, with_modes))
+
+    weight, s2 = 1.0, 1.0
+    if time_domain:  # the time domain alone first: its residual variance weighs it below
+        solution = solve(z, 1.0, False)
+        z = solution.x
+        r = time_rows(z)
+        s2 = float(r @ r) / (r.size - q)
+    if targets:  # jointly, the time rows scaled by 1/s: every row then has unit variance
+        weight = 1.0 / math.sqrt(s2) if time_domain else 1.0
+        solution = solve(z, weight, True)
+        z = solution.x
     x, s_fit = split(z)
-    r = fun(z)
-    J = jac(z)
-    m = r.size
-    dof = m - q
-    s2 = float(r @ r) / dof
-    norms = np.linalg.norm(J, axis=0)
-    warnings: list[str] = []
-    cov = np.full((q, q), np.nan)
-    condition = math.inf
-    live = norms > 1e-12 * max(float(norms.max()), 1e-300)
-    for dead in np.flatnonzero(~live[:p]):
-        warnings.append(f"{labels[dead]} has no visible effect on {variable} in this record: it "
-                        "cannot be fitted")
-    if np.any(live):
-        Js = J[:, live] / norms[live]
-        C = Js.T @ Js
-        eig, vec = np.linalg.eigh(C)
-        condition = float(eig[-1] / eig[0]) if eig[0] > 0 else math.inf
-        # a (near) null direction gets the variance its floored eigenvalue implies: huge, so
-        # that its parameters' intervals open up and their correlation goes to -+1
-        lam = np.maximum(eig, float(eig[-1]) * 1e-15)
-        inv = (vec / lam) @ vec.T
-        sub = s2 * inv / np.outer(norms[live], norms[live])
-        idx = np.flatnonzero(live)
-        cov[np.ix_(idx, idx)] = sub
-        names = [*labels, "shift"]
-        if condition > CONDITION_LIMIT:
-            weak = vec[:, 0]
-            order = np.argsort(-np.abs(weak))
-            pair = [names[idx[i]] for i in order[:2]]
-            warnings.append(
-                f"the fit is near singular (condition number {condition:.3g} of J^T J): "
-                f"{' and '.join(pair)} cannot be told apart from this record; tie them or fix "
-                "one")
+    J = jac(z, weight, bool(targets))
+    rows = J.shape[0]
+    dof = rows - q
+    # known unit variance with modes (their stated intervals); else estimated, s^2
+    scale = 1.0 if targets else s2
+    cov, condition = _covariance(J, scale, [*labels, "shift"][:q], variable, warnings)
     std_all = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(std_all, std_all)
@@ -519,7 +652,8 @@ def update_model(
                     f"{labels[i]} and {labels[j]} cannot be told apart from this record: their "
                     f"estimates correlate {corr[i, j]:+.3f} (|r| > {CORRELATION_LIMIT}); tie "
                     "them or fix one")
-    width = float(student.ppf(0.5 + LEVEL / 2, dof))
+    width = float(student.ppf(0.5 + LEVEL / 2, max(dof, 1)) if not targets
+                  else norm.ppf(0.5 + LEVEL / 2))
     std = std_all[:p]
     with np.errstate(over="ignore"):  # an unidentified factor: interval 0..inf
         ci_low = np.where(np.isfinite(std), np.exp(x - width * std), np.nan)
@@ -529,39 +663,173 @@ def update_model(
             side = "lower" if x[g] <= lower[g] + 1e-6 else "upper"
             warnings.append(f"{labels[g]} ends at its {side} bound x{math.exp(x[g]):.4g}: the "
                             "interval assumes a free optimum")
-    if m > 2:
-        rc = r - r.mean()
-        lag1 = float(rc[1:] @ rc[:-1] / (rc @ rc)) if rc @ rc > 0 else 0.0
-        if lag1 > WHITE_LIMIT:
-            warnings.append(f"the residual is not white (lag-one autocorrelation {lag1:.2f}): "
-                            "model error, not noise, dominates and the intervals are too narrow")
-    ts0, ys0 = signal(np.zeros(p))
+    r = time_rows(z)
+    rc = r - r.mean()
+    lag1 = float(rc[1:] @ rc[:-1] / (rc @ rc)) if rc @ rc > 0 else 0.0
+    if time_domain and lag1 > WHITE_LIMIT:
+        warnings.append(f"the residual is not white (lag-one autocorrelation {lag1:.2f}): "
+                        "model error, not noise, dominates and the intervals are too narrow")
+    ts0, ys0, _ = signal(np.zeros(p))
     prior = np.interp(tk + shift0, ts0, ys0)
-    fitted = r + yk
-    shift_std = float(std_all[p]) if shift is None else 0.0
+    shift_std = float(std_all[p]) if fit_shift else 0.0
+    data: dict[str, Any] = {
+        "measured": ("time", yk, {"units": unit}),
+        "prior": ("time", prior, {"units": unit, "long_name": "prior model, initial shift"}),
+        "fitted": ("time", r + yk, {"units": unit}),
+        "factor": ("parameter", np.exp(x)),
+        "ci_low": ("parameter", ci_low, {"long_name": f"{LEVEL:.0%} interval, lower"}),
+        "ci_high": ("parameter", ci_high, {"long_name": f"{LEVEL:.0%} interval, upper"}),
+        "std_log": ("parameter", std, {"long_name": "standard deviation of ln factor"}),
+        "correlation": (("parameter", "parameter_other"), corr[:p, :p])}
+    if targets:
+        before = _model_modes(signal(np.zeros(p))[2], mode_index, mode_times).reshape(-1, 2)
+        after = _model_modes(signal(x)[2], mode_index, mode_times).reshape(-1, 2)
+        data |= {
+            "mode_frequency": ("mode", goal[0::2] + bias[0::2],
+                               {"units": "Hz", "long_name": "identified"}),
+            "mode_frequency_bias": ("mode", bias[0::2], {
+                "units": "Hz", "long_name": "identification of the prior's simulation minus "
+                                            "its linearised mode (taken off the target)"}),
+            "mode_damping_bias": ("mode", bias[1::2], {"units": "1"}),
+            "mode_frequency_std": ("mode", sigma[0::2], {"units": "Hz"}),
+            "mode_damping": ("mode", goal[1::2] + bias[1::2],
+                             {"units": "1", "long_name": "identified"}),
+            "mode_damping_std": ("mode", sigma[1::2], {"units": "1"}),
+            "prior_mode_frequency": ("mode", before[:, 0], {"units": "Hz"}),
+            "prior_mode_damping": ("mode", before[:, 1], {"units": "1"}),
+            "fitted_mode_frequency": ("mode", after[:, 0], {"units": "Hz"}),
+            "fitted_mode_damping": ("mode", after[:, 1], {"units": "1"}),
+            "mode_time": ("mode", mode_times - shift0, {"units": "s",
+                                               "long_name": "measured time linearised at"})}
     ds = xr.Dataset(
-        {"measured": ("time", yk, {"units": unit}),
-         "prior": ("time", prior, {"units": unit, "long_name": "prior model, initial shift"}),
-         "fitted": ("time", fitted, {"units": unit}),
-         "factor": ("parameter", np.exp(x)),
-         "ci_low": ("parameter", ci_low, {"long_name": f"{LEVEL:.0%} interval, lower"}),
-         "ci_high": ("parameter", ci_high, {"long_name": f"{LEVEL:.0%} interval, upper"}),
-         "std_log": ("parameter", std, {"long_name": "standard deviation of ln factor"}),
-         "correlation": (("parameter", "parameter_other"), corr[:p, :p])},
+        data,
         coords={"time": ("time", tk, {"units": "s", "long_name": "measured time"}),
                 "parameter": labels, "parameter_other": labels},
         attrs={"variable": variable, "unit": unit, "channel": channel, "measurement": source,
                "vehicle": vehicle.name, "gear": int(gear), "t_tip_s": float(t_tip),
                "shift_s": float(s_fit), "shift_std_s": _nan(shift_std),
-               "shift_source": source_shift, "window_start_s": float(tk[0]),
-               "window_end_s": float(tk[-1]), "prior_rms": float(np.sqrt(np.mean(
-                   (np.interp(tk + shift0, ts0, ys0) - yk) ** 2))),
-               "residual_rms": float(np.sqrt(np.mean(r**2))), "noise_std": math.sqrt(s2),
-               "dof": int(dof), "condition": float(condition) if math.isfinite(condition)
-               else float("inf"), "simulations": int(tip.runs),
+               "shift_source": source_shift if fit_shift or shift is not None
+               else "cross-correlation estimate, held", "window_start_s": float(tk[0]),
+               "window_end_s": float(tk[-1]),
+               "prior_rms": float(np.sqrt(np.mean((prior - yk) ** 2))),
+               "residual_rms": float(np.sqrt(np.mean(r**2))),
+               "noise_std": math.sqrt(float(r @ r) / max(r.size - q, 1)),
+               "time_domain": int(time_domain), "modes": len(targets),
+               "dof": int(dof), "condition": float(condition), "simulations": int(tip.runs),
                "message": str(solution.message), "status": int(solution.status),
                "warnings": "\n".join(warnings)})
     return ModelUpdate(ds)
+
+
+def _covariance(J: np.ndarray, scale: float, names: list[str], variable: str,
+                warnings: list[str]) -> tuple[np.ndarray, float]:
+    """``scale (J^T J)^-1`` through the unit-diagonal ``J^T J``; the near-singular pair and the
+    parameters without effect are added to ``warnings``."""
+    q = J.shape[1]
+    norms = np.linalg.norm(J, axis=0)
+    cov = np.full((q, q), np.nan)
+    condition = math.inf
+    live = norms > 1e-12 * max(float(norms.max()), 1e-300)
+    for dead in np.flatnonzero(~live):
+        warnings.append(f"{names[dead]} has no visible effect on {variable} in this record: it "
+                        "cannot be fitted")
+    if not np.any(live):
+        return cov, condition
+    Js = J[:, live] / norms[live]
+    eig, vec = np.linalg.eigh(Js.T @ Js)
+    condition = float(eig[-1] / eig[0]) if eig[0] > 0 else math.inf
+    # a (near) null direction gets the variance its floored eigenvalue implies: huge, so that
+    # its parameters' intervals open up and their correlation goes to -+1
+    lam = np.maximum(eig, float(eig[-1]) * 1e-15)
+    idx = np.flatnonzero(live)
+    cov[np.ix_(idx, idx)] = scale * ((vec / lam) @ vec.T) / np.outer(norms[live], norms[live])
+    if condition > CONDITION_LIMIT and idx.size > 1:
+        order = np.argsort(-np.abs(vec[:, 0]))
+        pair = [names[idx[i]] for i in order[:2]]
+        warnings.append(
+            f"the fit is near singular (condition number {condition:.3g} of J^T J): "
+            f"{' and '.join(pair)} cannot be told apart from this record; tie them or fix one")
+    return cov, condition
+
+
+def _state_at(result: Any, time: float) -> np.ndarray:
+    ds = result.dataset.sel(time=time, method="nearest")
+    return np.asarray(result.model.state(
+        twist={str(k): float(ds["twist"].sel(spring=k)) for k in ds["spring"].values},
+        speed={str(k): float(ds["speed"].sel(dof=k)) for k in ds["dof"].values},
+        vehicle_speed=float(ds["vehicle_speed"])))
+
+
+def _linearised(result: Any, time: float) -> Any:
+    from drivetrain.simulation.linearise import linearise
+
+    return linearise(result.model, _state_at(result, time))
+
+
+def _match_modes(targets: Sequence[ModeTarget], result: Any, shift: float, tk: np.ndarray
+                 ) -> tuple[list[int], np.ndarray]:
+    """For each target the prior's linearised mode nearest in frequency, at the target's time
+    (measured, default the window's middle) converted to simulation time."""
+    index: list[int] = []
+    times = []
+    for target in targets:
+        t_meas = 0.5 * (tk[0] + tk[-1]) if target.time_s is None else float(target.time_s)
+        times.append(t_meas)
+        freqs = _linearised(result, t_meas + shift).frequencies_hz
+        if not freqs.size:
+            raise ParameterError("the linearised model has no oscillating mode", key="modes")
+        k = int(np.argmin(np.abs(np.log(freqs / target.frequency_hz))))
+        if abs(math.log(freqs[k] / target.frequency_hz)) > math.log(1.5):
+            raise ParameterError(
+                f"no mode of the model near {target.frequency_hz:.4g} Hz (nearest "
+                f"{freqs[k]:.4g} Hz)", key="modes", value=target.frequency_hz)
+        index.append(k)
+    return index, np.asarray(times, dtype=float) + shift
+
+
+def _estimator_bias(targets: Sequence[ModeTarget], run: tuple[np.ndarray, np.ndarray, Any],
+                    index: list[int], times: np.ndarray, shift: float, warnings: list[str]
+                    ) -> np.ndarray:
+    """``[df_1, dzeta_1, ...]``: the identification of the prior's own simulated signal over
+    each target's record minus the prior's linearised mode (0 for a target without a
+    record)."""
+    from drivetrain.analysis.identification import identify_modes
+
+    ts, ys, result = run
+    linear = _model_modes(result, index, times)
+    out = np.zeros(2 * len(targets))
+    for i, target in enumerate(targets):
+        if target.record is None:
+            continue
+        start, end, lo, hi = target.record
+        try:
+            found = identify_modes(ts, ys, start=start + shift, end=end + shift, band=(lo, hi),
+                                   bootstrap=0)
+        except (ParameterError, ValueError):
+            continue  # the simulated record does not cover it: no correction
+        if not found.frequencies_hz.size:
+            continue
+        near = np.flatnonzero(np.abs(found.frequencies_hz / linear[2 * i] - 1) < 0.15)
+        if near.size > 1:
+            warnings.append(
+                f"the identification splits the simulated ringing near "
+                f"{linear[2 * i]:.3g} Hz into {near.size} modes over "
+                f"{start:.4g}..{end:.4g} s (its frequency and damping change through the "
+                "record): the modal residual is unreliable; identify over a shorter record "
+                "right after the tip-in")
+        k = int(np.argmin(np.abs(found.frequencies_hz - linear[2 * i])))
+        out[2 * i] = float(found.frequencies_hz[k]) - linear[2 * i]
+        out[2 * i + 1] = float(found.damping_ratios[k]) - linear[2 * i + 1]
+    return out
+
+
+def _model_modes(result: Any, index: list[int], times: np.ndarray) -> np.ndarray:
+    """``[f_1, zeta_1, f_2, ...]``: damped frequency and damping ratio of the matched modes."""
+    out = []
+    for k, time in zip(index, times, strict=True):
+        lin = _linearised(result, float(time))
+        out += [float(lin.frequencies_hz[k]), float(lin.damping_ratios[k])]
+    return np.asarray(out, dtype=float)
 
 
 def _nan(value: float) -> float:
