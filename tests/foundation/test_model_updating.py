@@ -97,6 +97,16 @@ def test_sideshafts_apart_are_not_identifiable(car):
     assert abs(total - 2 * math.log(1.3)) < 0.01
 
 
+@pytest.mark.slow
+def test_springs_in_series_are_not_identifiable(car):
+    """The rubber joint c4 and the sideshafts c7 + c8 carry the shuffle in series: the record
+    sees mainly their series stiffness, so a fit of both trades one for the other."""
+    t_sim, a_sim = _truth(car, "c7*=1.3, c8*=1.3")
+    fit = update_model(car, _measured(t_sim, a_sim, seed=4), ["c4", "c7+c8"], gear=1)
+    assert fit.correlations["c4"]["c7+c8"] < -0.95
+    assert any("c4 and c7+c8 cannot be told apart" in w for w in fit.warnings), fit.warnings
+
+
 def test_parameter_without_effect_is_named(car):
     """The linear tire has no relaxation: its length cannot be seen in the record."""
     t_sim, a_sim = _truth(car, "c7*=1.1", duration=1.6)

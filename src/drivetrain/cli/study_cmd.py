@@ -63,6 +63,21 @@ def study(
     simulate: Annotated[bool, typer.Option(
         "--simulate/--no-simulate", help="Run the time simulations of §4.5 (tip-in shuffle, "
                                          "cyclic irregularity at 1000 rpm).")] = True,
+    measurement: Annotated[Path | None, typer.Option(
+        "--measurement", help="A measured tip-in (CSV with 'name [unit]' headers or MDF4; "
+                              "18 km/h, 150 N*m after the tip-in): adds a section with the "
+                              "model updated to it and what that changes.")] = None,
+    channel: Annotated[str | None, typer.Option(
+        "--channel", help="With --measurement: its channel (default: the first).")] = None,
+    measurement_gear: Annotated[int, typer.Option(
+        "--measurement-gear", help="With --measurement: the gear of the tip-in.")] = 1,
+    variable: Annotated[str, typer.Option(
+        "--variable", help="With --measurement: the simulated variable it is compared with, "
+                           "e.g. acceleration or 'spring_torque[c7]'.")] = "acceleration",
+    parameters: Annotated[list[str] | None, typer.Option(
+        "--parameters", "-p", help="With --measurement: parameters to update (repeatable; tie "
+                                   "with '+'); default the stiffest lever of the shuffle.")] =
+    None,
     force: ForceOpt = False,
 ) -> None:
     """Run the methodology of the paper (§4) and write one report folder.
@@ -89,12 +104,17 @@ def study(
     with user_errors():
         car = vehicle_from_cli(vehicle)
         check_use_case_flags(car, use_case)
+        if measurement is not None:
+            _check_measurement(car, measurement, channel, measurement_gear, parameters or [])
         config = StudyConfig(
             use_cases=tuple(use_case or ()), modifications=tuple(variant or ()),
             orders=tuple(order or ()), campbell_from_rpm=from_rpm, max_factor=max_factor,
             targets=parse_targets(target) if target else None,
             formats=parse_formats(formats), interactive=interactive, engine=engine,
-            simulate=simulate)
+            simulate=simulate, measurement=None if measurement is None else str(measurement),
+            measurement_channel=channel, measurement_gear=measurement_gear,
+            measurement_variable=variable,
+            measurement_parameters=tuple("+".join(g) for g in _groups(parameters or [])))
         from drivetrain.progress import progress_display
 
         with progress_display(console.get()) as display:
@@ -105,3 +125,28 @@ def study(
     console.print(f"report written to [bold]{folder}[/] (open {folder / 'report.html'})")
     for note in result.notes:  # plain text: no markup, no highlighting that splits "1.5th"
         console.print(f"  {note}", markup=False, highlight=False)
+
+
+def _groups(entries: list[str]) -> list[tuple[str, ...]]:
+    from drivetrain.cli.calibrate_cmd import parameter_groups
+
+    return parameter_groups(entries)
+
+
+def _check_measurement(car, path: Path, channel: str | None, gear: int,
+                       parameters: list[str]) -> None:
+    """The measurement's flags, before the study runs (exit 2, one line)."""
+    from drivetrain.cli._common import check_gear_flag
+    from drivetrain.errors import ParameterError
+    from drivetrain.io.measurements import load_measurement
+
+    check_gear_flag(car, gear, "--measurement-gear")
+    channels = load_measurement(path)
+    if channel is not None and channel not in channels:
+        raise ParameterError(f"no channel '{channel}' in {path}; channels are "
+                             f"{', '.join(channels)}", key="--channel", value=channel)
+    for group in _groups(parameters):
+        for name in group:
+            if name.split("[")[0] not in car.info:
+                raise ParameterError(f"unknown parameter; known: {', '.join(car.parameter_names)}",
+                                     key="-p", value=name)

@@ -52,6 +52,13 @@ class StudyConfig:
         Run the time simulations of §4.5 at all.
     tip_in_rpm
         Engine speed before the tip-in [rpm].
+    measurement
+        A measured tip-in (CSV or MDF4; at 18 km/h, 150 N*m after the tip-in): adds the
+        measurement section (:mod:`drivetrain.report.measurement`); ``None``: no section.
+    measurement_channel, measurement_gear, measurement_variable, measurement_parameters
+        Its channel (default: the first), gear, the simulated variable it is compared with and
+        the parameters (groups ``"c7+c8"``) to update (default: the stiffest lever of the
+        shuffle).
     """
 
     use_cases: tuple[str | UseCase, ...] = ()
@@ -68,6 +75,11 @@ class StudyConfig:
     engine: str | None = None
     simulate: bool = True
     tip_in_rpm: float = 1500.0
+    measurement: str | None = None
+    measurement_channel: str | None = None
+    measurement_gear: int = 1
+    measurement_variable: str = "acceleration"
+    measurement_parameters: tuple[str, ...] = ()
 
 
 @dataclass

@@ -194,7 +194,8 @@ def _markdown(table: TableItem) -> str:
     return "\n".join([header, rule, *rows])
 
 
-_SECTION_KERNELS = {"campbell": ("modal",), "verification_shuffle": ("engine", "simulation"),
+_SECTION_KERNELS = {"campbell": ("modal",), "measurement": ("simulation",),
+                    "verification_shuffle": ("engine", "simulation"),
                     "verification_cyclic_irregularity": ("engine", "simulation"),
                     "verification_drivability": ("engine", "simulation"),
                     "forced_response": ("modal", "response"),
@@ -248,6 +249,10 @@ def run_study(
                            variants=make_variants(vehicle, config.modifications),
                            use_cases=cases, resolved=resolved)
     chosen = list(default_sections() if sections is None else sections)
+    if config.measurement is not None and sections is None:
+        from drivetrain.report.measurement import MeasurementSection
+
+        chosen.insert(len(chosen) - 1, MeasurementSection())  # before the paper's values
     ahead = CompileAhead.start(chosen, context, _kernels_of)  # first run only
     results = []
     for done, section in enumerate(chosen):

@@ -650,7 +650,8 @@ def update_model(
             if math.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATION_LIMIT:
                 warnings.append(
                     f"{labels[i]} and {labels[j]} cannot be told apart from this record: their "
-                    f"estimates correlate {corr[i, j]:+.3f} (|r| > {CORRELATION_LIMIT}); tie "
+                    f"estimates correlate {corr[i, j]:+.3f} (|r| > {CORRELATION_LIMIT}), the "
+                    "fit can trade one for the other and their intervals do not hold; tie "
                     "them or fix one")
     width = float(student.ppf(0.5 + LEVEL / 2, max(dof, 1)) if not targets
                   else norm.ppf(0.5 + LEVEL / 2))
