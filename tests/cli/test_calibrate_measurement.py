@@ -187,3 +187,18 @@ def test_modes_only_needs_modes(tipin):
     result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
                                  "acceleration", "-p", "c7+c8", "--modes-only"])
     _one_line_error(result, "--modes-only")
+
+
+def test_make_tipin_is_deterministic_and_never_replaces_a_file(tipin, tmp_path):
+    def run(folder):
+        return subprocess.run([sys.executable, str(SCRIPT), str(folder)], capture_output=True,
+                              text=True, timeout=300)
+
+    again = run(tipin.parent)  # the same seeded data: left as it is
+    assert again.returncode == 0 and "up to date" in again.stdout
+    mine = tmp_path / "tipin.csv"
+    mine.write_text("my own measurement\n")
+    refused = run(tmp_path)
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
+    assert mine.read_text() == "my own measurement\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["tipin.csv"]  # no temporary left
