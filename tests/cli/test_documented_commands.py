@@ -18,6 +18,13 @@ ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 DATA = ROOT / "examples" / "data"
 SLOW_COMMANDS = {"study", "verify", "engine"}  # the engine kernel or a full study
+# commands whose documented run takes 4-15 s (a time simulation, a second producer run, a
+# bootstrap): the full run executes them as printed, the quick loop has their in-process
+# tests (tests/cli/test_drivability_commands.py, test_identify_cli.py, test_orders_command.py,
+# tests/sweep, tests/methodology)
+QUICK_LOOP_SKIPS = {("simulate", "steady"), ("simulate", "compare"), ("simulate", "tip-out"),
+                    ("simulate", "launch"), ("simulate", "shift"), ("identify",), ("campbell",),
+                    ("sweep",), ("sensitivity",), ("orders",)}
 
 
 def readme_commands(text: str) -> list[str]:
@@ -86,8 +93,8 @@ def _producer(argv: list[str]) -> list[str] | None:
 
 @pytest.fixture(scope="session")
 def example_inputs(tmp_path_factory) -> Path:
-    """examples/data and the sweep specs of examples/sweeps, with run.mf4, runup.csv and
-    tipin.csv written by their scripts."""
+    """examples/data and the sweep specs of examples/sweeps, with run.mf4, runup.csv,
+    runup-model.csv and tipin.csv written by their scripts."""
     folder = tmp_path_factory.mktemp("example-inputs")
     for path in [*DATA.iterdir(), *(ROOT / "examples" / "sweeps").iterdir()]:
         if path.is_file() and path.suffix != ".py":
@@ -95,6 +102,8 @@ def example_inputs(tmp_path_factory) -> Path:
     subprocess.run([sys.executable, str(DATA / "make_measurement.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     subprocess.run([sys.executable, str(DATA / "make_runup.py"), str(folder)], check=True,
+                   capture_output=True, timeout=300)
+    subprocess.run([sys.executable, str(DATA / "make_model_runup.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
     subprocess.run([sys.executable, str(DATA / "make_tipin.py"), str(folder)], check=True,
                    capture_output=True, timeout=300)
@@ -116,7 +125,8 @@ def _params():
         argv = argv_of(line)
         command = tuple(argv[1:3] if argv[1:2] == ["simulate"] else argv[1:2])
         slow = (len(argv) > 1 and argv[1] in SLOW_COMMANDS) or (
-            command in seen and "--help" not in argv)
+            command in seen and "--help" not in argv) or (
+            command in QUICK_LOOP_SKIPS and "--help" not in argv)
         seen.add(command)
         yield pytest.param(line, id=line, marks=[pytest.mark.slow] if slow else [])
 
