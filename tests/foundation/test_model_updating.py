@@ -180,3 +180,26 @@ def test_gap_in_an_array_is_refused(car):
     y[40] = np.nan
     with pytest.raises(ParameterError, match="not finite"):
         update_model(car, (tm, y), ["c7+c8"])
+
+
+def test_modal_residual_derivatives_of_springs_match_the_exact_phi(car):
+    """The modal residuals difference the linearised full model's shuffle; for a spring that
+    derivative is the chain's exact eq. (20), d ln f / d ln c_k = phi_k / 2 (the tires and the
+    free vehicle change the inertias' shares, kappa, not the springs'): within 2 %."""
+    from drivetrain.modal import modal_analysis
+    from drivetrain.sensitivity.updating import _linearised
+
+    modes = modal_analysis(car, 1)
+    phi = dict(zip(modes.network.spring_names, modes.phi[:, 0], strict=True))
+
+    def ln_f(vehicle):
+        run = simulate(vehicle, TipIn(gear=1, vehicle_speed=5.0, duration=0.8),
+                       CompiledSolver(rtol=1e-9))
+        return math.log(_linearised(run, 0.55).frequencies_hz[0])
+
+    h = 1e-3
+    for name in ("c4", "c7"):
+        v = car.get(name)
+        d = (ln_f(car.with_values({name: v * math.exp(h)}))
+             - ln_f(car.with_values({name: v * math.exp(-h)}))) / (2 * h)
+        assert d == pytest.approx(phi[name] / 2, rel=0.02), name
