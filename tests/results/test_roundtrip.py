@@ -408,6 +408,8 @@ ROUND_TRIPPED = {
     "drivetrain.analysis.orders:OrderAnalysis",
     "drivetrain.response.order_comparison:OrderComparison",
     "drivetrain.analysis.identification:ModalIdentification",
+    # tests/foundation/test_model_updating.py (test_result_round_trips_plots_and_repr)
+    "drivetrain.sensitivity.updating:ModelUpdate",
 }
 
 
