@@ -273,3 +273,21 @@ def test_nan_gap_is_refused():
     y[100:110] = np.nan
     with pytest.raises(ParameterError, match=r"not a number at t = 0.5 s"):
         identify_modes(T3, y)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 3000), frac=st.floats(0.01, 1.0),
+       offset=st.floats(-1e3, 1e3))
+def test_the_hankel_gram_by_recursion_equals_the_product(seed, n, frac, offset):
+    # the O(N L) Gram of the pencil's Hankel matrix against the plain product H^T H (both
+    # branches: small matrices take the product, large ones the diagonal recursion)
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from drivetrain.analysis.identification import hankel_gram
+
+    y = np.random.default_rng(seed).standard_normal(n) + offset
+    cols = max(1, min(n, int(frac * n)))
+    h = sliding_window_view(y, cols)
+    exact = h.T @ h
+    np.testing.assert_allclose(hankel_gram(y, cols), exact, rtol=0,
+                               atol=1e-12 * np.max(np.abs(exact)))

@@ -91,15 +91,53 @@ _STABLE_DF = 0.01  # relative frequency change of a stable pole between orders
 _STABLE_DZ = 0.10  # relative damping-ratio change (or 0.002 absolute)
 
 
+def hankel_gram(y: np.ndarray, cols: int) -> np.ndarray:
+    """``H^T H`` of the Hankel matrix ``H[r, i] = y[r + i]`` (``R = N - cols + 1`` rows) in
+    ``O(N cols)``: the first row ``G[0, d] = sum_r y[r] y[r + d]`` by ``cols`` dot products, then
+    each diagonal by the recursion ``G[i + 1, j + 1] = G[i, j] + y[R + i] y[R + j] - y[i] y[j]``
+    (one row enters the window, one leaves), instead of the ``O(N cols^2)`` product.
+
+    Examples
+    --------
+    >>> from numpy.lib.stride_tricks import sliding_window_view
+    >>> y = np.sin(0.3 * np.arange(50.0))
+    >>> h = sliding_window_view(y, 7)
+    >>> bool(np.allclose(hankel_gram(y, 7), h.T @ h, rtol=1e-12, atol=1e-12))
+    True
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    y = np.ascontiguousarray(y, dtype=float)
+    rows = y.size - cols + 1
+    if cols == 1 or rows * cols < 20_000:  # small: the plain product is quicker
+        h = sliding_window_view(y, cols)
+        return np.asarray(h.T @ h)
+    first = np.correlate(y[:rows + cols - 1], y[:rows], mode="valid")  # G[0, d], d < cols
+    # P[i, d] = sum_{k < i} (y[R + k] y[R + k + d] - y[k] y[k + d]): what the window gained
+    # along diagonal d after i steps (a cumulative sum down the rows of two lag products)
+    pad = np.zeros(cols - 1)
+    enter = y[rows:]  # y[R], ..., y[N - 1]: cols - 1 values
+    leave = y[:cols - 1]
+    lag_in = sliding_window_view(np.concatenate([enter, pad]), cols)[:cols - 1]
+    lag_out = sliding_window_view(np.concatenate([leave, pad]), cols)[:cols - 1]
+    steps = enter[:, None] * lag_in - leave[:, None] * lag_out
+    gained = np.vstack([np.zeros((1, cols)), np.cumsum(steps, axis=0)])
+    i, d = np.triu_indices(cols)
+    d = d - i
+    gram = np.empty((cols, cols))
+    upper = first[d] + gained[i, d]
+    gram[i, i + d] = upper
+    gram[i + d, i] = upper
+    return gram
+
+
 def _hankel_basis(y: np.ndarray, cols: int, top: int | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Singular values (descending) and right singular vectors of the Hankel matrix of ``y``
     (all, or the ``top`` dominant ones)."""
-    from numpy.lib.stride_tricks import sliding_window_view
     from scipy.linalg import eigh
 
-    h = sliding_window_view(y, cols)  # rows: y[r : r + cols]
-    gram = h.T @ h
+    gram = hankel_gram(y, cols)
     subset = None if top is None else [cols - top, cols - 1]
     lam, vec = eigh(gram, subset_by_index=subset)
     lam = lam[::-1]
