@@ -67,6 +67,35 @@ work arrays, ``2 (n (bw + 1) + n) BLOCK`` floats, stay in the L1 cache for the r
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _band_back(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray,
+               bi: np.ndarray, pr: np.ndarray, pi: np.ndarray) -> None:
+    """The back substitution of the band solver, in place: ``y`` in ``br + i bi`` (after
+    ``L y = b``) becomes ``x = D^-1 y - L^T x``, from the last row up (``L`` below the diagonal
+    of ``zr``, ``zi``; reciprocal pivots ``pr + i pi``). Shared by the factorisation
+    (:func:`_band_block`, whose elimination carries the forward substitution along) and the
+    re-solve with its factors (:func:`_band_resolve`)."""
+    n = br.shape[0]
+    for k in range(n - 1, -1, -1):
+        ur = pr[k]
+        ui = pi[k]
+        xr = br[k]
+        xi = bi[k]
+        for s in range(nb):
+            t = xr[s] * ur[s] - xi[s] * ui[s]
+            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
+            xr[s] = t
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
+                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, bw: int,
                 nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray, bi: np.ndarray,
                 pr: np.ndarray, pi: np.ndarray, fr: np.ndarray, fi: np.ndarray,
@@ -82,7 +111,9 @@ def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, b
     False where a pivot fell below ``1e-13`` of the largest diagonal entry (squared moduli
     compared); that solution is invalid and must be redone with pivoting
     (:func:`_pivoted_at`). Cost per system: ``n (bw + 1) (bw + 2) / 2`` complex multiply-adds
-    (``~4 n`` for a tridiagonal ``Z``).
+    (``~4 n`` for a tridiagonal ``Z``). The forward substitution ``L y = b`` runs inside the
+    elimination (each multiplier is applied to ``b`` as soon as it is formed), the back
+    substitution is :func:`_band_back`.
     """
     # 1-D row views are taken outside the loops over speeds: there every index is the loop
     # variable itself (no negative-index wraparound test), so the loops vectorise
@@ -149,24 +180,7 @@ def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, b
                 t = ar[s] * ur[s] - ai[s] * ui[s]
                 ai[s] = ar[s] * ui[s] + ai[s] * ur[s]
                 ar[s] = t
-    for k in range(n - 1, -1, -1):
-        ur = pr[k]
-        ui = pi[k]
-        xr = br[k]
-        xi = bi[k]
-        for s in range(nb):
-            t = xr[s] * ur[s] - xi[s] * ui[s]
-            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
-            xr[s] = t
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            lr = zr[i, i - k]
-            li = zi[i, i - k]
-            yr = br[i]
-            yi = bi[i]
-            for s in range(nb):
-                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
-                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+    _band_back(bw, nb, zr, zi, br, bi, pr, pi)
 
 
 @njit(cache=True)
@@ -415,7 +429,7 @@ def _band_resolve(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarr
                   bi: np.ndarray, pr: np.ndarray, pi: np.ndarray) -> None:
     """Solve with the factors :func:`_band_block` left (``L`` below the diagonal of ``zr``,
     ``zi``; reciprocal pivots ``pr``, ``pi``) for new right-hand sides ``br + i bi``, in place:
-    ``L y = b``, then ``x = D^-1 y - L^T x`` from the last row up."""
+    ``L y = b``, then ``x = D^-1 y - L^T x`` from the last row up (:func:`_band_back`)."""
     n = br.shape[0]
     for k in range(n):
         xr = br[k]
@@ -429,24 +443,7 @@ def _band_resolve(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarr
             for s in range(nb):
                 yr[s] -= lr[s] * xr[s] - li[s] * xi[s]
                 yi[s] -= lr[s] * xi[s] + li[s] * xr[s]
-    for k in range(n - 1, -1, -1):
-        ur = pr[k]
-        ui = pi[k]
-        xr = br[k]
-        xi = bi[k]
-        for s in range(nb):
-            t = xr[s] * ur[s] - xi[s] * ui[s]
-            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
-            xr[s] = t
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            lr = zr[i, i - k]
-            li = zi[i, i - k]
-            yr = br[i]
-            yi = bi[i]
-            for s in range(nb):
-                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
-                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+    _band_back(bw, nb, zr, zi, br, bi, pr, pi)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})

@@ -10,6 +10,7 @@ import numpy as np
 import xarray as xr
 
 from drivetrain.errors import ParameterError
+from drivetrain.response._polar_kernels import polar
 from drivetrain.response.damping import DampingModel
 from drivetrain.response.excitation import Excitation
 from drivetrain.results import DatasetResult, split_state
@@ -43,7 +44,10 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
     damp = stack("damper_torque")
     total = stiff + damp
     angle = stack("angle")
-    angle_amp = np.abs(angle)
+    total_amp, total_phase = polar(total)  # numpy.abs and numpy.angle to one ulp, vectorised
+    stiff_amp, stiff_phase = polar(stiff)
+    damp_amp, damp_phase = polar(damp)
+    angle_amp, angle_phase = polar(angle)
     omega = results[gears[0]]["omega"]
     force = results[gears[0]]["force"]
     w = omega[None, :, :, None]
@@ -59,19 +63,19 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
         zeta[i, :len(s.omega)] = s.zetas
         labels[i, :len(s.labels)] = s.labels
     data: dict[str, Any] = {
-        "torque_amplitude": (dims_s, np.abs(total),
+        "torque_amplitude": (dims_s, total_amp,
                              {"units": "N*m", "long_name": "spring torque amplitude "
                               "(stiffness + damper part)"}),
-        "torque_phase": (dims_s, np.angle(total), {"units": "rad"}),
-        "stiffness_torque_amplitude": (dims_s, np.abs(stiff), {"units": "N*m",
+        "torque_phase": (dims_s, total_phase, {"units": "rad"}),
+        "stiffness_torque_amplitude": (dims_s, stiff_amp, {"units": "N*m",
                                        "long_name": "|c_k g_k^T q|"}),
-        "stiffness_torque_phase": (dims_s, np.angle(stiff), {"units": "rad"}),
-        "damper_torque_amplitude": (dims_s, np.abs(damp), {"units": "N*m",
+        "stiffness_torque_phase": (dims_s, stiff_phase, {"units": "rad"}),
+        "damper_torque_amplitude": (dims_s, damp_amp, {"units": "N*m",
                                     "long_name": "|i Omega (d_k + beta c_k) g_k^T q| (element "
                                     "dampers and Rayleigh beta C)"}),
-        "damper_torque_phase": (dims_s, np.angle(damp), {"units": "rad"}),
+        "damper_torque_phase": (dims_s, damp_phase, {"units": "rad"}),
         "angle_amplitude": (dims_b, angle_amp, {"units": "rad"}),
-        "angle_phase": (dims_b, np.angle(angle), {"units": "rad"}),
+        "angle_phase": (dims_b, angle_phase, {"units": "rad"}),
         "speed_amplitude": (dims_b, angle_amp * w, {"units": "rad/s"}),
         "acceleration_amplitude": (dims_b, angle_amp * w**2, {"units": "rad/s^2"}),
         "excitation_amplitude": (("order", "rpm"), np.abs(force), {"units": "N*m"}),
