@@ -730,10 +730,13 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     hi = np.empty(blk)
     lo = np.empty(blk)
     bound = np.empty(blk)
-    ihi = np.empty(blk, dtype=np.int64)
-    ilo = np.empty(blk, dtype=np.int64)
-    far_hi = np.empty(blk, dtype=np.bool_)
-    far_lo = np.empty(blk, dtype=np.bool_)
+    # sample indices and "far" counts as floats (exact for these small integers): with int64 or
+    # bool lanes beside the float ones the selects become conditional stores and the loops
+    # over columns run scalar (four times slower here)
+    ihi = np.empty(blk)
+    ilo = np.empty(blk)
+    far_hi = np.empty(blk)
+    far_lo = np.empty(blk)
     row = np.empty(cap, dtype=np.int64)
     start = np.empty(cap, dtype=np.int64)
     sign = np.empty(cap, dtype=np.bool_)
@@ -758,8 +761,8 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
         for q in range(nb):
             hi[q] = -np.inf
             lo[q] = np.inf
-            ihi[q] = 0
-            ilo[q] = 0
+            ihi[q] = 0.0
+            ilo[q] = 0.0
             bound[q] = 0.0
         for i in range(n_k):
             ki2 = k[i] * k[i] * h2
@@ -774,36 +777,38 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 sj = sin_t[i, j]
                 for q in range(nb):
                     acc[q] += rb[i, q] * cj - ib[i, q] * sj
-            for q in range(nb):  # selects, not max() or branches: it vectorises
+            fj = float(j)
+            for q in range(nb):  # fmax/fmin and float selects: it vectorises
                 v = acc[q]
                 sj_[q] = v
-                up = v > hi[q]
-                down = v < lo[q]
-                hi[q] = v if up else hi[q]
-                ihi[q] = j if up else ihi[q]
-                lo[q] = v if down else lo[q]
-                ilo[q] = j if down else ilo[q]
+                h = hi[q]
+                lw = lo[q]
+                hi[q] = np.fmax(h, v)  # the first of equal samples keeps the index
+                lo[q] = np.fmin(lw, v)
+                ihi[q] = fj if v > h else ihi[q]
+                ilo[q] = fj if v < lw else ilo[q]
         # a second basin is possible only where a sample within the bound lies more than one
         # spacing from the extreme sample (vectorised test); only such columns are scanned
         for q in range(nb):
-            far_hi[q] = False
-            far_lo[q] = False
+            far_hi[q] = 0.0
+            far_lo[q] = 0.0
         for j in range(n):
             now = samples[j]
+            fj = float(j)
             for q in range(nb):
-                dh = abs(j - ihi[q])
-                dl = abs(j - ilo[q])
-                far_hi[q] |= (min(dh, n - dh) > 1) & (now[q] >= hi[q] - bound[q])
-                far_lo[q] |= (min(dl, n - dl) > 1) & (now[q] <= lo[q] + bound[q])
+                dh = abs(fj - ihi[q])
+                dl = abs(fj - ilo[q])
+                far_hi[q] += 1.0 if (min(dh, n - dh) > 1.0) & (now[q] >= hi[q] - bound[q]) else 0.0
+                far_lo[q] += 1.0 if (min(dl, n - dl) > 1.0) & (now[q] <= lo[q] + bound[q]) else 0.0
         m = 0
         for q in range(nb):
             for top in (True, False):
-                j0 = ihi[q] if top else ilo[q]
+                j0 = int(ihi[q] if top else ilo[q])
                 row[m] = q
                 start[m] = j0
                 sign[m] = top
                 m += 1
-                if not (far_hi[q] if top else far_lo[q]):
+                if (far_hi[q] if top else far_lo[q]) == 0.0:
                     continue
                 sg = 1.0 if top else -1.0  # minima of s are maxima of -s
                 level = sg * (hi[q] if top else lo[q]) - bound[q]

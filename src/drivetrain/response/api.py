@@ -199,7 +199,10 @@ def forced_response(
     keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
     full = full[keep]
     results = {g: evaluate(s, order_list, full, exc) for g, s in systems.items()}
-    ptp = ({g: peak_to_peak(r["stiffness_torque"] + r["damper_torque"], order_list)
-            for g, r in results.items()} if superpose else None)
+    ptp = None
+    if superpose:  # one call for every gear: the kernel's fixed cost once
+        total = np.stack([r["stiffness_torque"] + r["damper_torque"] for r in results.values()],
+                         axis=1)  # (order, gear, rpm, spring)
+        ptp = dict(zip(results, peak_to_peak(total, order_list), strict=True))
     ds = build_dataset(systems, results, ptp, order_list, full, grid, exc, model, boundary)
     return ForcedResponse(ds, systems=systems, excitation=exc, orders=order_list)
