@@ -471,20 +471,28 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
         nb = min(BLOCK, n_s - s0)
         w = omega[s0:s0 + nb]
         _factor_block(mass, stiffness, damping, force, w, torque[s0:s0 + nb], bw, nb, ws)
-        # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q
+        # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q, the speeds
+        # innermost (vectorised) and only the band's entries (the others add exact zeros)
         for i in range(n):
             fe = force[i]
+            ar = cr[i]
+            ai = ci[i]
             for s in range(nb):
-                sr = 0.0
-                si = 0.0
-                for j in range(n):
-                    mij = -2.0 * w[s] * mass[i, j]
-                    dij = damping[i, j]
-                    sr += mij * br[j, s] - dij * bi[j, s]
-                    si += mij * bi[j, s] + dij * br[j, s]
+                ar[s] = 0.0
+                ai[s] = 0.0
+            for j in range(max(0, i - bw), min(n, i + bw + 1)):
+                m0 = mass[i, j]
+                dij = damping[i, j]
+                xr = br[j]
+                xi = bi[j]
+                for s in range(nb):
+                    mij = -2.0 * w[s] * m0
+                    ar[s] += mij * xr[s] - dij * xi[s]
+                    ai[s] += mij * xi[s] + dij * xr[s]
+            for s in range(nb):
                 dw = domega[s0 + s]
-                cr[i, s] = fe * dtorque[s0 + s].real - dw * sr
-                ci[i, s] = fe * dtorque[s0 + s].imag - dw * si
+                ar[s] = fe * dtorque[s0 + s].real - dw * ar[s]
+                ai[s] = fe * dtorque[s0 + s].imag - dw * ai[s]
         _band_resolve(bw, nb, zr, zi, cr, ci, pr, pi)
         for s in range(nb):
             if ok[s]:
