@@ -751,7 +751,9 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     cre = np.empty((n_k, cap))
     cim = np.empty((n_k, cap))
     delta = np.empty(cap)
-    active = np.empty(cap, dtype=np.bool_)
+    active = np.empty(cap)
+    gr = np.empty(cap)
+    gi = np.empty(cap)
     zr = np.empty(cap)
     zi = np.empty(cap)
     pr = np.empty(cap)
@@ -834,24 +836,25 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
             for c in range(m):
                 cre[i, c] = rb[i, row[c]]
                 cim[i, c] = ib[i, row[c]]
-        for c in range(m):
+        for c in range(m):  # the start rotations gathered once, outside the vectorised loops
             delta[c] = 0.0
-            active[c] = True
+            active[c] = 1.0
+            gr[c] = cos_b[start[c]]
+            gi[c] = sin_b[start[c]]
         for it in range(newton + 1):
             for c in range(m):
                 rc, rs = _rotation(base * delta[c])
-                br_ = cos_b[start[c]]
-                bi_ = sin_b[start[c]]
-                zr[c] = br_ * rc - bi_ * rs
-                zi[c] = br_ * rs + bi_ * rc
+                zr[c] = gr[c] * rc - gi[c] * rs
+                zi[c] = gr[c] * rs + gi[c] * rc
             _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
             if it == newton:
                 break
-            for c in range(m):
-                step = s1[c] / s2[c] if s2[c] != 0.0 else 0.0
-                go = active[c] and s2[c] != 0.0 and abs(delta[c] - step) < spacing
-                delta[c] = delta[c] - step if go else delta[c]
-                active[c] = go
+            for c in range(m):  # float flags and selects, no branch: it vectorises
+                d2 = s2[c]
+                step = s1[c] / (d2 if d2 != 0.0 else 1.0)
+                go = (active[c] != 0.0) & (d2 != 0.0) & (abs(delta[c] - step) < spacing)
+                delta[c] -= step if go else 0.0
+                active[c] = 1.0 if go else 0.0
         for c in range(m):
             q = row[c]
             if sign[c]:
