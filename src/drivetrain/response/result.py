@@ -44,7 +44,7 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
     damp = stack("damper_torque")
     total = stiff + damp
     angle = stack("angle")
-    total_amp, total_phase = polar(total)  # numpy.abs and numpy.angle to one ulp, vectorised
+    total_amp, total_phase = polar(total)  # numpy.abs and numpy.angle to two ulps, vectorised
     stiff_amp, stiff_phase = polar(stiff)
     damp_amp, damp_phase = polar(damp)
     angle_amp, angle_phase = polar(angle)
