@@ -13,7 +13,9 @@ Work: the reference chain, 6 gears x 3 orders (1.5, 3, 4.5) x 500 speeds (600-70
 
 Prints the median of ``repeats`` runs of each (interleaved, one core) and their ratio
 ``drivetrain / numpy`` (1.0: as fast as numpy's unrefined stacked solve), with the load
-average, since the machine may be shared. Usage::
+average, since the machine may be shared, and the median process time of each stage of the call
+(building the six systems, the compiled refinement, the solve and outputs on the refined grid,
+the superposed peak-to-peak, the dataset), to show where the time goes. Usage::
 
     python benchmarks/bench_forced_response_ratio.py [REPEATS]
 """
@@ -86,7 +88,41 @@ def main(repeats: int = 3) -> float:
     print(f"forced_response (6 gears x 3 orders x 500 speeds, all outputs, peaks refined): "
           f"{1e3 * a:.1f} ms; numpy stacked solve of the unrefined grid + amplitude and phase: "
           f"{1e3 * b:.1f} ms; ratio {a / b:.2f}x (median of {repeats})")
+    stages(car, repeats)
     return a / b
+
+
+def stages(car, repeats: int) -> None:
+    """Median process time of each stage of :func:`forced_response`, called one by one."""
+    from drivetrain.response.damping import parse_damping
+    from drivetrain.response.excitation import parse_excitation
+    from drivetrain.response.harmonic import evaluate, peak_to_peak, refine_peaks
+    from drivetrain.response.result import build_dataset
+
+    model, exc = parse_damping(None), parse_excitation("100 N*m")
+    full = forced_response(car, GEARS, orders=ORDERS, rpm=RPM).rpm
+    systems = {g: chain_system(car, g, model) for g in GEARS}
+    results = {g: evaluate(s, ORDERS, full, exc) for g, s in systems.items()}
+    total = np.stack([r["stiffness_torque"] + r["damper_torque"] for r in results.values()], 1)
+    ptp = dict(zip(results, peak_to_peak(total, ORDERS), strict=True))
+    work = {
+        "systems": lambda: [chain_system(car, g, model) for g in GEARS],
+        "refinement": lambda: [refine_peaks(s, ORDERS, RPM, exc) for s in systems.values()],
+        "solve + outputs": lambda: [evaluate(s, ORDERS, full, exc) for s in systems.values()],
+        "peak-to-peak": lambda: peak_to_peak(total, ORDERS),
+        "dataset": lambda: build_dataset(systems, results, ptp, ORDERS, full, RPM, exc, model,
+                                         "chain"),
+    }
+    parts = []
+    for name, fn in work.items():
+        fn()
+        times = []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            fn()
+            times.append(time.process_time() - t0)
+        parts.append(f"{name} {1e3 * statistics.median(times):.1f}")
+    print(f"stages [ms process time, {full.size} speeds after refinement]: " + ", ".join(parts))
 
 
 if __name__ == "__main__":
