@@ -14,6 +14,7 @@ with ``theta`` the crank angle [rad] and ``k`` the engine order [1/rev]; at cons
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -364,6 +365,15 @@ class EngineExcitation(Excitation):
         return f"engine '{self.engine.name}' at pedal {self.pedal:g}"
 
 
+@functools.lru_cache(maxsize=64)
+def _amplitude(text: str) -> float:
+    """The amplitude [N*m] of a text such as ``"100 N*m"`` (memoised: the unit parser costs
+    about 0.2 ms, a fixed cost of every forced-response call with the default excitation)."""
+    from drivetrain.units import parse_quantity
+
+    return parse_quantity(text, "N*m", key="excitation", nonnegative=True)
+
+
 def parse_excitation(text: str | float | Excitation) -> Excitation:
     """An excitation from an amplitude with unit (``"100 N*m"``), a table file (``.csv`` or
     ``.toml``), the engine model (``"engine:three-cylinder"`` or ``"engine:NAME:PEDAL"``,
@@ -397,9 +407,7 @@ def parse_excitation(text: str | float | Excitation) -> Excitation:
         return EngineExcitation(load_engine(name.strip()), pedal=pedal)
     if s.lower().endswith((".csv", ".toml")):
         return TableExcitation.from_file(s)
-    from drivetrain.units import parse_quantity
-
-    amplitude = parse_quantity(s, "N*m", key="excitation", nonnegative=True)
+    amplitude = _amplitude(s)
     if amplitude == 0.0:  # every response amplitude would be 0: nothing to report
         raise ParameterError("must be positive: a zero excitation has a zero response",
                              key="excitation", value=text, expected="N*m > 0")
