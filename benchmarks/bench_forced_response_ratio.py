@@ -12,10 +12,11 @@ Work: the reference chain, 6 gears x 3 orders (1.5, 3, 4.5) x 500 speeds (600-70
   :func:`numpy.linalg.solve`, amplitude and phase of every spring torque.
 
 Prints the median of ``repeats`` runs of each (interleaved, one core) and their ratio
-``drivetrain / numpy`` (1.0: as fast as numpy's unrefined stacked solve), with the load
-average, since the machine may be shared, and the median process time of each stage of the call
-(building the six systems, the compiled refinement, the solve and outputs on the refined grid,
-the superposed peak-to-peak, the dataset), to show where the time goes. Usage::
+``drivetrain / numpy`` (1.0: as fast as numpy's unrefined stacked solve) in wall and in process
+time (on a shared machine the process time is the steadier), with the load average, and the
+median process time of each stage of the call (building the six systems, the compiled
+refinement, the solve and outputs on the refined grid, the superposed peak-to-peak, the
+dataset), to show where the time goes. Usage::
 
     python benchmarks/bench_forced_response_ratio.py [REPEATS]
 """
@@ -74,20 +75,21 @@ def main(repeats: int = 3) -> float:
 
     ours()
     theirs()  # warm (compiled kernels, caches)
-    t_ours, t_np = [], []
+    t_ours, t_np, c_ours, c_np = [], [], [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        ours()
-        t_ours.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        theirs()
-        t_np.append(time.perf_counter() - t0)
+        for fn, wall, cpu in ((ours, t_ours, c_ours), (theirs, t_np, c_np)):
+            t0, p0 = time.perf_counter(), time.process_time()
+            fn()
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - p0)
     a, b = statistics.median(t_ours), statistics.median(t_np)
+    ca, cb = statistics.median(c_ours), statistics.median(c_np)
     uptime = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"uptime: {uptime}")
     print(f"forced_response (6 gears x 3 orders x 500 speeds, all outputs, peaks refined): "
           f"{1e3 * a:.1f} ms; numpy stacked solve of the unrefined grid + amplitude and phase: "
-          f"{1e3 * b:.1f} ms; ratio {a / b:.2f}x (median of {repeats})")
+          f"{1e3 * b:.1f} ms; ratio {a / b:.2f}x (median of {repeats}; process time "
+          f"{1e3 * ca:.1f} / {1e3 * cb:.1f} ms = {ca / cb:.2f}x)")
     stages(car, repeats)
     return a / b
 
