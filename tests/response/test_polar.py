@@ -59,7 +59,7 @@ def test_the_polar_form_reproduces_the_number(x, y):
     scale = max(abs(x), abs(y))
     assert abs(r * math.cos(p) - x) <= 1e-15 * scale  # a few roundings of r, p, cos
     assert abs(r * math.sin(p) - y) <= 1e-15 * scale
-    assert abs(r - math.hypot(x, y)) <= 2 * math.ulp(math.hypot(x, y))  # two units in the last place
+    assert abs(r - math.hypot(x, y)) <= 2 * math.ulp(math.hypot(x, y))  # two ulps
 
 
 def test_shapes_are_kept():
