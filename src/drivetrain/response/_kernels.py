@@ -740,7 +740,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     bound = np.empty(blk)
     # sample indices and "far" counts as floats (exact for these small integers): with int64 or
     # bool lanes beside the float ones the selects become conditional stores and the loops
-    # over columns run scalar (four times slower here)
+    # over columns run scalar (2-4x slower in a micro-benchmark here)
     ihi = np.empty(blk)
     ilo = np.empty(blk)
     far_hi = np.empty(blk)
