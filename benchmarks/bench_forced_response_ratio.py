@@ -16,7 +16,8 @@ Prints the median of ``repeats`` runs of each (interleaved, one core) and their 
 time (on a shared machine the process time is the steadier), with the load average, and the
 median process time of each stage of the call (building the six systems, the compiled
 refinement, the solve and outputs on the refined grid, the superposed peak-to-peak, the
-dataset), to show where the time goes. Usage::
+dataset), to show where the time goes, and the one-gear case of issue 22 (5th gear, modal
+damping ``zeta=0.02``) against numpy's stacked work for that gear. Usage::
 
     python benchmarks/bench_forced_response_ratio.py [REPEATS]
 """
@@ -91,7 +92,31 @@ def main(repeats: int = 3) -> float:
           f"{1e3 * b:.1f} ms; ratio {a / b:.2f}x (median of {repeats}; process time "
           f"{1e3 * ca:.1f} / {1e3 * cb:.1f} ms = {ca / cb:.2f}x)")
     stages(car, repeats)
+    one_gear(car, repeats)
     return a / b
+
+
+def one_gear(car, repeats: int) -> None:
+    """The peer comparison's case of issue 22 (one gear, 3 orders x 500 speeds, modal damping)
+    against the same stacked numpy work for that gear, in process time: the per-call fixed cost
+    is the difference."""
+    damping = "zeta=0.02"
+    s = chain_system(car, 5, damping)
+    omega = (np.asarray(ORDERS)[:, None] * RPM[None, :] * np.pi / 30.0).ravel()
+    args = (s.mass[None], s.stiffness[None], s.damping_matrix[None], s.force[None],
+            s.network.twist_map, s.network.stiffness[None], s.spring_damping[None], omega)
+    t_ours, t_np = [], []
+    for fn, out in ((lambda: forced_response(car, 5, orders=ORDERS, rpm=RPM, damping=damping),
+                     t_ours), (lambda: numpy_work(*args), t_np)):
+        fn()
+        for _ in range(max(repeats, 5)):
+            p0 = time.process_time()
+            fn()
+            out.append(time.process_time() - p0)
+    a, b = statistics.median(t_ours), statistics.median(t_np)
+    print(f"one gear (5th), 3 orders x 500 speeds, {damping}: forced_response {1e3 * a:.2f} ms, "
+          f"numpy stacked {1e3 * b:.2f} ms (process time), ratio {a / b:.2f}x, fixed cost "
+          f"{1e3 * (a - b):.2f} ms")
 
 
 def stages(car, repeats: int) -> None:
