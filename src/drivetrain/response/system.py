@@ -45,16 +45,17 @@ def _labels(network: Network, groups: dict[str, str]) -> tuple[np.ndarray, list[
     return omega, labels
 
 
-def _modes(network: Network, groups: dict[str, str]
+def _modes(network: Network, groups: dict[str, str], stiffness: np.ndarray | None = None
            ) -> tuple[np.ndarray, list[str], np.ndarray]:
-    """:func:`_labels` and the mass-normalised undamped mode shapes (columns)."""
+    """:func:`_labels` and the mass-normalised undamped mode shapes (columns); ``stiffness``:
+    the network's ``C`` if already assembled."""
     from drivetrain.modal.labels import mode_labels
     from drivetrain.modal.solve import eigh_generalized
     from drivetrain.sensitivity.coefficients import energy_fractions
 
     mass = network.mass_diagonal() if network.has_diagonal_mass else network.mass_matrix()
-    omega2, shapes = eigh_generalized(network.stiffness_matrix(), mass,
-                                      network.rigid_body_modes)
+    c = network.stiffness_matrix() if stiffness is None else stiffness
+    omega2, shapes = eigh_generalized(c, mass, network.rigid_body_modes)
     phi, kappa = energy_fractions(network.twist_map, network.inertia_map, network.stiffness,
                                   network.inertia, omega2, shapes)
     frequency = np.sqrt(omega2) / (2.0 * math.pi)
@@ -63,10 +64,13 @@ def _modes(network: Network, groups: dict[str, str]
     return 2.0 * math.pi * frequency, list(labels), shapes
 
 
-def _extra_damping(network: Network, model: DampingModel, labels: list[str]) -> np.ndarray:
-    """Modal and Rayleigh damping matrices (the element dampers are added separately)."""
-    m = network.mass_matrix()
-    c = network.stiffness_matrix()
+def _extra_damping(network: Network, model: DampingModel, labels: list[str],
+                   mass: np.ndarray | None = None,
+                   stiffness: np.ndarray | None = None) -> np.ndarray:
+    """Modal and Rayleigh damping matrices (the element dampers are added separately);
+    ``mass``, ``stiffness``: the network's ``M``, ``C`` if already assembled."""
+    m = network.mass_matrix() if mass is None else mass
+    c = network.stiffness_matrix() if stiffness is None else stiffness
     d = np.zeros_like(m)
     if model.modal:
         d = d + modal_damping_matrix(m, c, model.mode_zetas(labels))
@@ -234,13 +238,14 @@ def chain_system(system: Vehicle | Network, gear: int | None = None,
     force = network.node_map(node)
     if not np.any(force):
         raise ParameterError("the excitation node is fixed", key="node", value=node)
-    omega, labels, shapes = _modes(network, groups)
+    mass, stiffness = network.mass_matrix(), network.stiffness_matrix()  # assembled once
+    omega, labels, shapes = _modes(network, groups, stiffness)
     d_el = network.damping if model.elements else np.zeros(len(network.springs))
-    d = network.damping_matrix(d_el) + _extra_damping(network, model, labels)
+    d = network.damping_matrix(d_el) + _extra_damping(network, model, labels, mass, stiffness)
     zetas = model.mode_zetas(labels) if model.modal else np.zeros(len(labels))
     _check_damped(shapes, d, labels, omega, model)
     return ChainSystem(network=network, node=node, damping=model,
-                       mass=network.mass_matrix(), stiffness=network.stiffness_matrix(),
+                       mass=mass, stiffness=stiffness,
                        damping_matrix=d, force=force,
                        spring_damping=spring_dampers(network, model, d_el), omega=omega,
                        labels=labels, zetas=zetas, attrs=attrs)
