@@ -522,9 +522,13 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
 
 @njit(cache=True)
 def _slopes(q: np.ndarray, dq: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
-            w: np.ndarray, dw: np.ndarray, spring: int, out: np.ndarray) -> None:
+            w: np.ndarray, dw: np.ndarray, spring: int, out: np.ndarray,
+            scaled: bool) -> None:
     """``d|T_k|/dn`` from ``q``, ``q'`` (see :func:`drivetrain.response.harmonic.amplitude_slope`)
-    of every spring (``spring < 0``, ``out`` shape ``(S, m)``) or of one (``out`` ``(S, 1)``)."""
+    of every spring (``spring < 0``, ``out`` shape ``(S, m)``) or of one (``out`` ``(S, 1)``).
+    ``scaled=False``: only its numerator ``Re(conj(T) T')``, of the same sign (``|T| > 0``;
+    ``T = 0`` gives 0 either way), without the modulus ``|T|`` (a ``hypot`` call) and the
+    division, two thirds of the cost: enough where only the sign is tested."""
     n_s, n = q.shape
     m = twist.shape[0]
     for s in range(n_s):
@@ -541,9 +545,11 @@ def _slopes(q: np.ndarray, dq: np.ndarray, twist: np.ndarray, c: np.ndarray, d: 
             coef = complex(c[k], w[s] * d[k])
             t = coef * tw
             dt = complex(0.0, dw[s] * d[k]) * tw + coef * dtw
-            a = abs(t)
-            val = (t.real * dt.real + t.imag * dt.imag) / a if a > 0.0 else 0.0
-            out[s, 0 if spring >= 0 else k] = val
+            num = t.real * dt.real + t.imag * dt.imag
+            if scaled:
+                a = abs(t)
+                num = num / a if a > 0.0 else 0.0
+            out[s, 0 if spring >= 0 else k] = num
 
 
 @njit(cache=True)
@@ -576,8 +582,8 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     zero = np.zeros(n_p, dtype=np.complex128)
     q, dq = harmonic_solve_slope(mass, stiffness, damping, force, w, dw, torque, zero,
                                  bandwidth)
-    slope = np.empty((n_p, m))
-    _slopes(q, dq, twist, c, d, w, dw, -1, slope)
+    slope = np.empty((n_p, m))  # the sign of d|T|/dn (its numerator) at every point
+    _slopes(q, dq, twist, c, d, w, dw, -1, slope, False)
     count = 0
     for p in range(n_p - 1):
         if order[p + 1] == order[p]:
@@ -590,6 +596,7 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     s_hi = np.empty(count)
     spring = np.empty(count, dtype=np.int64)
     point = np.empty(count, dtype=np.int64)
+    one_row = np.empty((1, 1))
     j = 0
     for p in range(n_p - 1):
         if order[p + 1] == order[p]:
@@ -597,8 +604,13 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                 if slope[p, k] > 0.0 and slope[p + 1, k] < 0.0:
                     lo[j] = rpm[p]
                     hi[j] = rpm[p + 1]
-                    s_lo[j] = slope[p, k]
-                    s_hi[j] = slope[p + 1, k]
+                    for e in range(2):  # the slopes themselves at the bracket's ends
+                        _slopes(q[p + e:p + e + 1], dq[p + e:p + e + 1], twist, c, d,
+                                w[p + e:p + e + 1], dw[p + e:p + e + 1], k, one_row, True)
+                        if e == 0:
+                            s_lo[j] = one_row[0, 0]
+                        else:
+                            s_hi[j] = one_row[0, 0]
                     spring[j] = k
                     point[j] = p
                     j += 1
@@ -606,7 +618,6 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     side = np.zeros(count, dtype=np.int8)
     active = np.ones(count, dtype=np.bool_)
     sel = np.empty(count, dtype=np.int64)
-    one_row = np.empty((1, 1))
     wq = np.empty(count)
     dwq = np.empty(count)
     tq = np.empty(count, dtype=np.complex128)
@@ -632,7 +643,7 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
             b = sel[a]
             xn = xq[a]
             _slopes(qb[a:a + 1], dqb[a:a + 1], twist, c, d, wq[a:a + 1], dwq[a:a + 1],
-                    spring[b], one_row)
+                    spring[b], one_row, True)
             sn = one_row[0, 0]
             if sn > 0.0:
                 if side[b] == -1:
