@@ -740,7 +740,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     n_k, n_p = re.shape
     n = cos_t.shape[1]
     out = np.empty(n_p)
-    blk = 256
+    blk = 128  # columns per block (x 48 samples for the reference: 49 kB); 4 % faster than 256
     cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
     acc = np.empty(blk)
     rb = np.empty((n_k, blk))
