@@ -67,6 +67,35 @@ work arrays, ``2 (n (bw + 1) + n) BLOCK`` floats, stay in the L1 cache for the r
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _band_back(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray,
+               bi: np.ndarray, pr: np.ndarray, pi: np.ndarray) -> None:
+    """The back substitution of the band solver, in place: ``y`` in ``br + i bi`` (after
+    ``L y = b``) becomes ``x = D^-1 y - L^T x``, from the last row up (``L`` below the diagonal
+    of ``zr``, ``zi``; reciprocal pivots ``pr + i pi``). Shared by the factorisation
+    (:func:`_band_block`, whose elimination carries the forward substitution along) and the
+    re-solve with its factors (:func:`_band_resolve`)."""
+    n = br.shape[0]
+    for k in range(n - 1, -1, -1):
+        ur = pr[k]
+        ui = pi[k]
+        xr = br[k]
+        xi = bi[k]
+        for s in range(nb):
+            t = xr[s] * ur[s] - xi[s] * ui[s]
+            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
+            xr[s] = t
+        hi = min(n, k + bw + 1)
+        for i in range(k + 1, hi):
+            lr = zr[i, i - k]
+            li = zi[i, i - k]
+            yr = br[i]
+            yi = bi[i]
+            for s in range(nb):
+                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
+                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, bw: int,
                 nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarray, bi: np.ndarray,
                 pr: np.ndarray, pi: np.ndarray, fr: np.ndarray, fi: np.ndarray,
@@ -82,7 +111,9 @@ def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, b
     False where a pivot fell below ``1e-13`` of the largest diagonal entry (squared moduli
     compared); that solution is invalid and must be redone with pivoting
     (:func:`_pivoted_at`). Cost per system: ``n (bw + 1) (bw + 2) / 2`` complex multiply-adds
-    (``~4 n`` for a tridiagonal ``Z``).
+    (``~4 n`` for a tridiagonal ``Z``). The forward substitution ``L y = b`` runs inside the
+    elimination (each multiplier is applied to ``b`` as soon as it is formed), the back
+    substitution is :func:`_band_back`.
     """
     # 1-D row views are taken outside the loops over speeds: there every index is the loop
     # variable itself (no negative-index wraparound test), so the loops vectorise
@@ -149,24 +180,7 @@ def _band_block(cb: np.ndarray, mb: np.ndarray, db: np.ndarray, w: np.ndarray, b
                 t = ar[s] * ur[s] - ai[s] * ui[s]
                 ai[s] = ar[s] * ui[s] + ai[s] * ur[s]
                 ar[s] = t
-    for k in range(n - 1, -1, -1):
-        ur = pr[k]
-        ui = pi[k]
-        xr = br[k]
-        xi = bi[k]
-        for s in range(nb):
-            t = xr[s] * ur[s] - xi[s] * ui[s]
-            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
-            xr[s] = t
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            lr = zr[i, i - k]
-            li = zi[i, i - k]
-            yr = br[i]
-            yi = bi[i]
-            for s in range(nb):
-                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
-                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+    _band_back(bw, nb, zr, zi, br, bi, pr, pi)
 
 
 @njit(cache=True)
@@ -415,7 +429,7 @@ def _band_resolve(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarr
                   bi: np.ndarray, pr: np.ndarray, pi: np.ndarray) -> None:
     """Solve with the factors :func:`_band_block` left (``L`` below the diagonal of ``zr``,
     ``zi``; reciprocal pivots ``pr``, ``pi``) for new right-hand sides ``br + i bi``, in place:
-    ``L y = b``, then ``x = D^-1 y - L^T x`` from the last row up."""
+    ``L y = b``, then ``x = D^-1 y - L^T x`` from the last row up (:func:`_band_back`)."""
     n = br.shape[0]
     for k in range(n):
         xr = br[k]
@@ -429,24 +443,7 @@ def _band_resolve(bw: int, nb: int, zr: np.ndarray, zi: np.ndarray, br: np.ndarr
             for s in range(nb):
                 yr[s] -= lr[s] * xr[s] - li[s] * xi[s]
                 yi[s] -= lr[s] * xi[s] + li[s] * xr[s]
-    for k in range(n - 1, -1, -1):
-        ur = pr[k]
-        ui = pi[k]
-        xr = br[k]
-        xi = bi[k]
-        for s in range(nb):
-            t = xr[s] * ur[s] - xi[s] * ui[s]
-            xi[s] = xr[s] * ui[s] + xi[s] * ur[s]
-            xr[s] = t
-        hi = min(n, k + bw + 1)
-        for i in range(k + 1, hi):
-            lr = zr[i, i - k]
-            li = zi[i, i - k]
-            yr = br[i]
-            yi = bi[i]
-            for s in range(nb):
-                xr[s] -= lr[s] * yr[s] - li[s] * yi[s]
-                xi[s] -= lr[s] * yi[s] + li[s] * yr[s]
+    _band_back(bw, nb, zr, zi, br, bi, pr, pi)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -474,20 +471,28 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
         nb = min(BLOCK, n_s - s0)
         w = omega[s0:s0 + nb]
         _factor_block(mass, stiffness, damping, force, w, torque[s0:s0 + nb], bw, nb, ws)
-        # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q
+        # right-hand side of the derivative: k_e F' - Omega' (-2 Omega M + i D) q, the speeds
+        # innermost (vectorised) and only the band's entries (the others add exact zeros)
         for i in range(n):
             fe = force[i]
+            ar = cr[i]
+            ai = ci[i]
             for s in range(nb):
-                sr = 0.0
-                si = 0.0
-                for j in range(n):
-                    mij = -2.0 * w[s] * mass[i, j]
-                    dij = damping[i, j]
-                    sr += mij * br[j, s] - dij * bi[j, s]
-                    si += mij * bi[j, s] + dij * br[j, s]
+                ar[s] = 0.0
+                ai[s] = 0.0
+            for j in range(max(0, i - bw), min(n, i + bw + 1)):
+                m0 = mass[i, j]
+                dij = damping[i, j]
+                xr = br[j]
+                xi = bi[j]
+                for s in range(nb):
+                    mij = -2.0 * w[s] * m0
+                    ar[s] += mij * xr[s] - dij * xi[s]
+                    ai[s] += mij * xi[s] + dij * xr[s]
+            for s in range(nb):
                 dw = domega[s0 + s]
-                cr[i, s] = fe * dtorque[s0 + s].real - dw * sr
-                ci[i, s] = fe * dtorque[s0 + s].imag - dw * si
+                ar[s] = fe * dtorque[s0 + s].real - dw * ar[s]
+                ai[s] = fe * dtorque[s0 + s].imag - dw * ai[s]
         _band_resolve(bw, nb, zr, zi, cr, ci, pr, pi)
         for s in range(nb):
             if ok[s]:
@@ -517,9 +522,13 @@ def harmonic_solve_slope(mass: np.ndarray, stiffness: np.ndarray, damping: np.nd
 
 @njit(cache=True)
 def _slopes(q: np.ndarray, dq: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
-            w: np.ndarray, dw: np.ndarray, spring: int, out: np.ndarray) -> None:
+            w: np.ndarray, dw: np.ndarray, spring: int, out: np.ndarray,
+            scaled: bool) -> None:
     """``d|T_k|/dn`` from ``q``, ``q'`` (see :func:`drivetrain.response.harmonic.amplitude_slope`)
-    of every spring (``spring < 0``, ``out`` shape ``(S, m)``) or of one (``out`` ``(S, 1)``)."""
+    of every spring (``spring < 0``, ``out`` shape ``(S, m)``) or of one (``out`` ``(S, 1)``).
+    ``scaled=False``: only its numerator ``Re(conj(T) T')``, of the same sign (``|T| > 0``;
+    ``T = 0`` gives 0 either way), without the modulus ``|T|`` (a ``hypot`` call) and the
+    division, two thirds of the cost: enough where only the sign is tested."""
     n_s, n = q.shape
     m = twist.shape[0]
     for s in range(n_s):
@@ -536,9 +545,11 @@ def _slopes(q: np.ndarray, dq: np.ndarray, twist: np.ndarray, c: np.ndarray, d: 
             coef = complex(c[k], w[s] * d[k])
             t = coef * tw
             dt = complex(0.0, dw[s] * d[k]) * tw + coef * dtw
-            a = abs(t)
-            val = (t.real * dt.real + t.imag * dt.imag) / a if a > 0.0 else 0.0
-            out[s, 0 if spring >= 0 else k] = val
+            num = t.real * dt.real + t.imag * dt.imag
+            if scaled:
+                a = abs(t)
+                num = num / a if a > 0.0 else 0.0
+            out[s, 0 if spring >= 0 else k] = num
 
 
 @njit(cache=True)
@@ -571,8 +582,8 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     zero = np.zeros(n_p, dtype=np.complex128)
     q, dq = harmonic_solve_slope(mass, stiffness, damping, force, w, dw, torque, zero,
                                  bandwidth)
-    slope = np.empty((n_p, m))
-    _slopes(q, dq, twist, c, d, w, dw, -1, slope)
+    slope = np.empty((n_p, m))  # the sign of d|T|/dn (its numerator) at every point
+    _slopes(q, dq, twist, c, d, w, dw, -1, slope, False)
     count = 0
     for p in range(n_p - 1):
         if order[p + 1] == order[p]:
@@ -585,6 +596,7 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     s_hi = np.empty(count)
     spring = np.empty(count, dtype=np.int64)
     point = np.empty(count, dtype=np.int64)
+    one_row = np.empty((1, 1))
     j = 0
     for p in range(n_p - 1):
         if order[p + 1] == order[p]:
@@ -592,8 +604,13 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                 if slope[p, k] > 0.0 and slope[p + 1, k] < 0.0:
                     lo[j] = rpm[p]
                     hi[j] = rpm[p + 1]
-                    s_lo[j] = slope[p, k]
-                    s_hi[j] = slope[p + 1, k]
+                    for e in range(2):  # the slopes themselves at the bracket's ends
+                        _slopes(q[p + e:p + e + 1], dq[p + e:p + e + 1], twist, c, d,
+                                w[p + e:p + e + 1], dw[p + e:p + e + 1], k, one_row, True)
+                        if e == 0:
+                            s_lo[j] = one_row[0, 0]
+                        else:
+                            s_hi[j] = one_row[0, 0]
                     spring[j] = k
                     point[j] = p
                     j += 1
@@ -601,7 +618,6 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
     side = np.zeros(count, dtype=np.int8)
     active = np.ones(count, dtype=np.bool_)
     sel = np.empty(count, dtype=np.int64)
-    one_row = np.empty((1, 1))
     wq = np.empty(count)
     dwq = np.empty(count)
     tq = np.empty(count, dtype=np.complex128)
@@ -627,7 +643,7 @@ def refine_chain(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
             b = sel[a]
             xn = xq[a]
             _slopes(qb[a:a + 1], dqb[a:a + 1], twist, c, d, wq[a:a + 1], dwq[a:a + 1],
-                    spring[b], one_row)
+                    spring[b], one_row, True)
             sn = one_row[0, 0]
             if sn > 0.0:
                 if side[b] == -1:
@@ -724,7 +740,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     n_k, n_p = re.shape
     n = cos_t.shape[1]
     out = np.empty(n_p)
-    blk = 256
+    blk = 128  # columns per block (x 48 samples for the reference: 49 kB); 4 % faster than 256
     cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
     acc = np.empty(blk)
     rb = np.empty((n_k, blk))
@@ -733,17 +749,22 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     hi = np.empty(blk)
     lo = np.empty(blk)
     bound = np.empty(blk)
-    ihi = np.empty(blk, dtype=np.int64)
-    ilo = np.empty(blk, dtype=np.int64)
-    far_hi = np.empty(blk, dtype=np.bool_)
-    far_lo = np.empty(blk, dtype=np.bool_)
+    # sample indices and "far" counts as floats (exact for these small integers): with int64 or
+    # bool lanes beside the float ones the selects become conditional stores and the loops
+    # over columns run scalar (2-4x slower in a micro-benchmark here)
+    ihi = np.empty(blk)
+    ilo = np.empty(blk)
+    far_hi = np.empty(blk)
+    far_lo = np.empty(blk)
     row = np.empty(cap, dtype=np.int64)
     start = np.empty(cap, dtype=np.int64)
     sign = np.empty(cap, dtype=np.bool_)
     cre = np.empty((n_k, cap))
     cim = np.empty((n_k, cap))
     delta = np.empty(cap)
-    active = np.empty(cap, dtype=np.bool_)
+    active = np.empty(cap)
+    gr = np.empty(cap)
+    gi = np.empty(cap)
     zr = np.empty(cap)
     zi = np.empty(cap)
     pr = np.empty(cap)
@@ -761,8 +782,8 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
         for q in range(nb):
             hi[q] = -np.inf
             lo[q] = np.inf
-            ihi[q] = 0
-            ilo[q] = 0
+            ihi[q] = 0.0
+            ilo[q] = 0.0
             bound[q] = 0.0
         for i in range(n_k):
             ki2 = k[i] * k[i] * h2
@@ -777,36 +798,38 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 sj = sin_t[i, j]
                 for q in range(nb):
                     acc[q] += rb[i, q] * cj - ib[i, q] * sj
-            for q in range(nb):  # selects, not max() or branches: it vectorises
+            fj = float(j)
+            for q in range(nb):  # fmax/fmin and float selects: it vectorises
                 v = acc[q]
                 sj_[q] = v
-                up = v > hi[q]
-                down = v < lo[q]
-                hi[q] = v if up else hi[q]
-                ihi[q] = j if up else ihi[q]
-                lo[q] = v if down else lo[q]
-                ilo[q] = j if down else ilo[q]
+                h = hi[q]
+                lw = lo[q]
+                hi[q] = np.fmax(h, v)  # the first of equal samples keeps the index
+                lo[q] = np.fmin(lw, v)
+                ihi[q] = fj if v > h else ihi[q]
+                ilo[q] = fj if v < lw else ilo[q]
         # a second basin is possible only where a sample within the bound lies more than one
         # spacing from the extreme sample (vectorised test); only such columns are scanned
         for q in range(nb):
-            far_hi[q] = False
-            far_lo[q] = False
+            far_hi[q] = 0.0
+            far_lo[q] = 0.0
         for j in range(n):
             now = samples[j]
+            fj = float(j)
             for q in range(nb):
-                dh = abs(j - ihi[q])
-                dl = abs(j - ilo[q])
-                far_hi[q] |= (min(dh, n - dh) > 1) & (now[q] >= hi[q] - bound[q])
-                far_lo[q] |= (min(dl, n - dl) > 1) & (now[q] <= lo[q] + bound[q])
+                dh = abs(fj - ihi[q])
+                dl = abs(fj - ilo[q])
+                far_hi[q] += 1.0 if (min(dh, n - dh) > 1.0) & (now[q] >= hi[q] - bound[q]) else 0.0
+                far_lo[q] += 1.0 if (min(dl, n - dl) > 1.0) & (now[q] <= lo[q] + bound[q]) else 0.0
         m = 0
         for q in range(nb):
             for top in (True, False):
-                j0 = ihi[q] if top else ilo[q]
+                j0 = int(ihi[q] if top else ilo[q])
                 row[m] = q
                 start[m] = j0
                 sign[m] = top
                 m += 1
-                if not (far_hi[q] if top else far_lo[q]):
+                if (far_hi[q] if top else far_lo[q]) == 0.0:
                     continue
                 sg = 1.0 if top else -1.0  # minima of s are maxima of -s
                 level = sg * (hi[q] if top else lo[q]) - bound[q]
@@ -824,24 +847,25 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
             for c in range(m):
                 cre[i, c] = rb[i, row[c]]
                 cim[i, c] = ib[i, row[c]]
-        for c in range(m):
+        for c in range(m):  # the start rotations gathered once, outside the vectorised loops
             delta[c] = 0.0
-            active[c] = True
+            active[c] = 1.0
+            gr[c] = cos_b[start[c]]
+            gi[c] = sin_b[start[c]]
         for it in range(newton + 1):
             for c in range(m):
                 rc, rs = _rotation(base * delta[c])
-                br_ = cos_b[start[c]]
-                bi_ = sin_b[start[c]]
-                zr[c] = br_ * rc - bi_ * rs
-                zi[c] = br_ * rs + bi_ * rc
+                zr[c] = gr[c] * rc - gi[c] * rs
+                zi[c] = gr[c] * rs + gi[c] * rc
             _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
             if it == newton:
                 break
-            for c in range(m):
-                step = s1[c] / s2[c] if s2[c] != 0.0 else 0.0
-                go = active[c] and s2[c] != 0.0 and abs(delta[c] - step) < spacing
-                delta[c] = delta[c] - step if go else delta[c]
-                active[c] = go
+            for c in range(m):  # float flags and selects, no branch: it vectorises
+                d2 = s2[c]
+                step = s1[c] / (d2 if d2 != 0.0 else 1.0)
+                go = (active[c] != 0.0) & (d2 != 0.0) & (abs(delta[c] - step) < spacing)
+                delta[c] -= step if go else 0.0
+                active[c] = 1.0 if go else 0.0
         for c in range(m):
             q = row[c]
             if sign[c]:
