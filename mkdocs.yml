@@ -109,6 +109,7 @@ nav:
       - sweep: api/sweep.md
       - plotting: api/plotting.md
       - report: api/report.md
+      - explore: api/explore.md
   - Development:
       - Architecture: development/architecture.md
       - Reference vehicle values: research/reference-vehicle-values.md

@@ -11,17 +11,22 @@ network that is the single source of truth for the mechanics (``drivetrain.netwo
 analysis (``drivetrain.modal``), eigenfrequency sensitivities (``drivetrain.sensitivity``).
 """
 
+from typing import TYPE_CHECKING
+
+from drivetrain._exports import lazy_exports
 from drivetrain._version import __version__
-from drivetrain.errors import DrivetrainError, ModificationError, ParameterError, ResultFileError
 
-__all__ = ["DrivetrainError", "ModificationError", "ParameterError", "ResultFileError",
-           "__version__", "load_result"]
+if TYPE_CHECKING:
+    from drivetrain.errors import (
+        DrivetrainError,
+        ModificationError,
+        ParameterError,
+        ResultFileError,
+    )
+    from drivetrain.results import load_result
 
-
-def __getattr__(name: str) -> object:
-    # lazy: ``import drivetrain`` (and ``drivetrain --help``) stays light
-    if name == "load_result":
-        from drivetrain.results import load_result
-
-        return load_result
-    raise AttributeError(f"module 'drivetrain' has no attribute {name!r}")
+# lazy: ``import drivetrain`` (and ``drivetrain --help``) stays light
+__getattr__, __dir__, _public = lazy_exports(__name__, {
+    "DrivetrainError": "errors", "ModificationError": "errors", "ParameterError": "errors",
+    "ResultFileError": "errors", "load_result": "results"})
+__all__ = [*_public, "__version__"]

@@ -23,7 +23,7 @@ ROOT = Path(drivetrain.__file__).parent
 # Layers that present results; everything else is numerics or infrastructure.
 PRESENTATION = {"plotting", "report", "cli", "__main__"}
 # What plotting may import at runtime: infrastructure leaves, never numerics.
-PLOTTING_MAY_IMPORT = {"plotting", "io", "naming", "errors", "units", "<root>"}
+PLOTTING_MAY_IMPORT = {"plotting", "io", "naming", "errors", "units", "<root>", "_exports"}
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,8 @@ class OneLineGroup(TyperGroup):
             raise _one_line(exc) from None
 
 
+__all__ = ["app", "main"]
+
 app = typer.Typer(
     name="drivetrain",
     cls=OneLineGroup,

@@ -8,14 +8,13 @@ server. Panel is imported only by the app and the server.
 
 from __future__ import annotations
 
-from drivetrain.explore.state import ExplorerState
+from typing import TYPE_CHECKING
 
-__all__ = ["ExplorerState", "serve"]
+from drivetrain._exports import lazy_exports
 
+if TYPE_CHECKING:
+    from drivetrain.explore.server import serve
+    from drivetrain.explore.state import ExplorerState
 
-def __getattr__(name: str) -> object:
-    if name == "serve":
-        from drivetrain.explore.server import serve
-
-        return serve
-    raise AttributeError(f"module 'drivetrain.explore' has no attribute {name!r}")
+__getattr__, __dir__, __all__ = lazy_exports(
+    __name__, {"ExplorerState": "state", "serve": "server"})

@@ -10,10 +10,11 @@ imported (the import system binds a loaded submodule to its package: :class:`_Pa
 
 from __future__ import annotations
 
-import importlib
 import sys
 import types
 from typing import TYPE_CHECKING, Any
+
+from drivetrain._exports import lazy_exports
 
 if TYPE_CHECKING:
     from drivetrain.methodology.campbell import (
@@ -62,50 +63,7 @@ _SOURCE = {
 # public functions named like their submodule
 _SHADOWED = frozenset(name for name, module in _SOURCE.items() if name == module)
 
-__all__ = [
-    "CampbellResult",
-    "ConstantChain",
-    "Measure",
-    "MeasureRanking",
-    "ParameterGroup",
-    "ParetoFront",
-    "ResolvedUseCase",
-    "SpeedModel",
-    "TradeOff",
-    "UseCaseSensitivities",
-    "balanced_step",
-    "best_tradeoff",
-    "campbell",
-    "default_use_cases",
-    "engine_orders",
-    "gain_matrix",
-    "make_groups",
-    "non_dominated",
-    "order_name",
-    "pareto_front",
-    "parse_named_modification",
-    "parse_use_case",
-    "rank_measures",
-    "resolve_use_cases",
-    "scaled_vehicle",
-    "select_use_cases",
-    "use_case_sensitivities",
-    "variation_for_targets",
-    "variants",
-]
-
-
-def __getattr__(name: str) -> Any:
-    module = _SOURCE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_SOURCE))
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _SOURCE)
 
 
 class _Package(types.ModuleType):

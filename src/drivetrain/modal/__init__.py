@@ -1,35 +1,24 @@
 """Modal analysis: batched eigen-solution, modal mass and stiffness, mode labels, MAC tracking.
 
-MAC tracking (which needs :mod:`scipy.optimize`) is loaded on first use (PEP 562), so that
+Every name is loaded on first use (PEP 562; MAC tracking needs :mod:`scipy.optimize`), so that
 importing this package stays light.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from typing import TYPE_CHECKING
 
-from drivetrain.modal.analysis import ModalResult, ModalSweep, modal_analysis, modal_sweep
-from drivetrain.modal.solve import eigh_generalized
+from drivetrain._exports import lazy_exports
 
-__all__ = [
-    "ModalResult",
-    "ModalSweep",
-    "eigh_generalized",
-    "mac_matrix",
-    "modal_analysis",
-    "modal_sweep",
-    "track_modes",
-]
+if TYPE_CHECKING:
+    from drivetrain.modal.analysis import ModalResult, ModalSweep, modal_analysis, modal_sweep
+    from drivetrain.modal.solve import eigh_generalized
+    from drivetrain.modal.tracking import mac_matrix, track_modes
 
-_LAZY = {"mac_matrix": "tracking", "track_modes": "tracking"}
+_SOURCES = {
+    "ModalResult": "analysis", "ModalSweep": "analysis", "modal_analysis": "analysis",
+    "modal_sweep": "analysis", "eigh_generalized": "solve", "mac_matrix": "tracking",
+    "track_modes": "tracking",
+}
 
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(f"drivetrain.modal.{_LAZY[name]}"), name)
-    raise AttributeError(f"module 'drivetrain.modal' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _SOURCES)

@@ -8,8 +8,24 @@ without a display), and :func:`save_figure` writes them byte-identically on ever
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from typing import TYPE_CHECKING
+
+from drivetrain._exports import lazy_exports
+
+if TYPE_CHECKING:
+    from drivetrain.plotting.campbell import campbell_figure
+    from drivetrain.plotting.conflict import conflict_map
+    from drivetrain.plotting.interactive import (
+        campbell_interactive,
+        conflict_map_interactive,
+        pareto_interactive,
+        sensitivity_bars_interactive,
+    )
+    from drivetrain.plotting.orders import order_cuts_figure, order_map_figure
+    from drivetrain.plotting.pareto import pareto_figure
+    from drivetrain.plotting.save import figure_bytes, plotly_html, save_figure, save_plotly_html
+    from drivetrain.plotting.sensitivity import sensitivity_bars
+
 
 _EXPORTS = {
     "campbell_figure": "campbell",
@@ -28,15 +44,4 @@ _EXPORTS = {
     "sensitivity_bars_interactive": "interactive",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        module = importlib.import_module(f"drivetrain.plotting.{_EXPORTS[name]}")
-        return getattr(module, name)
-    raise AttributeError(f"module 'drivetrain.plotting' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS)

@@ -1,6 +1,8 @@
 """Forced response: the steady oscillation amplitude of every shaft over engine speed, per order
 and gear, and its exact sensitivities to every stiffness, inertia and damping parameter.
 
+Examples
+--------
 >>> from drivetrain.vehicles import load_vehicle
 >>> from drivetrain.response import forced_response
 >>> res = forced_response(load_vehicle("reference-6cyl"), 5, orders=1.5, damping="zeta=0.05",

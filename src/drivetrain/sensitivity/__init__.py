@@ -8,8 +8,27 @@ builds on :mod:`drivetrain.modal`; the energy fractions themselves live in
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from typing import TYPE_CHECKING
+
+from drivetrain._exports import lazy_exports
+
+if TYPE_CHECKING:
+    from drivetrain.sensitivity.coefficients import energy_fractions
+    from drivetrain.sensitivity.fitting import (
+        FitResult,
+        FrequencyTarget,
+        calibrate,
+        required_variation,
+    )
+    from drivetrain.sensitivity.prediction import (
+        Prediction,
+        compare_variation,
+        predict_frequencies,
+        relative_changes,
+    )
+    from drivetrain.sensitivity.spec import CalibrationSpec, load_calibration_spec, run_calibration
+    from drivetrain.sensitivity.updating import ModelUpdate, update_model
+
 
 _EXPORTS = {
     "energy_fractions": "coefficients",
@@ -28,15 +47,4 @@ _EXPORTS = {
     "update_model": "updating",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        module = importlib.import_module(f"drivetrain.sensitivity.{_EXPORTS[name]}")
-        return getattr(module, name)
-    raise AttributeError(f"module 'drivetrain.sensitivity' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _EXPORTS)

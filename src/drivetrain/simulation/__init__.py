@@ -8,8 +8,9 @@ what is driven (:class:`TipIn`, :class:`SteadyPeriodic`), a solver integrates
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from drivetrain._exports import lazy_exports
 
 _WHERE = {
     "CompiledSolver": "solvers", "DrivetrainModel": "model", "ScipySolver": "solvers",
@@ -35,33 +36,4 @@ if TYPE_CHECKING:
     from drivetrain.simulation.torque import TorqueInput
 
 
-def __getattr__(name: str) -> Any:
-    if name in _WHERE:
-        value = getattr(import_module(f"drivetrain.simulation.{_WHERE[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'drivetrain.simulation' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
-
-
-__all__ = [
-    "CompiledSolver",
-    "DrivetrainModel",
-    "GearShift",
-    "Launch",
-    "Phase",
-    "PrescribedMotion",
-    "ScipySolver",
-    "SimulationResult",
-    "SteadyPeriodic",
-    "SteadyState",
-    "TipIn",
-    "TipOut",
-    "TorqueInput",
-    "simulate",
-    "simulate_phases",
-    "steady_state",
-]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _WHERE)
