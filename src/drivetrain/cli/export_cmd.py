@@ -123,8 +123,8 @@ def fmu(
     [brakes]) and clutch_engagement [1] (with an active clutch); outputs engine_speed,
     wheel_speed [rad/s], vehicle_speed [m/s], vehicle_acceleration [m/s^2], NAME.torque [N*m]
     and NAME.twist [rad] of every spring; parameters: every inertia, stiffness and damping and
-    initial_vehicle_speed [m/s]. The FMU runs in the importing tool's Python, which needs
-    drivetrain installed (FMPy from such a Python works). Example:
+    initial_vehicle_speed [m/s]. The FMU runs in the importing tool's Python, which needs the
+    package installed (FMPy from such a Python works). Example:
 
     \b
     drivetrain export fmu --gear 1 --nonlinear c6 -o car.fmu

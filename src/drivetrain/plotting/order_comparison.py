@@ -58,7 +58,7 @@ def order_comparison_figure(result: OrderComparison, ax: Any = None) -> Any:
                 top.plot([pr, mr], [pa, ma], color="0.4", lw=0.8, ls=":")
                 top.annotate(f"{mr - pr:+.0f} rpm, {100 * (ma / pa - 1):+.1f} %",
                              (mr, ma), textcoords="offset points", xytext=(4, 6), fontsize=8)
-        top.set_ylabel(f"{a['element']} torque, order {a['order_label']} [N m]")
+        top.set_ylabel(f"{a['element']} torque, order {a['order_label']} [N*m]")
         top.set_title(f"{a['vehicle']}, gear {a['gear']}: measured against predicted "
                       f"({a['revs']:g} revs windows)")
         legend_outside(top, "below", ncols=2)
