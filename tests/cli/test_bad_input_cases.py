@@ -166,6 +166,7 @@ def test_a_brake_on_the_crankshaft_is_refused(tmp_path):
     assert "j9" in line  # the rims it could name
 
 
+@pytest.mark.slow
 def test_make_measurement_never_replaces_a_file(tmp_path):
     script = ROOT / "examples" / "data" / "make_measurement.py"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}

@@ -57,6 +57,7 @@ def test_json_recovers_the_hidden_changes(tipin, tmp_path):
                                                "calibration.png", "modification.txt"}
 
 
+@pytest.mark.slow
 def test_quick_fit_of_one_factor_on_a_window(tipin):
     result = runner.invoke(app, ["calibrate", "--measurement", str(tipin), "--channel",
                                  "acceleration", "-p", "c7+c8", "--window", "0.9:1.6",
@@ -189,6 +190,7 @@ def test_modes_only_needs_modes(tipin):
     _one_line_error(result, "--modes-only")
 
 
+@pytest.mark.slow
 def test_make_tipin_is_deterministic_and_never_replaces_a_file(tipin, tmp_path):
     def run(folder):
         return subprocess.run([sys.executable, str(SCRIPT), str(folder)], capture_output=True,

@@ -23,9 +23,10 @@ SERVER_COMMANDS = {"explore"}  # serve until Ctrl-C: run until the page answers,
 # bootstrap): the full run executes them as printed, the quick loop has their in-process
 # tests (tests/cli/test_drivability_commands.py, test_identify_cli.py, test_orders_command.py,
 # tests/sweep, tests/methodology, tests/explore)
-QUICK_LOOP_SKIPS = {("simulate", "steady"), ("simulate", "compare"), ("simulate", "tip-out"),
-                    ("simulate", "launch"), ("simulate", "shift"), ("identify",), ("campbell",),
-                    ("sweep",), ("sensitivity",), ("orders",), ("explore",)}
+QUICK_LOOP_SKIPS = {("simulate", "steady"), ("simulate", "tip-in"), ("simulate", "compare"),
+                    ("simulate", "tip-out"), ("simulate", "launch"), ("simulate", "shift"),
+                    ("identify",), ("campbell",), ("sweep",), ("sensitivity",), ("orders",),
+                    ("explore",)}
 
 
 def readme_commands(text: str) -> list[str]:

@@ -338,6 +338,7 @@ def test_force_on_the_command_line_keeps_the_other_files(tmp_path):
     assert "notes.txt" not in marker["files"]
 
 
+@pytest.mark.slow
 def test_ctrl_c_prints_one_line_and_writes_nothing(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "drivetrain", "study", "--no-simulate",
                              "--format", "svg", "-o", "report"], cwd=tmp_path,

@@ -105,6 +105,7 @@ for fmt in ("svg", "pdf", "png"):
 """
 
 
+@pytest.mark.slow
 def test_figure_bytes_are_the_same_in_another_process(sens):
     fig = sensitivity_bars(sens, "stiffness")
     here = [hashlib.sha256(figure_bytes(fig, fmt)).hexdigest() for fmt in ("svg", "pdf", "png")]

@@ -16,6 +16,7 @@ from drivetrain.vehicles import load_vehicle
 CAR = load_vehicle("reference-6cyl")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rpm", [690.0, 1000.0])
 def test_modal_chain_against_time_integration(rpm):
     order, amp, zeta = 1.5, 100.0, 0.05

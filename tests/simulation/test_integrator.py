@@ -78,6 +78,7 @@ def test_fast_periodic_table_steps_end_on_knots(vehicle):
     assert np.max(np.abs(out.y[:, m:] - ref.y[:, m:])) < 1e-7 * speeds  # 10 x rtol
 
 
+@pytest.mark.slow
 def test_callable_torque_is_coupled_consistently(vehicle):
     """T(t, omega) with a speed-dependent part: the compiled co-simulation agrees with scipy,
     which evaluates the callable exactly at every stage."""

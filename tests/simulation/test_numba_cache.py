@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import drivetrain
 from drivetrain import _numba_cache as nc
 
@@ -94,6 +96,7 @@ def _probe(src: Path, cache: Path) -> tuple[int, str]:
     return int(hits), where
 
 
+@pytest.mark.slow
 def test_a_reinstall_finds_the_cache_and_an_edit_recompiles(tmp_path):
     cache = tmp_path / "numba-cache"
     first = _copy_package(tmp_path / "install-1")

@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 
+import pytest
 from rich.console import Console
 
 from drivetrain import progress as pg
@@ -91,6 +92,7 @@ def _probe(cache: str) -> list[str]:
     return out.stdout.splitlines()
 
 
+@pytest.mark.slow
 def test_the_notice_shows_while_compiling_and_not_once_cached(tmp_path):
     cold = _probe(str(tmp_path))
     assert cold[0] == "['probe']"

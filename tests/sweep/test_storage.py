@@ -65,6 +65,7 @@ def test_resume_refuses_another_spec(tmp_path):
         run(modal_spec(samples=2000, chunk=1000), store=store)
 
 
+@pytest.mark.slow
 def test_failed_sample_is_recorded_and_the_sweep_continues(tmp_path, monkeypatch):
     """A kernel failure in a block (here forced for variants with c4 above 1.15 x nominal)
     fails only those samples, with the message; every other sample equals the clean run."""

@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -134,6 +135,7 @@ def test_the_fork_servers_warm_up_runs_without_error():
     _warm.warm()
 
 
+@pytest.mark.slow
 def test_spawn_fallback_pool_equals_this_process(monkeypatch):
     # platforms without a fork server (Windows) spawn every worker
     monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
