@@ -20,11 +20,11 @@ The file is written beside its place and linked into it (no half-written file).
 
 from __future__ import annotations
 
-import contextlib
-import os
 import sys
-import tempfile
 from pathlib import Path
+
+from _write_once import main as run_command_line
+from _write_once import write_once
 
 NAME = "runup-model.csv"
 HIDDEN = "c2 *= 0.85"  # the change the comparison should find
@@ -48,57 +48,19 @@ def text() -> str:
 
 
 def write(folder: Path) -> Path | None:
-    """Write ``folder/runup-model.csv``; ``None`` if it is up to date.
+    """Write ``folder/runup-model.csv``; ``None`` if it already holds the same text.
 
     Raises
     ------
     FileExistsError
-        If a file of that name holds other data (nothing is written).
+        If a file of that name holds other data (it is kept and nothing is written).
     """
-    path = folder / NAME
-    if path.exists() and not path.is_file():
-        raise FileExistsError(f"{path} exists and is not a file: nothing is written")
-    data = text().encode("utf-8")
-    if path.is_file() and path.read_bytes() == data:
-        return None
-    if path.exists() or path.is_symlink():
-        raise FileExistsError(f"{path} exists and holds other data: it is kept and nothing is "
-                              "written; give another folder (python examples/data/"
-                              "make_model_runup.py FOLDER)")
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{NAME}.", suffix=".tmp", dir=folder)
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(data)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        os.link(tmp, path)  # fails if path appeared meanwhile: never clobbers
-    except FileExistsError:
-        raise FileExistsError(f"{path} appeared while writing; it was kept") from None
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-    return path
+    return write_once(folder, NAME, text().encode("utf-8"), "make_model_runup.py")
 
 
 def main(argv: list[str]) -> int:
     """Command line: ``[FOLDER]``; one line and exit code 2 on bad use or a refusal."""
-    if len(argv) > 1 or (argv and argv[0].startswith("-")):
-        print(f"error: unexpected argument(s) {' '.join(argv)!r}; usage: python "
-              "examples/data/make_model_runup.py [FOLDER]", file=sys.stderr)
-        return 2
-    folder = Path(argv[0]) if argv else Path.cwd()
-    if folder.exists() and not folder.is_dir():
-        print(f"error: {folder} is a file, not a folder", file=sys.stderr)
-        return 2
-    try:
-        written = write(folder)
-    except FileExistsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"wrote {written}" if written else f"up to date: {folder / NAME}")
-    return 0
+    return run_command_line(argv, "make_model_runup.py", NAME, write)
 
 
 if __name__ == "__main__":

@@ -20,13 +20,12 @@ date"), any other refuses the run with one line (exit 2).
 
 from __future__ import annotations
 
-import contextlib
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
+from _write_once import main as run_command_line
+from _write_once import write_once
 
 HIDDEN_CHANGE = "c7*=1.3, c8*=1.3, c4.damping*=0.7"
 LOGGER_LEAD = 0.3  # s: measured time = simulation time + LOGGER_LEAD
@@ -55,53 +54,20 @@ def text() -> str:
     return "time [s],acceleration [m/s^2],sideshaft_torque [N*m]\n" + rows
 
 
-def write(folder: Path) -> bool:
-    """Write ``folder/tipin.csv``; ``False`` if it already holds the same text.
+def write(folder: Path) -> Path | None:
+    """Write ``folder/tipin.csv``; ``None`` if it already holds the same text.
 
     Raises
     ------
     FileExistsError
-        If a tipin.csv with other content exists (it is kept).
+        If a file of that name holds other data (it is kept and nothing is written).
     """
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "tipin.csv"
-    content = text().encode("utf-8")
-    if path.exists() or path.is_symlink():
-        if path.is_file() and path.read_bytes() == content:
-            return False
-        raise FileExistsError(f"{path} exists and holds other data: it is kept and nothing is "
-                              "written; give another folder")
-    fd, tmp = tempfile.mkstemp(prefix=".tipin.csv.", suffix=".tmp", dir=folder)
-    with os.fdopen(fd, "wb") as handle:
-        handle.write(content)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        os.link(tmp, path)  # fails if path appeared meanwhile: never clobbers
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-    return True
+    return write_once(folder, "tipin.csv", text().encode("utf-8"), "make_tipin.py")
 
 
 def main(argv: list[str]) -> int:
     """Command line: ``[FOLDER]``; one line and exit code 2 on bad use or a refusal."""
-    if len(argv) > 1 or (argv and argv[0].startswith("-")):
-        print(f"error: unexpected argument(s) {' '.join(argv)!r}; usage: python "
-              "examples/data/make_tipin.py [FOLDER]", file=sys.stderr)
-        return 2
-    folder = Path(argv[0]) if argv else Path.cwd()
-    if folder.exists() and not folder.is_dir():
-        print(f"error: {folder} is a file, not a folder", file=sys.stderr)
-        return 2
-    try:
-        written = write(folder)
-    except FileExistsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"{'wrote' if written else 'up to date:'} {folder / 'tipin.csv'}")
-    return 0
+    return run_command_line(argv, "make_tipin.py", "tipin.csv", write)
 
 
 if __name__ == "__main__":

@@ -206,7 +206,9 @@ def _normalise_groups(vehicle: Vehicle, parameters: Groups) -> list[tuple[str, .
     return groups
 
 
-def _scaled(vehicle: Vehicle, groups: list[tuple[str, ...]], x: np.ndarray) -> Vehicle:
+def scale_groups(vehicle: Vehicle, groups: Sequence[tuple[str, ...]], x: np.ndarray) -> Vehicle:
+    """``vehicle`` with every parameter of group ``g`` multiplied by ``exp(x[g])`` (a per-gear
+    tuple entry by entry): the parametrisation of the calibrations, in log factors."""
     values: dict[str, Any] = {}
     for group, log_factor in zip(groups, x, strict=True):
         factor = math.exp(float(log_factor))
@@ -241,7 +243,7 @@ class _Problem:
         key = np.asarray(x, dtype=float).tobytes()
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1], self._cache[2]
-        base = _scaled(self.vehicle, self.groups, x)
+        base = scale_groups(self.vehicle, self.groups, x)
         freqs = np.empty(len(self.targets))
         jac = np.zeros((len(self.targets), len(self.groups)))
         for t, target in enumerate(self.targets):
@@ -267,7 +269,7 @@ class _Problem:
             # multiplicative and copying assignments of modification expressions
             shifted = x.copy()
             shifted[g] += step
-            other = _scaled(self.vehicle, self.groups, shifted)
+            other = scale_groups(self.vehicle, self.groups, shifted)
             if target.modification:
                 other = other.modify(target.modification)
             chain = (np.log(_element_values(other, target.gear, names)) - element) / step
@@ -307,7 +309,7 @@ def _solve(vehicle: Vehicle, targets: Sequence[FrequencyTarget], groups: list[tu
                              max_nfev=200)
     x = solution.x
     achieved, _ = problem.evaluate(x)
-    fitted = _scaled(vehicle, groups, x)
+    fitted = scale_groups(vehicle, groups, x)
     errors = np.abs(achieved - target_hz)
     success = bool(np.all(errors <= tolerance * target_hz))
     # a group whose factor sits on a bound is what stops a fit short of its targets

@@ -45,6 +45,7 @@ import xarray as xr
 
 from drivetrain.errors import ParameterError
 from drivetrain.results import DatasetResult
+from drivetrain.sensitivity.fitting import scale_groups
 
 if TYPE_CHECKING:
     from drivetrain.io.measurements import Channel
@@ -100,17 +101,6 @@ def _groups(vehicle: Vehicle, parameters: Sequence[str | Sequence[str]]
     if not groups:
         raise ParameterError("no parameters to fit", key="parameters")
     return groups
-
-
-def _scaled(vehicle: Vehicle, groups: Sequence[tuple[str, ...]], x: np.ndarray) -> Vehicle:
-    values: dict[str, Any] = {}
-    for group, log_factor in zip(groups, x, strict=True):
-        factor = math.exp(float(log_factor))
-        for name in group:
-            value = vehicle.get(name)
-            values[name] = (tuple(v * factor for v in value) if isinstance(value, tuple)
-                            else value * factor)
-    return vehicle.with_values(values)
 
 
 def _select(ds: xr.Dataset, variable: str) -> tuple[np.ndarray, str]:
@@ -312,7 +302,7 @@ class ModelUpdate(DatasetResult):
     def apply(self, vehicle: Vehicle) -> Vehicle:
         """``vehicle`` (the prior) with the fitted factors applied."""
         groups = [tuple(label.split("+")) for label in self.factors]
-        return _scaled(vehicle, groups, np.log(list(self.factors.values())))
+        return scale_groups(vehicle, groups, np.log(list(self.factors.values())))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (``drivetrain calibrate --measurement ... --json``)."""
@@ -555,7 +545,7 @@ def update_model(
     def signal(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, Any]:
         key = np.asarray(x, dtype=float).tobytes()
         if key not in cache:
-            cache[key] = tip.run(_scaled(vehicle, groups, x))
+            cache[key] = tip.run(scale_groups(vehicle, groups, x))
         return cache[key]
 
     targets = list(modes or [])
