@@ -396,6 +396,30 @@ def test_the_between_process_cache_round_trips_and_survives_damage(tmp_path, mon
             != loader._disk_cache_file(REFERENCE, raw.replace(b"844.4", b"844.5")))
 
 
+def test_two_environments_keep_their_own_cache_entries(tmp_path, monkeypatch):
+    # a second venv (other pint or pydantic) sharing the user cache neither reads the first's
+    # entry nor deletes it: each keeps its slot (concurrent runs evicted each other before)
+    from importlib import metadata
+
+    from drivetrain.vehicles import loader
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(loader, "_PARSED", {})
+    load_vehicle("reference-6cyl")
+    real = metadata.version
+    monkeypatch.setattr(loader.metadata, "version",
+                        lambda dist: "0.0.0" if dist == "pint" else real(dist))
+    monkeypatch.setattr(loader, "_PARSED", {})
+    load_vehicle("reference-6cyl")
+    entries = sorted((tmp_path / "drivetrain" / "vehicles").glob("reference-6cyl-*.pickle"))
+    assert len(entries) == 2
+    # an edit still replaces the entry of its own environment only
+    raw = REFERENCE.read_bytes()
+    assert (loader._disk_cache_file(REFERENCE, raw).name.rsplit("-", 1)[0]
+            == loader._disk_cache_file(REFERENCE, raw.replace(b"844.4", b"844.5")).name
+            .rsplit("-", 1)[0])
+
+
 # -- light imports ------------------------------------------------------------------------------
 def test_vehicles_and_modal_do_not_import_heavy_libraries():
     code = ("import sys, drivetrain.vehicles, drivetrain.modal\n"

@@ -73,7 +73,10 @@ def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
                 versions.append("")
         digest.update("|".join(versions).encode())
         root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        where = hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:8]
+        # the path and the environment (Python, pydantic, pint) name the entry's slot: an edit
+        # replaces the slot's entry, another environment (a second venv) keeps its own
+        where = hashlib.sha256(str(path.resolve()).encode() + b"\0"
+                               + "|".join(versions).encode()).hexdigest()[:8]
         name = f"{path.stem}-{where}-{digest.hexdigest()[:24]}.pickle"
         return root / "drivetrain" / "vehicles" / name
     except OSError:
@@ -81,13 +84,14 @@ def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
 
 
 def _store(cache: Path, vehicle: Vehicle) -> None:
-    """Write the cache entry atomically and remove the older entries of the same file (written
-    by this function: same folder, ``<stem>-<hash of the path>-<digest>.pickle``)."""
+    """Write the cache entry atomically and remove the older entries of the same file in the same
+    environment (written by this function: same folder, ``<stem>-<hash of the path and the
+    versions>-<digest>.pickle``); the entries of other environments are kept."""
     from drivetrain.io.atomic import atomic_write_bytes
 
     try:
         atomic_write_bytes(cache, pickle.dumps(vehicle, protocol=pickle.HIGHEST_PROTOCOL))
-        prefix = cache.name.rsplit("-", 1)[0]  # <stem>-<hash of the path>
+        prefix = cache.name.rsplit("-", 1)[0]  # <stem>-<hash of the path and the versions>
         for old in cache.parent.glob(f"{prefix}-*.pickle"):
             if old != cache and len(old.name) == len(cache.name):
                 old.unlink(missing_ok=True)
