@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import re
 import sys
 from collections.abc import Iterator, Mapping
@@ -84,6 +85,29 @@ def flag_quantity(text: str, unit: str, flag: str, *, bare: str | None = None,
     if bare is not None and _NUMBER.match(text):
         text = f"{text.strip()} {bare}"
     return parse_quantity(text, unit, key=flag, positive=positive)
+
+
+def flag_interval(text: str | None, flag: str, unit: str, example: str, *,
+                  names: tuple[str, str] = ("START", "END"),
+                  nonnegative: bool = False) -> tuple[float, float] | None:
+    """``"LO:HI"`` of ``flag`` as two finite floats with ``LO < HI`` (and ``LO >= 0`` when
+    ``nonnegative``); ``None`` for no flag. A malformed text or order is a
+    :class:`~drivetrain.errors.ParameterError` naming the flag."""
+    if text is None:
+        return None
+    lo_name, hi_name = names
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ParameterError(f"write it as {lo_name}:{hi_name}", key=flag, value=text,
+                             expected=f"{unit}, e.g. {example}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi or (nonnegative and lo < 0):
+        rule = f"0 <= {lo_name} < {hi_name}" if nonnegative else f"{lo_name} < {hi_name}"
+        raise ParameterError(f"needs {rule}", key=flag, value=text, expected=unit)
+    return lo, hi
 
 
 @contextlib.contextmanager

@@ -15,6 +15,7 @@ from drivetrain.cli._common import (
     check_gear_flag,
     console,
     err_console,
+    flag_interval,
     flag_quantity,
     print_json,
     user_errors,
@@ -26,22 +27,6 @@ if TYPE_CHECKING:
     from drivetrain.sensitivity.updating import ModelUpdate
 
 __all__ = ["calibrate_measured"]
-
-
-def _window(text: str | None) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    parts = text.split(":")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        lo, hi = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise ParameterError("write it as START:END", key="--window", value=text,
-                             expected="s, e.g. 0.4:3") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise ParameterError("needs START < END", key="--window", value=text, expected="s")
-    return lo, hi
 
 
 def _mode_targets(path: Path) -> list:
@@ -85,7 +70,7 @@ def calibrate_measured(*, vehicle: str, measurement: Path, channel: str | None, 
             raise ParameterError("must be above 1", key="--max-factor", value=max_factor)
         if not (math.isfinite(t_tip) and t_tip > 0.0):
             raise ParameterError("must be positive", key="--t-tip", value=t_tip, expected="s")
-        lohi = _window(window)
+        lohi = flag_interval(window, "--window", "s", "0.4:3")
         if modes_only and modes is None:
             raise ParameterError("needs --modes", key="--modes-only")
         targets = None if modes is None else _mode_targets(modes)

@@ -4,13 +4,19 @@ decay) by the matrix pencil, with bootstrap confidence intervals and a stabilisa
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from drivetrain.cli._common import ForceOpt, check_out_dir, console, print_json, user_errors
+from drivetrain.cli._common import (
+    ForceOpt,
+    check_out_dir,
+    console,
+    flag_interval,
+    print_json,
+    user_errors,
+)
 from drivetrain.errors import ParameterError
 
 if TYPE_CHECKING:
@@ -19,22 +25,6 @@ if TYPE_CHECKING:
 
 def register(app: typer.Typer) -> None:
     app.command("identify")(identify)
-
-
-def _band(text: str | None) -> tuple[float, float] | None:
-    if text is None:
-        return None
-    parts = text.split(":")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        lo, hi = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise ParameterError("write it as LO:HI", key="--band", value=text,
-                             expected="Hz, e.g. 1:20") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or lo >= hi:
-        raise ParameterError("needs 0 <= LO < HI", key="--band", value=text, expected="Hz")
-    return lo, hi
 
 
 def identify(
@@ -72,7 +62,7 @@ def identify(
     from drivetrain.io.measurements import load_measurement
 
     with user_errors():
-        lohi = _band(band)
+        lohi = flag_interval(band, "--band", "Hz", "1:20", names=("LO", "HI"), nonnegative=True)
         if bootstrap < 0:
             raise ParameterError("must be >= 0", key="--bootstrap", value=bootstrap)
         channels = load_measurement(file)
