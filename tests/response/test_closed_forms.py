@@ -272,3 +272,18 @@ def test_compiled_solve_equals_numpy():
         f = np.exp(1j * w / 50.0)
         np.testing.assert_allclose(system.solve(w, f), system.solve(w, f, backend="numpy"),
                                    rtol=1e-9, atol=1e-18)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0.0, 2.0 * math.pi), st.floats(1e-3, 1e3), st.sampled_from(["numba", "numpy"]))
+def test_superposition_finds_a_flat_extreme(shift, size, backend):
+    # s = cos p + cos(2 p)/4 = c^2/2 + c - 1/4 with c = cos p, p = 1.5 theta: increasing in c,
+    # so max s = 5/4 (c = 1) and min s = -3/4 (c = -1), peak-to-peak exactly 2. At the minimum
+    # s'' = s''' = 0 (s = -3/4 + (p - pi)^4 / 8 + ...): Newton on s' = 0 overshoots there and
+    # the sample nearest the minimum is off by up to (h/2)^4/8 ~ 1e-5 of the amplitude. The
+    # shift moves the extremes across the sampling grid; the 4.5th order is absent (0).
+    x = size * np.array([np.exp(1.5j * shift), 0.25 * np.exp(3j * shift), 0.0])
+    got = float(peak_to_peak(x, [1.5, 3.0, 4.5], backend=backend))
+    # the polish gains ~ (2/3)^4 in position per step at a quartic extreme: 1e-9 after 6 steps
+    assert got == pytest.approx(2.0 * size, rel=1e-9)
+    assert got <= 2.0 * size * (1 + 1e-15)  # a value of the signal: never beyond the extreme

@@ -16,6 +16,8 @@ requested springs. ``peak_to_peak_kernel``: the extremes of superposed orders.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -729,11 +731,16 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
        the minima likewise: two peaks of almost equal height are both polished, not only the
        higher sample. Columns are scanned for other extremes only where a sample within the
        bound lies more than one spacing from the extreme sample.
-    3. Each candidate is polished by ``newton`` Newton steps on ``s'(theta) = 0``, vectorised
-       over the candidates, the rotation ``e^{i base (theta_j + delta)}`` from the table
-       ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation` (no sine or cosine); a step
-       that would carry ``|delta|`` beyond ``h`` has left the basin and ends the polish. A
-       polished value replaces the extreme sample only if it is more extreme.
+    3. Each candidate is polished by up to ``newton`` safeguarded Newton steps on
+       ``s'(theta) = 0``, vectorised over the candidates, the rotation
+       ``e^{i base (theta_j + delta)}`` from the table ``cos_b``/``sin_b`` (shape ``(N,)``)
+       and :func:`_rotation` (no sine or cosine; ``|base delta| <= 2 pi / N``): the offset
+       stays within ``|delta| <= h``, a trial is kept only if its value is more extreme
+       (otherwise the step is halved), and where ``s''`` has the wrong sign the step goes
+       ``h/2`` uphill. The value is a value of the signal, never less extreme than the
+       sample; flat extremes (``s''`` near 0, where plain Newton overshoots) converge too. The
+       polish of a block ends early once no step promises a gain ``|s'| |step|`` above
+       ``1e-16 sum_i |X_i|`` (the round-off of the value).
 
     Reference: :func:`drivetrain.response.harmonic.peak_to_peak` with ``backend="numpy"``.
     """
@@ -749,6 +756,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     hi = np.empty(blk)
     lo = np.empty(blk)
     bound = np.empty(blk)
+    size = np.empty(blk)  # sum_i |X_i|: the scale of the signal
     # sample indices and "far" counts as floats (exact for these small integers): with int64 or
     # bool lanes beside the float ones the selects become conditional stores and the loops
     # over columns run scalar (2-4x slower in a micro-benchmark here)
@@ -762,7 +770,13 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     cre = np.empty((n_k, cap))
     cim = np.empty((n_k, cap))
     delta = np.empty(cap)
-    active = np.empty(cap)
+    trial = np.empty(cap)
+    scale = np.empty(cap)
+    sgn = np.empty(cap)
+    tiny = np.empty(cap)
+    val = np.empty(cap)
+    d1 = np.empty(cap)
+    d2 = np.empty(cap)
     gr = np.empty(cap)
     gi = np.empty(cap)
     zr = np.empty(cap)
@@ -773,6 +787,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     s1 = np.empty(cap)
     s2 = np.empty(cap)
     h2 = spacing * spacing / 8.0
+    half = 0.5 * spacing
     for p0 in range(0, n_p, blk):
         nb = min(blk, n_p - p0)
         for i in range(n_k):  # the block's columns, contiguous
@@ -785,10 +800,13 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
             ihi[q] = 0.0
             ilo[q] = 0.0
             bound[q] = 0.0
+            size[q] = 0.0
         for i in range(n_k):
             ki2 = k[i] * k[i] * h2
             for q in range(nb):
-                bound[q] += ki2 * np.sqrt(rb[i, q] * rb[i, q] + ib[i, q] * ib[i, q])
+                a = np.sqrt(rb[i, q] * rb[i, q] + ib[i, q] * ib[i, q])
+                bound[q] += ki2 * a
+                size[q] += a
         for j in range(n):
             sj_ = samples[j]
             for q in range(nb):
@@ -849,29 +867,49 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 cim[i, c] = ib[i, row[c]]
         for c in range(m):  # the start rotations gathered once, outside the vectorised loops
             delta[c] = 0.0
-            active[c] = 1.0
+            scale[c] = 1.0
+            sgn[c] = 1.0 if sign[c] else -1.0
+            tiny[c] = 1e-16 * size[row[c]]
             gr[c] = cos_b[start[c]]
             gi[c] = sin_b[start[c]]
-        for it in range(newton + 1):
-            for c in range(m):
-                rc, rs = _rotation(base * delta[c])
+            zr[c] = gr[c]
+            zi[c] = gi[c]
+        _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
+        for c in range(m):  # maxima of sg s: the minima of s are maxima of -s
+            val[c] = sgn[c] * s0[c]
+            d1[c] = sgn[c] * s1[c]
+            d2[c] = sgn[c] * s2[c]
+        for _ in range(newton):
+            moving = 0.0
+            for c in range(m):  # float selects, no branch: it vectorises
+                g2 = d2[c]
+                concave = g2 < 0.0
+                step = -d1[c] / (g2 if concave else -1.0)
+                step = step if concave else math.copysign(half, d1[c])
+                tr = min(max(delta[c] + scale[c] * step, -spacing), spacing)
+                # the gain the step promises, |s'| |step|, above round-off of the value
+                moving += 1.0 if abs(d1[c] * (tr - delta[c])) > tiny[c] else 0.0
+                trial[c] = tr
+                rc, rs = _rotation(base * tr)
                 zr[c] = gr[c] * rc - gi[c] * rs
                 zi[c] = gr[c] * rs + gi[c] * rc
-            _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
-            if it == newton:
+            if moving == 0.0:  # no candidate can gain more than round-off
                 break
-            for c in range(m):  # float flags and selects, no branch: it vectorises
-                d2 = s2[c]
-                step = s1[c] / (d2 if d2 != 0.0 else 1.0)
-                go = (active[c] != 0.0) & (d2 != 0.0) & (abs(delta[c] - step) < spacing)
-                delta[c] -= step if go else 0.0
-                active[c] = 1.0 if go else 0.0
+            _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
+            for c in range(m):  # a trial is kept only if it is more extreme, else halved
+                v = sgn[c] * s0[c]
+                better = v >= val[c]
+                delta[c] = trial[c] if better else delta[c]
+                val[c] = v if better else val[c]
+                d1[c] = sgn[c] * s1[c] if better else d1[c]
+                d2[c] = sgn[c] * s2[c] if better else d2[c]
+                scale[c] = 1.0 if better else 0.5 * scale[c]
         for c in range(m):
             q = row[c]
             if sign[c]:
-                hi[q] = max(hi[q], s0[c])
+                hi[q] = max(hi[q], val[c])
             else:
-                lo[q] = min(lo[q], s0[c])
+                lo[q] = min(lo[q], -val[c])
         for q in range(nb):
             out[p0 + q] = hi[q] - lo[q]
     return out

@@ -205,17 +205,20 @@ def _period(orders: Sequence[float]) -> float:
 
 
 def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 16,
-                 newton: int = 3, backend: str = "numba") -> np.ndarray:
+                 newton: int = 6, backend: str = "numba") -> np.ndarray:
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
     (compiled kernel; the numpy reference with ``backend="numpy"``).
 
     The signal is sampled at ``per_period`` points per period of the highest order (spacing
     ``h``). Every local maximum of the samples within ``h^2/8 sum k^2 |X_k|`` of the largest
     (the bound of ``max s - max_j s(theta_j)``: the maximum lies within ``h/2`` of a sample and
-    ``|s''| <= sum k^2 |X_k|``), and every such local minimum, is polished by ``newton`` Newton
-    steps on ``s'(theta) = 0`` (``s' = sum Re(i k X_k e^{i k theta})``,
-    ``s'' = -sum Re(k^2 X_k e^{i k theta})``): the extremes are exact, not sampled, even where
-    two peaks of the signal are almost equally high.
+    ``|s''| <= sum k^2 |X_k|``), and every such local minimum, is polished by ``newton``
+    safeguarded Newton steps on ``s'(theta) = 0`` (``s' = sum Re(i k X_k e^{i k theta})``,
+    ``s'' = -sum Re(k^2 X_k e^{i k theta})``), kept within one spacing of the sample: a step is
+    taken only if it makes the value more extreme, otherwise it is halved; where ``s''`` has
+    the wrong sign the step goes half a spacing uphill. The value is therefore always a value
+    of the signal and never less extreme than the sample, and flat extremes (``s''`` near 0,
+    where plain Newton overshoots) are found too, not only regular ones.
 
     Parameters
     ----------
@@ -261,20 +264,30 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     top = (sig >= before) & (sig > after) & (sig >= (hi - bound)[:, None])
     bottom = (sig <= before) & (sig < after) & (sig <= (lo + bound)[:, None])
     rows, cols = np.nonzero(top | bottom)
-    is_top = top[rows, cols]
+    sg = np.where(top[rows, cols], 1.0, -1.0)  # the maxima of sg s are sought
     x = flat[rows]
     th = theta[cols]
+
+    def derivatives(delta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``sg s``, ``sg s'``, ``sg s''`` at ``theta_j + delta``."""
+        e = x * np.exp(1j * np.outer(th + delta, k))  # (C, K)
+        return (sg * np.real(e.sum(axis=1)), -sg * np.imag(e @ k),
+                -sg * np.real(e @ k**2))
+
     delta = np.zeros(rows.size)
-    active = np.ones(rows.size, dtype=bool)
+    value, d1, d2 = derivatives(delta)
+    scale = np.ones(rows.size)
     for _ in range(newton):
-        e = np.exp(1j * np.outer(th + delta, k))  # (C, K)
-        d1 = np.real(np.sum(1j * k * x * e, axis=1))
-        d2 = -np.real(np.sum(k**2 * x * e, axis=1))
-        step = np.where(d2 != 0.0, d1 / np.where(d2 != 0.0, d2, 1.0), 0.0)
-        # a step carrying the offset beyond one sample spacing has left the basin: stop there
-        active &= (d2 != 0.0) & (np.abs(delta - step) < h)
-        delta = np.where(active, delta - step, delta)
-    value = np.real(np.sum(x * np.exp(1j * np.outer(th + delta, k)), axis=1))
+        step = np.where(d2 < 0.0, -d1 / np.where(d2 < 0.0, d2, -1.0), np.copysign(h / 2, d1))
+        trial = np.clip(delta + scale * step, -h, h)
+        v, t1, t2 = derivatives(trial)
+        better = v >= value
+        delta = np.where(better, trial, delta)
+        value = np.where(better, v, value)
+        d1 = np.where(better, t1, d1)
+        d2 = np.where(better, t2, d2)
+        scale = np.where(better, 1.0, 0.5 * scale)
+    is_top = sg > 0.0
     np.maximum.at(hi, rows[is_top], value[is_top])
-    np.minimum.at(lo, rows[~is_top], value[~is_top])
+    np.minimum.at(lo, rows[~is_top], -value[~is_top])
     return (hi - lo).reshape(phasors.shape[1:])
