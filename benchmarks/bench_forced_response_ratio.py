@@ -123,21 +123,21 @@ def stages(car, repeats: int) -> None:
     """Median process time of each stage of :func:`forced_response`, called one by one."""
     from drivetrain.response.damping import parse_damping
     from drivetrain.response.excitation import parse_excitation
-    from drivetrain.response.harmonic import evaluate, peak_to_peak, refine_peaks
+    from drivetrain.response.harmonic import output_fields, peak_to_peak_parts, refine_peaks
     from drivetrain.response.result import build_dataset
 
     model, exc = parse_damping(None), parse_excitation("100 N*m")
     full = forced_response(car, GEARS, orders=ORDERS, rpm=RPM).rpm
     systems = {g: chain_system(car, g, model) for g in GEARS}
-    results = {g: evaluate(s, ORDERS, full, exc) for g, s in systems.items()}
-    total = np.stack([r["stiffness_torque"] + r["damper_torque"] for r in results.values()], 1)
-    ptp = dict(zip(results, peak_to_peak(total, ORDERS), strict=True))
+    fields = output_fields(systems, ORDERS, full, exc)
+    parts_re, parts_im = fields["spring_torque_re"], fields["spring_torque_im"]
+    ptp = peak_to_peak_parts(parts_re, parts_im, ORDERS).transpose(0, 2, 1)
     work = {
         "systems": lambda: [chain_system(car, g, model) for g in GEARS],
         "refinement": lambda: [refine_peaks(s, ORDERS, RPM, exc) for s in systems.values()],
-        "solve + outputs": lambda: [evaluate(s, ORDERS, full, exc) for s in systems.values()],
-        "peak-to-peak": lambda: peak_to_peak(total, ORDERS),
-        "dataset": lambda: build_dataset(systems, results, ptp, ORDERS, full, RPM, exc, model,
+        "solve + outputs": lambda: output_fields(systems, ORDERS, full, exc),
+        "peak-to-peak": lambda: peak_to_peak_parts(parts_re, parts_im, ORDERS),
+        "dataset": lambda: build_dataset(systems, fields, ptp, ORDERS, full, RPM, exc, model,
                                          "chain"),
     }
     parts = []

@@ -25,7 +25,7 @@ def no_computation(monkeypatch):
         raise AssertionError("computation started before the input was checked")
 
     monkeypatch.setattr(api, "build_system", refuse)
-    monkeypatch.setattr(api, "evaluate", refuse)
+    monkeypatch.setattr(api, "output_fields", refuse)
 
 
 @pytest.mark.parametrize("rpm", ["nan:6000:10", "600:inf:10", "600:6000:nan", "-inf:0:1",

@@ -684,15 +684,15 @@ def _rotation(x: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
-def _signal_block(re: np.ndarray, im: np.ndarray, nb: int, k: np.ndarray,
+def _signal_block(re: np.ndarray, im: np.ndarray, c0: int, c1: int, k: np.ndarray,
                   mult: np.ndarray, zr: np.ndarray, zi: np.ndarray, pr: np.ndarray,
                   pi: np.ndarray, s0: np.ndarray, s1: np.ndarray, s2: np.ndarray) -> None:
     """``s``, ``s'`` and ``s''`` of ``s(theta) = sum_i Re(X_i e^{i k_i theta})`` for the
-    columns ``p0..p0+nb-1`` of ``re``, ``im`` (shape ``(K, P)``), each at its own crank angle,
+    columns ``c0..c1-1`` of ``re``, ``im`` (shape ``(K, P)``), each at its own crank angle,
     given as ``e^{i base theta} = zr + i zi``. The orders are ``k_i = mult_i base`` with
     ``mult`` ascending integers, so ``e^{i k_i theta}`` are powers ``pr + i pi`` of that one
     rotation (no sine or cosine); the row index is innermost (vectorised)."""
-    for q in range(nb):
+    for q in range(c0, c1):
         pr[q] = 1.0
         pi[q] = 0.0
         s0[q] = 0.0
@@ -701,13 +701,13 @@ def _signal_block(re: np.ndarray, im: np.ndarray, nb: int, k: np.ndarray,
     current = 0
     for i in range(k.size):
         while current < mult[i]:
-            for q in range(nb):
+            for q in range(c0, c1):
                 t = pr[q] * zr[q] - pi[q] * zi[q]
                 pi[q] = pr[q] * zi[q] + pi[q] * zr[q]
                 pr[q] = t
             current += 1
         ki = k[i]
-        for q in range(nb):
+        for q in range(c0, c1):
             xr = re[i, q] * pr[q] - im[i, q] * pi[q]  # Re(X e^{i k theta})
             xi = re[i, q] * pi[q] + im[i, q] * pr[q]
             s0[q] += xr
@@ -747,7 +747,7 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     n_k, n_p = re.shape
     n = cos_t.shape[1]
     out = np.empty(n_p)
-    blk = 128  # columns per block (x 48 samples for the reference: 49 kB); 4 % faster than 256
+    blk = 128  # columns per block (x 24 samples for the reference: 25 kB)
     cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
     acc = np.empty(blk)
     rb = np.empty((n_k, blk))
@@ -774,6 +774,9 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     scale = np.empty(cap)
     sgn = np.empty(cap)
     tiny = np.empty(cap)
+    gain = np.empty(cap)
+    sval = np.empty(cap)
+    chunk = 32  # candidates polished together (8 AVX2 vectors)
     val = np.empty(cap)
     d1 = np.empty(cap)
     d2 = np.empty(cap)
@@ -866,44 +869,64 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 cre[i, c] = rb[i, row[c]]
                 cim[i, c] = ib[i, row[c]]
         for c in range(m):  # the start rotations gathered once, outside the vectorised loops
-            delta[c] = 0.0
+            j0 = start[c]
+            q = row[c]
+            sg = 1.0 if sign[c] else -1.0
+            before = samples[j0 - 1 if j0 > 0 else n - 1, q]
+            here = samples[j0, q]
+            after = samples[j0 + 1 if j0 < n - 1 else 0, q]
+            # start at the vertex of the parabola through the three samples (|offset| <= h/2)
+            den = before - 2.0 * here + after
+            off = 0.5 * spacing * (before - after) / den if sg * den < 0.0 else 0.0
+            off = min(max(off, -half), half)
+            delta[c] = off
             scale[c] = 1.0
-            sgn[c] = 1.0 if sign[c] else -1.0
-            tiny[c] = 1e-16 * size[row[c]]
-            gr[c] = cos_b[start[c]]
-            gi[c] = sin_b[start[c]]
-            zr[c] = gr[c]
-            zi[c] = gi[c]
-        _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
-        for c in range(m):  # maxima of sg s: the minima of s are maxima of -s
-            val[c] = sgn[c] * s0[c]
-            d1[c] = sgn[c] * s1[c]
-            d2[c] = sgn[c] * s2[c]
-        for _ in range(newton):
-            moving = 0.0
-            for c in range(m):  # float selects, no branch: it vectorises
-                g2 = d2[c]
-                concave = g2 < 0.0
-                step = -d1[c] / (g2 if concave else -1.0)
-                step = step if concave else math.copysign(half, d1[c])
-                tr = min(max(delta[c] + scale[c] * step, -spacing), spacing)
-                # the gain the step promises, |s'| |step|, above round-off of the value
-                moving += 1.0 if abs(d1[c] * (tr - delta[c])) > tiny[c] else 0.0
-                trial[c] = tr
-                rc, rs = _rotation(base * tr)
-                zr[c] = gr[c] * rc - gi[c] * rs
-                zi[c] = gr[c] * rs + gi[c] * rc
-            if moving == 0.0:  # no candidate can gain more than round-off
-                break
-            _signal_block(cre, cim, m, k, mult, zr, zi, pr, pi, s0, s1, s2)
-            for c in range(m):  # a trial is kept only if it is more extreme, else halved
-                v = sgn[c] * s0[c]
-                better = v >= val[c]
-                delta[c] = trial[c] if better else delta[c]
-                val[c] = v if better else val[c]
-                d1[c] = sgn[c] * s1[c] if better else d1[c]
-                d2[c] = sgn[c] * s2[c] if better else d2[c]
-                scale[c] = 1.0 if better else 0.5 * scale[c]
+            sgn[c] = sg
+            sval[c] = sg * here
+            tiny[c] = 1e-16 * size[q]
+            gr[c] = cos_b[j0]
+            gi[c] = sin_b[j0]
+            rc, rs = _rotation(base * off)
+            zr[c] = gr[c] * rc - gi[c] * rs
+            zi[c] = gr[c] * rs + gi[c] * rc
+        for c0 in range(0, m, chunk):  # a chunk ends its polish when its candidates converge
+            c1 = min(c0 + chunk, m)
+            _signal_block(cre, cim, c0, c1, k, mult, zr, zi, pr, pi, s0, s1, s2)
+            for c in range(c0, c1):  # maxima of sg s: the minima of s are maxima of -s
+                val[c] = sgn[c] * s0[c]
+                d1[c] = sgn[c] * s1[c]
+                d2[c] = sgn[c] * s2[c]
+            for _ in range(newton):
+                for c in range(c0, c1):  # float selects, no branch, no reduction: vectorised
+                    g2 = d2[c]
+                    concave = g2 < 0.0
+                    step = -d1[c] / (g2 if concave else -1.0)
+                    step = step if concave else math.copysign(half, d1[c])
+                    tr = min(max(delta[c] + scale[c] * step, -spacing), spacing)
+                    # the gain the step promises, |s'| |step|, above round-off of the value?
+                    gain[c] = abs(d1[c] * (tr - delta[c])) - tiny[c]
+                    trial[c] = tr
+                    rc, rs = _rotation(base * tr)
+                    zr[c] = gr[c] * rc - gi[c] * rs
+                    zi[c] = gr[c] * rs + gi[c] * rc
+                moving = False
+                for c in range(c0, c1):  # a float sum here would keep the loop above scalar
+                    if gain[c] > 0.0:
+                        moving = True
+                        break
+                if not moving:  # no candidate can gain more than round-off
+                    break
+                _signal_block(cre, cim, c0, c1, k, mult, zr, zi, pr, pi, s0, s1, s2)
+                for c in range(c0, c1):  # a trial is kept only if more extreme, else halved
+                    v = sgn[c] * s0[c]
+                    better = v >= val[c]
+                    delta[c] = trial[c] if better else delta[c]
+                    val[c] = v if better else val[c]
+                    d1[c] = sgn[c] * s1[c] if better else d1[c]
+                    d2[c] = sgn[c] * s2[c] if better else d2[c]
+                    scale[c] = 1.0 if better else 0.5 * scale[c]
+            for c in range(c0, c1):  # the parabola's start may be worse than its sample
+                val[c] = max(val[c], sval[c])
         for c in range(m):
             q = row[c]
             if sign[c]:

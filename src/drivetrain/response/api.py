@@ -11,7 +11,7 @@ import numpy as np
 from drivetrain.errors import ParameterError, plain
 from drivetrain.response.damping import DampingModel, parse_damping
 from drivetrain.response.excitation import Excitation, parse_excitation
-from drivetrain.response.harmonic import evaluate, peak_to_peak, refine_peaks
+from drivetrain.response.harmonic import output_fields, peak_to_peak_parts, refine_peaks
 
 if TYPE_CHECKING:
     from drivetrain.network import Network
@@ -198,11 +198,10 @@ def forced_response(
     # drop refined points closer than 1e-9 relative to a neighbour (duplicates of a grid point)
     keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
     full = full[keep]
-    results = {g: evaluate(s, order_list, full, exc) for g, s in systems.items()}
+    fields = output_fields(systems, order_list, full, exc)
     ptp = None
     if superpose:  # one call for every gear: the kernel's fixed cost once
-        total = np.stack([r["stiffness_torque"] + r["damper_torque"] for r in results.values()],
-                         axis=1)  # (order, gear, rpm, spring)
-        ptp = dict(zip(results, peak_to_peak(total, order_list), strict=True))
-    ds = build_dataset(systems, results, ptp, order_list, full, grid, exc, model, boundary)
+        ptp = peak_to_peak_parts(fields["spring_torque_re"], fields["spring_torque_im"],
+                                 order_list).transpose(0, 2, 1)  # (gear, rpm, spring)
+    ds = build_dataset(systems, fields, ptp, order_list, full, grid, exc, model, boundary)
     return ForcedResponse(ds, systems=systems, excitation=exc, orders=order_list)

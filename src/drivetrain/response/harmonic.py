@@ -22,7 +22,8 @@ import numpy as np
 from drivetrain.errors import ParameterError
 from drivetrain.response.excitation import Excitation, FlatExcitation
 
-__all__ = ["amplitude_slope", "evaluate", "peak_to_peak", "refine_peaks", "rpm_to_omega"]
+__all__ = ["amplitude_slope", "evaluate", "output_fields", "peak_to_peak", "peak_to_peak_parts",
+           "refine_peaks", "rpm_to_omega"]
 
 def rpm_to_omega(orders: Sequence[float], rpm: np.ndarray) -> np.ndarray:
     """``Omega = k 2 pi n / 60`` [rad/s], shape ``(n_orders, n_rpm)``."""
@@ -62,6 +63,77 @@ def evaluate(system: Any, orders: Sequence[float], rpm: np.ndarray,
            "angle": angle.reshape(k, r, -1)}
     if vehicle is not None:
         out["vehicle_speed"] = vehicle
+    return out
+
+
+def output_fields(systems: dict[int, Any], orders: Sequence[float], rpm: np.ndarray,
+                  excitation: Excitation, *, backend: str = "numba") -> dict[str, np.ndarray]:
+    """Amplitude and phase of every output of every gear, as the result stores them.
+
+    Returns
+    -------
+    dict
+        The fields of :data:`~drivetrain.response._chain_outputs.SPRING_FIELDS`, shape
+        ``(G, K, R, m)``, and of :data:`~drivetrain.response._chain_outputs.BODY_FIELDS`,
+        shape ``(G, K, R, b)``; ``omega``, ``force`` (K, R); ``spring_torque_re``,
+        ``spring_torque_im`` (K, G, m, R): the spring torque phasors, order-major, for
+        :func:`peak_to_peak_parts`; ``vehicle_speed`` (G, K, R) for the linearised boundary.
+        ``backend="numba"``: chains in one compiled pass per gear
+        (:func:`~drivetrain.response._chain_outputs.chain_outputs`); ``"numpy"`` (and any
+        linearised system): :func:`evaluate` per gear, then amplitude and phase (the
+        reference).
+    """
+    from drivetrain.response._chain_outputs import BODY_FIELDS, SPRING_FIELDS
+    from drivetrain.response._polar_kernels import polar
+
+    rpm = np.asarray(rpm, dtype=float)
+    gears = list(systems)
+    omega = rpm_to_omega(orders, rpm)
+    force = excitation.phasors(list(orders), rpm)
+    first = systems[gears[0]]
+    n_g, n_k, n_r = len(gears), len(orders), rpm.size
+    m, n_b = len(first.network.spring_names), len(first.network.inertia_names)
+    if backend == "numba" and all(s.boundary == "chain" for s in systems.values()):
+        from drivetrain.response._chain_outputs import chain_outputs, sparse_rows
+
+        springs = np.empty((len(SPRING_FIELDS), n_g, m, n_k, n_r))
+        bodies = np.empty((len(BODY_FIELDS), n_g, n_b, n_k, n_r))
+        total_re = np.empty((n_k, n_g, m, n_r))
+        total_im = np.empty((n_k, n_g, m, n_r))
+        w = np.ascontiguousarray(omega)
+        f = np.ascontiguousarray(force, dtype=complex)
+        for i, g in enumerate(gears):
+            s = systems[g]
+            chain_outputs(s.mass, s.stiffness, s.damping_matrix, s.force, w, f, s.bandwidth,
+                          *sparse_rows(s.network.twist_map), *sparse_rows(s.network.inertia_map),
+                          np.ascontiguousarray(s.network.stiffness, dtype=float),
+                          np.ascontiguousarray(s.spring_damping, dtype=float), i, springs,
+                          bodies, total_re, total_im)
+        # views in the result's order (gear, order, rpm, spring | body): no copy
+        out = dict(zip(SPRING_FIELDS, springs.transpose(0, 1, 3, 4, 2), strict=True))
+        out.update(zip(BODY_FIELDS, bodies.transpose(0, 1, 3, 4, 2), strict=True))
+        out.update(omega=omega, force=force, spring_torque_re=total_re,
+                   spring_torque_im=total_im)
+        return out
+    if backend not in ("numba", "numpy"):
+        raise ParameterError("unknown backend", key="backend", value=backend,
+                             expected="'numba' or 'numpy'")
+    results = [evaluate(systems[g], orders, rpm, excitation) for g in gears]
+    stiff = np.stack([r["stiffness_torque"] for r in results])
+    damp = np.stack([r["damper_torque"] for r in results])
+    total = stiff + damp
+    angle_amp, angle_phase = polar(np.stack([r["angle"] for r in results]))
+    w = omega[None, :, :, None]
+    out = {}
+    for name, z in (("torque", total), ("stiffness_torque", stiff), ("damper_torque", damp)):
+        out[f"{name}_amplitude"], out[f"{name}_phase"] = polar(z)
+    out.update(angle_amplitude=angle_amp, angle_phase=angle_phase,
+               speed_amplitude=angle_amp * w, acceleration_amplitude=angle_amp * w**2,
+               omega=omega, force=force,
+               spring_torque_re=np.ascontiguousarray(total.real.transpose(1, 0, 3, 2)),
+               spring_torque_im=np.ascontiguousarray(total.imag.transpose(1, 0, 3, 2)))
+    if first.boundary == "linearised":
+        out["vehicle_speed"] = np.stack([r["vehicle_speed"] for r in results])
     return out
 
 
@@ -204,8 +276,8 @@ def _period(orders: Sequence[float]) -> float:
     return 2.0 * math.pi / float(_base_order(orders))
 
 
-def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 16,
-                 newton: int = 6, backend: str = "numba") -> np.ndarray:
+def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: int = 8,
+                 newton: int = 12, backend: str = "numba") -> np.ndarray:
     """Peak-to-peak of ``s(theta) = sum_k Re(X_k e^{i k theta})`` over one common period
     (compiled kernel; the numpy reference with ``backend="numpy"``).
 
@@ -233,24 +305,13 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     phasors = np.asarray(phasors)
     if len(orders) == 1:
         return 2.0 * np.abs(phasors[0])
+    if backend == "numba":
+        return peak_to_peak_parts(phasors.real, phasors.imag, orders, per_period=per_period,
+                                  newton=newton)
     k = np.asarray(orders, dtype=float)
     period = _period(orders)
     n = max(16, int(math.ceil(per_period * float(k.max()) * period / (2.0 * math.pi))))
     theta = np.arange(n) * (period / n)
-    if backend == "numba":
-        from drivetrain.response._kernels import peak_to_peak_kernel
-
-        base = _base_order(orders)
-        mult = np.array([round(Fraction(float(o)).limit_denominator(1000) / base)
-                         for o in orders], dtype=np.int64)
-        order = np.argsort(mult, kind="stable")
-        cols = phasors.reshape(phasors.shape[0], -1)[order]  # (K, P), orders ascending
-        arg = np.outer(k[order], theta)
-        return peak_to_peak_kernel(np.ascontiguousarray(cols.real),
-                                   np.ascontiguousarray(cols.imag), k[order], mult[order],
-                                   float(base), np.cos(arg), np.sin(arg),
-                                   np.cos(float(base) * theta), np.sin(float(base) * theta),
-                                   period / n, newton).reshape(phasors.shape[1:])
     if backend != "numpy":
         raise ParameterError("unknown backend", key="backend", value=backend,
                              expected="'numba' or 'numpy'")
@@ -291,3 +352,33 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     np.maximum.at(hi, rows[is_top], value[is_top])
     np.minimum.at(lo, rows[~is_top], -value[~is_top])
     return (hi - lo).reshape(phasors.shape[1:])
+
+
+def peak_to_peak_parts(real: np.ndarray, imag: np.ndarray, orders: Sequence[float], *,
+                       per_period: int = 8, newton: int = 12) -> np.ndarray:
+    """:func:`peak_to_peak` (compiled kernel) of the phasors ``real + i imag``, each shape
+    ``(K, ...)``, given as their parts (no complex array is formed or copied when the parts are
+    contiguous and the orders ascending)."""
+    from drivetrain.response._kernels import peak_to_peak_kernel
+
+    shape = np.shape(real)[1:]
+    if len(orders) == 1:
+        return 2.0 * np.hypot(real[0], imag[0])
+    k = np.asarray(orders, dtype=float)
+    period = _period(orders)
+    n = max(16, int(math.ceil(per_period * float(k.max()) * period / (2.0 * math.pi))))
+    theta = np.arange(n) * (period / n)
+    base = _base_order(orders)
+    mult = np.array([round(Fraction(float(o)).limit_denominator(1000) / base)
+                     for o in orders], dtype=np.int64)
+    order = np.argsort(mult, kind="stable")
+    re = np.reshape(real, (len(orders), -1))
+    im = np.reshape(imag, (len(orders), -1))
+    if np.any(np.diff(mult) < 0):  # the kernel raises the rotation through ascending powers
+        re, im = re[order], im[order]
+    k, mult = k[order], mult[order]
+    arg = np.outer(k, theta)
+    return peak_to_peak_kernel(np.ascontiguousarray(re, dtype=float),
+                               np.ascontiguousarray(im, dtype=float), k, mult, float(base),
+                               np.cos(arg), np.sin(arg), np.cos(float(base) * theta),
+                               np.sin(float(base) * theta), period / n, newton).reshape(shape)

@@ -10,7 +10,6 @@ import numpy as np
 import xarray as xr
 
 from drivetrain.errors import ParameterError
-from drivetrain.response._polar_kernels import polar
 from drivetrain.response.damping import DampingModel
 from drivetrain.response.excitation import Excitation
 from drivetrain.results import DatasetResult, split_state
@@ -25,32 +24,21 @@ SPRING_TORQUE = ("torque through spring k = (c_k + i Omega (d_k + beta c_k)) g_k
 stored in every result's attributes."""
 
 
-def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarray]],
-                  ptp: dict[int, np.ndarray] | None, orders: Sequence[float], rpm: np.ndarray,
+def build_dataset(systems: dict[int, Any], fields: dict[str, np.ndarray],
+                  ptp: np.ndarray | None, orders: Sequence[float], rpm: np.ndarray,
                   grid: np.ndarray, excitation: Excitation, damping: DampingModel,
                   boundary: str) -> xr.Dataset:
-    """Assemble the xarray Dataset (units in attributes; complex values as amplitude and phase,
-    phase in rad of ``Re(X e^{i k theta})``)."""
+    """Assemble the xarray Dataset from the output fields of
+    :func:`~drivetrain.response.harmonic.output_fields` (units in attributes; complex values
+    as amplitude and phase, phase in rad of ``Re(X e^{i k theta})``) and the superposed
+    peak-to-peak ``ptp`` (gear, rpm, spring)."""
     gears = list(systems)
     first = systems[gears[0]]
     net = first.network
     springs = list(net.spring_names)
     bodies = list(net.inertia_names)
-
-    def stack(name: str) -> np.ndarray:
-        return np.stack([results[g][name] for g in gears])
-
-    stiff = stack("stiffness_torque")
-    damp = stack("damper_torque")
-    total = stiff + damp
-    angle = stack("angle")
-    total_amp, total_phase = polar(total)  # numpy.abs and numpy.angle to two ulps, vectorised
-    stiff_amp, stiff_phase = polar(stiff)
-    damp_amp, damp_phase = polar(damp)
-    angle_amp, angle_phase = polar(angle)
-    omega = results[gears[0]]["omega"]
-    force = results[gears[0]]["force"]
-    w = omega[None, :, :, None]
+    omega = fields["omega"]
+    force = fields["force"]
     dims_s = ("gear", "order", "rpm", "spring")
     dims_b = ("gear", "order", "rpm", "body")
     n_modes = max(len(s.omega) for s in systems.values())
@@ -63,21 +51,25 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
         zeta[i, :len(s.omega)] = s.zetas
         labels[i, :len(s.labels)] = s.labels
     data: dict[str, Any] = {
-        "torque_amplitude": (dims_s, total_amp,
+        "torque_amplitude": (dims_s, fields["torque_amplitude"],
                              {"units": "N*m", "long_name": "spring torque amplitude "
                               "(stiffness + damper part)"}),
-        "torque_phase": (dims_s, total_phase, {"units": "rad"}),
-        "stiffness_torque_amplitude": (dims_s, stiff_amp, {"units": "N*m",
+        "torque_phase": (dims_s, fields["torque_phase"], {"units": "rad"}),
+        "stiffness_torque_amplitude": (dims_s, fields["stiffness_torque_amplitude"],
+                                       {"units": "N*m",
                                        "long_name": "|c_k g_k^T q|"}),
-        "stiffness_torque_phase": (dims_s, stiff_phase, {"units": "rad"}),
-        "damper_torque_amplitude": (dims_s, damp_amp, {"units": "N*m",
+        "stiffness_torque_phase": (dims_s, fields["stiffness_torque_phase"],
+                                   {"units": "rad"}),
+        "damper_torque_amplitude": (dims_s, fields["damper_torque_amplitude"],
+                                    {"units": "N*m",
                                     "long_name": "|i Omega (d_k + beta c_k) g_k^T q| (element "
                                     "dampers and Rayleigh beta C)"}),
-        "damper_torque_phase": (dims_s, damp_phase, {"units": "rad"}),
-        "angle_amplitude": (dims_b, angle_amp, {"units": "rad"}),
-        "angle_phase": (dims_b, angle_phase, {"units": "rad"}),
-        "speed_amplitude": (dims_b, angle_amp * w, {"units": "rad/s"}),
-        "acceleration_amplitude": (dims_b, angle_amp * w**2, {"units": "rad/s^2"}),
+        "damper_torque_phase": (dims_s, fields["damper_torque_phase"], {"units": "rad"}),
+        "angle_amplitude": (dims_b, fields["angle_amplitude"], {"units": "rad"}),
+        "angle_phase": (dims_b, fields["angle_phase"], {"units": "rad"}),
+        "speed_amplitude": (dims_b, fields["speed_amplitude"], {"units": "rad/s"}),
+        "acceleration_amplitude": (dims_b, fields["acceleration_amplitude"],
+                                   {"units": "rad/s^2"}),
         "excitation_amplitude": (("order", "rpm"), np.abs(force), {"units": "N*m"}),
         "excitation_phase": (("order", "rpm"), np.angle(force), {"units": "rad"}),
         "frequency": (("order", "rpm"), omega / (2 * math.pi), {"units": "Hz"}),
@@ -90,11 +82,11 @@ def build_dataset(systems: dict[int, Any], results: dict[int, dict[str, np.ndarr
     }
     if ptp is not None:
         data["torque_peak_to_peak"] = (
-            ("gear", "rpm", "spring"), np.stack([ptp[g] for g in gears]),
+            ("gear", "rpm", "spring"), ptp,
             {"units": "N*m", "long_name": "peak-to-peak of all orders superposed "
              "phase-correctly"})
     if boundary == "linearised":
-        v = stack("vehicle_speed")
+        v = fields["vehicle_speed"]
         data["vehicle_acceleration_amplitude"] = (("gear", "order", "rpm"),
                                                   np.abs(v) * omega[None], {"units": "m/s^2"})
     attrs = {"boundary": boundary, "damping": damping.describe(),
