@@ -755,7 +755,6 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     out = np.empty(n_p)
     blk = 128  # columns per block (x 24 samples for the reference: 25 kB)
     cap = blk * (n // 2 + 1) * 2  # at most n/2 local maxima and n/2 minima per column
-    acc = np.empty(blk)
     rb = np.empty((n_k, blk))
     ib = np.empty((n_k, blk))
     samples = np.empty((n, blk))
@@ -814,25 +813,30 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                 a = np.sqrt(rb[i, q] * rb[i, q] + ib[i, q] * ib[i, q])
                 bound[q] += ki2 * a
                 size[q] += a
-        for j in range(n):
+        for j in range(n):  # the samples, accumulated in place: one store stream per order
             sj_ = samples[j]
+            cj = cos_t[0, j]
+            sj = sin_t[0, j]
             for q in range(nb):
-                acc[q] = 0.0
-            for i in range(n_k):
+                sj_[q] = rb[0, q] * cj - ib[0, q] * sj
+            for i in range(1, n_k):
                 cj = cos_t[i, j]
                 sj = sin_t[i, j]
                 for q in range(nb):
-                    acc[q] += rb[i, q] * cj - ib[i, q] * sj
+                    sj_[q] += rb[i, q] * cj - ib[i, q] * sj
+        for j in range(n):
+            sj_ = samples[j]
             fj = float(j)
-            for q in range(nb):  # fmax/fmin and float selects: it vectorises
-                v = acc[q]
-                sj_[q] = v
+            for q in range(nb):  # float selects: it vectorises
+                v = sj_[q]
                 h = hi[q]
                 lw = lo[q]
-                hi[q] = np.fmax(h, v)  # the first of equal samples keeps the index
-                lo[q] = np.fmin(lw, v)
-                ihi[q] = fj if v > h else ihi[q]
-                ilo[q] = fj if v < lw else ilo[q]
+                up = v > h  # the first of equal samples keeps the index
+                down = v < lw
+                hi[q] = v if up else h
+                lo[q] = v if down else lw
+                ihi[q] = fj if up else ihi[q]
+                ilo[q] = fj if down else ilo[q]
         # a second basin is possible only where a sample within the bound lies more than one
         # spacing from the extreme sample (vectorised test); only such columns are scanned
         for q in range(nb):
