@@ -1,17 +1,29 @@
 """Compiled kernel: modal analysis and sensitivities of many variants of one network.
 
-One fused loop per variant: assemble ``A = M^-1/2 C M^-1/2`` from the sparse twist map, reduce it to
-tridiagonal form by Givens rotations that skip the zeros of the sparse chain, diagonalise it by the
-implicit QL method with Wilkinson shifts, accumulating the eigenvectors (EISPACK ``tql2``), and
-evaluate the energy fractions from the sparse twist and inertia maps. The algorithms are those of
-Wilkinson & Reinsch, *Handbook for Automatic Computation*, Vol. II: Linear Algebra, Springer 1971
-(contribution II/3, and Givens' method, Wilkinson, *The Algebraic Eigenvalue Problem*, 1965,
-§5.22), written out for numba. For the tiny, sparse matrices of a drivetrain chain (n ~ 10) this
-avoids the per-call overhead of LAPACK, every temporary array and most of the reduction work.
+One fused pass per variant, with no temporary arrays:
+
+1. assemble ``A = M^-1/2 C M^-1/2`` (paper eq. (8) with the diagonal inertia matrix of eq. (10))
+   from the sparse twist map and scale it by a power of two (exact) to a largest entry near 1;
+2. reduce ``A`` to tridiagonal form by Givens rotations that skip the zeros of the sparse chain
+   (Givens' method, Wilkinson, *The Algebraic Eigenvalue Problem*, 1965, §5.22);
+3. diagonalise it by the implicit QL method with Wilkinson shifts, accumulating the eigenvectors
+   (EISPACK ``tql2``; Wilkinson & Reinsch, *Handbook for Automatic Computation*, Vol. II: Linear
+   Algebra, Springer 1971, contribution II/3);
+4. order the modes, normalise them to ``v^T M v = 1`` with the largest entry positive and
+   evaluate the energy fractions ``phi`` and ``kappa`` (paper eq. (20), (21)) of all modes at
+   once, the mode innermost as in the output arrays.
+
+For the tiny, sparse matrices of a drivetrain chain (n ~ 10) this avoids the per-call overhead
+of LAPACK and most of the reduction work. The scaling of step 1 lets every plane rotation of QL
+take ``sqrt(p^2 + e^2)`` and one division instead of ``hypot`` and two: the rotations are the
+work of the kernel. The kernels compile with ``error_model="numpy"`` (no ZeroDivisionError
+branches in the loops). Each variant is computed on its own by a fixed sequence of operations,
+so its result does not depend on the batch it comes in and repeats bit for bit.
 
 The readable reference of the same computation is :func:`drivetrain.modal.solve.eigh_generalized`
-with :func:`drivetrain.sensitivity.coefficients.energy_fractions`; the tests compare the two.
-Only diagonal inertia matrices are handled here (the paper's chain, eq. (10)).
+(LAPACK) with :func:`drivetrain.modal.energy.energy_fractions`; the tests compare the two, and
+the eigen-solver alone (:func:`eigh_batch`) with ``numpy.linalg.eigh``. Only diagonal inertia
+matrices are handled here.
 """
 
 from __future__ import annotations
@@ -25,10 +37,42 @@ from drivetrain._numba_cache import install as _install_cache
 
 _install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
 
-__all__ = ["modal_batch_diagonal"]
+__all__ = ["eigh_batch", "modal_batch_diagonal"]
+
+_EPS = 2.0**-52
+_MAX_ITERATIONS = 60  # QL iterations per eigenvalue before the variant is reported as failed
 
 
-@njit(cache=True)
+_kernel = njit(cache=True, error_model="numpy")  # no ZeroDivisionError branches
+
+
+@_kernel
+def _hypot_large(x: float) -> float:
+    """``sqrt(x^2 + 1)`` without overflow (``|x|`` where the 1 no longer counts)."""
+    ax = abs(x)
+    return ax if ax > 1e150 else math.sqrt(x * x + 1.0)
+
+
+@_kernel
+def _scale_to_unit(a: np.ndarray) -> int:
+    """Scale ``a`` by a power of two, ``2^-exponent``, to a largest entry in [0.5, 1) (short of
+    it beyond ``2^+-1000``) and return the exponent: exact, and it keeps ``sqrt(x^2 + y^2)``
+    of any two entries, and of the quantities QL forms from them, far from overflow."""
+    n = a.shape[0]
+    biggest = 0.0
+    for i in range(n):
+        for k in range(n):
+            biggest = max(biggest, abs(a[i, k]))
+    power = math.frexp(biggest)[1] if 0.0 < biggest < math.inf else 0
+    exponent = min(max(power, -1000), 1000)  # 2^-exponent and 2^exponent are normal numbers
+    factor = math.ldexp(1.0, -exponent)
+    for i in range(n):
+        for k in range(n):
+            a[i, k] *= factor
+    return exponent
+
+
+@_kernel
 def _givens_tridiagonal(a: np.ndarray, q: np.ndarray, d: np.ndarray, e: np.ndarray) -> None:
     """Reduce the symmetric ``a`` to tridiagonal form ``T = Q A Q^T`` by Givens rotations
     (Givens' method: column by column, ``a[i, j]`` for ``i >= j + 2`` is annihilated by a
@@ -78,36 +122,40 @@ def _givens_tridiagonal(a: np.ndarray, q: np.ndarray, d: np.ndarray, e: np.ndarr
         e[i] = a[i, i - 1]
 
 
-@njit(cache=True)
+@_kernel
 def _tql2(w: np.ndarray, d: np.ndarray, e: np.ndarray) -> bool:
     """Implicit QL iteration on the tridiagonal ``(d, e)`` (EISPACK ``tql2``), accumulating into
     ``w``, the transformation ``Q`` of :func:`_givens_tridiagonal` stored by rows (rows, not
-    columns, are rotated: the inner loops run over contiguous memory); eigenvalues end up
-    ascending in ``d`` and the eigenvectors of ``A`` in the rows of ``w``. False if it failed
-    to converge in 60 iterations for some eigenvalue."""
+    columns, are rotated: the inner loops run over contiguous memory). On return ``d`` holds
+    the eigenvalues (unordered) and row ``i`` of ``w`` the eigenvector of ``d[i]``. False if
+    some eigenvalue did not converge in :data:`_MAX_ITERATIONS` iterations.
+
+    Every entry of the matrix is below 1 (:func:`_scale_to_unit`), every eigenvalue below
+    ``n``, so the rotations take ``sqrt(p^2 + e^2)`` without the overflow guard of ``hypot``,
+    and one division.
+    """
     n = w.shape[0]
     for i in range(1, n):
         e[i - 1] = e[i]
     e[n - 1] = 0.0
     f = 0.0
     tst1 = 0.0
-    eps = 2.0**-52
     for l in range(n):  # noqa: E741 - the classical name
         tst1 = max(tst1, abs(d[l]) + abs(e[l]))
         m = l
         while m < n - 1:
-            if abs(e[m]) <= eps * tst1:
+            if abs(e[m]) <= _EPS * tst1:
                 break
             m += 1
         if m > l:
             iterations = 0
             while True:
                 iterations += 1
-                if iterations > 60:
+                if iterations > _MAX_ITERATIONS:
                     return False
-                g = d[l]
+                g = d[l]  # Wilkinson shift from the leading 2 x 2 of the block
                 p = (d[l + 1] - g) / (2.0 * e[l])
-                r = math.hypot(p, 1.0)
+                r = _hypot_large(p)
                 if p < 0.0:
                     r = -r
                 d[l] = e[l] / (p + r)
@@ -128,44 +176,115 @@ def _tql2(w: np.ndarray, d: np.ndarray, e: np.ndarray) -> bool:
                     c3 = c2
                     c2 = c
                     s2 = s
-                    g = c * e[i]
+                    ei = e[i]
+                    di = d[i]
+                    g = c * ei
                     h = c * p
-                    r = math.hypot(p, e[i])
+                    r = math.sqrt(p * p + ei * ei)
                     e[i + 1] = s * r
-                    s = e[i] / r
-                    c = p / r
-                    p = c * d[i] - s * g
-                    d[i + 1] = h + s * (c * g + s * d[i])
+                    inv = 1.0 / r
+                    s = ei * inv
+                    c = p * inv
+                    p = c * di - s * g
+                    d[i + 1] = h + s * (c * g + s * di)
                     for k in range(n):
-                        h = w[i + 1, k]
-                        w[i + 1, k] = s * w[i, k] + c * h
-                        w[i, k] = c * w[i, k] - s * h
+                        y = w[i + 1, k]
+                        x = w[i, k]
+                        w[i + 1, k] = s * x + c * y
+                        w[i, k] = c * x - s * y
                 p = -s * s2 * c3 * el1 * e[l] / dl1
                 e[l] = s * p
                 d[l] = c * p
-                if abs(e[l]) <= eps * tst1:
+                if abs(e[l]) <= _EPS * tst1:
                     break
         d[l] += f
         e[l] = 0.0
-    # selection sort, ascending
-    for i in range(n - 1):
-        k = i
-        p = d[i]
-        for j in range(i + 1, n):
-            if d[j] < p:
-                k = j
-                p = d[j]
-        if k != i:
-            d[k] = d[i]
-            d[i] = p
-            for j in range(n):
-                p = w[i, j]
-                w[i, j] = w[k, j]
-                w[k, j] = p
     return True
 
 
-@njit(cache=True)
+@_kernel
+def _ascending(values: np.ndarray, order: np.ndarray) -> None:
+    """Sort ``values`` ascending in place (selection sort; of equal values the first stays
+    first) and record in ``order`` where each sorted value came from."""
+    n = values.shape[0]
+    for i in range(n):
+        order[i] = i
+    for i in range(n - 1):
+        k = i
+        p = values[i]
+        for j in range(i + 1, n):
+            if values[j] < p:
+                k = j
+                p = values[j]
+        if k != i:
+            values[k] = values[i]
+            values[i] = p
+            t = order[i]
+            order[i] = order[k]
+            order[k] = t
+
+
+@_kernel
+def _eigh_symmetric(a: np.ndarray, w: np.ndarray, d: np.ndarray, e: np.ndarray,
+                    order: np.ndarray) -> bool:
+    """Eigenvalues (``d``, ascending) of the symmetric ``a`` (overwritten) and eigenvectors
+    (row ``order[i]`` of ``w`` belongs to ``d[i]``); False if QL did not converge."""
+    exponent = _scale_to_unit(a)
+    _givens_tridiagonal(a, w, d, e)
+    ok = _tql2(w, d, e)
+    factor = math.ldexp(1.0, exponent)
+    for i in range(d.shape[0]):
+        d[i] *= factor
+    _ascending(d, order)
+    return ok
+
+
+@_kernel
+def eigh_batch(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigen-decomposition of a batch of real symmetric matrices by the solver of
+    :func:`modal_batch_diagonal` (steps 1-3 of the module docstring), for tests and reuse.
+
+    Parameters
+    ----------
+    a
+        Shape ``(N, n, n)``, symmetric.
+
+    Returns
+    -------
+    values, vectors, converged
+        Shapes ``(N, n)`` (ascending), ``(N, n, n)`` (orthonormal columns, the largest entry of
+        each positive) and ``(N,)``.
+    """
+    n_var, n, _ = a.shape
+    values = np.empty((n_var, n))
+    vectors = np.empty((n_var, n, n))
+    converged = np.empty(n_var, dtype=np.bool_)
+    work = np.empty((n, n))
+    w = np.empty((n, n))
+    d = np.empty(n)
+    e = np.empty(n)
+    order = np.empty(n, dtype=np.int64)
+    for s in range(n_var):
+        for i in range(n):
+            for k in range(n):
+                work[i, k] = a[s, i, k]
+        converged[s] = _eigh_symmetric(work, w, d, e, order)
+        for i in range(n):
+            values[s, i] = d[i]
+            row = order[i]
+            best = 0.0
+            sign = 1.0
+            for r in range(n):
+                value = w[row, r]
+                if abs(value) > best:
+                    best = abs(value)
+                    sign = 1.0 if value >= 0.0 else -1.0
+            for r in range(n):
+                vectors[s, r, i] = sign * w[row, r]
+    return values, vectors, converged
+
+
+@_kernel
 def modal_batch_diagonal(
     twist_map: np.ndarray,
     diagonal_map: np.ndarray,
@@ -203,8 +322,8 @@ def modal_batch_diagonal(
     omega2 = np.empty((n_var, n))
     shapes = np.empty((n_var, n, n))
     n_phi = n_var if with_sensitivities else 0
-    phi = np.zeros((n_phi, n_springs, n))
-    kappa = np.zeros((n_phi, n_inertias, n))
+    phi = np.empty((n_phi, n_springs, n))
+    kappa = np.empty((n_phi, n_inertias, n))
     converged = np.empty(n_var, dtype=np.bool_)
     # sparse pattern of the twist map: at most a few coordinates per spring
     nnz = np.zeros(n_springs, dtype=np.int64)
@@ -225,20 +344,24 @@ def modal_batch_diagonal(
                 inertia_dof[l] = i
                 inertia_weight[l] = diagonal_map[l, i]
     a = np.empty((n, n))
-    vec = np.empty((n, n))
+    w = np.empty((n, n))
     d = np.empty(n)
     e = np.empty(n)
-    mass = np.empty(n)
     scale = np.empty(n)
-    phi_buf = np.empty((n_springs, n))
-    kappa_buf = np.empty((n_inertias, n))
+    order = np.empty(n, dtype=np.int64)
+    twist = np.empty(n)
+    total = np.empty(n)
     for s in range(n_var):
-        mass[:] = 0.0
-        for l in range(n_inertias):  # noqa: E741
-            mass[inertia_dof[l]] += inertia[s, l] * inertia_weight[l]
+        # A = M^-1/2 C M^-1/2 (paper eq. (8), M diagonal: eq. (10))
         for i in range(n):
-            scale[i] = 1.0 / math.sqrt(mass[i])
-        a[:, :] = 0.0
+            d[i] = 0.0  # the mass diagonal
+        for l in range(n_inertias):  # noqa: E741
+            d[inertia_dof[l]] += inertia[s, l] * inertia_weight[l]
+        for i in range(n):
+            scale[i] = 1.0 / math.sqrt(d[i])
+        for i in range(n):
+            for k in range(n):
+                a[i, k] = 0.0
         for k in range(n_springs):
             ck = stiffness[s, k]
             for p in range(nnz[k]):
@@ -247,44 +370,58 @@ def modal_batch_diagonal(
                 for q in range(nnz[k]):
                     iq = idx[k, q]
                     a[ip, iq] += gp * val[k, q] * scale[iq]
-        _givens_tridiagonal(a, vec, d, e)
-        converged[s] = _tql2(vec, d, e)  # rows of vec: the eigenvectors of A
+        converged[s] = _eigh_symmetric(a, w, d, e, order)
         for i in range(n):
             omega2[s, i] = 0.0 if i < rigid_modes else d[i]
-        for i in range(n):  # mode i: v = M^-1/2 u into column i of a; largest entry positive
+        for i in range(n):  # mode i: v = M^-1/2 u, the largest entry positive
+            row = order[i]
             best = 0.0
             sign = 1.0
             for r in range(n):
-                value = vec[i, r] * scale[r]
-                a[r, i] = value
+                value = w[row, r] * scale[r]
                 if abs(value) > best:
                     best = abs(value)
                     sign = 1.0 if value >= 0.0 else -1.0
             for r in range(n):
-                a[r, i] *= sign
-        shapes[s] = a  # a now holds the mode shapes (columns)
-        if with_sensitivities:
+                shapes[s, r, i] = sign * (w[row, r] * scale[r])
+        if not with_sensitivities:
+            continue
+        # phi: the spring's share of the strain energy of the mode (paper eq. (20))
+        for i in range(n):
+            total[i] = 0.0
+        for k in range(n_springs):
             for i in range(n):
-                strain_total = 0.0
-                for k in range(n_springs):
-                    twist = 0.0
-                    for p in range(nnz[k]):
-                        twist += val[k, p] * a[idx[k, p], i]
-                    strain = stiffness[s, k] * twist * twist
-                    phi_buf[k, i] = strain
-                    strain_total += strain
-                elastic = omega2[s, i] > 0.0 and strain_total > 0.0
-                inv_strain = 1.0 / strain_total if elastic else 0.0
-                for k in range(n_springs):
-                    phi_buf[k, i] *= inv_strain
-                kinetic_total = 0.0
-                for l in range(n_inertias):  # noqa: E741
-                    kinetic = inertia[s, l] * inertia_weight[l] * a[inertia_dof[l], i] ** 2
-                    kappa_buf[l, i] = kinetic
-                    kinetic_total += kinetic
-                inv_kinetic = 1.0 / kinetic_total
-                for l in range(n_inertias):  # noqa: E741
-                    kappa_buf[l, i] *= inv_kinetic
-            phi[s] = phi_buf
-            kappa[s] = kappa_buf
+                twist[i] = 0.0
+            for p in range(nnz[k]):
+                g = val[k, p]
+                ip = idx[k, p]
+                for i in range(n):
+                    twist[i] += g * shapes[s, ip, i]
+            ck = stiffness[s, k]
+            for i in range(n):
+                strain = ck * twist[i] * twist[i]
+                phi[s, k, i] = strain
+                total[i] += strain
+        for i in range(n):
+            elastic = omega2[s, i] > 0.0 and total[i] > 0.0
+            total[i] = 1.0 / total[i] if elastic else 0.0
+        for k in range(n_springs):
+            for i in range(n):
+                phi[s, k, i] *= total[i]
+        # kappa: the inertia's share of the kinetic energy (paper eq. (21))
+        for i in range(n):
+            total[i] = 0.0
+        for l in range(n_inertias):  # noqa: E741
+            jw = inertia[s, l] * inertia_weight[l]
+            dof = inertia_dof[l]
+            for i in range(n):
+                x = shapes[s, dof, i]
+                kinetic = jw * (x * x)
+                kappa[s, l, i] = kinetic
+                total[i] += kinetic
+        for i in range(n):
+            total[i] = 1.0 / total[i]
+        for l in range(n_inertias):  # noqa: E741
+            for i in range(n):
+                kappa[s, l, i] *= total[i]
     return omega2, shapes, phi, kappa, converged
