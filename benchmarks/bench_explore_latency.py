@@ -4,11 +4,14 @@ to the last view rendered.
 Starts ``drivetrain explore --port 0 --no-browser`` in a subprocess, opens the page in headless
 Chromium (Debian's ``chromium``, driven by Playwright; no browser download), focuses the handle
 of a slider and presses the arrow key (a real keyboard input event). In the page, a capturing
-``keydown`` listener takes the start time; a MutationObserver on the stamp that the server
-updates last in every refresh (``#explore-stamp``: all other views of the same update arrive in
-the same message, before it) takes the time the update arrived, and two animation frames later
-(the canvases of the figures paint on the next frame) the end time. The median over the moves is
-printed, with the baseline measured in the same run: the pure-Python recompute of the same update
+``keydown`` listener takes the start time. The end is the last view drawn: every figure's paint
+is recorded (its canvas drawn) and so is the stamp that the server updates last in every
+refresh (``#explore-stamp``, in the frequency table's view); the update is over when the stamp
+has arrived, every figure has painted since the key press, none has a paint pending and nothing
+has been drawn for 300 ms. The end time is the start of the animation frame after the one in
+which the last thing was drawn (that frame's style, layout and paint done). A move in which a
+figure did not paint again is an error, not a number. The median over the moves is printed,
+with the baseline measured in the same run: the pure-Python recompute of the same update
 (``ExplorerState.set_factor`` plus every view's data) without the browser, and their ratio.
 
 Run:  python benchmarks/bench_explore_latency.py [--moves 9] [--slider c7]
@@ -26,8 +29,9 @@ import subprocess
 import sys
 import time
 
+_QUIET_MS = 300  # nothing drawn for this long after the last paint: the update is over
 _JS_ARM = """
-() => {
+(quiet) => {
   function deep(sel, root) {
     const el = root.querySelector(sel);
     if (el) return el;
@@ -36,24 +40,79 @@ _JS_ARM = """
     }
     return null;
   }
+  // every figure of the page: its paints are recorded (the canvas drawn), and the paints it
+  // has asked for and not yet done
+  const plots = [...Bokeh.index.all_views()].filter(
+    (v) => typeof v._actual_paint === 'function' && v.is_displayed);
+  for (const pv of plots) {
+    if (pv.__hooked) continue;
+    pv.__hooked = true;
+    const paint = pv._actual_paint.bind(pv);
+    pv._actual_paint = () => { paint(); window.__onPaint?.(pv); };
+    const request = pv.request_paint.bind(pv);
+    pv.request_paint = (...args) => {
+      pv.__requested = performance.now();
+      return request(...args);
+    };
+  }
+  // whether code runs inside an animation-frame callback (where the figures paint)
+  if (!window.__raf_wrapped) {
+    window.__raf_wrapped = true;
+    window.__in_frame = false;
+    const raf = window.requestAnimationFrame.bind(window);
+    window.requestAnimationFrame = (callback) => raf((time) => {
+      const outer = window.__in_frame;
+      window.__in_frame = true;
+      try { callback(time); } finally { window.__in_frame = outer; }
+    });
+  }
   const stamp = deep('#explore-stamp', document);
   const root = stamp.getRootNode();
   const before = stamp.dataset.n;
   window.__latency = new Promise((resolve) => {
     window.__t0 = null;
+    const painted = new Map();  // figure -> time its last paint ended
+    let arrived = null, now = null, end = null, timer = null;
     const onKey = () => { window.__t0 = performance.now(); window.__w0 = Date.now(); };
     window.addEventListener('keydown', onKey, {capture: true, once: true});
+    // the end: the start of the animation frame after the one in which the last thing was
+    // drawn (that frame's style, layout and paint are then done), once every figure has
+    // painted since the key press, none has a paint pending and nothing more has been drawn
+    // for `quiet` ms. Drawn inside an animation-frame callback (a figure's paint), the next
+    // frame is one requestAnimationFrame away, else (the stamp's text) two.
+    let last = 0;
+    const settle = () => {
+      const t = performance.now();
+      const next = () => { if (t >= last) end = performance.now(); };
+      requestAnimationFrame(window.__in_frame ? next : () => requestAnimationFrame(next));
+      last = t;
+      clearTimeout(timer);
+      timer = setTimeout(finish, quiet);
+    };
+    const finish = () => {
+      if (arrived === null || end === null) { timer = setTimeout(finish, quiet); return; }
+      const pending = plots.filter((pv) => (pv.__requested || 0) > (painted.get(pv) || 0));
+      if (pending.length) { timer = setTimeout(finish, quiet); return; }
+      const t0 = window.__t0;
+      resolve({arrived: arrived - t0, rendered: end - t0,
+               figures: plots.length,
+               stale: plots.filter((pv) => !(painted.get(pv) > t0)).map((pv) => pv.model.id),
+               last_paint: Math.max(...painted.values()) - t0,
+               error: now.dataset.error, text: now.textContent,
+               to_server: Number(now.dataset.serverStart) - window.__w0,
+               on_server: Number(now.dataset.serverEnd) - Number(now.dataset.serverStart)});
+    };
+    window.__onPaint = (pv) => {
+      if (window.__t0 === null) return;
+      painted.set(pv, performance.now());
+      settle();
+    };
     const obs = new MutationObserver(() => {
-      const now = deep('#explore-stamp', root) || deep('#explore-stamp', document);
+      now = deep('#explore-stamp', root) || deep('#explore-stamp', document);
       if (!now || now.dataset.n === before) return;
       obs.disconnect();
-      const arrived = performance.now();
-      requestAnimationFrame(() => requestAnimationFrame(() => {
-        resolve({arrived: arrived - window.__t0, rendered: performance.now() - window.__t0,
-                 error: now.dataset.error, text: now.textContent,
-                 to_server: Number(now.dataset.serverStart) - window.__w0,
-                 on_server: Number(now.dataset.serverEnd) - Number(now.dataset.serverStart)});
-      }));
+      arrived = performance.now();
+      settle();
     });
     obs.observe(root, {subtree: true, childList: true, characterData: true, attributes: true});
   });
@@ -115,18 +174,20 @@ def main() -> None:
             page.locator(f".slider-{args.slider.replace('.', '-')} .noUi-handle").focus()
             arrived, rendered, to_server, on_server = [], [], [], []
             for k in range(args.moves + 1):
-                page.evaluate(_JS_ARM)
+                page.evaluate(_JS_ARM, _QUIET_MS)
                 page.keyboard.press("ArrowRight")
                 result = page.evaluate("window.__latency")
                 if result["error"] != "0":
                     raise SystemExit(f"the update failed: {result['text']}")
+                if result["figures"] < 5 or result["stale"]:
+                    raise SystemExit(f"not every figure was drawn again: {result['figures']} "
+                                     f"figures, not drawn: {result['stale']}")
                 if k == 0:
                     continue  # the first move warms the page up (not counted)
                 to_server.append(result["to_server"])
                 on_server.append(result["on_server"])
                 arrived.append(result["arrived"])
                 rendered.append(result["rendered"])
-                time.sleep(0.2)
             browser.close()
     finally:
         proc.terminate()
