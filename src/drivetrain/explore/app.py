@@ -9,6 +9,7 @@ browser tests and the latency benchmark wait for.
 
 from __future__ import annotations
 
+import functools
 import html
 import math
 import time
@@ -22,7 +23,29 @@ from drivetrain.explore.state import DAMPING_CHOICES, FACTOR_RANGE, ExplorerStat
 if TYPE_CHECKING:
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["ExplorerApp"]
+__all__ = ["BROWSER_SETUP", "ExplorerApp", "browser_setup"]
+
+BROWSER_SETUP = """
+// BokehJS 3.x rewrites the position stylesheet of every renderer (axis, grid, glyph, label)
+// on every paint, also when its text is the same, and then reads the renderer's CSS
+// variables (getComputedStyle): every renderer forces the browser to compute the styles
+// again, about half of a figure's paint (bokeh issue 15286). Unchanged text is not written.
+try {
+  const sheet = Bokeh.require("core/dom").InlineStyleSheet.prototype;
+  if (typeof sheet._update === "function" && !sheet._update.__unchanged_skipped) {
+    const update = sheet._update;
+    sheet._update = function (css) {
+      if (this.el == null || this.el.textContent !== css) {
+        update.call(this, css);
+      }
+    };
+    sheet._update.__unchanged_skipped = true;
+  }
+} catch (error) {  // another BokehJS: nothing to do, only slower
+  console.warn("drivetrain explore: stylesheet shortcut not installed", error);
+}
+"""
+"""JavaScript run in the page once it is ready (:func:`browser_setup`)."""
 
 _CSS = """
 table.dt-freq { border-collapse: collapse; font: 12px sans-serif; }
@@ -49,6 +72,7 @@ class ExplorerApp:
 
     def __init__(self, vehicle: Vehicle, save_folder: str = "") -> None:
         import panel as pn
+        from bokeh.models import Slider as BkSlider
 
         self.state = ExplorerState(vehicle)
         self.updates = 0
@@ -70,17 +94,21 @@ class ExplorerApp:
             # the value with its unit is drawn by the slider itself, in the browser, as it
             # moves (base value x 10^position); the server changes it only when the base does
             self._bases[item.name] = item.value / item.factor
-            slider = pn.widgets.FloatSlider(name=item.heading, start=lo, end=hi, step=0.01,
-                                            value=0.0, format=_formatter(item.value, item.unit),
-                                            css_classes=[f"slider-{_css(item.name)}"],
-                                            sizing_mode="stretch_width")
-            slider.param.watch(self._slider_callback(item.name), "value_throttled")
+            # a Bokeh slider, its release watched directly: a Panel slider would process
+            # each of the two changes a move sends (value, value_throttled) through Panel's
+            # event queue (first after a 50 ms pause, then its busy state and parameters)
+            slider = BkSlider(title=item.heading, start=lo, end=hi, step=0.01, value=0.0,
+                              format=_formatter(item.value, item.unit),
+                              css_classes=[f"slider-{_css(item.name)}"],
+                              sizing_mode="stretch_width")
+            slider.on_change("value_throttled", self._slider_callback(item.name))
             reset = pn.widgets.Button(name="reset", width=60, css_classes=[
                 f"reset-{_css(item.name)}"])
             reset.on_click(self._reset_callback(item.name))
             self.sliders[item.name] = slider
             self.resets[item.name] = reset
-            groups[item.kind].append(pn.Row(slider, reset, sizing_mode="stretch_width"))
+            groups[item.kind].append(pn.Row(pn.pane.Bokeh(slider, sizing_mode="stretch_width"),
+                                            reset, sizing_mode="stretch_width"))
         reset_all = pn.widgets.Button(name="reset all sliders", css_classes=["reset-all"])
         reset_all.on_click(self._reset_callback(None))
         self.slider_panel = pn.Column(
@@ -133,7 +161,7 @@ class ExplorerApp:
                 "value")
 
         # -- views -----------------------------------------------------------------------------
-        self.table = _div("freq-table", css=_CSS, width=900, height=300)
+        self.table = _TextView("freq-table", css=_CSS, width=900, height=300)
         self._figures()
 
         # -- how much, save, Monte Carlo -------------------------------------------------------
@@ -169,7 +197,7 @@ class ExplorerApp:
             self.expression, _pane(self.message),
             pn.pane.HTML("<b>eigenfrequencies [Hz] of every gear</b> (simplified chain, paper "
                          "§4.1; use cases highlighted)"),
-            pn.pane.Bokeh(self.table),
+            pn.pane.Bokeh(self.table.model),
             pn.Row(self.use_case, self.mode),
             pn.Row(self.phi_pane, self.kappa_pane),
             pn.Row(self.shape_pane, self.campbell_pane),
@@ -224,8 +252,12 @@ class ExplorerApp:
         self.campbell_fig.yaxis.axis_label = "frequency [Hz]"
         self.campbell_fig.legend.location = "top_left"
         self.cut_src = ColumnDataSource({"x": [], "y": []})
+        # the amplitude axis is set from the server (0 .. a round number above the peak): an
+        # automatic range would be found in the browser after the data arrived, drawn, sent
+        # back to the server and drawn again
         self.cut_fig = figure(height=260, sizing_mode="stretch_width", title="order cut",
-                              toolbar_location=None, x_range=(engine.idle_rpm, engine.max_rpm))
+                              toolbar_location=None, x_range=(engine.idle_rpm, engine.max_rpm),
+                              y_range=(0.0, 1.0))
         self.cut_fig.line(x="x", y="y", source=self.cut_src, line_width=2)
         self.cut_fig.xaxis.axis_label = "engine speed [rpm]"
         self.cut_fig.yaxis.axis_label = "torque amplitude [N*m] per 100 N*m excitation"
@@ -272,8 +304,20 @@ class ExplorerApp:
 
         return run
 
-    def _slider_callback(self, name: str) -> Callable[[Any], None]:
-        return self._guarded(lambda e: self.state.set_factor(name, 10.0 ** float(e.new)))
+    def _slider_callback(self, name: str) -> Callable[[str, Any, Any], None]:
+        """The callback of a slider's release (``value_throttled``, a Bokeh callback)."""
+        run = self._guarded(lambda e: self.state.set_factor(name, 10.0 ** float(e)))
+
+        def released(attr: str, old: Any, new: Any) -> None:
+            if self._syncing or new is None:
+                return
+            import panel as pn
+
+            # on the next tick of the server's loop, as Panel runs its widgets' callbacks
+            # (the document's lock held, the changes sent in one message)
+            pn.state.execute(functools.partial(run, new), schedule=True)
+
+        return released
 
     def _reset_callback(self, name: str | None) -> Callable[[Any], None]:
         return self._guarded(lambda e: self.state.reset(name), resync=True)
@@ -289,7 +333,7 @@ class ExplorerApp:
         self.message.text = (f'<div class="explore-error" style="color:#b00020">error: '
                              f"{html.escape(error_message(exc))}{what}</div>")
         self.updates += 1
-        self.table.text = self._table_text + (
+        self.table.html = self._table_text + (
             f'<div><small><span id="explore-stamp" data-n="{self.updates}" data-error="1">'
             f"update {self.updates}: error</span></small></div>")
 
@@ -301,7 +345,7 @@ class ExplorerApp:
             for name, slider in self.sliders.items():
                 value = math.log10(s.factors.get(name, 1.0))
                 if slider.value != value:
-                    slider.param.update(value=value, value_throttled=value)
+                    slider.value = value  # value_throttled is the browser's (read-only here)
             self.gear.value = s.gear
             self.use_case.value = s.use_case
             self.spring.value = s.spring
@@ -374,11 +418,12 @@ class ExplorerApp:
                                "label": camp["labels"]}
         from drivetrain.naming import order_name
 
-        self.orders_src.data = {"xs": [[0.0, top] for _ in camp["orders"]],
-                                "ys": [[0.0, o * top / 60.0] for o in camp["orders"]],
-                                "name": [f"order {order_name(o)}" for o in camp["orders"]],
-                                "colour": [_COLOURS[(i + 1) % len(_COLOURS)]
-                                           for i in range(len(camp["orders"]))]}
+        orders = {"xs": [[0.0, top] for _ in camp["orders"]],
+                  "ys": [[0.0, o * top / 60.0] for o in camp["orders"]],
+                  "name": [f"order {order_name(o)}" for o in camp["orders"]],
+                  "colour": [_COLOURS[(i + 1) % len(_COLOURS)] for i in range(len(camp["orders"]))]}
+        if orders != dict(self.orders_src.data):  # the orders are the engine's: set once
+            self.orders_src.data = orders
         ops = [c for c in camp["crossings"] if c["operating"]]
         self.cross_src.data = {"x": [c["speed_rpm"] for c in ops],
                                "y": [c["frequency_hz"] for c in ops],
@@ -392,20 +437,29 @@ class ExplorerApp:
                                    f"{html.escape(error_message(exc))}</div>")
         else:
             self.cut_src.data = {"x": cut["rpm"], "y": cut["amplitude"]}
+            top = _axis_top(cut["peak"])
+            if self.cut_fig.y_range.end != top:  # a new axis only when the peak outgrows it
+                self.cut_fig.y_range.end = top
             self._labels['cut_fig'].text = (
                 f"order cut: spring {cut['spring']}, order {order_name(cut['order'])}, gear "
                 f"{s.gear}, damping {cut['damping']}: peak {cut['peak']:.4g} N*m at "
                 f"{cut['peak_rpm']:.0f} rpm")
         self.updates += 1
         took = (time.perf_counter() - start) * 1e3 if start else 0.0
-        # one Div for the expression, the table and the stamp: a Div's new text makes the
-        # browser lay the page out again, once per update rather than once per Div
+        # one view for the expression, the table and the stamp, its HTML replaced in place
         self._table_text = expression + table
-        self.table.text = self._table_text + (
+        self.table.html = self._table_text + (
             f'<div><small><span id="explore-stamp" data-n="{self.updates}" data-error="0" '
             f'data-server-start="{self._wall_start:.1f}" '
             f'data-server-end="{time.time() * 1e3:.1f}">'
             f"update {self.updates}: {took:.1f} ms on the server</span></small></div>")
+
+
+def browser_setup(doc: Any) -> None:
+    """Run :data:`BROWSER_SETUP` in the browser when the page of ``doc`` is ready."""
+    from bokeh.models import CustomJS
+
+    doc.js_on_event("document_ready", CustomJS(code=BROWSER_SETUP))
 
 
 def engine_orders_of(state: ExplorerState) -> tuple[float, ...]:
@@ -441,10 +495,47 @@ def _formatter(base: float, unit: str) -> Any:
     return CustomJSTickFormatter(args={"base": float(base), "unit": unit}, code=code)
 
 
+def _axis_top(peak: float) -> float:
+    """The top of an amplitude axis from 0: the smallest of 1, 1.5, 2, 3, 4, 5, 6, 8 x 10^k
+    at least 5 % above ``peak`` (1 for no peak), so that small changes keep the axis."""
+    if not (math.isfinite(peak) and peak > 0):
+        return 1.0
+    target = 1.05 * peak
+    decade = 10.0 ** math.floor(math.log10(target))
+    for step in (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0):
+        if step * decade >= target * (1 - 1e-12):
+            return float(f"{step * decade:.3g}")
+    return 10.0 * decade
+
+
 def _typed(widget: Any) -> str:
     """What a text field holds now, typed but not yet confirmed with Enter included (a button
     click may reach the server before the field's change event)."""
     return str(widget.value_input if widget.value_input is not None else widget.value or "")
+
+
+class _TextView:
+    """An HTML view whose text the browser replaces in place (Panel's ``HTML`` model, set
+    directly): a Bokeh ``Div`` with new text lays the whole page out again (every figure
+    measured, ~40 ms on the 2-core machine), Panel's view only sets the element's HTML."""
+
+    def __init__(self, css_class: str, css: str = "", **size: int) -> None:
+        from bokeh.models import InlineStyleSheet
+        from panel.models import HTML
+
+        self.model = HTML(text="", css_classes=[css_class], run_scripts=False, **size,
+                          stylesheets=[InlineStyleSheet(css=css)] if css else [])
+        self._html = ""
+
+    @property
+    def html(self) -> str:
+        """The HTML shown."""
+        return self._html
+
+    @html.setter
+    def html(self, text: str) -> None:
+        self._html = text
+        self.model.text = html.escape(text)  # the view decodes the text before it shows it
 
 
 def _div(css_class: str, css: str = "", **size: int) -> Any:

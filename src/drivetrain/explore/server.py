@@ -87,10 +87,12 @@ def serve(vehicle: Vehicle, *, port: int = 5006, host: str = "127.0.0.1",
     import panel as pn
     from panel.io.server import get_server
 
-    from drivetrain.explore.app import ExplorerApp
+    from drivetrain.explore.app import ExplorerApp, browser_setup
 
     def page() -> Any:
-        return ExplorerApp(vehicle, save_folder=save_folder).layout
+        app = ExplorerApp(vehicle, save_folder=save_folder)
+        browser_setup(pn.state.curdoc)
+        return app.layout
 
     ExplorerApp(vehicle, save_folder=save_folder)  # warm-up: imports, compiled kernels
     shown = "localhost" if host in ("127.0.0.1", "localhost") else (

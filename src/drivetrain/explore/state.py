@@ -370,7 +370,8 @@ class ExplorerState:
     def order_cut(self, points: int = 240) -> dict[str, Any]:
         """Forced-response order cut: the torque amplitude of the chosen spring at the chosen
         engine order over engine speed, engaged gear, 100 N*m excitation at the engine node
-        (:func:`drivetrain.response.forced_response`, simplified chain).
+        (:func:`drivetrain.response.order_cut`: the numbers of
+        :func:`drivetrain.response.forced_response`, simplified chain).
 
         Returns
         -------
@@ -378,14 +379,12 @@ class ExplorerState:
             ``rpm``, ``amplitude`` [N*m], ``spring``, ``order``, ``damping``, ``peak_rpm`` and
             ``peak`` (the largest amplitude and where).
         """
-        from drivetrain.response import forced_response
+        from drivetrain.response import order_cut
 
         engine = self.original.engine
         rpm = np.linspace(engine.idle_rpm, engine.max_rpm, points)
-        response = forced_response(self._current, self.gear, orders=[self.order],
-                                   damping=self.damping, rpm=rpm, superpose=False)
-        amplitude = response.amplitude(self.spring, self.order, self.gear)
-        speeds = response.rpm
+        speeds, amplitude = order_cut(self._current, self.gear, self.order, self.spring,
+                                      damping=self.damping, rpm=rpm)
         k = int(np.argmax(amplitude))
         return {"rpm": speeds, "amplitude": amplitude, "spring": self.spring,
                 "order": self.order, "damping": self.damping,

@@ -11,7 +11,7 @@ Examples
 [800.0, 900.0, 1000.0, 1100.0, 1200.0]
 """
 
-from drivetrain.response.api import DEFAULT_RPM, forced_response
+from drivetrain.response.api import DEFAULT_RPM, forced_response, order_cut
 from drivetrain.response.damping import (
     DampingModel,
     modal_damping_derivative,
@@ -39,6 +39,7 @@ __all__ = [
     "DEFAULT_RPM", "ChainSystem", "DampingModel", "EngineExcitation", "Excitation",
     "FlatExcitation", "ForcedResponse", "LinearModel", "StateSpaceSystem", "TableExcitation",
     "chain_system", "forced_response", "linear_model", "linearised_system",
-    "modal_damping_derivative", "modal_damping_matrix", "order_coefficients", "parse_damping",
+    "modal_damping_derivative", "modal_damping_matrix", "order_coefficients", "order_cut",
+    "parse_damping",
     "parse_excitation", "state_space",
 ]

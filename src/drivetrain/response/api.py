@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from drivetrain.response.result import ForcedResponse
     from drivetrain.vehicles import Vehicle
 
-__all__ = ["DEFAULT_RPM", "MAX_SPEEDS", "build_system", "forced_response"]
+__all__ = ["DEFAULT_RPM", "MAX_SPEEDS", "build_system", "forced_response", "order_cut"]
 
 DEFAULT_RPM = np.linspace(600.0, 7000.0, 500)
 """Default engine-speed grid [rpm]: 600-7000 rpm, 500 speeds (before peak refinement)."""
@@ -99,6 +99,21 @@ def _grid(rpm: Any) -> np.ndarray:
         raise ParameterError("engine speeds must be finite and positive", key="rpm",
                              value=rpm, expected="rpm > 0")
     return np.unique(grid)
+
+
+def _speeds(systems: list[Any], orders: list[float], grid: np.ndarray, excitation: Excitation,
+            refine: bool) -> np.ndarray:
+    """The grid with the exact peak speeds of every system's spring torques added
+    (:func:`~drivetrain.response.harmonic.refine_peaks`) when ``refine``."""
+    extra: list[np.ndarray] = []
+    if refine and grid.size >= 2:
+        for system in systems:
+            extra.append(refine_peaks(system, orders, grid, excitation))
+    refined = np.concatenate(extra) if extra else np.empty(0)
+    full = np.unique(np.concatenate([grid, refined]))
+    # drop refined points closer than 1e-9 relative to a neighbour (duplicates of a grid point)
+    keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
+    return full[keep]
 
 
 def forced_response(
@@ -189,15 +204,7 @@ def forced_response(
                              expected="order > 0 [1/rev]")
     systems = {g: build_system(vehicle, None if is_network else g, model, boundary, node, grid,
                                operating_torque, operating_rpm) for g in gears}
-    extra: list[np.ndarray] = []
-    if refine and grid.size >= 2:
-        for system in systems.values():
-            extra.append(refine_peaks(system, order_list, grid, exc))
-    refined = np.concatenate(extra) if extra else np.empty(0)
-    full = np.unique(np.concatenate([grid, refined]))
-    # drop refined points closer than 1e-9 relative to a neighbour (duplicates of a grid point)
-    keep = np.concatenate([[True], np.diff(full) > 1e-9 * full[1:]])
-    full = full[keep]
+    full = _speeds(list(systems.values()), order_list, grid, exc, refine)
     results = {g: evaluate(s, order_list, full, exc) for g, s in systems.items()}
     ptp = None
     if superpose:  # one call for every gear: the kernel's fixed cost once
@@ -206,3 +213,61 @@ def forced_response(
         ptp = dict(zip(results, peak_to_peak(total, order_list), strict=True))
     ds = build_dataset(systems, results, ptp, order_list, full, grid, exc, model, boundary)
     return ForcedResponse(ds, systems=systems, excitation=exc, orders=order_list)
+
+
+def order_cut(vehicle: Vehicle | Network, gear: int | None, order: float, spring: str, *,
+              excitation: str | float | Excitation = "100 N*m",
+              damping: str | DampingModel | None = None, rpm: Any = None,
+              node: str | None = None, refine: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """One order cut: the torque amplitude of one spring at one engine order over engine speed,
+    simplified chain (the boundary ``"chain"`` of :func:`forced_response`).
+
+    The numbers are those of ``forced_response(vehicle, gear, orders=[order], ...)``:
+    ``amplitude(spring)`` over ``rpm`` (the grid with the peaks refined), computed the same
+    way, without assembling the result's Dataset of every output, spring and phase (that is
+    most of the time of a single cut: the live explorer draws one on every slider move).
+
+    Parameters
+    ----------
+    vehicle
+        A vehicle, or a network (``gear`` is then ignored).
+    gear
+        The gear (1-based).
+    order
+        Engine order [1/rev], positive.
+    spring
+        The spring whose torque is cut.
+    excitation, damping, rpm, node, refine
+        As for :func:`forced_response`.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Engine speeds [rpm] and the torque amplitude [N*m] there (stiffness and damper part).
+    """
+    from drivetrain.network import Network
+    from drivetrain.response._polar_kernels import polar
+
+    model = parse_damping(damping)
+    exc = parse_excitation(excitation)
+    grid = _grid(rpm)
+    engaged: int | None = None
+    if not isinstance(vehicle, Network):
+        if gear is None:
+            raise ParameterError("give the gear of the order cut", key="gear")
+        engaged = int(gear)
+        vehicle.check_gear(engaged)
+    k = float(order)
+    if not (math.isfinite(k) and k > 0):
+        raise ParameterError("orders must be positive", key="orders", value=order,
+                             expected="order > 0 [1/rev]")
+    system = build_system(vehicle, engaged, model, "chain", node, grid)
+    springs = list(system.network.spring_names)
+    if spring not in springs:
+        raise ParameterError("unknown spring", key="spring", value=spring,
+                             expected="one of " + ", ".join(springs))
+    speeds = _speeds([system], [k], grid, exc, refine)
+    out = evaluate(system, [k], speeds, exc)
+    i = springs.index(spring)
+    amplitude, _ = polar(out["stiffness_torque"][0, :, i] + out["damper_torque"][0, :, i])
+    return speeds, amplitude
