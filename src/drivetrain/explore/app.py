@@ -9,7 +9,6 @@ browser tests and the latency benchmark wait for.
 
 from __future__ import annotations
 
-import functools
 import html
 import math
 import time
@@ -43,6 +42,31 @@ try {
   }
 } catch (error) {  // another BokehJS: nothing to do, only slower
   console.warn("drivetrain explore: stylesheet shortcut not installed", error);
+}
+// Every visual property (colour, width, alpha of every line, fill and text) is looked up as a
+// CSS variable first, again for every stroke and label: within one task (a paint) each
+// visual reads each variable once (as upstream BokehJS does since bokeh pull request 15205).
+try {
+  const visual = Bokeh.require("core/visuals/visual").VisualProperties.prototype;
+  if (typeof visual._get_css_value === "function" && !visual._get_css_value.__per_task) {
+    const read = visual._get_css_value;
+    visual._get_css_value = function (name) {
+      let cache = this.__css_values;
+      if (cache == null) {
+        cache = this.__css_values = new Map();
+        queueMicrotask(() => { this.__css_values = null; });
+      }
+      let value = cache.get(name);
+      if (value === undefined) {
+        value = read.call(this, name);
+        cache.set(name, value);
+      }
+      return value;
+    };
+    visual._get_css_value.__per_task = true;
+  }
+} catch (error) {
+  console.warn("drivetrain explore: CSS value cache not installed", error);
 }
 """
 """JavaScript run in the page once it is ready (:func:`browser_setup`)."""
@@ -311,11 +335,10 @@ class ExplorerApp:
         def released(attr: str, old: Any, new: Any) -> None:
             if self._syncing or new is None:
                 return
-            import panel as pn
-
-            # on the next tick of the server's loop, as Panel runs its widgets' callbacks
-            # (the document's lock held, the changes sent in one message)
-            pn.state.execute(functools.partial(run, new), schedule=True)
+            # at once, while the server applies the browser's change (the document's lock
+            # held): on the next tick, the reply to that change would still be on its way and
+            # Panel would send the update 10 ms later
+            run(new)
 
         return released
 

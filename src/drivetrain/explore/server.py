@@ -10,6 +10,7 @@ Streamlit re-run a notebook or a script per interaction; none of them is lighter
 from __future__ import annotations
 
 import errno
+import gc
 import signal
 import socket
 import sys
@@ -95,6 +96,11 @@ def serve(vehicle: Vehicle, *, port: int = 5006, host: str = "127.0.0.1",
         return app.layout
 
     ExplorerApp(vehicle, save_folder=save_folder)  # warm-up: imports, compiled kernels
+    # what is loaded now (modules, compiled kernels) stays for the server's life: out of the
+    # garbage collector's way. A full collection went through all of it (~1e6 objects) every
+    # few updates and held one up by 0.1-0.2 s; now it goes through the sessions' objects.
+    gc.collect()
+    gc.freeze()
     shown = "localhost" if host in ("127.0.0.1", "localhost") else (
         f"[{host}]" if ":" in host else host)
     origins = ([f"localhost:{port}", f"127.0.0.1:{port}"] if host in LOCAL_HOSTS
