@@ -96,6 +96,7 @@ class ExplorerApp:
 
     def __init__(self, vehicle: Vehicle, save_folder: str = "") -> None:
         import panel as pn
+        from bokeh.models import InlineStyleSheet
         from bokeh.models import Slider as BkSlider
 
         self.state = ExplorerState(vehicle)
@@ -114,6 +115,10 @@ class ExplorerApp:
         self._bases: dict[str, float] = {}
         groups: dict[str, list[Any]] = {"inertia": [], "stiffness": [], "damping": []}
         lo, hi = (math.log10(f) for f in FACTOR_RANGE)
+        # noUiSlider gives each handle and bar its own compositor layer (will-change:
+        # transform): 36 of the page's 66 layers, which every frame of an update lays out
+        # and commits again; drawn into the page instead
+        flat = InlineStyleSheet(css=".noUi-origin, .noUi-connect { will-change: auto; }")
         for item in s.sliders():
             # the value with its unit is drawn by the slider itself, in the browser, as it
             # moves (base value x 10^position); the server changes it only when the base does
@@ -124,7 +129,7 @@ class ExplorerApp:
             slider = BkSlider(title=item.heading, start=lo, end=hi, step=0.01, value=0.0,
                               format=_formatter(item.value, item.unit),
                               css_classes=[f"slider-{_css(item.name)}"],
-                              sizing_mode="stretch_width")
+                              sizing_mode="stretch_width", stylesheets=[flat])
             slider.on_change("value_throttled", self._slider_callback(item.name))
             reset = pn.widgets.Button(name="reset", width=60, css_classes=[
                 f"reset-{_css(item.name)}"])
