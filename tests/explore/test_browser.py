@@ -183,6 +183,34 @@ def test_the_page_moves_a_slider_switches_gear_refuses_a_bad_expression_and_save
     assert server[0].poll() is None  # still serving
 
 
+def test_a_release_at_the_value_before_a_reset_still_updates(page):
+    # Bokeh sends a slider's release (value_throttled) only when it differs from the copy each
+    # side holds: a reset that moved the slider back without resetting that copy lost the next
+    # release at the old position (the page kept showing the reset state)
+    def press_right() -> None:
+        before = stamp(page)
+        page.locator(".slider-c7 .noUi-handle").focus()
+        page.keyboard.press("ArrowRight")
+        wait_update(page, before)
+
+    def reset_c7() -> None:
+        before = stamp(page)
+        page.locator(".reset-c7 button").click()
+        wait_update(page, before)
+
+    reset_c7()
+    at_rest = expression(page)
+    press_right()
+    moved = expression(page)
+    # one keyboard step, 0.01 decade, on top of what the earlier steps left in the base
+    assert moved.startswith(at_rest) and moved.endswith(f"c7*={10.0 ** 0.01:.6g}")  # six digits
+    reset_c7()
+    assert expression(page) == at_rest
+    press_right()  # the same position as the release before the reset
+    assert expression(page) == moved
+    np.testing.assert_allclose(table(page), expected(moved), rtol=1e-12)
+
+
 def test_port_in_use_gives_one_line(server):
     port = int(re.search(r":(\d+)/", server[1]).group(1))
     env = dict(os.environ)

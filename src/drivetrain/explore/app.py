@@ -373,7 +373,12 @@ class ExplorerApp:
             for name, slider in self.sliders.items():
                 value = math.log10(s.factors.get(name, 1.0))
                 if slider.value != value:
-                    slider.value = value  # value_throttled is the browser's (read-only here)
+                    slider.value = value
+                if slider.value_throttled != value:
+                    # read-only in Python, so set as the browser sets it (and sent to it):
+                    # Bokeh passes a release on only when it differs from the copy each side
+                    # holds, so after a reset a release at the old position would be lost
+                    slider.set_from_json("value_throttled", value)
             self.gear.value = s.gear
             self.use_case.value = s.use_case
             self.spring.value = s.spring
