@@ -3,6 +3,8 @@ order coefficients of an engine torque and the on-disk spectrum cache."""
 
 from __future__ import annotations
 
+import hashlib
+
 import json
 import math
 from dataclasses import dataclass
@@ -171,6 +173,24 @@ def test_engine_spectrum_is_cached(tmp_path, monkeypatch):
     exc = EngineExcitation(engine, grid_rpm=grid)
     assert abs(exc.phasors([1.5], np.array([1500.0]))[0, 0]) == pytest.approx(15.0, rel=1e-4)
     assert parameter_hash(engine.parameters) != parameter_hash(other.parameters)
+
+
+def test_engine_spectrum_of_edited_engine_code_is_computed_again(tmp_path, monkeypatch):
+    # the key holds the engine model's source: spectra of the old code are never returned
+    monkeypatch.setenv("DRIVETRAIN_CACHE_DIR", str(tmp_path))
+    engine = _FakeEngine()
+    grid = np.array([1000.0])
+    cached_engine_coefficients(engine, [1.5], grid, 1.0, 3)
+    cached_engine_coefficients(engine, [1.5], grid, 1.0, 3)
+    assert engine.calls == 1
+    import drivetrain.response.cache as cache
+
+    edited = hashlib.sha256(b"an edited engine model").hexdigest()
+    assert cache.engine_source_key() != edited
+    monkeypatch.setattr(cache, "engine_source_key", lambda: edited)
+    cached_engine_coefficients(engine, [1.5], grid, 1.0, 3)
+    assert engine.calls == 2
+    assert len(list((tmp_path / "spectra").glob("*.nc"))) == 2
 
 
 def test_cli_linearised_boundary_and_modification():

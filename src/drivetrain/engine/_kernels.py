@@ -83,11 +83,16 @@ if _C.KERNEL_STAMP != _STAMP:  # numba would load machine code with the old valu
     raise ImportError("drivetrain.engine.constants changed: update _STAMP in _kernels.py (this "
                       "also invalidates the numba cache of the kernels)")
 
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
 """LLVM fast-math flags of the kernels. ``nnan`` and ``ninf`` are deliberately absent so that
 NaN and infinity stay detectable (the divergence checks rely on it); the others allow
-reassociation, reciprocal multiplication and fused multiply-add. The results stay deterministic
-(same machine code for the same input) but differ from the numpy reference by rounding."""
+reciprocal multiplication, fused multiply-add and approximate library functions. The results
+differ from the numpy reference by rounding, and are the same bits whether the kernel was
+compiled in this process or loaded from the cache. ``reassoc`` is absent for that reason: with
+it (numba 0.68, llvmlite 0.50), the freshly compiled kernel and the same kernel loaded from the
+cache gave results some 1e-12 apart (a three-cylinder steady run), so the first run after an
+install differed from every later one and from pool workers; it was worth 10 % of the engine's
+speed (`benchmarks/bench_engine.py`: 7.7x against 6.9x real time, load 0.9)."""
 
 
 def njit(*args, **kwargs):

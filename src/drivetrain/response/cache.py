@@ -2,7 +2,8 @@
 
 The key is a SHA-256 hash of the engine parameters (every field of the frozen parameter
 dataclasses, arrays by their bytes), the pedal, the speed grid, the orders and the number of
-cycles. The folder is ``$DRIVETRAIN_CACHE_DIR`` if set, else the user cache folder of
+cycles, and of the engine model's source (every ``drivetrain/engine/*.py``: an edit of the model
+or its kernel gives new spectra, never the ones of the old code). The folder is ``$DRIVETRAIN_CACHE_DIR`` if set, else the user cache folder of
 ``platformdirs`` (if installed), else ``~/.cache/drivetrain``; entries live in ``spectra/``.
 """
 
@@ -13,12 +14,13 @@ import hashlib
 import math
 import os
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["cache_dir", "cached_engine_coefficients", "parameter_hash"]
+__all__ = ["cache_dir", "cached_engine_coefficients", "engine_source_key", "parameter_hash"]
 
 ENV = "DRIVETRAIN_CACHE_DIR"
 
@@ -65,6 +67,15 @@ def parameter_hash(*values: Any) -> str:
     return h.hexdigest()
 
 
+@lru_cache(maxsize=1)
+def engine_source_key() -> str:
+    """Hex SHA-256 of the engine model's source files (``drivetrain/engine/*.py``, by name)."""
+    h = hashlib.sha256()
+    for path in sorted((Path(__file__).resolve().parent.parent / "engine").glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
 def cached_engine_coefficients(engine: Any, orders: Sequence[float], grid_rpm: np.ndarray,
                                pedal: float, cycles: int, *, use_cache: bool = True
                                ) -> np.ndarray:
@@ -78,7 +89,8 @@ def cached_engine_coefficients(engine: Any, orders: Sequence[float], grid_rpm: n
     from drivetrain.response.excitation import order_coefficients
 
     key = parameter_hash(engine.parameters, tuple(float(o) for o in orders),
-                         [float(r) for r in grid_rpm], float(pedal), int(cycles), "v1")
+                         [float(r) for r in grid_rpm], float(pedal), int(cycles), "v2",
+                         engine_source_key())
     path = cache_dir() / "spectra" / f"{key}.nc"
     if use_cache and path.is_file():
         with xr.open_dataset(path) as ds:
