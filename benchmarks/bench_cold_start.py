@@ -9,6 +9,8 @@ Printed:
 * per kernel of a ``drivetrain study`` (modal sweep, drivetrain simulation, engine): the first
   call in a fresh cache (cold: compile) and in a second process on that cache (warm: load),
   each as seconds and as a ratio to the baseline;
+* what the compile notice would say at that moment (:func:`drivetrain.progress.compile_estimate`,
+  with the speed probe of the same moment), beside the compile time it estimates;
 * ``drivetrain study`` (all sections, all figures) on a fresh cache (cold) and then warm, the
   median of ``--repeat`` warm runs; cold minus warm is the compile time of everything a study
   needs (target: under 90 s on the 2-core development machine; warm study under 20 s).
@@ -25,6 +27,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+from drivetrain import progress as pg
 
 BASELINE = """
 import time
@@ -51,6 +55,9 @@ SETUP = {
     "simulation": ("from drivetrain.vehicles import load_vehicle\n"
                    "from drivetrain.simulation import TipIn, simulate\n"
                    "car = load_vehicle('reference-6cyl')\n"),
+    "response": ("from drivetrain.vehicles import load_vehicle\n"
+                 "from drivetrain.response import forced_response\n"
+                 "car = load_vehicle('reference-6cyl')\n"),
     "engine": ("from drivetrain.engine import three_cylinder\n"
                "from drivetrain.engine.manoeuvres import steady\n"
                "engine = three_cylinder()\n"),
@@ -58,6 +65,7 @@ SETUP = {
 FIRST_CALL = {
     "modal": "modal_sweep(net, np.tile(net.stiffness, (4, 1)))",
     "simulation": "simulate(car, TipIn(gear=1, vehicle_speed=5.0, torque=150.0, duration=0.05))",
+    "response": "forced_response(car, 5, orders=[1.5, 3], damping='elements')",
     "engine": "engine.simulate(steady(1000.0, 1.0, cycles=1, settle_time=0.0))",
 }
 
@@ -94,7 +102,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="warm studies (median)")
     parser.add_argument("--no-study", action="store_true")
-    parser.add_argument("--only", default="modal,simulation,engine",
+    parser.add_argument("--only", default="modal,simulation,response,engine",
                         help="kernels, comma separated")
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} "
@@ -105,11 +113,17 @@ def main() -> None:
         total = 0.0
         for kernel in [k for k in args.only.split(",") if k]:
             cache = os.path.join(root, kernel)
+            # what the compile notice says at this moment (progress.compile_estimate: the
+            # quiet time scaled by the speed probe and the load), against what it takes
+            probe = statistics.median(pg.speed_probe() for _ in range(5))
+            low, high = pg.compile_estimate([kernel], probe=probe)
             cold = _python(_timed_call(kernel), cache)
             warm = _python(_timed_call(kernel), cache)
             total += cold - warm
             print(f"{kernel:>10}: first call cold {cold:7.2f} s ({cold / base:5.1f}x baseline), "
-                  f"warm (cache load) {warm:5.2f} s")
+                  f"warm (cache load) {warm:5.2f} s; compile {cold - warm:.1f} s, the notice "
+                  f"said {low:.0f}-{high:.0f} s (speed probe {probe * 1e3:.2f} ms, reference "
+                  f"{pg.PROBE_SECONDS * 1e3:.2f} ms)")
         print(f"sum of the cold compiles (cold - warm) {total:.1f} s = {total / base:.0f}x "
               "baseline (target under 90 s)")
         if args.no_study:

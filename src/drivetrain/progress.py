@@ -6,7 +6,9 @@ Two things a user should never have to guess:
   (:mod:`drivetrain._numba_cache`). Before a step that needs a kernel, :func:`missing_kernels`
   looks for its cache (the dispatcher's index file, stamped with the current kernel source); if it
   is absent, the step's description says so - "compiling the engine kernel, first run only, about
-  150 s" - until the cache appears (:func:`step`).
+  45-90 s" - until the cache appears (:func:`step`). The time is the development machine's,
+  scaled by a 6 ms measure of this machine's speed and stretched by its load
+  (:func:`compile_estimate`): a range when the machine is busy.
 * **Not a terminal** (CI, ``| tee``, a log file): no live bar, which would print nothing or
   garbage, but plain lines: one per step and a heartbeat at least every :data:`HEARTBEAT` seconds
   during a long step (:class:`PlainProgress`).
@@ -17,6 +19,8 @@ Light on purpose (standard library only at import): the CLI imports it at start.
 from __future__ import annotations
 
 import importlib
+import math
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -24,8 +28,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import IO, Any
 
-__all__ = ["KERNELS", "PlainProgress", "compile_notice", "missing_kernels", "progress_display",
-           "step"]
+__all__ = ["KERNELS", "PROBE_SECONDS", "PlainProgress", "compile_estimate", "compile_notice",
+           "machine_load", "missing_kernels", "progress_display", "speed_probe", "step"]
 
 Report = Callable[[str, int, int], None]
 """``report(description, done, total)``."""
@@ -43,23 +47,94 @@ class KernelGroup:
     module: str
     entry_points: tuple[str, ...]
     seconds: float
-    """Cold compile time [s] of the entry points together, measured with
-    ``benchmarks/bench_cold_start.py`` on the 2-core development machine at load 4-5
-    (2026-12-15: engine 98 s, simulation 15 s, modal 16-22 s; response: 7 s at load 1.3,
-    scaled as the others), rounded."""
+    """Cold compile time [s] of the entry points together on the 2-core development machine,
+    quiet, measured with ``benchmarks/bench_cold_start.py`` in the run that measured
+    :data:`PROBE_SECONDS` (cold minus warm first call; 2026-12-22 at load 0.6-0.9: modal 4.6 s,
+    simulation 21.5 s, response 21.8 s, engine 40.2 s), rounded up."""
 
 
 KERNELS: dict[str, KernelGroup] = {
     "engine": KernelGroup("the engine kernel", "drivetrain.engine._kernels", ("run_engine",),
-                          100.0),
+                          41.0),
     "simulation": KernelGroup("the drivetrain simulation kernel",
                               "drivetrain.simulation._kernels", ("integrate_rk43", "outputs"),
-                              15.0),
+                              22.0),
     "modal": KernelGroup("the modal kernel", "drivetrain.modal._kernels",
-                         ("modal_batch_diagonal",), 20.0),
+                         ("modal_batch_diagonal",), 5.0),
     "response": KernelGroup("the forced-response kernels", "drivetrain.response._kernels",
-                            ("harmonic_solve", "peak_to_peak_kernel"), 15.0),
+                            ("harmonic_solve", "peak_to_peak_kernel"), 22.0),
 }
+
+PROBE_SECONDS = 2.1e-3
+"""Time [s] of :func:`speed_probe` on the development machine in the run that measured the
+compile times of :data:`KERNELS` (``benchmarks/bench_cold_start.py`` prints both)."""
+
+
+def _probe_work() -> float:
+    # interpreter work of the kind a compiler does (dicts, attribute-free loops, float math):
+    # numba's typing and lowering are Python, LLVM's passes scale with the same CPU
+    table: dict[int, float] = {}
+    x = 0.0
+    for i in range(12000):
+        table[i % 97] = table.get(i % 89, 1.0) * 0.5 + i
+        x += table[i % 97] * 1e-9
+    return x
+
+
+def speed_probe(repeats: int = 3) -> float:
+    """Seconds of a fixed piece of interpreter work, the fastest of ``repeats`` (about 2 ms
+    each on the development machine): how fast this machine is now, uncontended."""
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _probe_work()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def machine_load() -> float:
+    """Runnable processes beside this one: the larger of the one-minute load average and the
+    number running right now (``/proc/loadavg``, less this process). The average lags a load
+    that began less than a minute ago (two busy loops started 40 s before: 1.3 for 2), the
+    instant count misses one that pauses; 0 where neither is known."""
+    try:
+        average = os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on every platform
+        average = 0.0
+    try:
+        with open("/proc/loadavg", encoding="ascii") as f:
+            running = int(f.read().split()[3].split("/")[0]) - 1
+    except (OSError, ValueError, IndexError):
+        running = 0
+    return max(average, float(running))
+
+
+def compile_estimate(names: Sequence[str], probe: float | None = None,
+                     load: float | None = None, cores: int | None = None
+                     ) -> tuple[float, float]:
+    """The compile time [s] of the kernel groups ``names`` here and now, as a range.
+
+    ``low = T s`` and ``high = T s c``: ``T`` the quiet time of the development machine
+    (:data:`KERNELS`), ``s`` this machine's speed against it (:func:`speed_probe` over
+    :data:`PROBE_SECONDS`, at least 0.5), ``c = max(1, (L + 1) / n)`` the share of a core a
+    one-threaded compile gets beside ``L`` runnable processes (:func:`machine_load`) on ``n``
+    cores. The arguments default to the measured values.
+    """
+    quiet = sum(KERNELS[n].seconds for n in names)
+    probe = speed_probe() if probe is None else probe
+    load = machine_load() if load is None else load
+    cores = (os.cpu_count() or 1) if cores is None else cores
+    speed = max(0.5, probe / PROBE_SECONDS)
+    contention = max(1.0, (load + 1.0) / cores)
+    return quiet * speed, quiet * speed * contention
+
+
+def _round_seconds(seconds: float) -> int:
+    """Two significant figures at most, never below 1 s (an estimate, not a measurement)."""
+    if seconds < 10:
+        return max(1, round(seconds))
+    step = 10 ** (len(str(int(seconds))) - 2)  # 10-99: 1 s, 100-999: 10 s
+    return int(round(seconds / step) * step)
 
 
 def _is_cached(dispatcher: Any) -> bool:
@@ -87,12 +162,15 @@ def missing_kernels(names: Sequence[str]) -> list[str]:
     return missing
 
 
-def compile_notice(names: Sequence[str]) -> str:
-    """``"compiling the engine kernel and ..., first run only, about N s"``."""
+def compile_notice(names: Sequence[str], estimate: tuple[float, float] | None = None) -> str:
+    """``"compiling the engine kernel and ..., first run only, about N s"`` (or ``N-M s`` when
+    the machine is loaded: :func:`compile_estimate`, measured unless ``estimate`` is given)."""
     titles = [KERNELS[n].title for n in names]
     what = titles[0] if len(titles) == 1 else ", ".join(titles[:-1]) + " and " + titles[-1]
-    seconds = sum(KERNELS[n].seconds for n in names)
-    return f"compiling {what}, first run only, about {seconds:.0f} s"
+    low, high = compile_estimate(names) if estimate is None else estimate
+    lo, hi = _round_seconds(low), _round_seconds(high)
+    span = f"{lo} s" if hi <= lo * 1.25 else f"{lo}-{hi} s"
+    return f"compiling {what}, first run only, about {span}"
 
 
 @contextmanager

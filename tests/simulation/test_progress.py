@@ -6,12 +6,15 @@ from __future__ import annotations
 import importlib
 import io
 import os
+import re
 import subprocess
 import sys
 import threading
 import time
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from rich.console import Console
 
 from drivetrain import progress as pg
@@ -53,11 +56,53 @@ def test_the_display_is_plain_off_a_terminal_and_live_on_one():
 def test_the_notice_names_the_kernels_and_the_time():
     engine = pg.KERNELS["engine"].seconds
     sim = pg.KERNELS["simulation"].seconds
-    assert pg.compile_notice(["engine"]) == (
+    quiet = (pg.PROBE_SECONDS, 0.0, 2)  # the reference machine's speed, nothing else running
+    assert pg.compile_estimate(["engine"], *quiet) == pytest.approx((engine, engine))
+    assert pg.compile_notice(["engine"], pg.compile_estimate(["engine"], *quiet)) == (
         f"compiling the engine kernel, first run only, about {engine:.0f} s")
-    assert pg.compile_notice(["engine", "simulation"]) == (
+    both = pg.compile_estimate(["engine", "simulation"], *quiet)
+    assert pg.compile_notice(["engine", "simulation"], both) == (
         "compiling the engine kernel and the drivetrain simulation kernel, first run only, "
         f"about {engine + sim:.0f} s")
+
+
+@given(speed=st.floats(0.5, 8.0), load=st.floats(0.0, 40.0), cores=st.integers(1, 64))
+def test_the_estimate_scales_with_the_speed_and_stretches_with_the_load(speed, load, cores):
+    # a one-threaded compile beside L runnable processes on n cores gets n / (L + 1) of a core
+    quiet = pg.KERNELS["engine"].seconds
+    low, high = pg.compile_estimate(["engine"], speed * pg.PROBE_SECONDS, load, cores)
+    assert low == pytest.approx(quiet * speed, rel=1e-12)
+    assert high == pytest.approx(quiet * speed * max(1.0, (load + 1.0) / cores), rel=1e-12)
+
+
+def test_a_loaded_machine_gets_a_range():
+    quiet = pg.KERNELS["engine"].seconds
+    text = pg.compile_notice(["engine"], pg.compile_estimate(["engine"], pg.PROBE_SECONDS, 6.0, 2))
+    found = re.search(r"about (\d+)-(\d+) s$", text)
+    assert found, text  # load 6 on 2 cores: a compile gets 2/7 of a core at worst
+    assert int(found.group(1)) == pytest.approx(quiet, rel=0.05)
+    assert int(found.group(2)) == pytest.approx(3.5 * quiet, rel=0.05)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/loadavg"), reason="the running count is Linux's")
+def test_the_load_counts_processes_that_began_a_moment_ago():
+    # two busy processes started half a second ago: the one-minute average has hardly moved,
+    # the count of running processes has
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        time.sleep(0.5)
+        assert pg.machine_load() >= 2.0 - 1e-9
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+    assert pg.machine_load() >= os.getloadavg()[0]
+
+
+def test_the_probe_measures_something_and_the_rounding_keeps_two_figures():
+    assert 0.0 < pg.speed_probe(repeats=1) < 1.0
+    assert [pg._round_seconds(x) for x in (0.2, 4.4, 12.4, 99.6, 154.0, 1234.0)] == [
+        1, 4, 12, 100, 150, 1200]
 
 
 def test_every_named_entry_point_exists():
@@ -96,8 +141,8 @@ def _probe(cache: str) -> list[str]:
 def test_the_notice_shows_while_compiling_and_not_once_cached(tmp_path):
     cold = _probe(str(tmp_path))
     assert cold[0] == "['probe']"
-    assert cold[1] == ("['compiling the probe, first run only, about 1 s (a step)', "
-                       "'a step']")
+    assert re.fullmatch(r"\['compiling the probe, first run only, about \d+(-\d+)? s \(a step\)', "
+                        r"'a step'\]", cold[1]), cold[1]
     assert cold[2] == "[]"
     warm = _probe(str(tmp_path))  # a new process: the cache is on disk
     assert warm == ["[]", "['a step']", "[]"]
