@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -77,6 +78,21 @@ def test_every_kernel_module_uses_the_policy():
             assert type(locator).__name__ == "DrivetrainCacheLocator", (name, dispatcher)
             assert Path(locator.get_cache_path()).parent == nc.cache_dir()
             assert locator.get_source_stamp() == nc.source_key()
+
+
+def test_every_kernel_file_installs_the_locator_before_its_first_decorator():
+    """Read from the source: the check above passes for a module that forgot :func:`install` as
+    soon as another kernel module imported before it installed the locator (import order), so
+    each file must call it itself, above its first ``@njit``."""
+    decorator = re.compile(r"^@(?:numba\.|nb\.)?njit\b", re.MULTILINE)
+    call = re.compile(r"^_install_cache\(\)", re.MULTILINE)
+    for path in sorted(PACKAGE.rglob(nc.KERNEL_PATTERN)):
+        text = path.read_text()
+        first = decorator.search(text)
+        installed = call.search(text)
+        assert first is not None, path
+        assert installed is not None and installed.start() < first.start(), path
+        assert "from drivetrain._numba_cache import install as _install_cache" in text, path
 
 
 _PROBE = """

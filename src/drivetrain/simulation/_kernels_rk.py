@@ -95,7 +95,7 @@ def _n_controlled(atol):
     return max(n, 1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drive(method, y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp,
           tt, tv, period, modes0):
     """Integrate from ``t0`` to ``t_end`` with the embedded pair ``method``
@@ -348,7 +348,9 @@ def drive(method, y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bo
 @njit(cache=True)
 def integrate(y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bound, ip, fp, tt,
               tv, period, modes0):
-    """:func:`drive` with Dormand-Prince 5(4), its PI controller and quartic dense output."""
+    """:func:`drive` with Dormand-Prince 5(4), its PI controller and quartic dense output
+    (``drive`` is inlined: the method is a constant here, and its tableau is folded into the
+    machine code as in a hand-written integrator)."""
     return drive(METHOD_DOPRI5, y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps,
                  bound, ip, fp, tt, tv, period, modes0)
 

@@ -189,7 +189,7 @@ DP5_KIND = (DOPRI5.combine, DOPRI5.dense)
 RK43_KIND = (RK43.combine, RK43.dense)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interpolate(dense, p, theta, h, y, y_new, kk, out, dout, rate):
     """Dense output at ``t + theta h`` into ``out`` and, if ``rate``, its time derivative into
     ``dout``: the free interpolant ``y + h sum_j k_j sum_q p[j, q] theta^(q+1)`` of the stages
