@@ -136,6 +136,17 @@ def test_the_compiled_coefficients_are_the_exact_ones_rounded_once():
     assert tab.RK43.e == (0, 0, 0, -Fraction(1, 6), Fraction(1, 6))  # err = h d (k5 - k4)
 
 
+def test_the_classic_shortcut_of_the_driver_holds_for_the_tableau():
+    # the driver forms the stages of a COMBINE_RK4 tableau as y + (c_s h) k_{s-1}: only right
+    # if every stage row but the FSAL one has c_s on the subdiagonal and zeros elsewhere
+    classic = [t for t in (tab.DOPRI5, tab.RK43) if t.combine == tab.COMBINE_RK4]
+    assert classic == [tab.RK43]
+    for s in range(1, tab.RK43.stages - 1):
+        row = list(tab.RK43.a[s])
+        assert row[s - 1] == tab.RK43.c[s]
+        assert all(x == 0 for j, x in enumerate(row) if j != s - 1)
+
+
 def test_the_hermite_interpolant_reproduces_a_cubic():
     # the step's ends of y(t) = 1 + 2 t - t^2 + 0.5 t^3 over [0, h], stages in kk[0], kk[-1]
     h = 0.3

@@ -229,13 +229,18 @@ def drive(method, y0, t0, t_end, t_out, rtol, atol, h_init, h_max, max_steps, bo
         t_new = t_stop if hit else t + h
         # stages
         for s in range(1, last):
-            for i in range(ny):
-                acc = 0.0
-                for j in range(s):
-                    a_sj = a[s, j]
-                    if a_sj != 0.0:
-                        acc += a_sj * k[j, i]
-                y_stage[i] = y[i] + h * acc
+            if classic:
+                # the classic family: stage s takes the previous slope only (A's subdiagonal is
+                # c), y + (c_s h) k_{s-1}; the general sum would run over the zeros of the row
+                hc = c[s] * h
+                for i in range(ny):
+                    y_stage[i] = y[i] + hc * k[s - 1, i]
+            else:
+                for i in range(ny):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += a[s, j] * k[j, i]
+                    y_stage[i] = y[i] + h * acc
             evaluate(t_new if at_end[s] else t + c[s] * h, y_stage, k[s], ip, fp, tt, tv,
                      period, work, modes)
         # the solution, the FSAL stage at it, the error estimate
