@@ -4,7 +4,6 @@ order coefficients of an engine torque and the on-disk spectrum cache."""
 from __future__ import annotations
 
 import hashlib
-
 import json
 import math
 from dataclasses import dataclass

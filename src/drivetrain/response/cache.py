@@ -2,9 +2,10 @@
 
 The key is a SHA-256 hash of the engine parameters (every field of the frozen parameter
 dataclasses, arrays by their bytes), the pedal, the speed grid, the orders and the number of
-cycles, and of the engine model's source (every ``drivetrain/engine/*.py``: an edit of the model
-or its kernel gives new spectra, never the ones of the old code). The folder is ``$DRIVETRAIN_CACHE_DIR`` if set, else the user cache folder of
-``platformdirs`` (if installed), else ``~/.cache/drivetrain``; entries live in ``spectra/``.
+cycles, and of the engine model's source (every ``drivetrain/engine/*.py``: an edit of the
+model or its kernel gives new spectra, never the ones of the old code). The folder is
+``$DRIVETRAIN_CACHE_DIR`` if set, else the user cache folder of ``platformdirs`` (if
+installed), else ``~/.cache/drivetrain``; entries live in ``spectra/``.
 """
 
 from __future__ import annotations
