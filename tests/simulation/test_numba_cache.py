@@ -84,7 +84,9 @@ def test_every_kernel_file_installs_the_locator_before_its_first_decorator():
     """Read from the source: the check above passes for a module that forgot :func:`install` as
     soon as another kernel module imported before it installed the locator (import order), so
     each file must call it itself, above its first ``@njit``."""
-    decorator = re.compile(r"^@(?:numba\.|nb\.)?njit\b", re.MULTILINE)
+    # a decorator, or an alias of one bound for use as a decorator (modal: _kernel = njit(...))
+    decorator = re.compile(r"^@(?:numba\.|nb\.)?njit\b|^\w+ = (?:numba\.|nb\.)?njit\(",
+                           re.MULTILINE)
     call = re.compile(r"^_install_cache\(\)", re.MULTILINE)
     for path in sorted(PACKAGE.rglob(nc.KERNEL_PATTERN)):
         text = path.read_text()
