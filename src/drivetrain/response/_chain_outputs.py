@@ -46,6 +46,21 @@ def sparse_rows(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return indptr, cols.astype(np.int64), np.ascontiguousarray(matrix[rows, cols])
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _sparse_row(k, ptr, idx, val, br, bi, nb, xr, xi):
+    """``xr + i xi = row k of the sparse map (ptr, idx, val) times br + i bi``, speeds
+    innermost, over the block's first ``nb`` speeds."""
+    for s in range(nb):
+        xr[s] = 0.0
+        xi[s] = 0.0
+    for p in range(ptr[k], ptr[k + 1]):
+        j = idx[p]
+        v = val[p]
+        for s in range(nb):
+            xr[s] += v * br[j, s]
+            xi[s] += v * bi[j, s]
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def chain_outputs(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                   force: np.ndarray, omega: np.ndarray, torque: np.ndarray, bandwidth: int,
@@ -92,15 +107,7 @@ def chain_outputs(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
             _factor_block(mass, stiffness, damping, force, w, torque[o, r0:r0 + nb],
                           bandwidth, nb, ws)
             for k in range(m):
-                for s in range(nb):
-                    xr[s] = 0.0
-                    xi[s] = 0.0
-                for p in range(t_ptr[k], t_ptr[k + 1]):
-                    j = t_idx[p]
-                    v = t_val[p]
-                    for s in range(nb):
-                        xr[s] += v * br[j, s]
-                        xi[s] += v * bi[j, s]
+                _sparse_row(k, t_ptr, t_idx, t_val, br, bi, nb, xr, xi)
                 ck = c[k]
                 dk = d[k]
                 ta = spring_out[0, gear, k, o, r0:r0 + nb]
@@ -124,15 +131,7 @@ def chain_outputs(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                     t_r[s] = tr
                     t_i[s] = ti
             for k in range(n_b):
-                for s in range(nb):
-                    xr[s] = 0.0
-                    xi[s] = 0.0
-                for p in range(b_ptr[k], b_ptr[k + 1]):
-                    j = b_idx[p]
-                    v = b_val[p]
-                    for s in range(nb):
-                        xr[s] += v * br[j, s]
-                        xi[s] += v * bi[j, s]
+                _sparse_row(k, b_ptr, b_idx, b_val, br, bi, nb, xr, xi)
                 aa = body_out[0, gear, k, o, r0:r0 + nb]
                 ap = body_out[1, gear, k, o, r0:r0 + nb]
                 va = body_out[2, gear, k, o, r0:r0 + nb]
