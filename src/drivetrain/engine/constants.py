@@ -1,10 +1,11 @@
 """Physical constants and validity limits of the engine model: one definition each.
 
-Imported by the compiled kernels (``_kernels.py``, where numba freezes them into the machine code)
-and by the numpy references (``heat_transfer.py``, ``pipes.py``, ``reference.py``). Because numba's
-on-disk cache does not notice a change of a module-level constant in another file,
-``_kernels.py`` repeats the tuple :data:`KERNEL_STAMP` and refuses to import when the two differ:
-whoever changes a value here must touch ``_kernels.py`` too, which invalidates its cache.
+Imported by the compiled kernels (``_kernels*.py``, where numba freezes them into the machine code)
+and by the numpy references (``heat_transfer.py``, ``pipes.py``, ``reference.py``). The kernels'
+cache is keyed by the kernel files only (:mod:`drivetrain._numba_cache`), not by this one, so
+``_kernels_base.py`` (imported by every engine kernel module) repeats the tuple
+:data:`KERNEL_STAMP` and refuses to import when the two differ: whoever changes a value here must
+touch ``_kernels_base.py`` too, which invalidates the cache.
 """
 
 from __future__ import annotations
