@@ -31,8 +31,9 @@ differ from the numpy reference by rounding, and are the same bits whether the k
 compiled in this process or loaded from the cache. ``reassoc`` is absent for that reason: with
 it (numba 0.68, llvmlite 0.50), the freshly compiled kernel and the same kernel loaded from the
 cache gave results some 1e-12 apart (a three-cylinder steady run), so the first run after an
-install differed from every later one and from pool workers; it was worth 10 % of the engine's
-speed (`benchmarks/bench_engine.py`: 7.7x against 6.9x real time, load 0.9)."""
+install differed from every later one and from pool workers; it was worth about 4 % of the
+engine's speed (`benchmarks/bench_engine.py`, 3 alternating runs at load 0.1-0.4: median 7.69x
+real time with it, 7.37x without)."""
 
 
 def njit(*args, **kwargs):
