@@ -24,20 +24,27 @@ def gas_r(b, rgas):
 
 
 @njit(cache=True, inline="always")
+def _mixed(gas, rng, b, k):
+    """Coefficient ``k`` of range ``rng`` of the mixture with burned fraction ``b`` (linear in
+    ``b`` between air and burned gas)."""
+    return gas[0, rng, k] + b * (gas[1, rng, k] - gas[0, rng, k])
+
+
+@njit(cache=True, inline="always")
 def gas_cp_h(t, b, gas, tmid):
     """``cp(T, b)`` [J/(kg K)] and sensible ``h(T, b)`` [J/kg] of the two-component mixture."""
     rng = 1 if t >= tmid else 0
-    c0 = gas[0, rng, 0] + b * (gas[1, rng, 0] - gas[0, rng, 0])
-    c1 = gas[0, rng, 1] + b * (gas[1, rng, 1] - gas[0, rng, 1])
-    c2 = gas[0, rng, 2] + b * (gas[1, rng, 2] - gas[0, rng, 2])
-    c3 = gas[0, rng, 3] + b * (gas[1, rng, 3] - gas[0, rng, 3])
-    c4 = gas[0, rng, 4] + b * (gas[1, rng, 4] - gas[0, rng, 4])
-    h0 = gas[0, rng, 5] + b * (gas[1, rng, 5] - gas[0, rng, 5])
-    h1 = gas[0, rng, 6] + b * (gas[1, rng, 6] - gas[0, rng, 6])
-    h2 = gas[0, rng, 7] + b * (gas[1, rng, 7] - gas[0, rng, 7])
-    h3 = gas[0, rng, 8] + b * (gas[1, rng, 8] - gas[0, rng, 8])
-    h4 = gas[0, rng, 9] + b * (gas[1, rng, 9] - gas[0, rng, 9])
-    h5 = gas[0, rng, 10] + b * (gas[1, rng, 10] - gas[0, rng, 10])
+    c0 = _mixed(gas, rng, b, 0)
+    c1 = _mixed(gas, rng, b, 1)
+    c2 = _mixed(gas, rng, b, 2)
+    c3 = _mixed(gas, rng, b, 3)
+    c4 = _mixed(gas, rng, b, 4)
+    h0 = _mixed(gas, rng, b, 5)
+    h1 = _mixed(gas, rng, b, 6)
+    h2 = _mixed(gas, rng, b, 7)
+    h3 = _mixed(gas, rng, b, 8)
+    h4 = _mixed(gas, rng, b, 9)
+    h5 = _mixed(gas, rng, b, 10)
     cp = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4)))
     h = t * (h0 + t * (h1 + t * (h2 + t * (h3 + t * h4)))) + h5
     return cp, h
@@ -47,12 +54,12 @@ def gas_cp_h(t, b, gas, tmid):
 def gas_s0(t, b, gas, tmid):
     """Standard-state entropy ``s0(T, b)`` [J/(kg K)] (mixing entropy excluded)."""
     rng = 1 if t >= tmid else 0
-    c0 = gas[0, rng, 0] + b * (gas[1, rng, 0] - gas[0, rng, 0])
-    c1 = gas[0, rng, 1] + b * (gas[1, rng, 1] - gas[0, rng, 1])
-    c2 = gas[0, rng, 2] + b * (gas[1, rng, 2] - gas[0, rng, 2])
-    c3 = gas[0, rng, 3] + b * (gas[1, rng, 3] - gas[0, rng, 3])
-    c4 = gas[0, rng, 4] + b * (gas[1, rng, 4] - gas[0, rng, 4])
-    c6 = gas[0, rng, 11] + b * (gas[1, rng, 11] - gas[0, rng, 11])
+    c0 = _mixed(gas, rng, b, 0)
+    c1 = _mixed(gas, rng, b, 1)
+    c2 = _mixed(gas, rng, b, 2)
+    c3 = _mixed(gas, rng, b, 3)
+    c4 = _mixed(gas, rng, b, 4)
+    c6 = _mixed(gas, rng, b, 11)
     return c0 * math.log(t) + t * (c1 + t * (c2 / 2.0 + t * (c3 / 3.0 + t * c4 / 4.0))) + c6
 
 

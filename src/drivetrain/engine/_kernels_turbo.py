@@ -48,23 +48,25 @@ def compressor_scaled_line(j, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, s
 
 
 @njit(cache=True, inline="always")
+def speed_lines(speed, speeds):
+    """The two neighbouring speed lines ``j0 <= j1`` of a map and the weight ``w`` of ``j1``
+    (linear in speed); below the first and above the last line that line alone (``w = 0``)."""
+    n = speeds.shape[0]
+    if speed <= speeds[0]:
+        return 0, 0, 0.0
+    if speed >= speeds[n - 1]:
+        return n - 1, n - 1, 0.0
+    j0 = 0
+    while speeds[j0 + 1] <= speed:
+        j0 += 1
+    return j0, j0 + 1, (speed - speeds[j0]) / (speeds[j0 + 1] - speeds[j0])
+
+
+@njit(cache=True, inline="always")
 def compressor_lookup(speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts, surge_fall):
     """Corrected mass flow and efficiency at corrected speed [rad/s] and pressure ratio: linear
     in speed between the two neighbouring speed lines, the end lines scaled beyond the map."""
-    n = c_speeds.shape[0]
-    w = 0.0
-    if speed <= c_speeds[0]:
-        j0 = 0
-        j1 = 0
-    elif speed >= c_speeds[n - 1]:
-        j0 = n - 1
-        j1 = n - 1
-    else:
-        j0 = 0
-        while c_speeds[j0 + 1] <= speed:
-            j0 += 1
-        j1 = j0 + 1
-        w = (speed - c_speeds[j0]) / (c_speeds[j1] - c_speeds[j0])
+    j0, j1, w = speed_lines(speed, c_speeds)
     m0, e0 = compressor_scaled_line(j0, speed, pr, c_speeds, c_pr, c_m, c_eta, c_counts,
                                     surge_fall)
     if j1 == j0:
@@ -106,20 +108,7 @@ def turbine_lookup(speed_red, er, t_speeds, t_er, t_area, t_bsr, t_eta, t_counts
     erq = er if er > 1.0 + 1e-9 else 1.0 + 1e-9
     cs = math.sqrt(2.0 * cp * (1.0 - math.exp(-(g - 1.0) / g * math.log(erq))))
     bsr = 0.5 * diameter * speed_red / cs
-    n = t_speeds.shape[0]
-    w = 0.0
-    if speed_red <= t_speeds[0]:
-        j0 = 0
-        j1 = 0
-    elif speed_red >= t_speeds[n - 1]:
-        j0 = n - 1
-        j1 = n - 1
-    else:
-        j0 = 0
-        while t_speeds[j0 + 1] <= speed_red:
-            j0 += 1
-        j1 = j0 + 1
-        w = (speed_red - t_speeds[j0]) / (t_speeds[j1] - t_speeds[j0])
+    j0, j1, w = speed_lines(speed_red, t_speeds)
     a0, e0 = turbine_line(j0, er, bsr, t_er, t_area, t_bsr, t_eta, t_counts, t_refs[3],
                           t_refs[4])
     if j1 == j0:
