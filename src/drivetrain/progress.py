@@ -82,13 +82,15 @@ def _probe_work() -> float:
 
 
 def speed_probe(repeats: int = 3) -> float:
-    """Seconds of a fixed piece of interpreter work, the fastest of ``repeats`` (about 2 ms
-    each on the development machine): how fast this machine is now, uncontended."""
+    """CPU seconds of a fixed piece of interpreter work, the fastest of ``repeats`` (about
+    2 ms each on the development machine): how fast this machine is, whatever else runs (the
+    process's CPU time leaves out the time it waits for a core; :func:`machine_load` counts
+    that)."""
     best = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         _probe_work()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 

@@ -5,6 +5,7 @@ on its own copy and the parent's later sections run once on a copy before the wa
 import multiprocessing
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -90,8 +91,18 @@ class _Section:
         return SectionResult(self.key, self.key)
 
 
-def test_compile_ahead_runs_the_engine_sections_in_a_child(tmp_path, monkeypatch):
+def test_compile_ahead_compiles_the_engine_in_a_child_and_the_rest_beside_it(tmp_path,
+                                                                            monkeypatch):
     monkeypatch.setattr(compile_ahead, "missing_kernels", lambda names: list(names))
+
+    def warm(group):
+        def run(context):
+            (tmp_path / f"warm_{group}-{os.getpid()}").write_text("ran")
+            context.shared[group] = os.getpid()
+        return run
+
+    monkeypatch.setattr(compile_ahead, "WARM_UP", {"engine": warm("engine"),
+                                                   "simulation": warm("simulation")})
     sections = [_Section("modal_one", ("modal",), tmp_path),
                 _Section("engine_one", ("engine", "simulation"), tmp_path),
                 _Section("response_one", ("response",), tmp_path),
@@ -106,13 +117,13 @@ def test_compile_ahead_runs_the_engine_sections_in_a_child(tmp_path, monkeypatch
     assert [ahead.needed_by(i) for i in range(5)] == [False, True, False, True, False]
     ahead.finish(sections, 1, context)
     assert not ahead.process.is_alive()
-    ran = sorted(p.name.rsplit("-", 1)[0] for p in tmp_path.iterdir())
-    # the child: both engine sections; the parent, before waiting: the later section that
-    # needs another missing kernel (not the plain one, not the earlier one)
-    assert ran == ["engine_one", "engine_two", "response_one"]
-    parent = {p.name.rsplit("-", 1)[0] for p in tmp_path.iterdir()
-              if p.name.endswith(f"-{os.getpid()}")}
-    assert parent == {"response_one"}
+    ran = {p.name.rsplit("-", 1)[0]: int(p.name.rsplit("-", 1)[1]) for p in tmp_path.iterdir()}
+    # the child: the engine's warm-up alone; the parent, before waiting: the warm-up of the
+    # other kernel of the engine's section, and the later section that needs another missing
+    # kernel (not the plain one, not the earlier one); no section ran twice
+    assert set(ran) == {"warm_engine", "warm_simulation", "response_one"}
+    assert ran["warm_engine"] != os.getpid()
+    assert ran["warm_simulation"] == ran["response_one"] == os.getpid()
     assert context.shared == {"given": 1}  # the runs before the real ones worked on copies
 
 
@@ -151,3 +162,47 @@ def test_render_workers_only_on_an_idle_core(monkeypatch, load, env, expected):
     assert render.render_workers() == (available if expected == "available" else expected)
     if env != "0":  # the rule never hides a possible worker on an idle machine
         assert available == (1 if FORK and render.sys.platform.startswith("linux") else 0)
+
+
+def _specialisations(groups: tuple[str, ...]) -> set[tuple[str, str, str]]:
+    """Every compiled (or cache-loaded) signature, in this process, of the kernel modules of the
+    groups (``engine``, ``simulation``)."""
+    import importlib
+    import pkgutil
+
+    import drivetrain
+
+    out = set()
+    root = Path(drivetrain.__file__).parent
+    for group in groups:
+        for info in pkgutil.iter_modules([str(root / group)]):
+            if "_kernels" not in info.name:
+                continue
+            name = f"drivetrain.{group}.{info.name}"
+            module = importlib.import_module(name)
+            for attr, obj in vars(module).items():
+                if hasattr(obj, "signatures") and getattr(obj, "py_func", None) is not None \
+                        and obj.py_func.__module__ == name:
+                    out.update((name, attr, str(sig)) for sig in obj.signatures)
+    return out
+
+
+@pytest.mark.slow
+def test_the_warm_ups_compile_every_specialisation_the_study_runs(monkeypatch):
+    # what the child and the parent compile ahead must be what the study then runs, or the
+    # study compiles again on the spot (a read-only array, for one, is another type to numba)
+    from drivetrain.report import study
+    from drivetrain.vehicles import load_vehicle
+
+    groups = ("engine", "simulation")
+    warmed: dict[str, set] = {}
+
+    def warm_here(sections, context, kernels_of):
+        compile_ahead._warm(list(groups), compile_ahead._copy(context))
+        warmed["after"] = _specialisations(groups)
+        return None
+
+    monkeypatch.setattr(study.CompileAhead, "start", staticmethod(warm_here))
+    run_study(load_vehicle("reference-6cyl"), progress=lambda *a: None)
+    assert warmed["after"]
+    assert _specialisations(groups) - warmed["after"] == set()

@@ -171,6 +171,9 @@ def test_the_study_progress_names_the_compiling_kernel(monkeypatch):
     from drivetrain.vehicles import load_vehicle
 
     compiled = [False]
+    # the estimate is measured on each call (speed probe, load): one value for both sides
+    estimate = pg.compile_estimate(["modal"])
+    monkeypatch.setattr(pg, "compile_estimate", lambda names, *a, **k: estimate)
     monkeypatch.setattr(pg, "missing_kernels",
                         lambda names: [] if compiled[0] else [n for n in names if n == "modal"])
     calls: list[str] = []

@@ -113,12 +113,14 @@ class Flow:
         ny)`` at times ``t`` in the element ``modes`` ``(K, n_modes)`` (compiled kernel)."""
         from drivetrain.simulation import _kernels
 
-        t = np.ascontiguousarray(np.atleast_1d(t), dtype=float)
-        y = np.ascontiguousarray(np.atleast_2d(y), dtype=float)
-        modes = np.ascontiguousarray(np.broadcast_to(
+        # contiguous and writeable, as everywhere else: a read-only array (a dataset's values,
+        # a broadcast) is another type to numba, and each type another compilation
+        t = np.require(np.atleast_1d(t), dtype=float, requirements=("C", "W"))
+        y = np.require(np.atleast_2d(y), dtype=float, requirements=("C", "W"))
+        modes = np.require(np.broadcast_to(
             np.asarray(modes, dtype=np.int64).reshape(-1, self.model.n_modes)
             if self.model.n_modes else np.zeros((1, 0), dtype=np.int64),
-            (t.size, self.model.n_modes)), dtype=np.int64)
+            (t.size, self.model.n_modes)), dtype=np.int64, requirements=("C", "W"))
         dy, tau, _slip, _force, _extra = _kernels.outputs(  # type: ignore[call-arg]
             t, y, *self._args, modes)
         return dy, tau

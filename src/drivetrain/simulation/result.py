@@ -68,8 +68,9 @@ class SimulationResult(DatasetResult):
         there; None: the modes each state implies) and build the dataset."""
         from drivetrain.simulation import _kernels
 
-        t = np.ascontiguousarray(t, dtype=float)
-        y = np.ascontiguousarray(y, dtype=float)
+        # contiguous and writeable: a read-only array is another type, another compilation
+        t = np.require(t, dtype=float, requirements=("C", "W"))
+        y = np.require(y, dtype=float, requirements=("C", "W"))
         if torque.function is None:  # is_table
             tt, tv, period = torque.kernel_table()
         else:
@@ -77,7 +78,8 @@ class SimulationResult(DatasetResult):
             tv = np.array([float(torque.function(a, b)) for a, b in
                            zip(t, model.engine_speed(y), strict=True)])
             period = 0.0
-        modes = model.sample_modes(t, y, modes)
+        modes = np.require(model.sample_modes(t, y, modes), dtype=np.int64,
+                           requirements=("C", "W"))
         dy, tau, slip, force, extra = _kernels.outputs(  # type: ignore[call-arg]
             t, y, *model.kernel_args(tt, tv, period), modes)
         zs, ws, iv = model.slices()
