@@ -46,11 +46,18 @@ class KernelGroup:
     title: str
     module: str
     entry_points: tuple[str, ...]
+    """Names in :attr:`module`, or ``"other.module:name"`` for one defined elsewhere."""
     seconds: float
     """Cold compile time [s] of the entry points together on the 2-core development machine,
     quiet, measured with ``benchmarks/bench_cold_start.py`` in the run that measured
     :data:`PROBE_SECONDS` (cold minus warm first call; 2026-12-22 at load 0.6-0.9: modal 4.6 s,
     simulation 21.5 s, response 21.8 s, engine 40.2 s), rounded up."""
+
+    def dispatcher(self, entry: str) -> Any:
+        """The compiled function ``entry`` names (imports its module, compiles nothing);
+        ``None`` if it is not there."""
+        module, _, name = entry.rpartition(":")
+        return getattr(importlib.import_module(module or self.module), name, None)
 
 
 KERNELS: dict[str, KernelGroup] = {
@@ -62,7 +69,8 @@ KERNELS: dict[str, KernelGroup] = {
     "modal": KernelGroup("the modal kernel", "drivetrain.modal._kernels",
                          ("modal_batch_diagonal",), 5.0),
     "response": KernelGroup("the forced-response kernels", "drivetrain.response._kernels",
-                            ("harmonic_solve", "peak_to_peak_kernel"), 22.0),
+                            ("harmonic_solve",
+                             "drivetrain.response._peak_to_peak:peak_to_peak_kernel"), 22.0),
 }
 
 PROBE_SECONDS = 2.1e-3
@@ -157,8 +165,7 @@ def missing_kernels(names: Sequence[str]) -> list[str]:
     missing = []
     for name in names:
         group = KERNELS[name]
-        module = importlib.import_module(group.module)
-        dispatchers = [getattr(module, e) for e in group.entry_points if hasattr(module, e)]
+        dispatchers = [d for d in map(group.dispatcher, group.entry_points) if d is not None]
         if not all(_is_cached(d) for d in dispatchers):
             missing.append(name)
     return missing

@@ -7,12 +7,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivetrain.response._kernels import (
-    BLOCK,
-    _rotation,
-    harmonic_batch,
-    harmonic_solve,
-)
+from drivetrain.response._kernels import BLOCK, harmonic_batch, harmonic_solve
+from drivetrain.response._peak_to_peak import ROTATION_RANGE, _rotation
 from drivetrain.response.batch import _reference, bandwidth
 from drivetrain.response.harmonic import peak_to_peak
 
@@ -97,7 +93,7 @@ def test_dense_network_uses_the_full_band():
 
 
 def test_rotation_series_equals_cos_sin():
-    x = np.linspace(-1.0, 1.0, 2001)
+    x = np.linspace(-ROTATION_RANGE, ROTATION_RANGE, 2001)
     got = np.array([_rotation(v) for v in x])
     np.testing.assert_allclose(got[:, 0], np.cos(x), rtol=0, atol=4e-16)
     np.testing.assert_allclose(got[:, 1], np.sin(x), rtol=0, atol=4e-16)
@@ -116,3 +112,18 @@ def test_peak_to_peak_batch_against_dense_sampling():
     dense = sig.max(axis=0) - sig.min(axis=0)
     for backend in ("numba", "numpy"):
         np.testing.assert_allclose(peak_to_peak(x, orders, backend=backend), dense, rtol=1e-7)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.complex_numbers(max_magnitude=1e3, allow_nan=False, allow_infinity=False),
+                min_size=9, max_size=9),
+       st.sampled_from([[1.5, 3.0, 4.5], [0.5, 1.5, 2.5], [1.0, 2.0, 6.0]]))
+def test_compiled_peak_to_peak_equals_the_reference_to_round_off(values, orders):
+    """The kernel's bounded Halley steps closed by a Taylor value against the numpy
+    reference's twelve safeguarded Newton steps (complex exponentials, no rotation table):
+    the same extremes to a few units of round-off of the signal's scale ``sum |X|``."""
+    x = np.array(values).reshape(3, 3)
+    scale = np.abs(x).sum(axis=0)
+    got = peak_to_peak(x, orders)
+    ref = peak_to_peak(x, orders, backend="numpy")
+    assert np.all(np.abs(got - ref) <= 1e-14 * scale + 1e-300)

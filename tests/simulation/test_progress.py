@@ -3,7 +3,6 @@ kernel has no cache and goes once it is compiled; off a terminal, plain lines wi
 
 from __future__ import annotations
 
-import importlib
 import io
 import os
 import re
@@ -108,9 +107,8 @@ def test_the_probe_measures_something_and_the_rounding_keeps_two_figures():
 def test_every_named_entry_point_exists():
     """A renamed kernel would silently lose its compile notice."""
     for group in pg.KERNELS.values():
-        module = importlib.import_module(group.module)
         for name in group.entry_points:
-            assert hasattr(getattr(module, name), "signatures"), (group.module, name)
+            assert hasattr(group.dispatcher(name), "signatures"), (group.module, name)
 
 
 _PROBE = """

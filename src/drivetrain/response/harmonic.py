@@ -290,7 +290,11 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     taken only if it makes the value more extreme, otherwise it is halved; where ``s''`` has
     the wrong sign the step goes half a spacing uphill. The value is therefore always a value
     of the signal and never less extreme than the sample, and flat extremes (``s''`` near 0,
-    where plain Newton overshoots) are found too, not only regular ones.
+    where plain Newton overshoots) are found too, not only regular ones. The compiled kernel
+    (:func:`~drivetrain.response._peak_to_peak.peak_to_peak_kernel`) takes bounded Halley
+    steps instead and closes a candidate by the second-order Taylor value of its last step
+    where the Lagrange remainder bound is below ``1e-16 sum |X_k|``: the same extremes to
+    round-off with about half the evaluations.
 
     Parameters
     ----------
@@ -359,7 +363,7 @@ def peak_to_peak_parts(real: np.ndarray, imag: np.ndarray, orders: Sequence[floa
     """:func:`peak_to_peak` (compiled kernel) of the phasors ``real + i imag``, each shape
     ``(K, ...)``, given as their parts (no complex array is formed or copied when the parts are
     contiguous and the orders ascending)."""
-    from drivetrain.response._kernels import peak_to_peak_kernel
+    from drivetrain.response._peak_to_peak import peak_to_peak_kernel
 
     shape = np.shape(real)[1:]
     if len(orders) == 1:
