@@ -4,6 +4,7 @@ on its own copy and the parent's later sections run once on a copy before the wa
 
 import multiprocessing
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,36 @@ def test_a_failed_worker_is_rendered_again_here(monkeypatch):
     items = _figures(2)
     renderer.submit(items)
     assert renderer.collect(items) == here
+
+
+def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
+    # the worker is slow (a second per figure): the parent, waiting in collect, renders the
+    # last figures itself, the worker the first; the bytes are those of a render here
+    parent = os.getpid()
+    original = render.render_figure
+    here = {item.name: original(item.figure, FORMATS) for item in _figures(4)}
+    items = _figures(4)
+    name_of = {id(item.figure): item.name for item in items}
+    by_parent: list[str] = []
+
+    def slow_in_a_child(figure: Any, formats: Any) -> Any:
+        if os.getpid() == parent:
+            by_parent.append(name_of[id(figure)])
+        else:
+            time.sleep(1.0)
+        return original(figure, formats)
+
+    monkeypatch.setattr(render, "render_figure", slow_in_a_child)
+    renderer = FigureRenderer(FORMATS, workers=min(FORK, 1))
+    assert renderer.collect(items) == here
+    assert not renderer._jobs  # the worker is stopped
+    names = [item.name for item in items]
+    if not FORK:  # no worker here: this process renders everything, in order
+        assert by_parent == names
+        return
+    # the parent took a tail of the list (at least the last figure), the worker the rest
+    assert by_parent and by_parent == names[::-1][:len(by_parent)]
+    assert len(by_parent) < len(names)  # the worker's first figure came from the worker
 
 
 @dataclass

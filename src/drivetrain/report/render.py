@@ -4,8 +4,11 @@ Rendering 15-17 figures as SVG, PNG and PDF costs about as much CPU as all numer
 of a study together. A :class:`FigureRenderer` renders a section's figures in a child process
 (``fork``: the child sees the finished figures in its copy of the memory, nothing is pickled)
 while the parent goes on with the next section, so that on two cores the two overlap; the
-bytes come back through a pipe. :meth:`FigureRenderer.collect` returns the bytes of every
-figure; whatever was not submitted, or whose worker failed, it renders itself (the result never
+bytes come back figure by figure (files in a temporary folder of the job's own, a short line
+through a pipe for each: the worker never waits for the parent). :meth:`FigureRenderer.collect`
+returns the bytes of every figure: once the numerics are done the parent renders a worker's
+figures from the end of its list while the worker goes on from the start (both cores busy to
+the last figure), and whatever a failed worker did not send it renders itself (the result never
 depends on the workers: the bytes are those of :func:`render_figure` in this process).
 
 Forks happen only from the calling thread between sections (never while a figure is being
@@ -21,10 +24,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import shutil
 import sys
+import tempfile
 import traceback
 import warnings
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 from drivetrain.report.items import FigureItem
@@ -87,21 +93,39 @@ def _flush() -> None:
             pass
 
 
-def _render_batch(conn: Any, items: Sequence[FigureItem], formats: Sequence[str]) -> None:
+def _render_batch(conn: Any, folder: str, items: Sequence[FigureItem],
+                  formats: Sequence[str]) -> None:
+    """The worker: each figure's files written to ``folder`` (``<index>.<format>``) as soon as
+    it is rendered, in order, and a line of a few bytes sent for it (never blocks: the pipe
+    holds thousands), then ``end``."""
     try:
-        conn.send(("ok", {item.name: render_figure(item.figure, formats) for item in items}))
-    except BaseException:  # noqa: BLE001 - report anything; the parent renders it again
-        conn.send(("error", traceback.format_exc()))
+        for index, item in enumerate(items):
+            rendered = render_figure(item.figure, formats)
+            for fmt, data in rendered.items():
+                Path(folder, f"{index}.{fmt}").write_bytes(data)
+            conn.send(("figure", index, tuple(rendered)))
+        conn.send(("end", -1, ()))
+    except BaseException:  # noqa: BLE001 - report anything; the parent renders the rest
+        try:
+            conn.send(("error", -1, (traceback.format_exc(),)))
+        except (OSError, ValueError):  # the parent closed the pipe: it needs nothing more
+            pass
     finally:
         conn.close()
 
 
 class _Job:
+    """One worker rendering ``items`` from the first; the parent may render from the last."""
+
     def __init__(self, items: Sequence[FigureItem], formats: Sequence[str]) -> None:
         context = multiprocessing.get_context("fork")
         self.items = list(items)
+        self.received: dict[str, Rendered] = {}
+        self.ended = False
+        self.folder = tempfile.mkdtemp(prefix="drivetrain-render-")
         self.conn, child = context.Pipe(duplex=False)
-        self.process = context.Process(target=_render_batch, args=(child, self.items, formats),
+        self.process = context.Process(target=_render_batch,
+                                       args=(child, self.folder, self.items, formats),
                                        name="drivetrain-render", daemon=True)
         _flush()  # the child flushes its copy of unwritten output on exit
         with warnings.catch_warnings():  # python >= 3.12 warns about fork with threads alive;
@@ -109,19 +133,36 @@ class _Job:
             self.process.start()
         child.close()
 
-    def done(self) -> bool:
-        return bool(self.conn.poll())
+    def pull(self, wait: bool = False) -> None:
+        """Take every figure the worker has finished so far (if ``wait``, wait for one)."""
+        while not self.ended and (wait or self.conn.poll()):
+            wait = False
+            try:
+                kind, index, formats = self.conn.recv()
+            except (EOFError, OSError):  # ended without a word: the parent renders the rest
+                kind, index, formats = "error", -1, ()
+            if kind == "figure":
+                self.received[self.items[index].name] = {
+                    fmt: Path(self.folder, f"{index}.{fmt}").read_bytes() for fmt in formats}
+                # done with the last figure: free for the next batch now, not once its
+                # "end" is read
+                self.ended = len(self.received) == len(self.items)
+            else:  # "end", or "error": what it did not send is rendered by the parent
+                self.ended = True
 
-    def result(self) -> dict[str, Rendered]:
-        """The rendered bytes; empty if the worker failed (the caller renders them)."""
-        try:
-            status, payload = self.conn.recv()
-        except (EOFError, OSError):
-            status, payload = "error", "worker ended without a result"
-        finally:
-            self.conn.close()
-            self.process.join()
-        return payload if status == "ok" else {}
+    def done(self) -> bool:
+        self.pull()
+        return self.ended
+
+    def close(self) -> dict[str, Rendered]:
+        """Stop the worker (it may still be on figures the parent rendered meanwhile), remove
+        its folder and return what it sent."""
+        if not self.ended and self.process.is_alive():
+            self.process.terminate()
+        self.process.join()
+        self.conn.close()
+        shutil.rmtree(self.folder, ignore_errors=True)  # made by this job, holds only its files
+        return self.received
 
 
 class FigureRenderer:
@@ -150,28 +191,45 @@ class FigureRenderer:
             self._jobs.append(_Job(self._queue, self.formats))
             self._queue = []
 
-    def _harvest(self, wait: bool = False) -> None:
+    def _harvest(self) -> None:
         for job in list(self._jobs):
-            if wait or job.done():
-                self._done.update(job.result())
+            if job.done():
+                self._done.update(job.close())
                 self._jobs.remove(job)
 
+    def _left(self, job: _Job) -> list[FigureItem]:
+        """The figures of ``job`` that neither the worker sent nor this process rendered."""
+        return [i for i in job.items if i.name not in job.received and i.name not in self._done]
+
     def collect(self, items: Sequence[FigureItem]) -> dict[str, Rendered]:
-        """The bytes of every figure of ``items`` (by name), waiting for the workers; what
-        they did not render is rendered here, the second half of it in a worker if one is
-        free and idle."""
-        self._harvest()
+        """The bytes of every figure of ``items`` (by name), both cores busy to the last
+        figure: what no worker has goes to a worker as soon as one is free, and this process
+        renders from the end of the lists (the figures not yet given to a worker, then a
+        worker's own, from its last back, until one is left: the one the worker is on); what
+        a failed worker did not send is rendered here."""
         names = {i.name for i in items}
         busy = {i.name for job in self._jobs for i in job.items}
-        todo = [i for i in items if i.name not in self._done and i.name not in busy]
+        pending = [i for i in items if i.name not in self._done and i.name not in busy]
         self._queue = []
-        if len(todo) > 1 and len(self._jobs) < self.workers:
-            half = len(todo) // 2
-            self._jobs.append(_Job(todo[half:], self.formats))
-            todo = todo[:half]
-        for item in todo:
+        while True:
+            self._harvest()
+            if pending and len(self._jobs) < self.workers:
+                self._jobs.append(_Job(pending, self.formats))
+                pending = []
+            if pending:
+                item = pending.pop()
+            else:
+                share = [left for left in map(self._left, self._jobs) if len(left) > 1]
+                if not share:
+                    break
+                item = share[0][-1]
             self._done[item.name] = render_figure(item.figure, self.formats)
-        self._harvest(wait=True)
+        for job in list(self._jobs):  # at most the figure each worker is on is left
+            while not job.ended and self._left(job):
+                job.pull(wait=True)
+            for name, data in job.close().items():
+                self._done.setdefault(name, data)
+            self._jobs.remove(job)
         for item in items:  # a failed worker: render its figures here
             if item.name not in self._done:
                 self._done[item.name] = render_figure(item.figure, self.formats)
