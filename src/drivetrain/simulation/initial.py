@@ -22,7 +22,7 @@ If the torque is prescribed instead (a part-load torque above the level-road loa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import brentq
@@ -158,18 +158,19 @@ def steady_state(
             return model
         need = float(torque) * rho / r  # sum of tire forces, power balance
         veh = model.vehicle
+        if veh is None:  # with_grade says why
+            return model.with_grade(0.0)
 
         def excess(theta: float) -> float:
-            trial = model.with_grade(theta)
-            assert trial.vehicle is not None  # with_grade raises for a model without a vehicle
-            return float(trial.vehicle.road_load(v)) - need
+            # the vehicle alone on the trial grade (the road load needs nothing else; a whole
+            # model per trial was 0.3 ms each, most of a steady state)
+            return float(replace(veh, grade=float(theta)).road_load(v)) - need
 
         lo, hi = -0.5 * math.pi + 1e-6, 0.5 * math.pi - 1e-6
         if excess(lo) * excess(hi) > 0.0:
             raise ParameterError(f"no road grade balances {torque} N*m at {v:.3f} m/s",
                                  key="torque", value=torque)
         theta = brentq(excess, lo, hi, xtol=1e-15, rtol=1e-15)
-        del veh
         return model.with_grade(theta)
 
     if vehicle_speed is not None:
