@@ -151,7 +151,7 @@ def magic_formula(s, load, b):
     return mf_slip_terms(s, fz, d, dd, bb, dbb, e, de, b[0], b[9], b[10], b[11], b[12])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tread_rate(rw, v, u, fp):
     """``du/dt = (r omega - v) - |v| u / sigma``: the tread deflection ``u = sigma kappa'`` of
     the first-order relaxation of the slip (Pacejka, *Tyre and Vehicle Dynamics*, ch. 7/8:
@@ -172,7 +172,7 @@ def relaxed_slip(rw, v, u, fp):
     return (u + fp[W_LOW_SPEED_DAMPING] * fade * du) / fp[W_RELAXATION_LENGTH]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tire_forces(y, ip, fp, work):
     """Slips, forces and the driven-axle load with eq. (5) solved by Newton's method.
 
@@ -285,7 +285,7 @@ def twist_rate(k, y, ip, fp, wp):
     return rate
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def capacity(j, t, y, ip, fp):
     """Kinetic capacity [N*m] of friction element ``j``: its table at ``t`` (piecewise linear,
     held beyond the ends) plus ``kappa omega^2`` (arc-spring friction grows with the
@@ -306,7 +306,7 @@ def capacity(j, t, y, ip, fp):
     return cap + fp[ip[IP_FR_KAPPA] + j] * om * om
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def capacity_rate(j, t, y, domega, ip, fp):
     """``dT_k/dt`` [N*m/s] of friction element ``j``: the slope of its table at ``t`` (the
     right-hand slope at a knot, 0 beyond the ends) plus ``2 kappa omega domega/dt``."""
@@ -334,7 +334,7 @@ def friction_torque(j, t, y, rate, modes, ip, fp):
     return md * capacity(j, t, y, ip, fp)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def deflection_rate(j, t, y, rate, domega, md, ip, fp):
     """``de/dt`` of the series spring of friction element ``j`` in mode ``md``.
 
@@ -353,7 +353,7 @@ def deflection_rate(j, t, y, rate, domega, md, ip, fp):
     return md * capacity_rate(j, t, y, domega, ip, fp) / kf
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def spring_torque(k, kind, t, y, rate, modes, ip, fp):
     """Torque of a non-linear spring ``k`` (law ``kind`` != :data:`LAW_LINEAR`).
 
