@@ -70,7 +70,8 @@ KERNELS: dict[str, KernelGroup] = {
                          ("modal_batch_diagonal",), 5.0),
     "response": KernelGroup("the forced-response kernels", "drivetrain.response._kernels",
                             ("harmonic_solve",
-                             "drivetrain.response._peak_to_peak:peak_to_peak_kernel"), 22.0),
+                             "drivetrain.response._kernels_peak_to_peak:peak_to_peak_kernel"),
+                            22.0),
 }
 
 PROBE_SECONDS = 2.1e-3

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivetrain.response._kernels import BLOCK, harmonic_batch, harmonic_solve
-from drivetrain.response._peak_to_peak import ROTATION_RANGE, _rotation
+from drivetrain.response._kernels_peak_to_peak import ROTATION_RANGE, _rotation
 from drivetrain.response.batch import _reference, bandwidth
 from drivetrain.response.harmonic import peak_to_peak
 

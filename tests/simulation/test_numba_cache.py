@@ -80,6 +80,19 @@ def test_every_kernel_module_uses_the_policy():
             assert locator.get_source_stamp() == nc.source_key()
 
 
+def test_every_file_with_cached_kernels_is_a_kernel_file():
+    """A module that compiles cached kernels but is not named ``*_kernels*.py`` would be left
+    out of the key: an edit of it alone would load its stale machine code (the response's
+    chain outputs were such a file)."""
+    uses = re.compile(r"njit\(.*cache=True|_install_cache\(\)")
+    kernel_files = set(PACKAGE.rglob(nc.KERNEL_PATTERN))
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "_numba_cache.py":
+            continue
+        if uses.search(path.read_text()):
+            assert path in kernel_files, path
+
+
 def test_every_kernel_file_installs_the_locator_before_its_first_decorator():
     """Read from the source: the check above passes for a module that forgot :func:`install` as
     soon as another kernel module imported before it installed the locator (import order), so

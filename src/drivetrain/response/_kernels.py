@@ -12,7 +12,7 @@ a speed whose pivot is small is redone by Gaussian elimination with partial pivo
 ``q = sum_i v_i v_i^T k_e F / (omega_i^2 - Omega^2 + 2 i zeta_i omega_i Omega)``.
 Both batch kernels return the torque amplitudes ``|(c_k + i Omega d_k) g_k^T q|`` of the
 requested springs. The peak-to-peak of superposed orders is in
-:mod:`drivetrain.response._peak_to_peak`.
+:mod:`drivetrain.response._kernels_peak_to_peak`.
 """
 
 from __future__ import annotations

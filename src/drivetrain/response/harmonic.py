@@ -73,17 +73,17 @@ def output_fields(systems: dict[int, Any], orders: Sequence[float], rpm: np.ndar
     Returns
     -------
     dict
-        The fields of :data:`~drivetrain.response._chain_outputs.SPRING_FIELDS`, shape
-        ``(G, K, R, m)``, and of :data:`~drivetrain.response._chain_outputs.BODY_FIELDS`,
+        The fields of :data:`~drivetrain.response._kernels_chain_outputs.SPRING_FIELDS`, shape
+        ``(G, K, R, m)``, and of :data:`~drivetrain.response._kernels_chain_outputs.BODY_FIELDS`,
         shape ``(G, K, R, b)``; ``omega``, ``force`` (K, R); ``spring_torque_re``,
         ``spring_torque_im`` (K, G, m, R): the spring torque phasors, order-major, for
         :func:`peak_to_peak_parts`; ``vehicle_speed`` (G, K, R) for the linearised boundary.
         ``backend="numba"``: chains in one compiled pass per gear
-        (:func:`~drivetrain.response._chain_outputs.chain_outputs`); ``"numpy"`` (and any
+        (:func:`~drivetrain.response._kernels_chain_outputs.chain_outputs`); ``"numpy"`` (and any
         linearised system): :func:`evaluate` per gear, then amplitude and phase (the
         reference).
     """
-    from drivetrain.response._chain_outputs import BODY_FIELDS, SPRING_FIELDS
+    from drivetrain.response._kernels_chain_outputs import BODY_FIELDS, SPRING_FIELDS
     from drivetrain.response._polar_kernels import polar
 
     rpm = np.asarray(rpm, dtype=float)
@@ -94,7 +94,7 @@ def output_fields(systems: dict[int, Any], orders: Sequence[float], rpm: np.ndar
     n_g, n_k, n_r = len(gears), len(orders), rpm.size
     m, n_b = len(first.network.spring_names), len(first.network.inertia_names)
     if backend == "numba" and all(s.boundary == "chain" for s in systems.values()):
-        from drivetrain.response._chain_outputs import chain_outputs, sparse_rows
+        from drivetrain.response._kernels_chain_outputs import chain_outputs, sparse_rows
 
         springs = np.empty((len(SPRING_FIELDS), n_g, m, n_k, n_r))
         bodies = np.empty((len(BODY_FIELDS), n_g, n_b, n_k, n_r))
@@ -291,7 +291,7 @@ def peak_to_peak(phasors: np.ndarray, orders: Sequence[float], *, per_period: in
     the wrong sign the step goes half a spacing uphill. The value is therefore always a value
     of the signal and never less extreme than the sample, and flat extremes (``s''`` near 0,
     where plain Newton overshoots) are found too, not only regular ones. The compiled kernel
-    (:func:`~drivetrain.response._peak_to_peak.peak_to_peak_kernel`) takes bounded Halley
+    (:func:`~drivetrain.response._kernels_peak_to_peak.peak_to_peak_kernel`) takes bounded Halley
     steps instead and closes a candidate by the second-order Taylor value of its last step
     where the Lagrange remainder bound is below ``1e-16 sum |X_k|``: the same extremes to
     round-off with about half the evaluations.
@@ -363,7 +363,7 @@ def peak_to_peak_parts(real: np.ndarray, imag: np.ndarray, orders: Sequence[floa
     """:func:`peak_to_peak` (compiled kernel) of the phasors ``real + i imag``, each shape
     ``(K, ...)``, given as their parts (no complex array is formed or copied when the parts are
     contiguous and the orders ascending)."""
-    from drivetrain.response._peak_to_peak import peak_to_peak_kernel
+    from drivetrain.response._kernels_peak_to_peak import peak_to_peak_kernel
 
     shape = np.shape(real)[1:]
     if len(orders) == 1:
