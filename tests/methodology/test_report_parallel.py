@@ -2,6 +2,7 @@
 this process, a failed worker changes nothing, the compile-ahead child runs the engine sections
 on its own copy and the parent's later sections run once on a copy before the wait."""
 
+import gc
 import multiprocessing
 import os
 import time
@@ -102,6 +103,27 @@ def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
     # the parent took a tail of the list (at least the last figure), the worker the rest
     assert by_parent and by_parent == names[::-1][:len(by_parent)]
     assert len(by_parent) < len(names)  # the worker's first figure came from the worker
+
+
+def test_the_workers_folders_are_removed_collected_or_not():
+    items = _figures(2)
+    renderer = FigureRenderer(("png",), workers=min(FORK, 1))
+    renderer.submit(items)
+    folders = [Path(job.folder) for job in renderer._jobs]
+    renderer.collect(items)
+    assert folders == [] or not any(f.exists() for f in folders)
+    # a study that fails before collecting: the folder goes with the job
+    renderer = FigureRenderer(("png",), workers=min(FORK, 1))
+    renderer.submit(_figures(1))
+    if not renderer._jobs:
+        return  # no worker here: no folder either
+    job = renderer._jobs.pop()
+    folder = Path(job.folder)
+    job.process.join()
+    assert folder.exists()
+    del job
+    gc.collect()
+    assert not folder.exists()
 
 
 @dataclass

@@ -29,6 +29,7 @@ import sys
 import tempfile
 import traceback
 import warnings
+import weakref
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -123,6 +124,9 @@ class _Job:
         self.received: dict[str, Rendered] = {}
         self.ended = False
         self.folder = tempfile.mkdtemp(prefix="drivetrain-render-")
+        # removed by close(), or, if a study fails before collecting, when the job is freed
+        # or the interpreter ends (the folder is this job's and holds only its files)
+        self._cleanup = weakref.finalize(self, shutil.rmtree, self.folder, True)
         self.conn, child = context.Pipe(duplex=False)
         self.process = context.Process(target=_render_batch,
                                        args=(child, self.folder, self.items, formats),
@@ -161,7 +165,7 @@ class _Job:
             self.process.terminate()
         self.process.join()
         self.conn.close()
-        shutil.rmtree(self.folder, ignore_errors=True)  # made by this job, holds only its files
+        self._cleanup()
         return self.received
 
 
