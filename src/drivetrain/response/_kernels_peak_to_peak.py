@@ -104,12 +104,13 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     3. Each candidate starts at the vertex of the parabola through its three samples and is
        polished by up to ``newton`` safeguarded steps on ``s'(theta) = 0``, vectorised over
        the candidates, the rotation ``e^{i base (theta_j + delta)}`` from the table
-       ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation`: Halley's step
-       ``-s'/s'' / (1 + t)``, ``t = -s' s''' / (2 s''^2)``, where ``s'' < 0`` and ``|t| <= 1/2``
-       (cubic convergence: one step from the vertex leaves ~1e-6 of the spacing), Newton's
-       where ``|t| > 1/2``, ``h/2`` uphill where ``s''`` has the wrong sign; the offset stays
-       within ``|delta| <= h``, a trial is kept only if its value is more extreme (otherwise
-       the step is halved).
+       ``cos_b``/``sin_b`` (shape ``(N,)``) and :func:`_rotation`: where ``s'' < 0``,
+       Halley's step ``-s'/s'' / (1 + t)``, ``t = -s' s''' / (2 s''^2)`` clamped to
+       ``[-1/2, 1/2]`` (cubic convergence once ``|t|`` is small: one step from the vertex
+       leaves ~1e-6 of the spacing; the clamp keeps the step between 2/3 and 2 Newton
+       steps), ``h/2`` uphill where ``s''`` has the wrong sign; the offset stays within
+       ``|delta| <= h``, a trial is kept only if its value is more extreme (otherwise the step
+       is halved).
     4. A step ``d`` is not evaluated when its second-order Taylor value is exact to round-off:
        ``s(delta + d) >= s + s' d + s'' d^2 / 2 - R``, ``R = |d|^3 sum_i k_i^3 |X_i| / 6``
        (Lagrange remainder, ``|s'''| <= sum k_i^3 |X_i|``); where ``R <= 1e-16 sum_i |X_i|``
