@@ -114,7 +114,9 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
     4. A step ``d`` is not evaluated when its second-order Taylor value is exact to round-off:
        ``s(delta + d) >= s + s' d + s'' d^2 / 2 - R``, ``R = |d|^3 sum_i k_i^3 |X_i| / 6``
        (Lagrange remainder, ``|s'''| <= sum k_i^3 |X_i|``); where ``R <= 1e-16 sum_i |X_i|``
-       the lower bound ``s + s' d + s'' d^2/2 - R`` is the value and the candidate is done.
+       the lower bound ``s + s' d + s'' d^2/2 - R`` is the value and the candidate is done
+       (only for a whole Halley step: not halved, not clipped, ``s'' < 0``; a short step is
+       then a sign of convergence).
        Values are thus never more extreme than the signal's extreme, and never less extreme
        than the sample; flat extremes (``s''`` near 0) converge by the safeguarded steps.
        A block's polish ends once no step promises a gain ``|s'| |d|`` above
@@ -312,13 +314,17 @@ def peak_to_peak_kernel(re: np.ndarray, im: np.ndarray, k: np.ndarray, mult: np.
                     d = trial[c] - delta[c]
                     ad = abs(d)
                     r = rem[c] * ad * ad * ad
-                    done = (g2 < 0.0) & (r <= exact[c])
-                    taylor[c] = val[c] + d * (g1 + 0.5 * g2 * d) - r if done else -np.inf
+                    short = (g2 < 0.0) & (r <= exact[c])
+                    taylor[c] = val[c] + d * (g1 + 0.5 * g2 * d) - r if short else -np.inf
                     # the gain the step promises, |s'| |step|, above round-off of the value?
-                    gain[c] = -1.0 if done else abs(g1 * d) - tiny[c]
+                    gain[c] = abs(g1 * d) - tiny[c]
                 for c in range(c0, c1):  # a candidate done by its Taylor value takes no step
-                    val[c] = max(val[c], taylor[c])
-                    d1[c] = 0.0 if gain[c] == -1.0 else d1[c]
+                    # done only after a whole step (not halved, not at the clip): only then is
+                    # a short step a sign of convergence
+                    done = (taylor[c] > -np.inf) & (scale[c] == 1.0) & (abs(trial[c]) < spacing)
+                    val[c] = max(val[c], taylor[c]) if done else val[c]
+                    d1[c] = 0.0 if done else d1[c]
+                    gain[c] = -1.0 if done else gain[c]
                 moving = False
                 for c in range(c0, c1):  # a float sum here would keep the loops above scalar
                     if gain[c] > 0.0:
