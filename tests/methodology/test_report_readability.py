@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 
 import drivetrain
 from drivetrain.methodology.shuffle_drivability import METRIC_UNITS
-from drivetrain.plotting.response import strongest_measures
+from drivetrain.plotting.response import LOG_DECADES, _log_floor, strongest_measures
+from drivetrain.plotting.style import new_figure
 from drivetrain.report.columns import format_column, human_header
 from drivetrain.report.items import TableItem
 from drivetrain.report.verification import drivability_table
@@ -115,3 +116,26 @@ def test_every_table_and_figure_of_the_report_has_a_caption():
                 if empty:
                     missing.append(f"{path.name}:{node.lineno}")
     assert not missing, missing
+
+
+# -- order cuts -----------------------------------------------------------------------------------
+def test_an_antiresonance_notch_does_not_stretch_the_log_axis():
+    # a resonance of 300 N*m and a notch to 1e-6 N*m: the panel shows four decades below the
+    # peak; a cut that stays within them keeps matplotlib's limits
+    rpm = np.arange(600.0, 7001.0, 10.0)  # holds 4000 rpm, the notch
+    amp = 300.0 / (1.0 + ((rpm - 1500.0) / 80.0) ** 2) * np.abs(rpm - 4000.0) / 2500.0 + 1e-6
+    assert amp.min() < 1e-5  # the notch
+    fig = new_figure()
+    ax = fig.subplots()
+    ax.plot(rpm, amp)
+    ax.set_yscale("log")
+    _log_floor(ax)
+    bottom, top = ax.get_ylim()
+    assert bottom == amp.max() / 10.0**LOG_DECADES
+    assert top >= amp.max()
+    flat = new_figure().subplots()
+    flat.plot(rpm, 10.0 + rpm / 1000.0)
+    flat.set_yscale("log")
+    before = flat.get_ylim()
+    _log_floor(flat)
+    assert flat.get_ylim() == before

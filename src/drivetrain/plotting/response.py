@@ -44,6 +44,7 @@ def order_cuts(result: Any, springs: Sequence[str] | None = None, gear: int | No
                                 rotation=90, fontsize="xx-small", va="top", ha="right",
                                 color=mode_color(m))
         ax.set_yscale("log")
+        _log_floor(ax)
         ax.set_xlabel("engine speed [rpm]")
         ax.set_ylabel("torque amplitude [N*m]")
         ax.set_title(f"{d.attrs.get('vehicle', '')} gear {g}: {d.attrs.get('damping', '')}, "
@@ -177,6 +178,22 @@ def measure_bars(ranking: Any, ax: Any = None, top: int = MEASURE_BARS, note: st
     return fig
 
 
+LOG_DECADES = 4.0
+"""Decades of torque amplitude an order-cut panel shows below its largest value: an
+antiresonance notch (amplitudes down to 1e-6 N*m between two resonances) would otherwise
+stretch the log axis over eight decades and squeeze the peaks an engineer reads into its top
+third."""
+
+
+def _log_floor(ax: Any, decades: float = LOG_DECADES) -> None:
+    """Lower the log axis's bottom to at most ``decades`` below the largest plotted value."""
+    top = max((float(np.nanmax(line.get_ydata())) for line in ax.get_lines()
+               if len(line.get_ydata()) > 1), default=0.0)
+    if top > 0.0 and np.isfinite(top):
+        bottom, upper = ax.get_ylim()
+        ax.set_ylim(max(bottom, top / 10.0**decades), upper)
+
+
 VARIANT_MARKERS = ("", "o", "s", "^", "D", "v")
 """Markers of the variants (the first, the original, has none)."""
 
@@ -219,6 +236,7 @@ def variant_cuts(results: dict[str, Any], springs: Sequence[str], gears: Sequenc
                         if first.rpm[0] <= n <= first.rpm[-1]:
                             ax.axvline(n, color=mode_color(m), linestyle=":", linewidth=0.6)
                 ax.set_yscale("log")
+                _log_floor(ax)
                 ax.set_title(f"{s}, gear {g}", fontsize="small")
                 ax.set_xlabel("engine speed [rpm]")
                 ax.set_ylabel("torque amplitude [N*m]")

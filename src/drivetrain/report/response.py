@@ -81,7 +81,8 @@ class ForcedResponseSection:
                               "markers: the variant (the original widest and drawn first, so a "
                               "variant that coincides with it shows as markers on its line); "
                               "line style: the order; dotted verticals: Campbell crossings of "
-                              "the original's modes.")]
+                              "the original's modes; each panel shows four decades below its "
+                              "largest amplitude.")]
         peak_rows = []
         for name, res in results.items():
             for p in res.peaks(shafts):
