@@ -186,7 +186,8 @@ third."""
 
 
 def _log_floor(ax: Any, decades: float = LOG_DECADES) -> None:
-    """Lower the log axis's bottom to at most ``decades`` below the largest plotted value."""
+    """Raise the bottom of the log axis to ``decades`` below the largest plotted value, where
+    it lies lower; otherwise leave the limits as they are."""
     top = max((float(np.nanmax(line.get_ydata())) for line in ax.get_lines()
                if len(line.get_ydata()) > 1), default=0.0)
     if top > 0.0 and np.isfinite(top):

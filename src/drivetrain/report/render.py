@@ -198,8 +198,14 @@ class FigureRenderer:
     def _harvest(self) -> None:
         for job in list(self._jobs):
             if job.done():
-                self._done.update(job.close())
-                self._jobs.remove(job)
+                self._take(job)
+
+    def _take(self, job: _Job) -> None:
+        """Keep what the worker of ``job`` sent (beside what this process rendered: the same
+        bytes) and stop it."""
+        for name, data in job.close().items():
+            self._done.setdefault(name, data)
+        self._jobs.remove(job)
 
     def _left(self, job: _Job) -> list[FigureItem]:
         """The figures of ``job`` that neither the worker sent nor this process rendered."""
@@ -231,9 +237,7 @@ class FigureRenderer:
         for job in list(self._jobs):  # at most the figure each worker is on is left
             while not job.ended and self._left(job):
                 job.pull(wait=True)
-            for name, data in job.close().items():
-                self._done.setdefault(name, data)
-            self._jobs.remove(job)
+            self._take(job)
         for item in items:  # a failed worker: render its figures here
             if item.name not in self._done:
                 self._done[item.name] = render_figure(item.figure, self.formats)
