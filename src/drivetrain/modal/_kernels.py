@@ -37,7 +37,7 @@ from drivetrain._numba_cache import install as _install_cache
 
 _install_cache()  # the cache locator of drivetrain's kernels, before the first @njit
 
-__all__ = ["eigh_batch", "modal_batch_diagonal"]
+__all__ = ["allocate_outputs", "eigh_batch", "modal_batch_diagonal"]
 
 _EPS = 2.0**-52
 _MAX_ITERATIONS = 60  # QL iterations per eigenvalue before the variant is reported as failed
@@ -291,9 +291,14 @@ def modal_batch_diagonal(
     stiffness: np.ndarray,
     inertia: np.ndarray,
     rigid_modes: int,
-    with_sensitivities: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Modal analysis of ``N`` variants of a network with a diagonal inertia matrix.
+    omega2: np.ndarray,
+    shapes: np.ndarray,
+    phi: np.ndarray,
+    kappa: np.ndarray,
+    converged: np.ndarray,
+) -> None:
+    """Modal analysis of ``N`` variants of a network with a diagonal inertia matrix, into the
+    output arrays the caller allocates (:func:`allocate_outputs`).
 
     Parameters
     ----------
@@ -307,24 +312,15 @@ def modal_batch_diagonal(
     rigid_modes
         Number of rigid-body modes, from the topology of the network: the ``rigid_modes`` lowest
         eigenvalues (round-off of exact zeros) are set to 0, every other is kept as computed.
-    with_sensitivities
-        Also compute ``phi`` and ``kappa`` (otherwise they are returned empty).
-
-    Returns
-    -------
     omega2, shapes, phi, kappa, converged
-        Shapes ``(N, n)``, ``(N, n, n)`` (mass-normalised, largest entry positive),
-        ``(N, n_springs, n)``, ``(N, n_inertias, n)``, ``(N,)`` (bool).
+        Outputs, shapes ``(N, n)``, ``(N, n, n)`` (mass-normalised, largest entry positive),
+        ``(N, n_springs, n)``, ``(N, n_inertias, n)``, ``(N,)`` (bool); ``phi`` and ``kappa``
+        of length 0 leave out the sensitivities.
     """
     n_var = stiffness.shape[0]
     n_springs, n = twist_map.shape
     n_inertias = diagonal_map.shape[0]
-    omega2 = np.empty((n_var, n))
-    shapes = np.empty((n_var, n, n))
-    n_phi = n_var if with_sensitivities else 0
-    phi = np.empty((n_phi, n_springs, n))
-    kappa = np.empty((n_phi, n_inertias, n))
-    converged = np.empty(n_var, dtype=np.bool_)
+    with_sensitivities = phi.shape[0] > 0
     # sparse pattern of the twist map: at most a few coordinates per spring
     nnz = np.zeros(n_springs, dtype=np.int64)
     idx = np.zeros((n_springs, n), dtype=np.int64)
@@ -424,4 +420,20 @@ def modal_batch_diagonal(
         for l in range(n_inertias):  # noqa: E741
             for i in range(n):
                 kappa[s, l, i] *= total[i]
-    return omega2, shapes, phi, kappa, converged
+
+
+def allocate_outputs(n_variants: int, n_springs: int, n_inertias: int, n_dofs: int,
+                     sensitivities: bool) -> tuple[np.ndarray, ...]:
+    """The output arrays of :func:`modal_batch_diagonal`, ``(omega2, shapes, phi, kappa,
+    converged)``.
+
+    Allocated by numpy rather than inside the kernel: numpy asks the kernel for transparent
+    huge pages for arrays of 4 MiB and more (``madvise(MADV_HUGEPAGE)``), so that the first
+    write to the ~1.6 kB of outputs per variant takes one page fault per 2 MiB instead of one
+    per 4 kiB (100,000 variants: 227 faults instead of 39,000, about 0.8 us per variant less
+    on the development machine, ``benchmarks/bench_modal.py``).
+    """
+    m = n_variants if sensitivities else 0
+    return (np.empty((n_variants, n_dofs)), np.empty((n_variants, n_dofs, n_dofs)),
+            np.empty((m, n_springs, n_dofs)), np.empty((m, n_inertias, n_dofs)),
+            np.empty(n_variants, dtype=np.bool_))

@@ -434,10 +434,12 @@ def modal_sweep(
     c, j = _batch_values(network, stiffness, inertia)
     rigid = network.rigid_body_modes
     if backend == "numba" and network.has_diagonal_mass:
-        from drivetrain.modal._kernels import modal_batch_diagonal
+        from drivetrain.modal._kernels import allocate_outputs, modal_batch_diagonal
 
-        omega2, shapes, phi, kappa, converged = modal_batch_diagonal(
-            network.twist_map, network.inertia_map**2, c, j, rigid, sensitivities)
+        outputs = allocate_outputs(c.shape[0], c.shape[1], j.shape[1], network.n_dofs,
+                                   sensitivities)
+        modal_batch_diagonal(network.twist_map, network.inertia_map**2, c, j, rigid, *outputs)
+        omega2, shapes, phi, kappa, converged = outputs
         if not np.all(converged):
             bad = int(np.flatnonzero(~converged)[0])
             check_precision(omega2[bad:bad + 1], rigid)  # overflow and the like: say so

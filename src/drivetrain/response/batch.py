@@ -100,11 +100,13 @@ def batch_response(system: Any, gear: int | None = None, *,
     shape = (n_var, len(order_list), grid.size, len(idx))
     pure_modal = model.modal and not model.elements and model.rayleigh is None
     if backend == "numba" and pure_modal and net.has_diagonal_mass:
-        from drivetrain.modal._kernels import modal_batch_diagonal
+        from drivetrain.modal._kernels import allocate_outputs, modal_batch_diagonal
         from drivetrain.response._kernels import harmonic_batch_modal
 
-        omega2, shapes, _, _, ok = modal_batch_diagonal(net.twist_map, net.inertia_map**2, c, j,
-                                                        net.rigid_body_modes, False)
+        outputs = allocate_outputs(n_var, c.shape[1], j.shape[1], net.n_dofs, False)
+        modal_batch_diagonal(net.twist_map, net.inertia_map**2, c, j, net.rigid_body_modes,
+                             *outputs)
+        omega2, shapes, _, _, ok = outputs
         if not np.all(ok):
             raise ArithmeticError("an eigen-solution did not converge")
         amp = harmonic_batch_modal(omega2, shapes, zetas, base.force, twist,
