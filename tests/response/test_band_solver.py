@@ -70,7 +70,7 @@ def test_zero_pivot_falls_back_to_pivoting():
     c = np.array([[3.0, 5.0]])
     d = np.array([[0.0, 0.1]])
     amp = harmonic_batch(mass[None], stiff[None], damp[None], force, twist, c, d, omega, torque,
-                         1)
+                         1, np.empty((1, omega.size, twist.shape[0])))
     np.testing.assert_allclose(amp, _reference(mass[None], stiff[None], damp[None], force,
                                                twist, c, d, omega, torque), rtol=1e-13)
 

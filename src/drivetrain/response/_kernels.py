@@ -209,8 +209,9 @@ def _to_band(a: np.ndarray, bw: int, out: np.ndarray) -> None:
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
                    force: np.ndarray, twist: np.ndarray, c: np.ndarray, d: np.ndarray,
-                   omega: np.ndarray, torque: np.ndarray, bandwidth: int) -> np.ndarray:
-    """Torque amplitudes of ``V`` variants at ``S`` frequencies.
+                   omega: np.ndarray, torque: np.ndarray, bandwidth: int,
+                   out: np.ndarray) -> np.ndarray:
+    """Torque amplitudes of ``V`` variants at ``S`` frequencies, into ``out``.
 
     Parameters
     ----------
@@ -228,17 +229,16 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
         Lower bandwidth of ``Z`` (``n - 1`` for a dense matrix: then the band solve is a dense
         ``L D L^T``).
 
-    Returns
-    -------
-    numpy.ndarray
-        ``|T|``, shape ``(V, S, m)``.
+    out
+        ``|T|``, shape ``(V, S, m)``, filled and returned (allocated by the caller with numpy,
+        which asks for huge pages from 4 MiB on: see
+        :func:`drivetrain.modal._kernels.allocate_outputs`).
     """
     n_var = mass.shape[0]
     n = mass.shape[1]
     m = twist.shape[0]
     n_s = omega.size
     bw = bandwidth
-    out = np.empty((n_var, n_s, m))
     mb = np.zeros((n, bw + 1))
     cb = np.zeros((n, bw + 1))
     db = np.zeros((n, bw + 1))
@@ -308,8 +308,8 @@ def harmonic_batch(mass: np.ndarray, stiffness: np.ndarray, damping: np.ndarray,
 @njit(cache=True)
 def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarray,
                          force: np.ndarray, twist: np.ndarray, c: np.ndarray,
-                         omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """Torque amplitudes of modally damped variants by modal superposition.
+                         omega: np.ndarray, torque: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Torque amplitudes of modally damped variants by modal superposition, into ``out``.
 
     Parameters
     ----------
@@ -319,11 +319,12 @@ def harmonic_batch_modal(omega2: np.ndarray, shapes: np.ndarray, zetas: np.ndarr
         Modal damping ratios, shape ``(V, n)``.
     force, twist, c, omega, torque
         As in :func:`harmonic_batch` (no element dampers: the spring torque is ``c_k g_k^T q``).
+    out
+        ``|T|``, shape ``(V, S, m)``, filled and returned.
     """
     n_var, n = omega2.shape
     m = twist.shape[0]
     n_s = omega.size
-    out = np.empty((n_var, n_s, m))
     part = np.empty((m, n))
     wn = np.empty(n)
     h = np.empty(n)

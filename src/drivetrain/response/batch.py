@@ -110,7 +110,8 @@ def batch_response(system: Any, gear: int | None = None, *,
         if not np.all(ok):
             raise ArithmeticError("an eigen-solution did not converge")
         amp = harmonic_batch_modal(omega2, shapes, zetas, base.force, twist,
-                                   np.ascontiguousarray(c[:, idx]), omega, torque)
+                                   np.ascontiguousarray(c[:, idx]), omega, torque,
+                                   np.empty((n_var, omega.size, len(idx))))
         return amp.reshape(shape)
     mass = net.mass_matrix(j)
     stiff = net.stiffness_matrix(c)
@@ -130,7 +131,8 @@ def batch_response(system: Any, gear: int | None = None, *,
         amp = harmonic_batch(np.ascontiguousarray(mass), np.ascontiguousarray(stiff),
                              np.ascontiguousarray(damp), base.force, twist,
                              np.ascontiguousarray(c[:, idx]), np.ascontiguousarray(d_out[:, idx]),
-                             omega, torque, bandwidth(mass, stiff, damp))
+                             omega, torque, bandwidth(mass, stiff, damp),
+                             np.empty((n_var, omega.size, len(idx))))
         return amp.reshape(shape)
     if backend != "numpy":
         raise ParameterError("unknown backend", key="backend", value=backend,
