@@ -114,7 +114,9 @@ def plotly_html(fig: Any, div_id: str, *, include_plotlyjs: bool = True,
     Parameters
     ----------
     fig
-        A plotly figure.
+        A plotly figure, or its ``Figure.to_dict()`` (as a section run in another process
+        sends it: the same HTML, byte for byte, since a dict is written as it is; a figure
+        rebuilt from it would order its keys differently).
     div_id
         The id of the figure's ``<div>`` (fixed, so that the HTML is deterministic).
     include_plotlyjs
@@ -122,8 +124,11 @@ def plotly_html(fig: Any, div_id: str, *, include_plotlyjs: bool = True,
     full_html
         A whole page (``True``) or only the ``<div>`` to embed in a page.
     """
-    return fig.to_html(include_plotlyjs=bool(include_plotlyjs), full_html=full_html,
-                       div_id=div_id, config={"displaylogo": False, "responsive": True})
+    import plotly.io as pio
+
+    return pio.to_html(fig, validate=False, include_plotlyjs=bool(include_plotlyjs),
+                       full_html=full_html, div_id=div_id,
+                       config={"displaylogo": False, "responsive": True})
 
 
 def save_plotly_html(fig: Any, path: str | Path, div_id: str) -> Path:

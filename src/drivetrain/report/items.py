@@ -71,7 +71,11 @@ class FigureItem:
     title: str
     caption: str = ""
     interactive: list[Any] = field(default_factory=list)
-    """Plotly figures (with hover values) shown on the interactive page."""
+    """Plotly figures (with hover values) shown on the interactive page (their
+    ``to_dict()`` when rendered in another process, see :attr:`rendered`)."""
+    rendered: dict[str, bytes] | None = None
+    """Format -> file bytes, when the figure was rendered in another process (a section run
+    ahead, :mod:`drivetrain.report.run_ahead`); ``figure`` is then ``None``."""
 
 
 @dataclass

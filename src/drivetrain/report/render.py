@@ -188,8 +188,13 @@ class FigureRenderer:
         self._done: dict[str, Rendered] = {}
 
     def submit(self, items: Iterable[FigureItem]) -> None:
-        """Queue finished figures; start a worker on the queue if one is free."""
-        self._queue.extend(items)
+        """Queue finished figures; start a worker on the queue if one is free. Figures
+        rendered elsewhere (:attr:`FigureItem.rendered`) are kept as they are."""
+        for item in items:
+            if item.rendered is not None:
+                self._done[item.name] = item.rendered
+            else:
+                self._queue.append(item)
         self._harvest()
         if self._queue and len(self._jobs) < self.workers:
             self._jobs.append(_Job(self._queue, self.formats))
@@ -218,12 +223,15 @@ class FigureRenderer:
         worker's own, from its last back, until one is left: the one the worker is on); what
         a failed worker did not send is rendered here."""
         names = {i.name for i in items}
+        self._done.update((i.name, i.rendered) for i in items if i.rendered is not None)
         busy = {i.name for job in self._jobs for i in job.items}
         pending = [i for i in items if i.name not in self._done and i.name not in busy]
         self._queue = []
         while True:
             self._harvest()
-            if pending and len(self._jobs) < self.workers:
+            # a worker on its last figure counts as free: the next job starts beside it, not
+            # after the figure this process may be rendering meanwhile (about 1 s idle)
+            if pending and sum(len(self._left(j)) > 1 for j in self._jobs) < self.workers:
                 self._jobs.append(_Job(pending, self.formats))
                 pending = []
             if pending:

@@ -71,6 +71,9 @@ class ProductionScatterSection:
 
     key = "production_scatter"
     title = "Production scatter: frequency spread and the tolerances that matter"
+    independent = True
+    """Reads only the vehicle and the configuration: may run ahead in a second process
+    (:mod:`drivetrain.report.run_ahead`)."""
 
     def run(self, context: StudyContext) -> SectionResult:
         from drivetrain.sweep import run

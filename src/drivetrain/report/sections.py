@@ -423,6 +423,9 @@ class CampbellSection:
 
     key = "campbell"
     title = "Campbell diagram (Figure 11)"
+    independent = True
+    """Reads only the vehicle and the configuration: may run ahead in a second process
+    (:mod:`drivetrain.report.run_ahead`)."""
 
     def run(self, context: StudyContext) -> SectionResult:
         from drivetrain.plotting.campbell import campbell_figure
@@ -433,7 +436,6 @@ class CampbellSection:
         gears = sorted({c.gear for c in context.resolved})
         result = campbell(context.vehicle, gears, variants=context.variants, orders=orders,
                           from_rpm=config.campbell_from_rpm, points=config.campbell_points)
-        context.shared["campbell"] = result
         crossings = result.crossings()
         top = max(c.frequency_hz for c in context.resolved)
         low = 2.0 * top

@@ -47,6 +47,7 @@ from drivetrain.report.compile_ahead import CompileAhead
 from drivetrain.report.context import StudyConfig, StudyContext
 from drivetrain.report.items import FigureItem, SectionResult, TableItem
 from drivetrain.report.render import FigureRenderer
+from drivetrain.report.run_ahead import SectionsAhead
 from drivetrain.report.sections import StudySection, default_sections
 from drivetrain.vehicles import UseCase, Vehicle
 
@@ -239,7 +240,9 @@ def run_study(
     renderer
         If given, each section's figures are submitted to it as soon as the section is done
         (rendered in a worker process while the next sections run; do not change them
-        afterwards) and :meth:`Study.write` takes their bytes from it.
+        afterwards) and :meth:`Study.write` takes their bytes from it. If it has a worker, the
+        sections marked ``independent`` run in a second process from the start
+        (:mod:`~drivetrain.report.run_ahead`; same results, their figures come back rendered).
     """
     config = config or StudyConfig()
     report = _reporter(progress)
@@ -254,17 +257,37 @@ def run_study(
 
         chosen.insert(len(chosen) - 1, MeasurementSection())  # before the paper's values
     ahead = CompileAhead.start(chosen, context, _kernels_of)  # first run only
-    results = []
-    for done, section in enumerate(chosen):
-        with step(report, section.title, done, len(chosen), _kernels_of(section, context)):
-            if ahead is not None and ahead.needed_by(done):
-                ahead.finish(chosen, done, context)
-                ahead = None
-            results.append(section.run(context))
-        if renderer is not None:
-            renderer.submit(results[-1].figures)
+    beside = (SectionsAhead.start(chosen, context, renderer, _kernels_of) if ahead is None
+              else None)  # warm runs
+    results: list[SectionResult | None] = []
+    try:
+        for done, section in enumerate(chosen):
+            if beside is not None and beside.runs(done):
+                results.append(None)  # taken from the child after the others
+                continue
+            with step(report, section.title, done, len(chosen), _kernels_of(section, context)):
+                if ahead is not None and ahead.needed_by(done):
+                    ahead.finish(chosen, done, context)
+                    ahead = None
+                result = section.run(context)
+            results.append(result)
+            if renderer is not None:
+                renderer.submit(result.figures)
+        for done, section in enumerate(chosen):
+            if results[done] is None and beside is not None:
+                with step(report, section.title, done, len(chosen),
+                          _kernels_of(section, context)):
+                    taken = beside.take(done)
+                    result = taken if taken is not None else section.run(context)
+                results[done] = result
+                if renderer is not None:
+                    renderer.submit(result.figures)
+    finally:
+        if beside is not None:
+            beside.close()
     report("done", len(chosen), len(chosen))
     modes = {(variant, case.name): context.modal(variant, case.gear)
              for variant in context.variants for case in resolved}
-    return Study(vehicle, cases, modes, results, config, renderer)
+    return Study(vehicle, cases, modes, [r for r in results if r is not None], config,
+                 renderer)
 
