@@ -166,6 +166,53 @@ def test_three_cylinder_is_listed_loadable_and_cached():
     assert load_parameters("six-cylinder") is load_parameters("six-cylinder")
 
 
+def test_the_between_process_cache_round_trips_and_survives_damage(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(parameters, "_PARSED", {})
+    fresh = load_parameters("six-cylinder")
+    folder = tmp_path / "drivetrain" / "engines"
+    entries = list(folder.glob("six-cylinder-*.pickle"))
+    assert len(entries) == 1
+    monkeypatch.setattr(parameters, "_PARSED", {})
+    cached = load_parameters("six-cylinder")
+    assert cached is not fresh and cached == fresh
+    assert_matches(cached, expected_six(), "six")  # against the TOML text, read another way
+    entries[0].write_bytes(b"damaged")
+    monkeypatch.setattr(parameters, "_PARSED", {})
+    assert load_parameters("six-cylinder") == fresh
+    # another content of the file or of a map it reads gives another entry: never stale
+    path = BUILTIN_FILES["six-cylinder"]
+    raw = path.read_bytes()
+    key = parameters._disk_cache_file(path, raw)
+    assert key != parameters._disk_cache_file(path, raw.replace(b"84", b"85", 1))
+    real = Path.read_bytes
+    monkeypatch.setattr(Path, "read_bytes", lambda p: real(p) + b"\n"
+                        if p.name == "turbine-map.csv" else real(p))
+    assert parameters._disk_cache_file(path, raw) != key
+
+
+def test_a_user_engine_file_is_never_cached(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    user = _copy(tmp_path)
+    assert parameters._disk_cache_file(user, user.read_bytes()) is None
+    load_parameters(user)
+    assert not (tmp_path / "cache" / "drivetrain" / "engines").exists()
+
+
+def test_a_cached_engine_loads_without_pint_in_a_fresh_process(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom drivetrain.engine import load_engine\n"
+            "load_engine('three-cylinder')\nprint('pint' in sys.modules)\n")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
+    env.pop("DRIVETRAIN_NO_CACHE", None)
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, env=env).stdout.split()[-1] for _ in range(2)]
+    assert runs == ["True", "False"]  # parsed with pint once, then from the cache
+
+
 def _copy(tmp_path: Path, old: str = "", new: str = "", name: str = "engine.toml") -> Path:
     text = TEXT.replace('"compressor-map.csv"', f'"{DATA_DIR / "compressor-map.csv"}"')
     text = text.replace('"turbine-map.csv"', f'"{DATA_DIR / "turbine-map.csv"}"')

@@ -406,8 +406,10 @@ def test_two_environments_keep_their_own_cache_entries(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setattr(loader, "_PARSED", {})
     load_vehicle("reference-6cyl")
+    from drivetrain.io import parse_cache
+
     real = metadata.version
-    monkeypatch.setattr(loader.metadata, "version",
+    monkeypatch.setattr(parse_cache.metadata, "version",
                         lambda dist: "0.0.0" if dist == "pint" else real(dist))
     monkeypatch.setattr(loader, "_PARSED", {})
     load_vehicle("reference-6cyl")

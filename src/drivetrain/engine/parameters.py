@@ -14,7 +14,8 @@ Built-in engines are looked up by name like the vehicles: the files of ``data/``
 ``six-cylinder``), the entry-point group ``drivetrain.engines`` (each entry point resolves to the
 path of an engine TOML file) and the ``three-cylinder``, which is not a file but
 :func:`derive_three_cylinder` applied to the six-cylinder (paper §4.5). Parsed built-ins are
-cached in memory (an :class:`EngineParameters` is immutable).
+cached in memory (an :class:`EngineParameters` is immutable) and, for the files of the package,
+between processes (:mod:`drivetrain.io.parse_cache`).
 """
 
 from __future__ import annotations
@@ -335,8 +336,41 @@ def _load_builtin(name: str) -> EngineParameters:
         return _load_file(path)  # reports the unreadable file
     key = (str(path), stat.st_mtime_ns, stat.st_size)
     if key not in _PARSED:
-        _PARSED[key] = _load_file(path)
+        _PARSED[key] = _load_cached(path)
     return _PARSED[key]
+
+
+def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
+    """Where the parsed engine file ``path`` (content ``raw``) of the package's data folder is
+    cached between processes (:mod:`drivetrain.io.parse_cache`), keyed also by every other
+    file of that folder (the turbocharger maps it reads) and the engine package's sources;
+    ``None`` for a file elsewhere (parsed every time)."""
+    from drivetrain.io.parse_cache import cache_file, package_sources
+
+    if path.resolve().parent != DATA_DIR.resolve():
+        return None
+    inputs = [p for p in sorted(DATA_DIR.iterdir()) if p.is_file() and p != path]
+    return cache_file("engines", path, raw, package_sources(
+        "engine/*.py", "units.py", "errors.py", "stored.py", "io/toml_files.py",
+        "io/parse_cache.py"), inputs)
+
+
+def _load_cached(path: Path) -> EngineParameters:
+    """A built-in engine file, from the between-process cache when it is valid (the parse
+    imports pint and pydantic: ~0.5 s in a fresh process, the cached entry under 1 ms), else
+    parsed and cached."""
+    from drivetrain.io.parse_cache import load_entry, store_entry
+
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return _load_file(path)  # reports the unreadable file
+    cache = _disk_cache_file(path, raw)
+    engine = load_entry(cache, EngineParameters)
+    if engine is None:
+        engine = _load_file(path)
+        store_entry(cache, engine)
+    return engine
 
 
 def load_parameters(name_or_path: str | Path) -> EngineParameters:

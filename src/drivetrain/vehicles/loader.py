@@ -8,12 +8,7 @@ TOML file), as PyBaMM does for its parameter sets.
 from __future__ import annotations
 
 import difflib
-import hashlib
-import os
-import pickle
-import sys
 from collections.abc import Mapping
-from importlib import metadata
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -21,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError
+from drivetrain.io.parse_cache import cache_file, load_entry, package_sources, store_entry
 from drivetrain.io.toml_files import Registry, read_toml, translate
 from drivetrain.network import GROUND, Network, NetworkError
 from drivetrain.vehicles.limits import check_range
@@ -48,55 +44,12 @@ read-only views), so the same instance is handed out again."""
 
 
 def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
-    """Where the parsed built-in ``path`` with content ``raw`` is cached between processes.
-
-    The key hashes the file's path and content, the source of every module that turns a file
-    into a :class:`Vehicle` (vehicles, network, units, errors) and the versions of Python,
-    pydantic and pint, so a changed file, a changed parser or another environment never loads
-    a stale entry. ``DRIVETRAIN_NO_CACHE=1`` switches it off.
-    """
-    if os.environ.get("DRIVETRAIN_NO_CACHE"):
-        return None
-    try:
-        package = Path(__file__).resolve().parent.parent
-        digest = hashlib.sha256()
-        digest.update(str(path.resolve()).encode() + b"\0" + raw)
-        for source in sorted([*package.glob("vehicles/*.py"), *package.glob("network/*.py"),
-                              package / "units.py", package / "errors.py",
-                              package / "io" / "toml_files.py"]):
-            digest.update(source.name.encode() + source.read_bytes())
-        versions = [sys.version]
-        for dist in ("pydantic", "pint"):
-            try:
-                versions.append(metadata.version(dist))
-            except metadata.PackageNotFoundError:
-                versions.append("")
-        digest.update("|".join(versions).encode())
-        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        # the path and the environment (Python, pydantic, pint) name the entry's slot: an edit
-        # replaces the slot's entry, another environment (a second venv) keeps its own
-        where = hashlib.sha256(str(path.resolve()).encode() + b"\0"
-                               + "|".join(versions).encode()).hexdigest()[:8]
-        name = f"{path.stem}-{where}-{digest.hexdigest()[:24]}.pickle"
-        return root / "drivetrain" / "vehicles" / name
-    except OSError:
-        return None
-
-
-def _store(cache: Path, vehicle: Vehicle) -> None:
-    """Write the cache entry atomically and remove the older entries of the same file in the same
-    environment (written by this function: same folder, ``<stem>-<hash of the path and the
-    versions>-<digest>.pickle``); the entries of other environments are kept."""
-    from drivetrain.io.atomic import atomic_write_bytes
-
-    try:
-        atomic_write_bytes(cache, pickle.dumps(vehicle, protocol=pickle.HIGHEST_PROTOCOL))
-        prefix = cache.name.rsplit("-", 1)[0]  # <stem>-<hash of the path and the versions>
-        for old in cache.parent.glob(f"{prefix}-*.pickle"):
-            if old != cache and len(old.name) == len(cache.name):
-                old.unlink(missing_ok=True)
-    except (OSError, pickle.PicklingError):
-        pass  # no cache: the next process parses again
+    """Where the parsed built-in ``path`` with content ``raw`` is cached between processes
+    (:mod:`drivetrain.io.parse_cache`): keyed by the file and the source of every module that
+    turns a file into a :class:`Vehicle` (vehicles, network, units, errors, the TOML reader)."""
+    return cache_file("vehicles", path, raw, package_sources(
+        "vehicles/*.py", "network/*.py", "units.py", "errors.py", "io/toml_files.py",
+        "io/parse_cache.py"))
 
 
 def _load_builtin(path: Path) -> Vehicle:
@@ -107,17 +60,10 @@ def _load_builtin(path: Path) -> Vehicle:
     except OSError:
         return _load_file(path)
     cache = _disk_cache_file(path, raw)
-    if cache is not None and cache.is_file():
-        try:
-            with cache.open("rb") as handle:
-                vehicle = pickle.load(handle)
-            if isinstance(vehicle, Vehicle):
-                return vehicle
-        except Exception:  # a damaged entry is rebuilt below
-            pass
-    vehicle = _load_file(path)
-    if cache is not None:
-        _store(cache, vehicle)
+    vehicle = load_entry(cache, Vehicle)
+    if vehicle is None:
+        vehicle = _load_file(path)
+        store_entry(cache, vehicle)
     return vehicle
 
 
