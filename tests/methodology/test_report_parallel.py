@@ -75,13 +75,11 @@ def test_a_failed_worker_is_rendered_again_here(monkeypatch):
     assert renderer.collect(items) == here
 
 
-def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
-    # the worker is slow (a second per figure): the parent, waiting in collect, renders the
-    # last figures itself, the worker the first; the bytes are those of a render here
+def _slow_workers(monkeypatch: Any, items: list[FigureItem]) -> list[str]:
+    """Make every render in a worker take a second longer; returns the list that collects the
+    names of the figures this process renders."""
     parent = os.getpid()
     original = render.render_figure
-    here = {item.name: original(item.figure, FORMATS) for item in _figures(4)}
-    items = _figures(4)
     name_of = {id(item.figure): item.name for item in items}
     by_parent: list[str] = []
 
@@ -93,6 +91,15 @@ def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
         return original(figure, formats)
 
     monkeypatch.setattr(render, "render_figure", slow_in_a_child)
+    return by_parent
+
+
+def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
+    # the worker is slow (a second per figure): the parent, waiting in collect, renders the
+    # last figures itself, the worker the first; the bytes are those of a render here
+    here = {item.name: render_figure(item.figure, FORMATS) for item in _figures(4)}
+    items = _figures(4)
+    by_parent = _slow_workers(monkeypatch, items)
     renderer = FigureRenderer(FORMATS, workers=min(FORK, 1))
     assert renderer.collect(items) == here
     assert not renderer._jobs  # the worker is stopped
@@ -103,6 +110,22 @@ def test_the_parent_renders_from_the_end_while_the_worker_goes_on(monkeypatch):
     # the parent took a tail of the list (at least the last figure), the worker the rest
     assert by_parent and by_parent == names[::-1][:len(by_parent)]
     assert len(by_parent) < len(names)  # the worker's first figure came from the worker
+
+
+def test_a_new_worker_starts_beside_one_on_its_last_figure(monkeypatch):
+    # the first worker is on its one (slow) figure when collect begins: the other figures go
+    # to a second worker at once instead of waiting in this process until the first is done
+    here = {item.name: render_figure(item.figure, FORMATS) for item in _figures(4)}
+    items = _figures(4)
+    by_parent = _slow_workers(monkeypatch, items)
+    renderer = FigureRenderer(FORMATS, workers=min(FORK, 1))
+    renderer.submit(items[:1])
+    assert renderer.collect(items) == here
+    if not FORK:
+        assert by_parent == [i.name for i in items]
+        return
+    # the parent rendered from the end; "f1" went to the second worker, "f0" stayed the first's
+    assert by_parent == ["f3", "f2"]
 
 
 def test_the_workers_folders_are_removed_collected_or_not():

@@ -6,7 +6,6 @@ The whole study with the child against a serial one, file for file, is
 
 import multiprocessing
 import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -117,31 +116,3 @@ def test_nothing_runs_ahead_without_a_worker_or_with_a_kernel_to_compile(tmp_pat
     assert SectionsAhead.start([_Section("x", tmp_path, independent=False)], _Context(),
                                FigureRenderer(FORMATS, workers=FORK), lambda s, c: ()) is None
     assert not list(tmp_path.iterdir())
-
-
-def test_a_new_worker_starts_beside_one_on_its_last_figure(monkeypatch):
-    # the first worker is on its one (slow) figure when collect begins: the other figures go
-    # to a second worker at once instead of waiting in this process until the first is done
-    original = render.render_figure
-    items = [FigureItem(f"f{i}", _figure(i), "f") for i in range(4)]
-    name_of = {id(item.figure): item.name for item in items}
-    by_parent: list[str] = []
-
-    def slow_in_a_child(figure: Any, formats: Any) -> Any:
-        if os.getpid() == PARENT:
-            by_parent.append(name_of[id(figure)])
-        else:
-            time.sleep(1.0)
-        return original(figure, formats)
-
-    here = {item.name: original(item.figure, FORMATS) for item in items}
-    monkeypatch.setattr(render, "render_figure", slow_in_a_child)
-    renderer = FigureRenderer(FORMATS, workers=FORK)
-    renderer.submit(items[:1])
-    assert renderer.collect(items) == here
-    if not FORK:
-        assert by_parent == [i.name for i in items]
-        return
-    # the parent rendered from the end; "f1" went to the second worker, "f0" stayed the first's
-    assert "f0" not in by_parent and "f1" not in by_parent
-    assert by_parent == ["f3", "f2"]

@@ -359,18 +359,9 @@ def _load_cached(path: Path) -> EngineParameters:
     """A built-in engine file, from the between-process cache when it is valid (the parse
     imports pint and pydantic: ~0.5 s in a fresh process, the cached entry under 1 ms), else
     parsed and cached."""
-    from drivetrain.io.parse_cache import load_entry, store_entry
+    from drivetrain.io.parse_cache import load_cached
 
-    try:
-        raw = path.read_bytes()
-    except OSError:
-        return _load_file(path)  # reports the unreadable file
-    cache = _disk_cache_file(path, raw)
-    engine = load_entry(cache, EngineParameters)
-    if engine is None:
-        engine = _load_file(path)
-        store_entry(cache, engine)
-    return engine
+    return load_cached(path, EngineParameters, _load_file, _disk_cache_file)
 
 
 def load_parameters(name_or_path: str | Path) -> EngineParameters:

@@ -22,12 +22,14 @@ import hashlib
 import os
 import pickle
 import sys
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-__all__ = ["cache_file", "load_entry", "package_sources", "store_entry"]
+__all__ = ["cache_file", "load_cached", "load_entry", "package_sources", "store_entry"]
+
+T = TypeVar("T")
 
 PACKAGE = Path(__file__).resolve().parent.parent
 """The ``drivetrain`` package folder."""
@@ -114,3 +116,20 @@ def store_entry(cache: Path | None, value: Any) -> None:
                 old.unlink(missing_ok=True)
     except (OSError, pickle.PicklingError):
         pass
+
+
+def load_cached(path: Path, expected: type[T], parse: Callable[[Path], T],
+                where: Callable[[Path, bytes], Path | None]) -> T:
+    """``parse(path)``, or its entry from the cache: ``where(path, raw)`` names the entry
+    (:func:`cache_file` with the loader's sources), ``expected`` is the type it must unpickle
+    to; a new parse is stored. An unreadable file goes to ``parse``, which reports it."""
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return parse(path)
+    cache = where(path, raw)
+    value = load_entry(cache, expected)
+    if value is None:
+        value = parse(path)
+        store_entry(cache, value)
+    return value

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from drivetrain.errors import ModificationError, ParameterError
-from drivetrain.io.parse_cache import cache_file, load_entry, package_sources, store_entry
+from drivetrain.io.parse_cache import cache_file, load_cached, package_sources
 from drivetrain.io.toml_files import Registry, read_toml, translate
 from drivetrain.network import GROUND, Network, NetworkError
 from drivetrain.vehicles.limits import check_range
@@ -55,16 +55,7 @@ def _disk_cache_file(path: Path, raw: bytes) -> Path | None:
 def _load_builtin(path: Path) -> Vehicle:
     """A built-in file, from the between-process cache when it is valid (parsing with pydantic
     and pint costs ~0.5 s of imports in a fresh process), else parsed and cached."""
-    try:
-        raw = path.read_bytes()
-    except OSError:
-        return _load_file(path)
-    cache = _disk_cache_file(path, raw)
-    vehicle = load_entry(cache, Vehicle)
-    if vehicle is None:
-        vehicle = _load_file(path)
-        store_entry(cache, vehicle)
-    return vehicle
+    return load_cached(path, Vehicle, _load_file, _disk_cache_file)
 
 
 def available_vehicles() -> list[str]:
