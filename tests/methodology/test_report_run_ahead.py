@@ -105,6 +105,18 @@ def test_a_section_the_child_fails_on_is_left_to_the_parent(tmp_path):
     assert not list(tmp_path.iterdir())  # the child ran nothing to the end
 
 
+def test_a_result_file_lost_before_it_is_read_is_left_to_the_parent(tmp_path):
+    ahead = SectionsAhead.start([_Section("second", tmp_path)], _Context(),
+                                FigureRenderer(FORMATS, workers=FORK), lambda s, c: ())
+    if ahead is None:
+        assert not FORK or render.workers_available() < 1
+        return
+    ahead.process.join()  # the child is done and has written its file
+    (Path(ahead.folder) / "0").write_bytes(b"damaged")
+    assert ahead.take(0) is None
+    ahead.close()
+
+
 def test_nothing_runs_ahead_without_a_worker_or_with_a_kernel_to_compile(tmp_path, monkeypatch):
     sections = [_Section("second", tmp_path)]
     assert SectionsAhead.start(sections, _Context(), None, lambda s, c: ()) is None

@@ -144,8 +144,11 @@ class SectionsAhead:
                 self._ended = True
         if index not in self._sent:
             return None
-        # written by the child forked from this process into a folder only this user can read
-        return pickle.loads(Path(self.folder, str(index)).read_bytes())  # noqa: S301
+        try:  # written by the child forked from this process, in a folder only this user reads
+            result = pickle.loads(Path(self.folder, str(index)).read_bytes())  # noqa: S301
+        except (OSError, EOFError, pickle.UnpicklingError):  # a lost file: the caller runs it
+            return None
+        return result if isinstance(result, SectionResult) else None
 
     def close(self) -> None:
         """Stop the child (if it still runs) and release the pipe."""
